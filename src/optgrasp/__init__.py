@@ -1,0 +1,33 @@
+"""optgrasp: from a point cloud of a table to a grasp executed by the arm.
+
+Heavy modules (pinocchio, casadi) are imported on first use, so that
+``import optgrasp`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "Robot": "optgrasp.robot",
+    "load_robot": "optgrasp.robot",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'optgrasp' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
