@@ -1,0 +1,317 @@
+"""The table plane: RANSAC with a table prior, and the thesis' Algorithm 1 as a baseline.
+
+A plane is ``n . p + offset = 0`` with a unit normal ``n`` pointing up (toward
+the side the camera looks from). ``find_table(cloud)`` works on clouds in the
+base frame (up = +z) and in the camera frame (up given by the caller, or
+estimated: a head camera looking down at a table sees up roughly along -y).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from optgrasp.errors import InvalidInput, NoTableFound
+from optgrasp.perception.cloud import PointCloud
+
+#: Up direction assumed for a camera-frame cloud when the caller gives none.
+CAMERA_UP_GUESS = np.array([0.0, -1.0, 0.0])
+BASE_UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class Plane:
+    """A table plane in the cloud's frame; ``inliers`` is shaped like the cloud's grid."""
+
+    normal: np.ndarray
+    offset: float
+    inliers: np.ndarray
+    inlier_count: int
+    iterations: int
+    time_s: float
+    method: str
+    threshold: float
+    frame: str
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Height of ``points`` (..., 3) above the plane along its normal, metres."""
+        return np.asarray(points) @ self.normal.astype(np.float32) + np.float32(self.offset)
+
+    @property
+    def point(self) -> np.ndarray:
+        """The point of the plane closest to the frame origin."""
+        return -self.offset * self.normal
+
+
+def _check_cloud(cloud: object) -> PointCloud:
+    if not isinstance(cloud, PointCloud):
+        raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
+    return cloud
+
+
+def _check_threshold(threshold: float) -> float:
+    if not (np.isfinite(threshold) and threshold > 0):
+        raise InvalidInput(f"threshold must be a positive distance in metres, got {threshold!r}")
+    return float(threshold)
+
+
+def resolve_up(cloud: PointCloud, up: np.ndarray | None, max_tilt_deg: float | None) -> tuple[np.ndarray, float]:
+    """Up vector and tilt bound (degrees) of the table prior for this cloud."""
+    if up is None:
+        up = BASE_UP if cloud.frame == "base" else CAMERA_UP_GUESS
+        default_tilt = 15.0 if cloud.frame == "base" else 60.0
+    else:
+        up = np.asarray(up, dtype=float)
+        if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
+            raise InvalidInput(f"up must be a finite non-zero 3-vector, got {up!r}")
+        up = up / np.linalg.norm(up)
+        default_tilt = 15.0 if cloud.frame == "base" else 25.0
+    tilt = default_tilt if max_tilt_deg is None else float(max_tilt_deg)
+    if not (0.0 < tilt <= 90.0):
+        raise InvalidInput(f"max_tilt_deg must be in (0, 90], got {max_tilt_deg!r}")
+    return up, tilt
+
+
+def _required_iterations(inlier_ratio: np.ndarray, confidence: float) -> np.ndarray:
+    """RANSAC's bound: draws needed to pick one all-inlier triple with ``confidence``."""
+    w3 = np.clip(inlier_ratio, 1e-9, 1.0 - 1e-9) ** 3
+    return np.ceil(math.log(1.0 - confidence) / np.log1p(-w3))
+
+
+def _normals_from_triples(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals and offsets of planes through triples ``p`` (B, 3, 3); NaN if degenerate."""
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = n / norm[:, None]
+    n[norm < 1e-9] = np.nan
+    d = -np.einsum("ij,ij->i", n, p[:, 0])
+    return n, d
+
+
+def _refine(flat: np.ndarray, mask_flat: np.ndarray, up: np.ndarray, rng: np.random.Generator,
+            max_points: int) -> tuple[np.ndarray, float]:
+    """Least-squares (SVD) plane through the inliers, on at most ``max_points`` of them."""
+    idx = np.flatnonzero(mask_flat)
+    if idx.size > max_points:
+        idx = idx[rng.integers(0, idx.size, max_points)]
+    pts = flat[idx].astype(np.float64)
+    c = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
+    n = vt[2]
+    if n @ up < 0:
+        n = -n
+    return n, float(-n @ c)
+
+
+def _distances(flat: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
+    """Signed distances of all points (NaN for invalid ones), float32."""
+    s = flat @ n.astype(np.float32)
+    s += np.float32(d)
+    return s
+
+
+def ransac_table(
+    cloud: PointCloud,
+    *,
+    threshold: float = 0.01,
+    up: np.ndarray | None = None,
+    max_tilt_deg: float | None = None,
+    height_range: tuple[float, float] | None = None,
+    confidence: float = 0.999,
+    max_iterations: int = 1000,
+    sample_size: int = 2000,
+    rescore: int = 4,
+    refine_points: int = 20000,
+    rng: np.random.Generator | int | None = 0,
+) -> tuple[Plane, np.ndarray]:
+    """Table-prior RANSAC; returns the plane and the signed distances of every point.
+
+    Hypotheses (3 points drawn from a random subset of ``sample_size`` valid
+    points) that violate the prior (normal more than ``max_tilt_deg`` from
+    ``up``; plane height ``-offset`` outside ``height_range``) are discarded.
+    The rest are scored on the subset; drawing stops once the probability of
+    having missed a better all-inlier triple is below ``1 - confidence``. The
+    ``rescore`` best are re-scored on all points, and the winner is refitted
+    by least squares on its inliers.
+    """
+    t0 = time.perf_counter()
+    cloud = _check_cloud(cloud)
+    threshold = _check_threshold(threshold)
+    if not (0.0 < confidence < 1.0):
+        raise InvalidInput(f"confidence must be in (0, 1), got {confidence!r}")
+    if int(max_iterations) < 1:
+        raise InvalidInput(f"max_iterations must be >= 1, got {max_iterations!r}")
+    if height_range is not None and not (len(height_range) == 2 and height_range[0] < height_range[1]):
+        raise InvalidInput(f"height_range must be (low, high) with low < high, got {height_range!r}")
+    up, tilt = resolve_up(cloud, up, max_tilt_deg)
+    rng = np.random.default_rng(rng)
+    flat = cloud.flat
+    valid_idx = cloud.valid_indices
+    n_valid = valid_idx.size
+    if n_valid < 3:
+        raise NoTableFound(f"no table: the cloud has only {n_valid} valid points (need at least 3)")
+    sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]].astype(np.float64)
+    m = sample.shape[0]
+    cos_tilt = math.cos(math.radians(tilt))
+
+    batch = 64
+    best_count = 0
+    top: list[tuple[int, np.ndarray, float]] = []
+    drawn = 0
+    needed = float(max_iterations)
+    accepted = 0
+    while drawn < min(needed, max_iterations):
+        b = int(min(batch, max_iterations - drawn))
+        n, d = _normals_from_triples(sample[rng.integers(0, m, (b, 3))])
+        flip = (n @ up) < 0
+        n[flip] *= -1.0
+        d[flip] *= -1.0
+        ok = (n @ up) >= cos_tilt  # False for NaN (degenerate triples)
+        if height_range is not None:
+            ok &= (-d >= height_range[0]) & (-d <= height_range[1])
+        counts = np.zeros(b, dtype=np.int64)
+        if ok.any():
+            dist = np.abs(sample @ n[ok].T + d[ok])
+            counts[ok] = np.count_nonzero(dist < threshold, axis=0)
+        running = np.maximum.accumulate(np.maximum(counts, best_count))
+        req = _required_iterations(running / m, confidence)
+        stop = np.flatnonzero(drawn + np.arange(1, b + 1) >= req)
+        used = b if stop.size == 0 or running[stop[0]] == 0 else int(stop[0]) + 1
+        for j in np.flatnonzero(ok[:used]):
+            top.append((int(counts[j]), n[j], float(d[j])))
+        accepted += int(np.count_nonzero(ok[:used]))
+        top.sort(key=lambda item: -item[0])
+        del top[rescore:]
+        best_count = int(running[used - 1])
+        needed = float(req[used - 1]) if best_count > 0 else float(max_iterations)
+        drawn += used
+        if used < b:
+            break
+    if not top or top[0][0] == 0:
+        raise NoTableFound(
+            f"no table: none of {drawn} plane hypotheses is within {tilt:.0f} deg of up "
+            f"{np.round(up, 3).tolist()}"
+            + ("" if height_range is None else f" at a height in {tuple(height_range)}")
+            + f" with any inlier ({n_valid} valid points)"
+        )
+
+    best = None
+    for _, n, d in top:
+        s = _distances(flat, n, d)
+        count = int(np.count_nonzero(np.abs(s) < threshold))
+        if best is None or count > best[0]:
+            best = (count, n, d, s)
+    _, n, d, s = best
+    n, d = _refine(flat, np.abs(s) < threshold, up, rng, refine_points)
+    if n @ up < cos_tilt:
+        # the least-squares fit left the prior: keep the hypothesis that satisfied it
+        n, d = best[1], best[2]
+    s = _distances(flat, n, d)
+    inliers = np.abs(s) < threshold
+    plane = Plane(
+        normal=n,
+        offset=d,
+        inliers=inliers.reshape(cloud.shape),
+        inlier_count=int(np.count_nonzero(inliers)),
+        iterations=drawn,
+        time_s=time.perf_counter() - t0,
+        method="ransac",
+        threshold=threshold,
+        frame=cloud.frame,
+        settings={
+            "up": up.tolist(), "max_tilt_deg": tilt, "height_range": height_range,
+            "confidence": confidence, "max_iterations": int(max_iterations),
+            "sample_size": sample_size, "rescore": rescore, "accepted_hypotheses": accepted,
+        },
+    )
+    return plane, s
+
+
+def thesis_ransac(
+    cloud: PointCloud,
+    *,
+    iterations: int = 1000,
+    threshold: float = 0.02,
+    min_model_inliers: int = 800,
+    min_inlier_fraction: float = 0.6,
+    up: np.ndarray | None = None,
+    rng: np.random.Generator | int | None = 0,
+) -> Plane:
+    """The thesis' Algorithm 1, faithfully: the baseline.
+
+    Invalid points are dropped; ``iterations`` random 3-point models are each
+    scored on all points (distance below ``threshold``); among the models with
+    more than ``min_model_inliers`` inliers and at least ``min_inlier_fraction``
+    of the points, the one with the lowest accumulated inlier distance wins.
+    No prior on the plane's orientation. Raises NoTableFound if no model qualifies.
+    """
+    t0 = time.perf_counter()
+    cloud = _check_cloud(cloud)
+    threshold = _check_threshold(threshold)
+    if int(iterations) < 1:
+        raise InvalidInput(f"iterations must be >= 1, got {iterations!r}")
+    if not (0.0 <= min_inlier_fraction <= 1.0):
+        raise InvalidInput(f"min_inlier_fraction must be in [0, 1], got {min_inlier_fraction!r}")
+    up, _ = resolve_up(cloud, up, None)
+    rng = np.random.default_rng(rng)
+    valid_idx = cloud.valid_indices
+    if valid_idx.size < 3:
+        raise NoTableFound(f"no table: the cloud has only {valid_idx.size} valid points (need at least 3)")
+    pts = cloud.flat[valid_idx]
+    needed = max(min_model_inliers + 1, math.ceil(min_inlier_fraction * pts.shape[0]))
+    best: tuple[float, np.ndarray, float] | None = None
+    for _ in range(int(iterations)):
+        p1, p2, p3 = pts[rng.integers(0, pts.shape[0], 3)].astype(np.float64)
+        n = np.cross(p1 - p2, p1 - p3)
+        norm = np.linalg.norm(n)
+        if norm < 1e-12:
+            continue
+        d = -n @ p1
+        dist = np.abs(pts @ (n / norm).astype(np.float32) + np.float32(d / norm))
+        inl = dist < threshold
+        count = int(np.count_nonzero(inl))
+        if count < needed:
+            continue
+        err = float(dist[inl].sum())
+        if best is None or err < best[0]:
+            best = (err, n / norm, d / norm)
+    if best is None:
+        raise NoTableFound(
+            f"no table: no model of {iterations} reached {needed} inliers "
+            f"({min_inlier_fraction:.0%} of {pts.shape[0]} valid points, threshold {threshold} m)"
+        )
+    _, n, d = best
+    if n @ up < 0:
+        n, d = -n, -d
+    inliers = np.abs(_distances(cloud.flat, n, d)) < threshold
+    return Plane(
+        normal=n,
+        offset=float(d),
+        inliers=inliers.reshape(cloud.shape),
+        inlier_count=int(np.count_nonzero(inliers)),
+        iterations=int(iterations),
+        time_s=time.perf_counter() - t0,
+        method="thesis",
+        threshold=threshold,
+        frame=cloud.frame,
+        settings={"min_model_inliers": min_model_inliers, "min_inlier_fraction": min_inlier_fraction},
+    )
+
+
+def find_table(cloud: PointCloud, *, method: str = "ransac", **kwargs: Any) -> Plane:
+    """Find the table plane: ``method="ransac"`` (table prior, adaptive) or ``"thesis"``.
+
+    Keyword arguments go to :func:`ransac_table` or :func:`thesis_ransac`.
+    Raises NoTableFound, with the reason, when no plane qualifies.
+    """
+    if method == "ransac":
+        return ransac_table(cloud, **kwargs)[0]
+    if method == "thesis":
+        return thesis_ransac(cloud, **kwargs)
+    raise InvalidInput(f"unknown plane method {method!r} (use 'ransac' or 'thesis')")

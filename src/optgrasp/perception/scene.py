@@ -1,0 +1,71 @@
+"""``perceive``: table plane, objects on it and their features, in one call."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from optgrasp.errors import InvalidInput
+from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.objects import DetectedObject, detect_objects
+from optgrasp.perception.plane import ransac_table, thesis_ransac, Plane
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """What perception found: the table plane and the objects on it (cloud frame).
+
+    Timings in seconds: ``time_plane``, ``time_objects`` (segmentation and
+    features), ``time_total``.
+    """
+
+    plane: Plane
+    objects: tuple[DetectedObject, ...]
+    frame: str
+    time_plane: float
+    time_objects: float
+    time_total: float
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+def perceive(
+    cloud: PointCloud,
+    *,
+    plane_method: str = "ransac",
+    object_method: str = "clusters",
+    plane_options: dict[str, Any] | None = None,
+    object_options: dict[str, Any] | None = None,
+) -> Scene:
+    """Find the table and every object on it.
+
+    ``plane_method`` "ransac" (table prior) or "thesis" (Algorithm 1);
+    ``object_method`` "clusters" (all objects) or "thesis" (the single nearest
+    one); options go to :func:`~optgrasp.perception.plane.ransac_table` /
+    :func:`~optgrasp.perception.plane.thesis_ransac` and
+    :func:`~optgrasp.perception.objects.segment_objects`. Raises NoTableFound
+    when no plane satisfies the table prior; a bare table gives no objects.
+    """
+    if not isinstance(cloud, PointCloud):
+        raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
+    t0 = time.perf_counter()
+    popts = dict(plane_options or {})
+    if plane_method == "ransac":
+        plane, signed = ransac_table(cloud, **popts)
+    elif plane_method == "thesis":
+        plane, signed = thesis_ransac(cloud, **popts), None
+    else:
+        raise InvalidInput(f"unknown plane method {plane_method!r} (use 'ransac' or 'thesis')")
+    t1 = time.perf_counter()
+    objects = detect_objects(cloud, plane, signed, method=object_method, **(object_options or {}))
+    t2 = time.perf_counter()
+    return Scene(
+        plane=plane,
+        objects=tuple(objects),
+        frame=cloud.frame,
+        time_plane=t1 - t0,
+        time_objects=t2 - t1,
+        time_total=t2 - t0,
+        settings={"plane_method": plane_method, "object_method": object_method,
+                  "plane_options": popts, "object_options": dict(object_options or {})},
+    )
