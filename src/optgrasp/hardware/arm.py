@@ -1,0 +1,358 @@
+"""ArmDriver: an arm of Dynamixel MX servos described by a servo map, on one bus.
+
+Joint limits come from the robot model (``lower``, ``upper`` in rad, one per
+joint name); the driver never clamps a goal: anything outside the limits
+is refused before a byte is sent. Every goal of a cycle goes out in one
+sync-write packet and the state comes back in one bulk read.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optgrasp.errors import BusError, BusTimeout, InvalidInput, ServoError
+from optgrasp.hardware.bus import DynamixelBus
+from optgrasp.hardware.samples import (
+    ArmState,
+    ExecutionReport,
+    SampledTrajectory,
+    check_q,
+    check_rate,
+    check_samples,
+)
+from optgrasp.hardware.servo_map import JointServo, ServoMap
+from optgrasp.hardware.servos import (
+    DRIVE_MODE_REVERSE,
+    DRIVE_MODE_SLAVE,
+    RAD_PER_TICK,
+    fraction_to_torque_limit,
+    get_model,
+    load_to_fraction,
+    model_name,
+    rad_to_ticks,
+    speed_to_rad_s,
+    ticks_to_rad,
+)
+
+log = logging.getLogger(__name__)
+
+A_MODEL, A_RETURN_DELAY, A_CW_LIMIT, A_DRIVE_MODE = 0, 5, 6, 10
+A_TORQUE_ENABLE, A_GOAL, A_TORQUE_LIMIT, A_PRESENT = 24, 30, 34, 36
+STOP_ACTIONS = ("hold", "torque_off")
+
+
+class ServoConfigError(InvalidInput):
+    """The servos on the bus do not match the servo map or the joint limits."""
+
+
+class ArmDriver:
+    """Drive the joints of ``servo_map`` on ``bus`` within ``[lower, upper]`` (rad).
+
+    ``joint_names`` gives the order of ``lower``/``upper`` and of every q
+    (default: the servo map's order). ``on_error`` is what :meth:`execute`
+    does after a bus or servo error: ``"hold"`` (goal = measured position)
+    or ``"torque_off"``.
+    """
+
+    def __init__(self, bus: DynamixelBus, servo_map: ServoMap, lower: ArrayLike, upper: ArrayLike,
+                 joint_names: Sequence[str] | None = None, *, on_error: str = "hold") -> None:
+        names = tuple(joint_names) if joint_names is not None else servo_map.joint_names
+        by_name = {j.name: j for j in servo_map.joints}
+        unknown = [n for n in names if n not in by_name]
+        if unknown or len(names) != len(by_name):
+            raise InvalidInput(
+                f"joint names {list(names)} do not match the servo map's {list(by_name)} ({servo_map.source})"
+            )
+        lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        for what, arr in (("lower", lo), ("upper", hi)):
+            if arr.shape != (len(names),) or not np.all(np.isfinite(arr)):
+                raise InvalidInput(f"{what} must be {len(names)} finite values (rad), got {arr!r}")
+        if np.any(lo >= hi):
+            i = int(np.flatnonzero(lo >= hi)[0])
+            raise InvalidInput(f"joint {names[i]}: lower {lo[i]} must be below upper {hi[i]}")
+        if on_error not in STOP_ACTIONS:
+            raise InvalidInput(f"on_error must be one of {STOP_ACTIONS}, got {on_error!r}")
+        self.bus, self.servo_map, self.on_error = bus, servo_map, on_error
+        self.joint_names = names
+        self.lower, self.upper = lo, hi
+        self.joints: tuple[JointServo, ...] = tuple(by_name[n] for n in names)
+        self._ids = [j.id for j in self.joints]
+        self._dir = np.array([j.direction for j in self.joints], dtype=float)
+        self._zero = np.array([j.zero_ticks for j in self.joints], dtype=float)
+        self._slaves = [j.slave for j in self.joints if j.slave]
+        self._state_ids = self._ids + [s.id for s in self._slaves]
+        self._connected = False
+        self.last_state: ArmState | None = None
+
+    # --- connection ------------------------------------------------------------------
+    def _role(self, servo_id: int) -> str:
+        for j in self.joints:
+            if j.id == servo_id:
+                return j.name
+            if j.slave and j.slave.id == servo_id:
+                return f"{j.name} slave"
+        return "gripper"
+
+    def connect(self, *, enable_torque: bool = True) -> None:
+        """Check the chain against the servo map and the limits, then enable torque.
+
+        Pings every ID, checks each model number and the drive modes of
+        master/slave pairs, sets the return delay of the map, and refuses to
+        start unless the EEPROM angle limits cover ``[lower, upper]``.
+        """
+        models = self.servo_map.models()
+        for sid, model in models.items():
+            try:
+                self.bus.ping(sid)
+            except BusTimeout as exc:
+                raise BusTimeout(sid, exc.timeout_s,
+                                 f"no servo answering at ID {sid} ({self._role(sid)}, {model}) "
+                                 f"on {self.bus.port}") from None
+            number = self.bus.read_int(sid, A_MODEL, 2)
+            if number != get_model(model).model_number:
+                raise ServoConfigError(
+                    f"servo ID {sid} ({self._role(sid)}) is a {model_name(number)} (model number "
+                    f"{number}), the servo map {self.servo_map.source} says {model}"
+                )
+        for j in self.joints:
+            if j.slave:
+                self._check_pair(j)
+        self._check_angle_limits()
+        self._check_gripper_limits()
+        delay = self.servo_map.return_delay_us // 2
+        for sid in models:
+            if self.bus.read_int(sid, A_RETURN_DELAY, 1) != delay:
+                log.info("setting return delay of servo ID %d to %d us", sid, 2 * delay)
+                self.bus.write_int(sid, A_RETURN_DELAY, 1, delay)
+        if enable_torque:
+            state = self.read_state()
+            present = rad_to_ticks(state.q, self._dir, self._zero)
+            self.bus.sync_write(A_GOAL, 2, {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, present)})
+            self.bus.sync_write(A_TORQUE_ENABLE, 1, {sid: b"\x01" for sid in self._state_ids})
+        self._connected = True
+
+    def _check_pair(self, j: JointServo) -> None:
+        assert j.slave is not None
+        master_mode = self.bus.read_int(j.id, A_DRIVE_MODE, 1)
+        slave_mode = self.bus.read_int(j.slave.id, A_DRIVE_MODE, 1)
+        if master_mode & DRIVE_MODE_SLAVE:
+            raise ServoConfigError(f"{j.name}: master ID {j.id} is in slave drive mode ({master_mode:#04x})")
+        want = DRIVE_MODE_SLAVE | (DRIVE_MODE_REVERSE if j.slave.reverse else 0)
+        if slave_mode & (DRIVE_MODE_SLAVE | DRIVE_MODE_REVERSE) != want:
+            raise ServoConfigError(
+                f"{j.name}: slave ID {j.slave.id} has drive mode {slave_mode:#04x}, expected {want:#04x} "
+                f"(slave{', reverse' if j.slave.reverse else ''})"
+            )
+
+    def _check_angle_limits(self) -> None:
+        tol = 0.5 * RAD_PER_TICK
+        for i, j in enumerate(self.joints):
+            raw = self.bus.read(j.id, A_CW_LIMIT, 4)
+            cw, ccw = int.from_bytes(raw[:2], "little"), int.from_bytes(raw[2:], "little")
+            if cw == 0 and ccw == 0:
+                raise ServoConfigError(f"{j.name}: servo ID {j.id} is in wheel mode (both angle limits 0)")
+            a, b = ticks_to_rad([cw, ccw], j.direction, j.zero_ticks)
+            lo, hi = min(a, b), max(a, b)
+            if lo > self.lower[i] + tol or hi < self.upper[i] - tol:
+                raise ServoConfigError(
+                    f"{j.name}: EEPROM angle limits of servo ID {j.id} (ticks {cw}..{ccw} = "
+                    f"[{lo:.4f}, {hi:.4f}] rad) do not cover the joint limits "
+                    f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}] rad"
+                )
+
+    def _check_gripper_limits(self) -> None:
+        g = self.servo_map.gripper
+        for f in g.servos if g else ():
+            raw = self.bus.read(f.id, A_CW_LIMIT, 4)
+            cw, ccw = int.from_bytes(raw[:2], "little"), int.from_bytes(raw[2:], "little")
+            for what, angle in (("open_rad", g.open_rad), ("closed_rad", g.closed_rad)):
+                tick = int(rad_to_ticks(angle, f.direction, f.zero_ticks))
+                if (cw or ccw) and not cw <= tick <= ccw:
+                    raise ServoConfigError(
+                        f"gripper {f.name}: {what} = {angle} rad is tick {tick}, outside the EEPROM "
+                        f"angle limits {cw}..{ccw} of servo ID {f.id}"
+                    )
+
+    def _require_connected(self) -> None:
+        if not self._connected:
+            raise BusError("ArmDriver is not connected: call connect() first")
+
+    # --- single cycles ----------------------------------------------------------------
+    def send(self, q: ArrayLike) -> None:
+        """Send goal positions ``q`` (rad, joint order) in one sync-write packet.
+
+        Raises InvalidInput, with nothing sent, if any value is outside the limits.
+        """
+        self._require_connected()
+        q = check_q(q, self.lower, self.upper, self.joint_names)
+        self._send_ticks(rad_to_ticks(q, self._dir, self._zero))
+
+    def _send_ticks(self, ticks: NDArray[np.int64]) -> None:
+        self.bus.sync_write(A_GOAL, 2, {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, ticks)})
+
+    def read_state(self) -> ArmState:
+        """Positions, speeds and loads of every joint (and slave loads), in one bulk read."""
+        raw = self.bus.bulk_read([(sid, A_PRESENT, 6) for sid in self._state_ids])
+        vals = np.array([[int.from_bytes(raw[s][k:k + 2], "little") for k in (0, 2, 4)]
+                         for s in self._ids], dtype=np.int64)
+        slave_load = {s.id: float(load_to_fraction(int.from_bytes(raw[s.id][4:6], "little")))
+                      for s in self._slaves}
+        state = ArmState(
+            time_s=time.monotonic(),
+            q=ticks_to_rad(vals[:, 0], self._dir, self._zero),
+            qd=speed_to_rad_s(vals[:, 1], self._dir),
+            load=load_to_fraction(vals[:, 2], self._dir),
+            slave_load=slave_load,
+        )
+        self.last_state = state
+        return state
+
+    # --- streaming ----------------------------------------------------------------------
+    def execute(self, trajectory: SampledTrajectory, rate_hz: float = 100.0, *,
+                on_error: str | None = None, start_tolerance: float = 0.1) -> ExecutionReport:
+        """Stream ``trajectory.sample(1 / rate_hz)`` to the arm; see :meth:`execute_samples`."""
+        rate = check_rate(rate_hz)
+        t, q, qd = trajectory.sample(1.0 / rate)
+        return self.execute_samples(t, q, qd, on_error=on_error, rate_hz=rate,
+                                    start_tolerance=start_tolerance)
+
+    def execute_samples(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike | None = None, *,
+                        on_error: str | None = None, rate_hz: float | None = None,
+                        start_tolerance: float = 0.1) -> ExecutionReport:
+        """Stream joint samples ``q[k]`` (rad) at times ``t[k]`` (s, strictly increasing).
+
+        The whole trajectory is validated first (shapes, NaN, time steps, limits, and
+        a first sample within ``start_tolerance`` rad of the measured position);
+        then each cycle sends one goal packet at its time and reads the state.
+        On a bus or servo error the arm is stopped (``on_error``) and the report says so.
+        """
+        self._require_connected()
+        action = self.on_error if on_error is None else on_error
+        if action not in STOP_ACTIONS:
+            raise InvalidInput(f"on_error must be one of {STOP_ACTIONS}, got {action!r}")
+        t, q, qd = check_samples(t, q, qd, self.lower, self.upper, self.joint_names)
+        ticks = rad_to_ticks(q, self._dir, self._zero)
+        gap = np.abs(self.read_state().q - q[0])
+        if np.any(gap > start_tolerance):
+            i = int(np.argmax(gap))
+            raise InvalidInput(
+                f"trajectory starts {gap[i]:.4f} rad away from the measured position of joint "
+                f"{self.joint_names[i]} (tolerance {start_tolerance} rad)"
+            )
+        rel = t - t[0]
+        n = len(t)
+        rate = rate_hz if rate_hz is not None else (1.0 / float(np.median(np.diff(t))) if n > 1 else 0.0)
+        cycles, ferr = np.zeros(n), np.zeros((n, q.shape[1]))
+        sent = completed = misses = 0
+        lateness = 0.0
+        status, error, stopped = "completed", None, None
+        start = time.monotonic()
+        try:
+            for k in range(n):
+                target = start + rel[k]
+                _sleep_until(target)
+                began = time.monotonic()
+                lateness = max(lateness, began - target)
+                self._send_ticks(ticks[k])
+                sent += 1
+                state = self.read_state()
+                done = time.monotonic()
+                cycles[k] = done - began
+                ferr[k] = state.q - q[k]
+                completed += 1
+                if k + 1 < n and done > start + rel[k + 1]:
+                    misses += 1
+        except ServoError as exc:
+            status, error = "servo_error", str(exc)
+        except BusError as exc:
+            status, error = "bus_error", str(exc)
+        except BaseException:
+            self._safe_stop(action)
+            raise
+        if status != "completed":
+            log.warning("execution stopped after %d of %d samples: %s", sent, n, error)
+            stopped = self._safe_stop(action)
+        duration = time.monotonic() - start
+        done_k = completed
+        span = ferr[:done_k]
+        return ExecutionReport(
+            status=status, error=error, stop_action=stopped, rate_hz=float(rate), n_samples=n,
+            n_sent=sent, duration_s=duration,
+            achieved_rate_hz=(sent - 1) / duration if sent > 1 and duration > 0 else 0.0,
+            deadline_misses=misses, max_lateness_s=float(lateness),
+            cycle_median_s=float(np.median(cycles[:done_k])) if done_k else 0.0,
+            cycle_p95_s=float(np.percentile(cycles[:done_k], 95)) if done_k else 0.0,
+            following_error_max=np.abs(span).max(axis=0) if done_k else np.zeros(q.shape[1]),
+            following_error_rms=np.sqrt((span**2).mean(axis=0)) if done_k else np.zeros(q.shape[1]),
+        )
+
+    def _safe_stop(self, action: str) -> str:
+        """Stop after an error: hold at the measured position, or torque off. Returns what was done."""
+        if action == "hold":
+            try:
+                state = self.read_state()
+            except BusError:
+                state = self.last_state
+            if state is not None:
+                q = np.clip(state.q, self.lower, self.upper)
+                try:
+                    self._send_ticks(rad_to_ticks(q, self._dir, self._zero))
+                    return "hold"
+                except (BusError, InvalidInput):
+                    pass
+        self._torque_off(self._state_ids)
+        return "torque_off"
+
+    def _torque_off(self, ids: Sequence[int]) -> None:
+        try:
+            self.bus.sync_write(A_TORQUE_ENABLE, 1, {sid: b"\x00" for sid in ids})
+        except BusError as exc:
+            log.error("torque off failed: %s", exc)
+            raise
+
+    def stop(self, *, torque_off: bool = True) -> None:
+        """Emergency stop: torque off on every servo (one packet, no reply awaited),
+        or with ``torque_off=False`` hold every joint at its measured position."""
+        if torque_off:
+            ids = list(self.servo_map.models())
+            self._torque_off(ids)
+        else:
+            self._safe_stop("hold")
+
+    # --- gripper ----------------------------------------------------------------------------
+    def _gripper(self, angle: float, torque_limit: float | None) -> None:
+        self._require_connected()
+        g = self.servo_map.gripper
+        if g is None:
+            raise InvalidInput(f"the servo map {self.servo_map.source} has no gripper")
+        limit = fraction_to_torque_limit(g.torque_limit if torque_limit is None else torque_limit)
+        goals = {f.id: int(rad_to_ticks(angle, f.direction, f.zero_ticks)).to_bytes(2, "little")
+                 for f in g.servos}
+        self.bus.sync_write(A_TORQUE_LIMIT, 2, {f.id: limit.to_bytes(2, "little") for f in g.servos})
+        self.bus.sync_write(A_GOAL, 2, goals)
+
+    def open_gripper(self, torque_limit: float | None = None) -> None:
+        """Open the fingers to the map's ``open_rad`` with the torque limit (fraction, default the map's)."""
+        g = self.servo_map.gripper
+        self._gripper(g.open_rad if g else 0.0, torque_limit)
+
+    def close_gripper(self, torque_limit: float | None = None) -> None:
+        """Close the fingers toward ``closed_rad``; the torque limit (fraction of the
+        maximum, default the map's) sets the grip force."""
+        g = self.servo_map.gripper
+        self._gripper(g.closed_rad if g else 0.0, torque_limit)
+
+
+def _sleep_until(target: float) -> None:
+    """Sleep until the monotonic time ``target``, spinning the last fraction of a millisecond."""
+    while True:
+        remaining = target - time.monotonic()
+        if remaining <= 0:
+            return
+        if remaining > 3e-4:
+            time.sleep(remaining - 2e-4)

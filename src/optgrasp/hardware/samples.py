@@ -1,0 +1,122 @@
+"""Joint-space samples for streaming: validation, and the result of a streamed run."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optgrasp.errors import InvalidInput
+
+
+class SampledTrajectory(Protocol):
+    """Anything that samples itself at a fixed step ``dt`` (s):
+    ``t`` shape (N,), ``q`` and ``qd`` shape (N, nq), radians and rad/s."""
+
+    def sample(self, dt: float) -> tuple[ArrayLike, ArrayLike, ArrayLike]: ...
+
+
+def check_rate(rate_hz: float) -> float:
+    """The streaming rate as a float; InvalidInput unless finite and positive."""
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) or rate_hz <= 0:
+        raise InvalidInput(f"rate_hz must be a finite positive number, got {rate_hz!r}")
+    return float(rate_hz)
+
+
+def check_q(q: ArrayLike, lower: NDArray[np.float64], upper: NDArray[np.float64],
+            names: tuple[str, ...], what: str = "q") -> NDArray[np.float64]:
+    """One joint vector (rad), shape (nq,), finite and inside [lower, upper]; never clamped."""
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != lower.shape:
+        raise InvalidInput(f"{what} must have shape {lower.shape}, got {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise InvalidInput(f"{what} has non-finite values at joint(s) {[names[i] for i in np.flatnonzero(bad)]}")
+    out = (arr < lower) | (arr > upper)
+    if out.any():
+        i = int(np.flatnonzero(out)[0])
+        raise InvalidInput(
+            f"{what}: joint {names[i]} = {arr[i]:.6g} rad is outside its limits "
+            f"[{lower[i]:.6g}, {upper[i]:.6g}]"
+        )
+    return arr
+
+
+def check_samples(t: ArrayLike, q: ArrayLike, qd: ArrayLike | None, lower: NDArray[np.float64],
+                  upper: NDArray[np.float64], names: tuple[str, ...]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+    """Validate a whole sampled trajectory before anything is sent."""
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    nq = lower.shape[0]
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise InvalidInput(f"t must have shape (N,) with N >= 1, got {t.shape}")
+    if q.shape != (t.shape[0], nq):
+        raise InvalidInput(f"q must have shape ({t.shape[0]}, {nq}), got {q.shape}")
+    if not np.all(np.isfinite(t)):
+        raise InvalidInput(f"t has non-finite values at sample(s) {np.flatnonzero(~np.isfinite(t))[:5].tolist()}")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise InvalidInput(f"time step t[{i + 1}] - t[{i}] = {steps[i]:.6g} s must be > 0")
+    rows = ~np.all(np.isfinite(q), axis=1)
+    if rows.any():
+        raise InvalidInput(f"q has non-finite values (NaN/inf) at sample(s) {np.flatnonzero(rows)[:5].tolist()}")
+    out = (q < lower) | (q > upper)
+    if out.any():
+        k, j = (int(v) for v in np.argwhere(out)[0])
+        raise InvalidInput(
+            f"sample {k}: joint {names[j]} = {q[k, j]:.6g} rad is outside its limits "
+            f"[{lower[j]:.6g}, {upper[j]:.6g}]"
+        )
+    if qd is not None:
+        qd = np.asarray(qd, dtype=float)
+        if qd.shape != q.shape:
+            raise InvalidInput(f"qd must have shape {q.shape}, got {qd.shape}")
+        if not np.all(np.isfinite(qd)):
+            raise InvalidInput("qd has non-finite values (NaN/inf)")
+    return t, q, qd
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """Measured joint state: ``q`` (rad), ``qd`` (rad/s), ``load`` (signed fraction of
+    the maximum torque), per joint in the driver's joint order; ``slave_load`` per slave ID."""
+
+    time_s: float
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    load: NDArray[np.float64]
+    slave_load: dict[int, float]
+
+
+@dataclass(frozen=True)
+class ExecutionReport:
+    """Outcome of :meth:`ArmDriver.execute`.
+
+    ``status`` is ``"completed"``, ``"bus_error"`` or ``"servo_error"``; after an
+    error the arm was stopped with ``stop_action`` (``"hold"`` or ``"torque_off"``).
+    Following error = measured - commanded position (rad), per joint.
+    """
+
+    status: str
+    error: str | None
+    stop_action: str | None
+    rate_hz: float
+    n_samples: int
+    n_sent: int
+    duration_s: float
+    achieved_rate_hz: float
+    deadline_misses: int
+    max_lateness_s: float
+    cycle_median_s: float
+    cycle_p95_s: float
+    following_error_max: NDArray[np.float64]
+    following_error_rms: NDArray[np.float64]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "completed"
