@@ -1,0 +1,24 @@
+"""Shared fixtures: the robot model is built once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def robot():
+    from optgrasp.robot import load_robot
+
+    return load_robot()
+
+
+@pytest.fixture(scope="session")
+def left_robot():
+    from optgrasp.robot import load_robot
+
+    return load_robot(arm="left")
