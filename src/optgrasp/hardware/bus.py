@@ -227,6 +227,7 @@ class DynamixelBus:
 
     def _receive(self, expect: list[tuple[int, int]], deadline: float) -> tuple[dict[int, p.Packet], str]:
         wanted = dict(expect)
+        self._decoder.max_params = max(wanted.values())
         got: dict[int, p.Packet] = {}
         bad_before = self._decoder.bad_checksums
         notes: list[str] = []

@@ -186,7 +186,10 @@ class PacketDecoder:
     so a valid frame hidden behind a false header is still found.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, max_params: int = MAX_PARAMS) -> None:
+        #: Frames claiming more parameters are taken for false headers (the bus
+        #: sets it to the largest reply it expects, so noise cannot stall it).
+        self.max_params = max_params
         self._buf = bytearray()
         self.discarded_bytes = 0
         self.bad_checksums = 0
@@ -217,8 +220,8 @@ class PacketDecoder:
             if len(buf) < 4:
                 break
             servo_id, length = buf[2], buf[3]
-            if servo_id == 0xFF or length < 2:
-                # FF FF FF ...: the real header starts one byte later.
+            if servo_id == 0xFF or length < 2 or length - 2 > self.max_params:
+                # FF FF FF ... or an impossible length: not a real header.
                 self._drop(1)
                 continue
             end = 4 + length

@@ -161,11 +161,11 @@ def rad_to_ticks(q: ArrayLike, direction: ArrayLike = 1, zero: ArrayLike = CENTE
     Raises InvalidInput if a result falls outside 0..4095.
     """
     q = np.asarray(q, dtype=float)
-    ticks = np.rint(np.asarray(zero) + np.asarray(direction) * q / RAD_PER_TICK).astype(np.int64)
-    bad = (ticks < 0) | (ticks > MAX_TICK) | ~np.isfinite(q)
+    ticks = np.rint(np.asarray(zero) + np.asarray(direction) * q / RAD_PER_TICK)
+    bad = ~np.isfinite(ticks) | (ticks < 0) | (ticks > MAX_TICK)
     if np.any(bad):
         raise InvalidInput(f"angle(s) {q[bad] if q.ndim else q} rad map outside ticks 0..{MAX_TICK}")
-    return ticks
+    return ticks.astype(np.int64)
 
 
 def ticks_to_rad(ticks: ArrayLike, direction: ArrayLike = 1, zero: ArrayLike = CENTER_TICK) -> NDArray[np.float64]:
