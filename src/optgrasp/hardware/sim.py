@@ -180,7 +180,10 @@ class SimulatedChain:
     def inject(self, servo_id: int, fault: Fault | str, count: int = 1) -> None:
         """Make ``servo_id`` produce ``fault`` on its next ``count`` replies
         (overload and overheating persist until :meth:`clear_faults`)."""
-        fault = Fault(fault)
+        try:
+            fault = Fault(fault)
+        except ValueError:
+            raise InvalidInput(f"unknown fault {fault!r}; known: {[f.value for f in Fault]}") from None
         if count < 1:
             raise InvalidInput(f"fault count must be at least 1, got {count}")
         with self._lock:
