@@ -1,0 +1,219 @@
+"""Closed-form IK of Justina's 7-DOF arm by kinematic decoupling (thesis section 4.5).
+
+Frames are the DH frames of ``optgrasp.dh.JUSTINA_ARM``. The wrist centre
+(origin of DH frame 5) is the target position minus 0.165 m along the target's
+approach axis. With the 0.065 m shoulder offset the upper arm starts at
+``S1(q1) = 0.065 (cos q1, sin q1, 0)`` and points along
+``(cos q1 cos q2, sin q1 cos q2, sin q2)``: the elbow always lies in the vertical
+half-plane of azimuth ``q1`` about the shoulder (joint-1) axis. That azimuth,
+i.e. ``q1`` itself, is the exact redundancy parameter (the elbow's swivel about
+the shoulder axis): for each value, ``q4`` follows from |W - S1(q1)| (law of
+cosines), ``q3`` and ``q2`` from the direction of W, two branches each, and
+``q5, q6, q7`` are the Z-Y-Z angles of ``R04^T R_target`` (two branches). No
+approximation of the offset is made: every candidate reproduces the target up
+to rounding.
+
+The search samples ``q1`` over the exact interval where the wrist centre is in
+reach, evaluates all 8 branches per sample at once, keeps the in-limit ones and
+refines around the cheapest.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optgrasp import dh
+from optgrasp.errors import InvalidInput
+from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
+from optgrasp.ik.justina_branches import A as _A, L1 as _L1, L2 as _L2, L3 as _L3
+from optgrasp.ik.justina_branches import all_branches_np
+from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
+                                check_target, pose_errors)
+
+_LO = np.asarray(dh.JUSTINA_ARM.lower)
+_HI = np.asarray(dh.JUSTINA_ARM.upper)
+_TWO_PI = 2.0 * math.pi
+
+
+def _check_table() -> None:
+    expected = [(0.0, _A, 1, 0.0), (0.0, 0.0, 1, 1), (_L1, 0.0, -1, -1), (0.0, 0.0, 1, 0.0),
+                (_L2, 0.0, -1, 0.0), (0.0, 0.0, 1, 0.0), (_L3, 0.0, 0, 0.0)]
+    for row, (d, a, alpha, off) in zip(dh.JUSTINA_ARM.rows, expected):
+        if not (row.d == d and row.a == a and math.isclose(row.alpha, alpha * math.pi / 2)
+                and math.isclose(row.offset, off * math.pi / 2, abs_tol=0.0)):
+            raise InvalidInput(f"the geometric solver assumes Justina's DH structure, got {row}")
+
+
+_check_table()
+
+
+def reach_intervals(wrist: NDArray[np.float64]) -> list[tuple[float, float]]:
+    """Intervals of ``q1`` (rad, within its limits) where the wrist centre ``wrist`` (DH frame
+    0, m) is at a distance from S1(q1) that an in-limit elbow angle can produce."""
+    wx, wy, wz = (float(v) for v in wrist)
+    c4_min = math.cos(max(abs(_LO[3]), abs(_HI[3])))
+    d2_min = _L1 * _L1 + _L2 * _L2 + 2 * _L1 * _L2 * c4_min
+    d2_max = (_L1 + _L2) ** 2
+    w2 = wx * wx + wy * wy + wz * wz + _A * _A
+    rho = math.hypot(wx, wy)
+    lo1, hi1 = float(_LO[0]), float(_HI[0])
+    if rho * _A < 1e-15:
+        return [(lo1, hi1)] if d2_min <= w2 <= d2_max else []
+    # d^2(q1) = w2 - 2 a rho cos(q1 - phi) must lie in [d2_min, d2_max]
+    cmin = (w2 - d2_max) / (2 * _A * rho)
+    cmax = (w2 - d2_min) / (2 * _A * rho)
+    if cmin > 1.0 or cmax < -1.0:
+        return []
+    u_lo = math.acos(min(1.0, cmax))          # |q1 - phi| in [u_lo, u_hi]
+    u_hi = math.acos(max(-1.0, cmin))
+    phi = math.atan2(wy, wx)
+    out = []
+    for k in (-1, 0, 1):
+        for lo, hi in ((phi + u_lo, phi + u_hi), (phi - u_hi, phi - u_lo)):
+            lo, hi = max(lo + k * _TWO_PI, lo1), min(hi + k * _TWO_PI, hi1)
+            if lo <= hi:
+                out.append((lo, hi))
+    out.sort()
+    merged: list[tuple[float, float]] = []
+    for lo, hi in out:
+        if merged and lo <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(hi, merged[-1][1]))
+        else:
+            merged.append((lo, hi))
+    return merged
+
+
+class GeometricIK:
+    """Closed-form IK for Justina's arm (right or left), searched over ``q1``.
+
+    ``n_samples`` values of ``q1`` are spread over the interval where the wrist
+    centre is in reach and all 8 branches evaluated at once; ``refine_levels``
+    times, ``n_refine`` more samples around the best one narrow the choice.
+    When no sample has an in-limit branch, up to ``rescue_levels`` refinements
+    around the least limit violation look for one. Targets are 4x4 tool poses
+    in the robot's base frame.
+    """
+
+    method = "geometric"
+
+    def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, refine_levels: int = 0,
+                 rescue_levels: int = 4, position_tolerance: float = POSITION_TOLERANCE,
+                 orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
+        if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
+            raise InvalidInput(f"the geometric solver needs Justina's arm, got {robot!r}")
+        for name, v in (("n_samples", n_samples), ("n_refine", n_refine)):
+            if int(v) != v or v < 3:
+                raise InvalidInput(f"{name} must be an integer >= 3, got {v!r}")
+        for name, v in (("refine_levels", refine_levels), ("rescue_levels", rescue_levels)):
+            if int(v) != v or v < 0:
+                raise InvalidInput(f"{name} must be an integer >= 0, got {v!r}")
+        self.robot = robot
+        self.n_samples, self.n_refine = int(n_samples), int(n_refine)
+        self.refine_levels, self.rescue_levels = int(refine_levels), int(rescue_levels)
+        self.position_tolerance = position_tolerance
+        self.orientation_tolerance = orientation_tolerance
+        self._base_inv = np.linalg.inv(robot.dh_base_pose)
+        self._mirror = robot.arm == "left"
+        self._lo = np.asarray(robot.lower, dtype=float)
+        self._hi = np.asarray(robot.upper, dtype=float)
+        self.settings = {"n_samples": self.n_samples, "n_refine": self.n_refine,
+                         "refine_levels": self.refine_levels,
+                         "rescue_levels": self.rescue_levels}
+
+    def to_dh(self, target: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Target in the base frame -> tool pose in the right arm's DH frame 0."""
+        T = self._base_inv @ target
+        return dh.mirror_pose(T) if self._mirror else T
+
+    def is_reachable(self, target: NDArray[np.float64]) -> bool:
+        """Exact test that the wrist centre of ``target`` (base frame) is within reach of an
+        in-limit ``q1`` and elbow angle (necessary for a solution, not sufficient)."""
+        T = self.to_dh(target)
+        return bool(reach_intervals(T[:3, 3] - _L3 * T[:3, 2]))
+
+    def _evaluate(self, T_dh, q1, w, r, seed, seed_w):
+        Q, ok = all_branches_np(T_dh, q1)
+        viol = (np.maximum(self._lo - Q, 0.0) + np.maximum(Q - self._hi, 0.0)).sum(axis=-1)
+        viol[~ok] = np.inf
+        cost = np.abs(Q - r) @ w
+        if seed_w > 0.0:
+            d = Q - seed
+            cost += seed_w * np.einsum("...i,...i->...", d, d)
+        feasible = viol <= 0.0
+        if feasible.any():
+            score = np.where(feasible, cost, np.inf)
+            b, k = np.unravel_index(np.argmin(score), score.shape)
+            return True, Q[b, k], score[b, k], k
+        b, k = np.unravel_index(np.argmin(viol), viol.shape)
+        return False, Q[b, k], viol[b, k], k
+
+    def solve(self, target: ArrayLike, seed: ArrayLike | None = None,
+              weights: CostWeights | None = None, *, validate: bool = True) -> IKResult:
+        """Lowest-cost in-limit solution for ``target`` (4x4 tool pose, base frame).
+
+        ``seed`` (rad) only enters through ``weights.seed_weight``.
+        """
+        t0 = time.perf_counter()
+        if validate:
+            target = check_target(target)
+            if seed is not None:
+                seed = self.robot.check_q(seed, "seed")
+        weights = weights or DEFAULT_WEIGHTS
+        w, r = weights.joint_weights(7), weights.reference_posture(7)
+        seed_w = weights.seed_weight if seed is not None else 0.0
+        T_dh = self.to_dh(target)
+        intervals = reach_intervals(T_dh[:3, 3] - _L3 * T_dh[:3, 2])
+        if not intervals:
+            return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
+                                "wrist centre out of reach")
+        q1 = _spread(intervals, self.n_samples)
+        found, best_q, best, k = self._evaluate(T_dh, q1, w, r, seed, seed_w)
+        evals = 1
+        centre = q1[k]
+        step = float(np.diff(q1).max()) if q1.size > 1 else 0.0
+        levels = self.refine_levels if found else self.rescue_levels
+        while levels > 0 and step > 1e-9:
+            levels -= 1
+            lo, hi = max(centre - step, self._lo[0]), min(centre + step, self._hi[0])
+            q1r = np.linspace(lo, hi, self.n_refine)
+            ok, q, score, k = self._evaluate(T_dh, q1r, w, r, seed, seed_w)
+            evals += 1
+            if (ok and not found) or (ok == found and score < best):
+                if ok and not found:
+                    found = True
+                    levels = self.refine_levels
+                best_q, best, centre = q, score, q1r[k]
+            step = 2.0 * (hi - lo) / (self.n_refine - 1)
+        if not found:
+            return self._result(IKStatus.NO_CONVERGENCE, np.clip(best_q, self._lo, self._hi),
+                                target, weights, evals, t0,
+                                f"no in-limit branch found (least limit violation {best:.3g} rad)")
+        return self._result(IKStatus.SOLVED, best_q.copy(), target, weights, evals, t0, "")
+
+    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
+        if q is None:
+            pe = oe = cost = math.inf
+        else:
+            pe, oe = pose_errors(self.robot.fk(q), target)
+            cost = float(np.abs(q - weights.reference_posture(7)) @ weights.joint_weights(7))
+            if status is IKStatus.SOLVED and (pe > self.position_tolerance
+                                              or oe > self.orientation_tolerance):
+                status, detail = IKStatus.NO_CONVERGENCE, "closed form lost precision"
+        return IKResult(status, q, pe, oe, cost, iterations, time.perf_counter() - t0,
+                        self.method, detail, self.settings)
+
+
+def _spread(intervals: list[tuple[float, float]], n: int) -> NDArray[np.float64]:
+    """``n`` samples over the union of ``intervals``, proportional to length, ends included."""
+    if len(intervals) == 1:
+        return np.linspace(intervals[0][0], intervals[0][1], n)
+    lengths = np.array([hi - lo for lo, hi in intervals])
+    total = lengths.sum()
+    if total <= 0.0:
+        return np.array([lo for lo, _ in intervals])
+    counts = np.maximum(2, np.round(n * lengths / total).astype(int))
+    return np.concatenate([np.linspace(lo, hi, c) for (lo, hi), c in zip(intervals, counts)])

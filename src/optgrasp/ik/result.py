@@ -1,0 +1,88 @@
+"""IK results, target validation and pose errors shared by every solver."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optgrasp.errors import InvalidInput
+
+#: Default tolerances: tool position (m) and orientation (rad).
+POSITION_TOLERANCE = 1e-4
+ORIENTATION_TOLERANCE = 1e-3
+
+
+class IKStatus(StrEnum):
+    """Outcome of an IK search."""
+
+    SOLVED = "solved"
+    UNREACHABLE = "unreachable"          # rejected: no in-limit solution exists / outside workspace
+    NO_CONVERGENCE = "no_convergence"    # the search ended without meeting the tolerances
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """One IK answer.
+
+    ``q`` (rad) is within the joint limits whenever it is not ``None`` (the best
+    attempt when not solved); the errors are measured by pinocchio FK of ``q``
+    against the target (metres, radians; ``inf`` without ``q``); ``cost`` is the
+    thesis cost of ``q``; ``time_s`` the wall time of the solve.
+    """
+
+    status: IKStatus
+    q: NDArray[np.float64] | None
+    position_error: float
+    orientation_error: float
+    cost: float
+    iterations: int
+    time_s: float
+    method: str
+    detail: str = ""
+    settings: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """True when the status is ``solved``."""
+        return self.status is IKStatus.SOLVED
+
+
+def check_target(target: ArrayLike, name: str = "target", tol: float = 1e-6) -> NDArray[np.float64]:
+    """``target`` as a 4x4 rigid transform; raises :class:`InvalidInput` naming the problem."""
+    try:
+        T = np.asarray(target, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"{name} is not a numeric 4x4 pose: {target!r}") from exc
+    if T.shape != (4, 4):
+        raise InvalidInput(f"{name} must be a 4x4 homogeneous transform, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise InvalidInput(f"{name} contains NaN or inf: {T.tolist()}")
+    if np.max(np.abs(T[3] - (0.0, 0.0, 0.0, 1.0))) > tol:
+        raise InvalidInput(f"{name} bottom row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    R = T[:3, :3]
+    ortho = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if ortho > tol:
+        raise InvalidInput(f"{name} rotation is not orthonormal (max |R^T R - I| = {ortho:.3g}): "
+                           f"{R.tolist()}")
+    if np.linalg.det(R) < 0:
+        raise InvalidInput(f"{name} rotation is a reflection (det < 0): {R.tolist()}")
+    return T
+
+
+def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:
+    """Angle (rad) of the rotation ``Ra^T Rb``, accurate near zero."""
+    E = Ra.T @ Rb
+    s = 0.5 * math.sqrt((E[2, 1] - E[1, 2]) ** 2 + (E[0, 2] - E[2, 0]) ** 2
+                        + (E[1, 0] - E[0, 1]) ** 2)
+    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    return math.atan2(s, c)
+
+
+def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[float, float]:
+    """(position error in m, orientation error in rad) between two poses."""
+    d = T[:3, 3] - target[:3, 3]
+    return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])

@@ -1,0 +1,93 @@
+"""``solve_ik``: one entry point over the geometric, NLP and QP solvers.
+
+Solvers are built once per robot and settings and reused, so a loop over
+targets pays the set-up (and, for the NLP, the compilation) only once.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from optgrasp.errors import InvalidInput
+from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
+                                check_target)
+
+METHODS = ("auto", "geometric", "nlp", "qp")
+
+_SOLVERS: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
+
+
+def has_geometric(robot) -> bool:
+    """True when the closed-form solver applies (Justina's 7-DOF arm)."""
+    return getattr(robot, "arm", None) in ("right", "left") and robot.nq == 7
+
+
+def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANCE,
+               orientation_tolerance: float = ORIENTATION_TOLERANCE, **options):
+    """The cached solver object of ``method`` for ``robot`` with these settings."""
+    if method not in METHODS[1:]:
+        raise InvalidInput(f"unknown IK method {method!r}; choose one of {METHODS}")
+    key = (method, float(position_tolerance), float(orientation_tolerance),
+           tuple(sorted(options.items())))
+    cache = _SOLVERS.setdefault(robot, {})
+    solver = cache.get(key)
+    if solver is None:
+        tol = dict(position_tolerance=position_tolerance,
+                   orientation_tolerance=orientation_tolerance)
+        if method == "geometric":
+            from optgrasp.ik.geometric import GeometricIK
+            solver = GeometricIK(robot, **tol, **options)
+        elif method == "nlp":
+            from optgrasp.ik.nlp import NlpIK
+            solver = NlpIK(robot, **tol, **options)
+        else:
+            from optgrasp.ik.qp import QpIK
+            solver = QpIK(robot, **tol, **options)
+        cache[key] = solver
+    return solver
+
+
+def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | None = None,
+             weights: CostWeights | None = None, *,
+             position_tolerance: float = POSITION_TOLERANCE,
+             orientation_tolerance: float = ORIENTATION_TOLERANCE, **options) -> IKResult:
+    """Joint angles (rad) that put ``robot``'s tool at ``target`` (4x4 pose in the base frame).
+
+    ``method``: ``"geometric"`` (Justina only, closed form), ``"nlp"`` (CasADi,
+    any serial arm), ``"qp"`` (differential IK iterated to convergence), or
+    ``"auto"`` (geometric on Justina with the NLP as fallback, the NLP
+    elsewhere). ``seed`` (rad, within the limits) starts the iterative solvers;
+    ``weights`` sets the cost. Tolerances are in metres and radians; extra
+    ``options`` go to the solver's constructor. Bad input raises
+    :class:`~optgrasp.errors.InvalidInput`; an unreachable target comes back
+    as a result with status ``unreachable`` or ``no_convergence``.
+    """
+    if method not in METHODS:
+        raise InvalidInput(f"unknown IK method {method!r}; choose one of {METHODS}")
+    target = check_target(target)
+    if seed is not None:
+        seed = robot.check_q(seed, "seed")
+        if np.any(seed < robot.lower) or np.any(seed > robot.upper):
+            bad = [robot.joint_names[i] for i in
+                   np.flatnonzero((seed < robot.lower) | (seed > robot.upper))]
+            raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
+    if weights is not None and not isinstance(weights, CostWeights):
+        raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
+    tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
+    if method != "auto":
+        return get_solver(robot, method, **tol, **options).solve(target, seed, weights,
+                                                                 validate=False)
+    if not has_geometric(robot):
+        return get_solver(robot, "nlp", **tol, **options).solve(target, seed, weights,
+                                                                validate=False)
+    res = get_solver(robot, "geometric", **tol).solve(target, seed, weights, validate=False)
+    if res.status is not IKStatus.NO_CONVERGENCE:
+        return res
+    fallback = get_solver(robot, "nlp", **tol, **options).solve(
+        target, res.q if seed is None else seed, weights, validate=False)
+    return fallback if fallback.success else res
