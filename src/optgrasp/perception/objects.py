@@ -14,10 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.orientation import Features, describe, plane_basis
 from optgrasp.perception.plane import Plane
 
@@ -103,20 +106,28 @@ def segment_objects(
     *,
     margin: float = 0.015,
     max_height: float = 0.5,
-    min_points: int = 80,
+    min_points: int = 150,
+    min_cells: int = 8,
     cell: float = 0.005,
     neck_cells: int = 2,
     min_part_cells: int = 40,
     hull_points: int = 6000,
     hull_margin: float = 0.01,
+    height_step: float = 0.02,
+    merge_occluded: bool = True,
 ) -> list[np.ndarray]:
     """Flat point indices of each object on the table, largest first.
 
     ``signed`` may pass the signed distances the plane fit already computed.
     Clusters are connected components of an occupancy grid of ``cell``-sized
     squares on the plane (closed by one cell, so gaps up to about two cells
-    are bridged); a component is split when eroding it by ``neck_cells``
+    are bridged) in which neighbouring cells are joined only if their top
+    heights differ by less than ``height_step`` (so that a box standing on
+    another is a separate object); a component is split when eroding it by ``neck_cells``
     cells leaves two or more parts of ``min_part_cells`` cells each.
+    Groups of fewer than ``min_points`` points or ``min_cells`` cells are
+    dropped; with ``merge_occluded`` the pieces of an object cut in two by a
+    nearer one are re-joined (:mod:`optgrasp.perception.fragments`).
     """
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
         raise InvalidInput("segment_objects needs a PointCloud and its Plane")
@@ -128,7 +139,8 @@ def segment_objects(
         raise InvalidInput(f"cell must be a positive size in metres, got {cell!r}")
     flat = cloud.flat
     s = plane.signed_distance(flat) if signed is None else signed
-    cand = np.flatnonzero((s > margin) & (s < max_height))
+    above = (s > margin) & (s < max_height)
+    cand = np.flatnonzero(above)
     if cand.size < min_points:
         return []
     e1, e2 = plane_basis(plane.normal)
@@ -143,24 +155,77 @@ def segment_objects(
     lo = uv.min(axis=0) - 2 * cell
     ij = ((uv - lo) / cell).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 3)
-    occ = np.zeros(shape, dtype=bool)
-    occ[ij[:, 0], ij[:, 1]] = True
-    occ = ndimage.binary_closing(occ, structure=np.ones((3, 3), bool))
-    labels, n_comp = ndimage.label(occ, structure=np.ones((3, 3), int))
+    hmap = np.full(shape, -np.inf)
+    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), s[cand])
+    seen = np.isfinite(hmap)
+    occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
+    hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
+    labels, n_comp = _height_components(occ, hmap, height_step)
     if neck_cells > 0 and n_comp > 0:
         labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
     point_label = labels[ij[:, 0], ij[:, 1]]
     order = np.argsort(point_label, kind="stable")
-    sorted_labels = point_label[order]
-    bounds = np.flatnonzero(np.diff(sorted_labels)) + 1
-    groups = [g for g in np.split(cand[order], bounds) if g.size >= min_points]
+    bounds = np.flatnonzero(np.diff(point_label[order])) + 1
+    cells = np.bincount(labels.ravel())
+    keep = [
+        (g, u) for g, u, lab in zip(np.split(cand[order], bounds), np.split(uv[order], bounds),
+                                    point_label[order][np.concatenate([[0], bounds])])
+        if g.size >= min_points and cells[lab] >= min_cells
+    ]
+    groups = [g for g, _ in keep]
+    if merge_occluded and cloud.organized and len(groups) > 1:
+        heights = np.array([np.percentile(s[g], 98) for g in groups])
+        groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
+                                 plane.inliers.reshape(-1))
     groups.sort(key=lambda g: -g.size)
     return groups
 
 
-def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, min_cells: int) -> np.ndarray:
-    """Relabel components whose eroded footprint falls apart into several substantial parts."""
-    eroded = ndimage.binary_erosion(occ, structure=np.ones((3, 3), bool), iterations=neck)
+_OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[np.ndarray, int]:
+    """Label occupied cells, 8-connected where the top heights differ by less than ``step``."""
+    rows, cols = occ.shape
+    node = np.full(occ.shape, -1, dtype=np.int64)
+    n_nodes = int(np.count_nonzero(occ))
+    node[occ] = np.arange(n_nodes)
+    src, dst = [], []
+    for di, dj in _OFFSETS:
+        a = (slice(0, rows - di), slice(max(0, -dj), cols - max(0, dj)))
+        b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
+        with np.errstate(invalid="ignore"):
+            ok = occ[a] & occ[b] & (np.abs(hmap[a] - hmap[b]) < step)
+        src.append(node[a][ok])
+        dst.append(node[b][ok])
+    src_all, dst_all = np.concatenate(src), np.concatenate(dst)
+    graph = coo_matrix((np.ones(src_all.size, dtype=np.int8), (src_all, dst_all)), shape=(n_nodes, n_nodes))
+    n_comp, comp = connected_components(graph, directed=False)
+    labels = np.zeros(occ.shape, dtype=np.int64)
+    labels[occ] = comp + 1
+    return labels, int(n_comp)
+
+
+def _solidity(mask: np.ndarray) -> float:
+    """Cells of a blob over the area of its convex hull (1 for a filled convex shape)."""
+    rc = np.argwhere(mask).astype(float)
+    try:
+        hull = ConvexHull(rc)
+    except QhullError:
+        return 0.0
+    return rc.shape[0] / (hull.volume + hull.area / 2 + 1.0)
+
+
+def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, min_cells: int,
+                 min_solidity: float = 0.8) -> np.ndarray:
+    """Relabel components whose eroded footprint falls apart into several compact, substantial parts.
+
+    Parts must be nearly convex (``min_solidity``), so a ring (a bowl's rim) is
+    not cut into crescents.
+    """
+    inner = occ & (ndimage.maximum_filter(labels, size=3) == ndimage.minimum_filter(
+        np.where(occ, labels, labels.max() + 1), size=3))
+    eroded = ndimage.binary_erosion(inner, structure=np.ones((3, 3), bool), iterations=neck)
     parts, n_parts = ndimage.label(eroded, structure=np.ones((3, 3), int))
     if n_parts < 2:
         return labels
@@ -169,6 +234,8 @@ def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, mi
     big[0] = False
     parent = np.zeros(n_parts + 1, dtype=np.int64)
     parent[parts.ravel()] = labels.ravel()
+    for k in np.flatnonzero(big):
+        big[k] = _solidity(parts == k) >= min_solidity
     per_comp = np.bincount(parent[big], minlength=n_comp + 1)
     split = np.flatnonzero(per_comp >= 2)
     if split.size == 0:

@@ -102,8 +102,9 @@ def _refine(flat: np.ndarray, mask_flat: np.ndarray, up: np.ndarray, rng: np.ran
         idx = idx[rng.integers(0, idx.size, max_points)]
     pts = flat[idx].astype(np.float64)
     c = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
-    n = vt[2]
+    q = pts - c
+    _, vecs = np.linalg.eigh(q.T @ q)  # = the smallest right singular vector of the SVD
+    n = vecs[:, 0]
     if n @ up < 0:
         n = -n
     return n, float(-n @ c)
@@ -126,8 +127,8 @@ def ransac_table(
     confidence: float = 0.999,
     max_iterations: int = 1000,
     sample_size: int = 2000,
-    rescore: int = 4,
-    refine_points: int = 20000,
+    rescore: int = 3,
+    refine_points: int = 10000,
     rng: np.random.Generator | int | None = 0,
 ) -> tuple[Plane, np.ndarray]:
     """Table-prior RANSAC; returns the plane and the signed distances of every point.
