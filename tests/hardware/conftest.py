@@ -4,16 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-import numpy as np
 import pytest
 
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import ServoMap, load_servo_map
 from optgrasp.hardware.sim import SimulatedChain
 
-LOWER = np.array([-1.47, -0.21, -1.5707, -1.15, -1.5707, -1.35, -1.5707])
-UPPER = np.array([1.47, 1.25, 1.5707, 2.15, 1.5707, 1.50, 1.5707])
-NAMES = tuple(f"right_arm_j{i}" for i in range(1, 8))
 # Generous so that a loaded test machine never turns a good reply into a timeout.
 TEST_LATENCY_S = 0.03
 LATE_S = 0.3

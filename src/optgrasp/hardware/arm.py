@@ -237,59 +237,51 @@ class ArmDriver:
             raise InvalidInput(f"on_error must be one of {STOP_ACTIONS}, got {action!r}")
         t, q, qd = check_samples(t, q, qd, self.lower, self.upper, self.joint_names)
         ticks = rad_to_ticks(q, self._dir, self._zero)
-        gap = np.abs(self.read_state().q - q[0])
-        if np.any(gap > start_tolerance):
-            i = int(np.argmax(gap))
-            raise InvalidInput(
-                f"trajectory starts {gap[i]:.4f} rad away from the measured position of joint "
-                f"{self.joint_names[i]} (tolerance {start_tolerance} rad)"
-            )
-        rel = t - t[0]
-        n = len(t)
+        n, nq = q.shape
         rate = rate_hz if rate_hz is not None else (1.0 / float(np.median(np.diff(t))) if n > 1 else 0.0)
-        cycles, ferr = np.zeros(n), np.zeros((n, q.shape[1]))
-        sent = completed = misses = 0
-        lateness = 0.0
-        status, error, stopped = "completed", None, None
-        start = time.monotonic()
+        run = _Run(n, nq)
         try:
-            for k in range(n):
-                target = start + rel[k]
-                _sleep_until(target)
-                began = time.monotonic()
-                lateness = max(lateness, began - target)
-                self._send_ticks(ticks[k])
-                sent += 1
-                state = self.read_state()
-                done = time.monotonic()
-                cycles[k] = done - began
-                ferr[k] = state.q - q[k]
-                completed += 1
-                if k + 1 < n and done > start + rel[k + 1]:
-                    misses += 1
-        except ServoError as exc:
-            status, error = "servo_error", str(exc)
+            gap = np.abs(self.read_state().q - q[0])
         except BusError as exc:
-            status, error = "bus_error", str(exc)
-        except BaseException:
-            self._safe_stop(action)
-            raise
-        if status != "completed":
-            log.warning("execution stopped after %d of %d samples: %s", sent, n, error)
+            run.fail(exc)
+        else:
+            if np.any(gap > start_tolerance):
+                i = int(np.argmax(gap))
+                raise InvalidInput(
+                    f"trajectory starts {gap[i]:.4f} rad away from the measured position of joint "
+                    f"{self.joint_names[i]} (tolerance {start_tolerance} rad)"
+                )
+            try:
+                self._stream(t - t[0], ticks, q, run)
+            except BusError as exc:
+                run.fail(exc)
+            except BaseException:
+                self._safe_stop(action)
+                raise
+        stopped = None
+        if run.status != "completed":
+            log.warning("execution stopped after %d of %d samples: %s", run.sent, n, run.error)
             stopped = self._safe_stop(action)
-        duration = time.monotonic() - start
-        done_k = completed
-        span = ferr[:done_k]
-        return ExecutionReport(
-            status=status, error=error, stop_action=stopped, rate_hz=float(rate), n_samples=n,
-            n_sent=sent, duration_s=duration,
-            achieved_rate_hz=(sent - 1) / duration if sent > 1 and duration > 0 else 0.0,
-            deadline_misses=misses, max_lateness_s=float(lateness),
-            cycle_median_s=float(np.median(cycles[:done_k])) if done_k else 0.0,
-            cycle_p95_s=float(np.percentile(cycles[:done_k], 95)) if done_k else 0.0,
-            following_error_max=np.abs(span).max(axis=0) if done_k else np.zeros(q.shape[1]),
-            following_error_rms=np.sqrt((span**2).mean(axis=0)) if done_k else np.zeros(q.shape[1]),
-        )
+        return run.report(float(rate), stopped)
+
+    def _stream(self, rel: NDArray[np.float64], ticks: NDArray[np.int64], q: NDArray[np.float64],
+                run: _Run) -> None:
+        start = run.start = time.monotonic()
+        n = len(rel)
+        for k in range(n):
+            target = start + rel[k]
+            _sleep_until(target)
+            began = time.monotonic()
+            run.lateness = max(run.lateness, began - target)
+            self._send_ticks(ticks[k])
+            run.sent += 1
+            state = self.read_state()
+            done = time.monotonic()
+            run.cycles[k] = done - began
+            run.ferr[k] = state.q - q[k]
+            run.completed += 1
+            if k + 1 < n and done > start + rel[k + 1]:
+                run.misses += 1
 
     def _safe_stop(self, action: str) -> str:
         """Stop after an error: hold at the measured position, or torque off. Returns what was done."""
@@ -356,3 +348,34 @@ def _sleep_until(target: float) -> None:
             return
         if remaining > 3e-4:
             time.sleep(remaining - 2e-4)
+
+
+class _Run:
+    """Counters of one streamed execution."""
+
+    def __init__(self, n: int, nq: int) -> None:
+        self.n, self.nq = n, nq
+        self.cycles, self.ferr = np.zeros(n), np.zeros((n, nq))
+        self.sent = self.completed = self.misses = 0
+        self.lateness = 0.0
+        self.start = time.monotonic()
+        self.status, self.error = "completed", None
+
+    def fail(self, exc: BusError) -> None:
+        self.status = "servo_error" if isinstance(exc, ServoError) else "bus_error"
+        self.error = str(exc)
+
+    def report(self, rate_hz: float, stopped: str | None) -> ExecutionReport:
+        duration = time.monotonic() - self.start
+        k = self.completed
+        span, cyc = self.ferr[:k], self.cycles[:k]
+        return ExecutionReport(
+            status=self.status, error=self.error, stop_action=stopped, rate_hz=rate_hz,
+            n_samples=self.n, n_sent=self.sent, duration_s=duration,
+            achieved_rate_hz=(self.sent - 1) / duration if self.sent > 1 and duration > 0 else 0.0,
+            deadline_misses=self.misses, max_lateness_s=float(self.lateness),
+            cycle_median_s=float(np.median(cyc)) if k else 0.0,
+            cycle_p95_s=float(np.percentile(cyc, 95)) if k else 0.0,
+            following_error_max=np.abs(span).max(axis=0) if k else np.zeros(self.nq),
+            following_error_rms=np.sqrt((span**2).mean(axis=0)) if k else np.zeros(self.nq),
+        )
