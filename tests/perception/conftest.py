@@ -49,3 +49,8 @@ def busy_scene():
 @pytest.fixture(scope="session")
 def bare_table():
     return make_scene([], rng=2)
+
+
+@pytest.fixture(scope="session")
+def corner_pair_scene():
+    return make_scene(list(corner_touching_pair()), rng=3)

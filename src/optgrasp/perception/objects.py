@@ -249,7 +249,7 @@ def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, mi
     return out
 
 
-def thesis_object(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = None,
+def thesis_object(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = None, *,
                   reach: float = 0.5) -> np.ndarray:
     """The thesis' Algorithm 2: one object, flat indices of its points.
 

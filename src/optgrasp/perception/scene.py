@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
-from optgrasp.perception.objects import DetectedObject, detect_objects
+from optgrasp.perception.objects import DetectedObject, detect_objects, segment_objects, thesis_object
 from optgrasp.perception.plane import ransac_table, thesis_ransac, Plane
 
 
@@ -50,6 +51,9 @@ def perceive(
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
     t0 = time.perf_counter()
     popts = dict(plane_options or {})
+    oopts = dict(object_options or {})
+    _check_options(popts, ransac_table if plane_method == "ransac" else thesis_ransac, "plane")
+    _check_options(oopts, segment_objects if object_method == "clusters" else thesis_object, "object")
     if plane_method == "ransac":
         plane, signed = ransac_table(cloud, **popts)
     elif plane_method == "thesis":
@@ -57,7 +61,7 @@ def perceive(
     else:
         raise InvalidInput(f"unknown plane method {plane_method!r} (use 'ransac' or 'thesis')")
     t1 = time.perf_counter()
-    objects = detect_objects(cloud, plane, signed, method=object_method, **(object_options or {}))
+    objects = detect_objects(cloud, plane, signed, method=object_method, **oopts)
     t2 = time.perf_counter()
     return Scene(
         plane=plane,
@@ -67,5 +71,12 @@ def perceive(
         time_objects=t2 - t1,
         time_total=t2 - t0,
         settings={"plane_method": plane_method, "object_method": object_method,
-                  "plane_options": popts, "object_options": dict(object_options or {})},
+                  "plane_options": popts, "object_options": oopts},
     )
+
+
+def _check_options(options: dict[str, Any], func: Any, what: str) -> None:
+    allowed = {n for n, p in inspect.signature(func).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise InvalidInput(f"unknown {what} option(s) {unknown} for {func.__name__} (known: {sorted(allowed)})")

@@ -1,0 +1,121 @@
+"""Objects on the table: all of them, separated, with their points' indices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from optgrasp.errors import InvalidInput, NoTableFound
+from optgrasp.perception import perceive
+from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.objects import detect_objects, segment_objects
+from optgrasp.perception.plane import find_table
+from optgrasp.perception.synthetic import SceneObject, make_scene, object_label, place
+
+
+def best_ious(scene, objects):
+    """For each ground-truth object, the best IoU of a detected object's mask."""
+    out = []
+    for k in range(len(scene.objects)):
+        gt = scene.labels == object_label(k)
+        out.append(max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum() for o in objects),
+                       default=0.0))
+    return np.array(out)
+
+
+def test_every_object_is_found_in_a_busy_scene(busy_scene):
+    objects = perceive(busy_scene.cloud).objects
+    assert len(objects) == len(busy_scene.objects) == 7
+    assert (best_ious(busy_scene, objects) > 0.8).all()
+
+
+def test_two_boxes_touching_at_a_corner_are_two_objects(busy_scene, corner_pair_scene):
+    objects = perceive(corner_pair_scene.cloud).objects
+    assert len(objects) == 2
+    assert (best_ious(corner_pair_scene, objects) > 0.9).all()
+    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]),
+                          sorted(corner_pair_scene.objects, key=lambda o: o.y)):
+        assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.01
+
+
+def test_they_touch(corner_pair_scene):
+    a, b = corner_pair_scene.objects
+    # the corner of b nearest a's corner is on it (within rendering precision)
+    yaw = b.yaw
+    R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    corner_b = np.array([b.x, b.y]) + R @ [-b.size[0] / 2, -b.size[1] / 2]
+    np.testing.assert_allclose(corner_b, [a.x + a.size[0] / 2, a.y + a.size[1] / 2], atol=1e-9)
+
+
+def test_a_box_standing_on_another_is_separate():
+    lower = place("book", 0.6, 0.0, 0.2)
+    upper = SceneObject("juice box", "box", (0.095, 0.06, 0.135), 0.6, 0.02, 1.0, z=0.78)
+    scene = make_scene([lower, upper], rng=5)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    assert (best_ious(scene, objects) > 0.8).all()
+    heights = sorted(o.height for o in objects)
+    assert heights[0] == pytest.approx(0.03, abs=0.005)
+    assert heights[1] == pytest.approx(0.165, abs=0.005)
+
+
+def test_bare_table_gives_no_objects(bare_table):
+    scene = perceive(bare_table.cloud)
+    assert scene.objects == ()
+    assert scene.plane.inlier_count > 100_000
+
+
+def test_indices_points_and_mask_agree(busy_scene):
+    objects = perceive(busy_scene.cloud).objects
+    seen = np.zeros(busy_scene.cloud.size, dtype=bool)
+    for obj in objects:
+        np.testing.assert_array_equal(obj.points, busy_scene.cloud.flat[obj.indices])
+        assert obj.size == obj.points.shape[0] and obj.mask(busy_scene.cloud.shape).sum() == obj.size
+        assert not seen[obj.indices].any()  # no point belongs to two objects
+        seen[obj.indices] = True
+    assert [o.size for o in objects] == sorted((o.size for o in objects), reverse=True)
+
+
+def test_objects_beyond_the_table_edge_are_ignored():
+    on = place("juice box", 0.6, 0.0)
+    off = SceneObject("crate", "box", (0.2, 0.2, 0.3), 0.6, 0.75, 0.0, z=0.0)  # on the floor beside the table
+    scene = make_scene([on, off], rng=6)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 1
+    assert best_ious(scene, objects)[0] > 0.9
+
+
+def test_thesis_single_object_rule(busy_scene):
+    plane = find_table(busy_scene.cloud)
+    (obj,) = detect_objects(busy_scene.cloud, plane, method="thesis")
+    x = busy_scene.cloud.flat[obj.indices, 0]
+    assert x.max() - x.min() <= 0.5 + 1e-6
+    assert not plane.inliers.reshape(-1)[obj.indices].any()
+    # nearest object in x is the chocolate bar at x = 0.45: its points are in
+    gt = (busy_scene.labels == object_label(5)).reshape(-1)
+    assert gt[obj.indices].sum() > 0.9 * gt.sum()
+
+
+def test_min_points_drops_small_clusters(busy_scene):
+    plane = find_table(busy_scene.cloud)
+    groups = segment_objects(busy_scene.cloud, plane, min_points=8000)
+    sizes = [g.size for g in groups]
+    assert sizes and min(sizes) >= 8000 and len(groups) < 7
+
+
+def test_bad_arguments(busy_scene):
+    plane = find_table(busy_scene.cloud)
+    with pytest.raises(InvalidInput, match="unknown object method 'dbscan'"):
+        detect_objects(busy_scene.cloud, plane, method="dbscan")
+    with pytest.raises(InvalidInput, match="margin=0.6, max_height=0.5"):
+        segment_objects(busy_scene.cloud, plane, margin=0.6)
+    with pytest.raises(InvalidInput, match="cell must be a positive size"):
+        segment_objects(busy_scene.cloud, plane, cell=0)
+    small = PointCloud(busy_scene.cloud.points[:10])
+    with pytest.raises(InvalidInput, match=r"inlier mask \(480, 640\) does not match cloud \(10, 640\)"):
+        segment_objects(small, plane)
+
+
+def test_perceive_on_a_cloud_with_no_table_raises():
+    with pytest.raises(NoTableFound, match="valid points"):
+        perceive(PointCloud(np.full((20, 30, 3), np.nan, np.float32)))
