@@ -1,0 +1,280 @@
+"""Clearance of the arm's links to the table and to the target object.
+
+The arm's collision primitives (boxes and cylinders of the URDF, read through
+pinocchio) are posed for many configurations at once with a vectorised
+forward kinematics. Distances to a table plane (a half-space: everything with
+``normal . p + offset < 0`` is table) are analytic; distances to a box (the
+object, or a table given as a box) come from coal, evaluated only where a
+cheap bound (centre-to-box distance minus the shape's bounding radius) says
+the exact minimum could be. Everything is in the robot's base frame, metres;
+a negative clearance is a penetration depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from optgrasp.chain import joint_motion
+from optgrasp.errors import InvalidInput
+from optgrasp.robot import Robot
+
+
+@dataclass(frozen=True, eq=False)
+class HalfSpace:
+    """A table plane ``normal . p + offset = 0`` (unit normal pointing up, base frame);
+    the obstacle is the side where ``normal . p + offset < 0``."""
+
+    normal: NDArray[np.float64]
+    offset: float
+
+
+@dataclass(frozen=True, eq=False)
+class BoxObstacle:
+    """A box: pose ``frame`` (4x4, base frame, origin at the centre) and full ``extents`` (m)."""
+
+    frame: NDArray[np.float64]
+    extents: NDArray[np.float64]
+
+    @property
+    def half(self) -> NDArray[np.float64]:
+        return 0.5 * self.extents
+
+
+Obstacle = HalfSpace | BoxObstacle
+
+
+def as_plane(plane: Any, name: str = "table") -> HalfSpace:
+    """A :class:`HalfSpace` from an object with ``.normal`` and ``.offset`` or a
+    ``(normal, offset)`` tuple; the normal must be a unit vector."""
+    if isinstance(plane, HalfSpace):
+        return plane
+    if hasattr(plane, "normal") and hasattr(plane, "offset"):
+        normal, offset = plane.normal, plane.offset
+    elif isinstance(plane, (tuple, list)) and len(plane) == 2:
+        normal, offset = plane
+    else:
+        raise InvalidInput(f"{name} must have .normal and .offset or be a (normal, offset) "
+                           f"tuple, got {type(plane).__name__}")
+    n = np.asarray(normal, dtype=float)
+    if n.shape != (3,) or not np.all(np.isfinite(n)) or abs(np.linalg.norm(n) - 1.0) > 1e-6:
+        raise InvalidInput(f"{name} normal must be a finite unit 3-vector, got {normal!r}")
+    if not np.isfinite(float(offset)):
+        raise InvalidInput(f"{name} offset must be finite, got {offset!r}")
+    return HalfSpace(n, float(offset))
+
+
+def as_box(box: Any, name: str = "object") -> BoxObstacle:
+    """A :class:`BoxObstacle` from an object with ``.frame`` and ``.extents`` or a
+    ``(frame, extents)`` tuple (4x4 rigid pose in the base frame, 3 sizes > 0 m)."""
+    if isinstance(box, BoxObstacle):
+        return box
+    if hasattr(box, "frame") and hasattr(box, "extents"):
+        frame, extents = box.frame, box.extents
+    elif isinstance(box, (tuple, list)) and len(box) == 2:
+        frame, extents = box
+    else:
+        raise InvalidInput(f"{name} must have .frame and .extents or be a (frame, extents) "
+                           f"tuple, got {type(box).__name__}")
+    T = np.asarray(frame, dtype=float)
+    e = np.asarray(extents, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InvalidInput(f"{name} frame must be a finite 4x4 pose, got {frame!r}")
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or \
+            not np.allclose(T[3], (0, 0, 0, 1)):
+        raise InvalidInput(f"{name} frame is not a rigid transform: {T.tolist()}")
+    if e.shape != (3,) or not np.all(np.isfinite(e)) or not np.all(e > 0):
+        raise InvalidInput(f"{name} extents must be three sizes > 0 (m), got {extents!r}")
+    return BoxObstacle(T.copy(), e.copy())
+
+
+def as_obstacle(table: Any) -> Obstacle:
+    """The table as a half-space (``.normal``/``.offset``) or as a box (``.frame``/``.extents``)."""
+    if isinstance(table, (HalfSpace, BoxObstacle)):
+        return table
+    if hasattr(table, "frame") and hasattr(table, "extents"):
+        return as_box(table, "table")
+    return as_plane(table, "table")
+
+
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """One collision primitive rigidly attached to joint ``joint`` (0-based) of the arm."""
+
+    name: str
+    link: str
+    joint: int
+    placement: NDArray[np.float64]  # in the joint's frame
+    kind: str  # "box" | "cylinder" | "sphere" | "capsule"
+    half: NDArray[np.float64]  # box half sizes; else (radius, half length, 0)
+    radius: float  # bounding-sphere radius about the shape's centre
+    geometry: Any  # the coal shape
+
+
+class ArmGeometry:
+    """Collision primitives of the links moved by the arm's joints (fingers included)."""
+
+    def __init__(self, robot: Robot, finger_key: str = "finger") -> None:
+        self.robot = robot
+        full = robot.full_model
+        geom = pin.buildGeomFromUrdf(full, str(robot.urdf), pin.COLLISION)
+        shapes = []
+        for go in geom.geometryObjects:
+            frame = full.frames[go.parentFrame]
+            if not robot.model.existFrame(frame.name):
+                continue
+            red = robot.model.frames[robot.model.getFrameId(frame.name)]
+            if red.parentJoint == 0:
+                continue  # fixed to the base: cannot change its clearance
+            placement = (red.placement * frame.placement.inverse() * go.placement).homogeneous
+            shapes.append(_shape(go, frame.name, red.parentJoint - 1, placement))
+        if not shapes:
+            raise InvalidInput(f"{robot.name} has no collision geometry on its moving links")
+        self.shapes: tuple[Shape, ...] = tuple(shapes)
+        self.is_finger = np.array([finger_key in s.link for s in shapes])
+        self._chain = robot.chain
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.shapes)
+
+    def joint_frames(self, Q: ArrayLike) -> NDArray[np.float64]:
+        """Frames of every joint (after its motion) for ``Q`` (N, nq): (N, nq, 4, 4)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        c = self._chain
+        out = np.empty(Q.shape[:1] + (c.n, 4, 4))
+        T = np.broadcast_to(c.placements[0], Q.shape[:1] + (4, 4))
+        for i in range(c.n):
+            if i > 0:
+                T = T @ c.placements[i]
+            T = T @ joint_motion(c.axes[i], c.kinds[i], Q[:, i])
+            out[:, i] = T
+        return out
+
+    def poses(self, Q: ArrayLike) -> NDArray[np.float64]:
+        """Poses of every shape for ``Q`` (N, nq): (N, S, 4, 4) in the base frame."""
+        J = self.joint_frames(Q)
+        idx = np.array([s.joint for s in self.shapes])
+        P = np.stack([s.placement for s in self.shapes])
+        return J[:, idx] @ P
+
+
+def _shape(go: Any, link: str, joint: int, placement: NDArray[np.float64]) -> Shape:
+    g = go.geometry
+    if isinstance(g, coal.Box):
+        half = np.asarray(g.halfSide, dtype=float).copy()
+        return Shape(go.name, link, joint, placement, "box", half, float(np.linalg.norm(half)), g)
+    if isinstance(g, (coal.Cylinder, coal.Capsule)):
+        r, hl = float(g.radius), float(g.halfLength)
+        kind = "cylinder" if isinstance(g, coal.Cylinder) else "capsule"
+        bound = float(np.hypot(r, hl)) if kind == "cylinder" else r + hl
+        return Shape(go.name, link, joint, placement, kind, np.array([r, hl, 0.0]), bound, g)
+    if isinstance(g, coal.Sphere):
+        r = float(g.radius)
+        return Shape(go.name, link, joint, placement, "sphere", np.array([r, 0.0, 0.0]), r, g)
+    raise InvalidInput(f"collision geometry {go.name!r} is a {type(g).__name__}; only boxes, "
+                       "cylinders, capsules and spheres are supported")
+
+
+def plane_clearance(shapes: tuple[Shape, ...], poses: NDArray[np.float64],
+                    plane: HalfSpace) -> NDArray[np.float64]:
+    """Signed distance (m) of every shape at every pose (N, S, 4, 4) above ``plane``: (N, S)."""
+    n = plane.normal
+    R, c = poses[..., :3, :3], poses[..., :3, 3]
+    height = c @ n + plane.offset
+    proj = np.abs(np.einsum("nsij,i->nsj", R, n))  # |n . axis_j| per shape axis
+    out = np.empty(height.shape)
+    for k, s in enumerate(shapes):
+        p = proj[:, k]
+        if s.kind == "box":
+            reach = p @ s.half
+        elif s.kind == "sphere":
+            reach = np.full(p.shape[0], s.half[0])
+        else:
+            r, hl = s.half[0], s.half[1]
+            sin = np.sqrt(np.clip(1.0 - p[:, 2] ** 2, 0.0, 1.0))
+            reach = hl * p[:, 2] + (r * sin if s.kind == "cylinder" else r)
+        out[:, k] = height[:, k] - reach
+    return out
+
+
+def box_point_distance(box: BoxObstacle, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Signed distance (m) of ``points`` (..., 3) to ``box`` (negative inside)."""
+    local = (points - box.frame[:3, 3]) @ box.frame[:3, :3]
+    q = np.abs(local) - box.half
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    return outside + np.minimum(q.max(axis=-1), 0.0)
+
+
+def box_clearance(shapes: tuple[Shape, ...], poses: NDArray[np.float64], box: BoxObstacle,
+                  mask: NDArray[np.bool_] | None = None) -> tuple[float, int, int]:
+    """Exact smallest signed distance (m) of the shapes selected by ``mask`` (S,) over all
+    poses (N, S, 4, 4) to ``box``, with the (pose index, shape index) where it occurs;
+    ``(inf, -1, -1)`` when no shape is selected."""
+    sel = np.arange(len(shapes)) if mask is None else np.flatnonzero(mask)
+    if sel.size == 0 or poses.shape[0] == 0:
+        return float("inf"), -1, -1
+    radius = np.array([shapes[k].radius for k in sel])
+    bound = box_point_distance(box, poses[:, sel][..., :3, 3]) - radius  # (N, len(sel))
+    order = np.argsort(bound, axis=None)
+    best, where = float("inf"), (-1, -1)
+    obstacle = coal.Box(*box.extents)
+    T_box = coal.Transform3s(box.frame[:3, :3], box.frame[:3, 3])
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    req.enable_signed_distance = True
+    for flat in order:
+        i, j = divmod(int(flat), sel.size)
+        if bound[i, j] >= best:
+            break
+        k = sel[j]
+        T = poses[i, k]
+        res.clear()
+        d = coal.distance(shapes[k].geometry, coal.Transform3s(T[:3, :3], T[:3, 3]),
+                          obstacle, T_box, req, res)
+        if d < best:
+            best, where = float(d), (i, int(k))
+    return best, where[0], where[1]
+
+
+def carried_box(box: BoxObstacle, tool_pose: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pose of ``box`` in the tool frame at ``tool_pose`` (4x4), to carry it after the grasp."""
+    return np.linalg.inv(tool_pose) @ box.frame
+
+
+def box_plane_clearance(frames: NDArray[np.float64], extents: NDArray[np.float64],
+                        plane: HalfSpace) -> NDArray[np.float64]:
+    """Signed distance (m) of boxes with poses ``frames`` (N, 4, 4) above ``plane``: (N,)."""
+    R, c = frames[:, :3, :3], frames[:, :3, 3]
+    proj = np.abs(np.einsum("nij,i->nj", R, plane.normal))
+    return c @ plane.normal + plane.offset - proj @ (0.5 * np.asarray(extents))
+
+
+def attached_box(geometry: ArmGeometry, box: BoxObstacle, q: ArrayLike,
+                 name: str = "carried_object") -> Shape:
+    """``box`` as a shape rigidly attached to the arm's last joint at configuration ``q``
+    (the object held by the gripper after the grasp)."""
+    J = geometry.joint_frames(q)[0, -1]
+    placement = np.linalg.inv(J) @ box.frame
+    half = box.half.copy()
+    return Shape(name, name, geometry._chain.n - 1, placement, "box", half,
+                 float(np.linalg.norm(half)), coal.Box(*box.extents))
+
+
+def clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.float64],
+              mask: NDArray[np.bool_] | None = None) -> tuple[float, int, int]:
+    """Smallest signed distance (m) of the selected shapes over the poses (N, S, 4, 4) to
+    ``obstacle``, with (pose index, shape index); ``(inf, -1, -1)`` if nothing selected."""
+    if isinstance(obstacle, BoxObstacle):
+        return box_clearance(shapes, poses, obstacle, mask)
+    sel = np.arange(len(shapes)) if mask is None else np.flatnonzero(mask)
+    if sel.size == 0 or poses.shape[0] == 0:
+        return float("inf"), -1, -1
+    d = plane_clearance(tuple(shapes[k] for k in sel), poses[:, sel], obstacle)
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[i, j]), int(i), int(sel[j])

@@ -1,0 +1,276 @@
+"""Pick trajectories: chained time-optimal, jerk-limited state-to-state ruckig segments.
+
+``plan_motion(robot, q_start, plan)`` turns a grasp plan (anything with
+``q_pregrasp``, ``q``, ``q_lift`` and optionally ``q_retreat``, joint values in
+rad) into the segments approach -> grasp -> close -> lift -> retreat;
+``plan_motion(robot, q_start, [q1, q2, ...])`` moves through configurations.
+Every segment runs from rest to rest (the first from ``qd_start``) with one
+offline ``Ruckig(dofs)`` calculation; no waypoints are ever given to ruckig.
+Each segment is checked against the joint limits (ruckig's position extrema)
+and, sampled, against the table and the object (``motion.collision``). Scene
+inputs are in the robot's base frame.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from ruckig import InputParameter, Result, Ruckig, RuckigError
+from ruckig import Trajectory as RuckigTrajectory
+
+from optgrasp.errors import InvalidInput
+from optgrasp.motion import collision as col
+from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Trajectory
+from optgrasp.motion.settings import MotionSettings
+from optgrasp.robot import Robot
+
+#: Slack (rad) on the joint limits for configurations and position extrema.
+LIMIT_TOL = 1e-9
+#: Which shapes are checked against the object box during a segment.
+OBJECT_ALL, OBJECT_ARM, OBJECT_NONE = "all", "arm", "none"
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoint:
+    """A configuration to move to (rad), for :func:`plan_motion` with a sequence.
+
+    ``near`` marks a segment next to the object: slower limits, and the
+    fingers may enter the object's box. ``hold`` > 0 keeps the arm at ``q``
+    for that many seconds instead (``q`` must then equal the previous one);
+    ``gripper`` is issued at the segment's start.
+    """
+
+    q: ArrayLike
+    name: str = ""
+    near: bool = False
+    hold: float = 0.0
+    gripper: GripperCommand | None = None
+    object_shapes: str = OBJECT_ALL
+    carry: bool = False
+
+
+_GEOMETRY: "weakref.WeakKeyDictionary[Robot, col.ArmGeometry]" = weakref.WeakKeyDictionary()
+
+
+def arm_geometry(robot: Robot) -> col.ArmGeometry:
+    """The collision primitives of ``robot``'s arm, built once per robot."""
+    geom = _GEOMETRY.get(robot)
+    if geom is None:
+        geom = _GEOMETRY[robot] = col.ArmGeometry(robot)
+    return geom
+
+
+def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
+                qd_start: ArrayLike | None = None, table: Any = None, target: Any = None,
+                q_retreat: ArrayLike | None = None,
+                settings: MotionSettings | None = None) -> Trajectory:
+    """Plan the motion from ``q_start`` (rad, at rest unless ``qd_start`` rad/s) through
+    a grasp ``plan`` or a sequence of configurations / :class:`Waypoint`.
+
+    ``table``: a plane (``.normal``/``.offset`` or a tuple, normal up) or a box
+    (``.frame``/``.extents``); ``target``: the object's box (``.frame``/``.extents``
+    or a tuple); both in the base frame, both optional (no check without them).
+    ``q_retreat`` overrides the plan's retreat configuration (default: its
+    ``q_retreat``, else its pre-grasp). Bad input raises :class:`InvalidInput`;
+    limit violations and collisions are reported in the result's ``status``.
+    """
+    settings = MotionSettings() if settings is None else settings
+    if not isinstance(settings, MotionSettings):
+        raise InvalidInput(f"settings must be a MotionSettings, got {type(settings).__name__}")
+    q0 = _check_config(robot, q_start, "q_start")
+    qd0 = np.zeros(robot.nq) if qd_start is None else robot.check_q(qd_start, "qd_start")
+    steps = _steps_from_plan(robot, plan, q_retreat, settings)
+    scene_table = None if table is None else col.as_obstacle(table)
+    scene_target = None if target is None else col.as_box(target, "target")
+
+    t0 = time.perf_counter()
+    segments, failure = _plan_segments(robot, q0, qd0, steps, settings)
+    plan_time = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if scene_table is not None or scene_target is not None:
+        segments = _check_collisions(robot, segments, steps, scene_table, scene_target,
+                                     settings)
+    check_time = time.perf_counter() - t0
+
+    status, message = OK, ""
+    for seg in segments:
+        if seg.status != OK:
+            status, message = seg.status, seg.message
+            break
+    if failure is not None:
+        status, message = failure if status == OK else (status, message)
+    return Trajectory(tuple(segments), robot.joint_names, status, message, settings,
+                      plan_time, check_time)
+
+
+def _check_config(robot: Robot, q: ArrayLike, name: str) -> NDArray[np.float64]:
+    q = robot.check_q(q, name)
+    for j, (v, lo, hi) in enumerate(zip(q, robot.lower, robot.upper)):
+        if v < lo - LIMIT_TOL or v > hi + LIMIT_TOL:
+            raise InvalidInput(f"{name}: joint {robot.joint_names[j]} = {v:.6g} rad is outside "
+                               f"its limits [{lo:.6g}, {hi:.6g}]")
+    return q
+
+
+def _steps_from_plan(robot: Robot, plan: Any, q_retreat: ArrayLike | None,
+                     settings: MotionSettings) -> list[Waypoint]:
+    if hasattr(plan, "q_pregrasp"):
+        if getattr(plan, "success", True) is False:
+            raise InvalidInput("plan.success is False: there is no grasp to move to "
+                               f"(status {getattr(plan, 'status', 'unknown')!r})")
+        for attr in ("q", "q_lift"):
+            if getattr(plan, attr, None) is None:
+                raise InvalidInput(f"plan has no {attr}: a grasp plan needs q_pregrasp, q and "
+                                   "q_lift")
+        q_pre = _check_config(robot, plan.q_pregrasp, "plan.q_pregrasp")
+        q_grasp = _check_config(robot, plan.q, "plan.q")
+        q_lift = _check_config(robot, plan.q_lift, "plan.q_lift")
+        if q_retreat is not None:
+            q_ret = _check_config(robot, q_retreat, "q_retreat")
+        elif getattr(plan, "q_retreat", None) is not None:
+            q_ret = _check_config(robot, plan.q_retreat, "plan.q_retreat")
+        else:
+            q_ret = q_pre
+        return [
+            Waypoint(q_pre, "approach", gripper=GripperCommand("open", settings.open_width)),
+            Waypoint(q_grasp, "grasp", near=True, object_shapes=OBJECT_ARM),
+            Waypoint(q_grasp, "close", hold=settings.gripper_time, object_shapes=OBJECT_ARM,
+                     gripper=GripperCommand("close", settings.close_width)),
+            Waypoint(q_lift, "lift", near=True, object_shapes=OBJECT_NONE),
+            Waypoint(q_ret, "retreat", object_shapes=OBJECT_NONE, carry=True),
+        ]
+    if q_retreat is not None:
+        raise InvalidInput("q_retreat applies to a grasp plan, not to a sequence of "
+                           "configurations")
+    if isinstance(plan, np.ndarray) and plan.ndim == 2:
+        plan = list(plan)
+    if isinstance(plan, (str, bytes)) or not isinstance(plan, (Sequence, np.ndarray)):
+        raise InvalidInput("plan must be a grasp plan (with q_pregrasp, q, q_lift) or a "
+                           f"sequence of configurations, got {type(plan).__name__}")
+    if len(plan) == 0:
+        raise InvalidInput("plan is an empty sequence of configurations")
+    steps = []
+    for i, item in enumerate(plan):
+        wp = item if isinstance(item, Waypoint) else Waypoint(item)
+        q = _check_config(robot, wp.q, f"plan[{i}]")
+        if wp.object_shapes not in (OBJECT_ALL, OBJECT_ARM, OBJECT_NONE):
+            raise InvalidInput(f"plan[{i}].object_shapes must be 'all', 'arm' or 'none', "
+                               f"got {wp.object_shapes!r}")
+        if not (np.isfinite(wp.hold) and wp.hold >= 0):
+            raise InvalidInput(f"plan[{i}].hold must be a duration >= 0 (s), got {wp.hold!r}")
+        steps.append(Waypoint(q, wp.name or f"move{i + 1}", wp.near, float(wp.hold),
+                              wp.gripper, wp.object_shapes, wp.carry))
+    return steps
+
+
+def _plan_segments(robot: Robot, q0: NDArray[np.float64], qd0: NDArray[np.float64],
+                   steps: list[Waypoint], settings: MotionSettings
+                   ) -> tuple[list[Segment], tuple[str, str] | None]:
+    n = robot.nq
+    otg, inp = Ruckig(n), InputParameter(n)
+    zeros = [0.0] * n
+    inp.current_acceleration = zeros
+    inp.target_velocity = zeros
+    inp.target_acceleration = zeros
+    segments: list[Segment] = []
+    q_prev, qd_prev, t = q0, qd0, 0.0
+    for step in steps:
+        if step.hold > 0:
+            if np.any(np.abs(step.q - q_prev) > LIMIT_TOL) or np.any(qd_prev != 0):
+                raise InvalidInput(f"hold segment {step.name!r} must start at rest at its own "
+                                   f"configuration {np.asarray(step.q).tolist()}")
+            z = np.zeros(n)
+            segments.append(Segment(step.name, t, step.hold, q_prev, q_prev, z, z, z,
+                                    step.near, step.gripper, Clearance()))
+            t += step.hold
+            continue
+        v, a, j = settings.limits.resolve(robot.velocity_limit, near=step.near)
+        inp.current_position = q_prev.tolist()
+        inp.current_velocity = qd_prev.tolist()
+        inp.target_position = np.asarray(step.q).tolist()
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = v.tolist(), a.tolist(), j.tolist()
+        traj = RuckigTrajectory(n)
+        try:
+            result = otg.calculate(inp, traj)
+        except RuckigError as exc:
+            return segments, ("ruckig_error", f"segment {step.name!r}: {exc}".strip())
+        if result not in (Result.Working, Result.Finished):
+            return segments, ("ruckig_error", f"segment {step.name!r}: ruckig returned {result}")
+        status, message = _check_extrema(robot, traj, step.name)
+        segments.append(Segment(step.name, t, traj.duration, q_prev, np.asarray(step.q),
+                                v, a, j, step.near, step.gripper, Clearance(), status,
+                                message, traj))
+        t += traj.duration
+        q_prev, qd_prev = np.asarray(step.q), np.zeros(n)
+    return segments, None
+
+
+def _check_extrema(robot: Robot, traj: RuckigTrajectory, name: str) -> tuple[str, str]:
+    for k, ext in enumerate(traj.position_extrema):
+        lo, hi = robot.lower[k], robot.upper[k]
+        if ext.min < lo - LIMIT_TOL:
+            return "joint_limits", (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
+                                    f"{ext.min:.6g} rad at t = {ext.t_min:.3f} s, below its "
+                                    f"lower limit {lo:.6g}")
+        if ext.max > hi + LIMIT_TOL:
+            return "joint_limits", (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
+                                    f"{ext.max:.6g} rad at t = {ext.t_max:.3f} s, above its "
+                                    f"upper limit {hi:.6g}")
+    return OK, ""
+
+
+def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoint],
+                      table: col.Obstacle | None, target: col.BoxObstacle | None,
+                      settings: MotionSettings) -> list[Segment]:
+    geom = arm_geometry(robot)
+    shapes = geom.shapes
+    carried: col.Shape | None = None
+    q_closed: NDArray[np.float64] | None = None  # where the gripper closed on the object
+    out = []
+    for seg, step in zip(segments, steps):
+        if seg.gripper is not None and seg.gripper.action == "close":
+            q_closed = seg.q_to
+        if seg.is_hold or seg.duration == 0.0:
+            t = np.zeros(1)
+        else:
+            dt = settings.check_step / float(np.max(seg.velocity_limit))
+            t = np.linspace(0.0, seg.duration, int(np.ceil(seg.duration / dt)) + 1)
+        Q = seg.states(t)[0]
+        poses = geom.poses(Q)
+        seg_shapes = shapes
+        if step.carry and carried is None and target is not None:
+            carried = col.attached_box(geom, target, seg.q_from if q_closed is None else q_closed)
+        if step.carry and carried is not None:
+            extra = geom.joint_frames(Q)[:, carried.joint] @ carried.placement
+            poses = np.concatenate([poses, extra[:, None]], axis=1)
+            seg_shapes = shapes + (carried,)
+        c = {}
+        status, message = seg.status, seg.message
+        if table is not None:
+            d, i, k = col.clearance(table, seg_shapes, poses)
+            c.update(table=d, table_shape=seg_shapes[k].name, table_time=float(t[i]))
+            if d < settings.table_margin and status == OK:
+                status = "table_collision"
+                message = (f"segment {seg.name!r}: {seg_shapes[k].name} is {d * 1e3:.1f} mm "
+                           f"from the table at t = {t[i]:.3f} s (margin "
+                           f"{settings.table_margin * 1e3:.1f} mm)")
+        if target is not None and step.object_shapes != OBJECT_NONE:
+            mask = ~geom.is_finger if step.object_shapes == OBJECT_ARM else None
+            d, i, k = col.clearance(target, shapes, poses[:, :len(shapes)], mask)
+            if k >= 0:
+                c.update(target=d, target_shape=shapes[k].name, target_time=float(t[i]))
+                if d < settings.object_margin and status == OK:
+                    status = "object_collision"
+                    message = (f"segment {seg.name!r}: {shapes[k].name} is {d * 1e3:.1f} mm "
+                               f"from the object at t = {t[i]:.3f} s (margin "
+                               f"{settings.object_margin * 1e3:.1f} mm)")
+        out.append(Segment(seg.name, seg.t_start, seg.duration, seg.q_from, seg.q_to,
+                           seg.velocity_limit, seg.acceleration_limit, seg.jerk_limit,
+                           seg.near, seg.gripper, Clearance(**c), status, message, seg.ruckig))
+    return out
