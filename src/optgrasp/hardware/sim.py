@@ -225,7 +225,10 @@ class SimulatedChain:
                 self._advance()
                 for packet in decoder.feed(data) if data else ():
                     self.instructions_seen += 1
-                    self._handle(packet, len(packet.params) + 6)
+                    if self.wire_time:  # the instruction occupies the wire first
+                        rx = (len(packet.params) + 6) * 10.0 / self.baudrate
+                        self._bus_free = max(time.monotonic(), self._bus_free) + rx
+                    self._handle(packet)
                 self._flush_due()
 
     def _advance(self) -> None:
@@ -248,7 +251,7 @@ class SimulatedChain:
             except (BlockingIOError, OSError):
                 pass  # nobody is reading: the bytes are lost, as on a real bus
 
-    def _reply(self, servo: SimServo, error: int, params: bytes, rx_bytes: int) -> None:
+    def _reply(self, servo: SimServo, error: int, params: bytes) -> None:
         sid = servo.id
         if self._take(sid, Fault.DROP):
             return
@@ -258,9 +261,7 @@ class SimulatedChain:
         now = time.monotonic()
         due = now
         if self.wire_time:
-            byte_s = 10.0 / self.baudrate
-            start = max(now, self._bus_free)
-            due = start + rx_bytes * byte_s + servo.mem[5] * 2e-6 + len(pkt) * byte_s
+            due = max(now, self._bus_free) + servo.mem[5] * 2e-6 + len(pkt) * 10.0 / self.baudrate
             self._bus_free = due
         if self._take(sid, Fault.LATE):
             due += self.late_s
@@ -288,7 +289,7 @@ class SimulatedChain:
             servo.write(address, data)
         return error
 
-    def _handle(self, pkt: p.Packet, rx_bytes: int) -> None:
+    def _handle(self, pkt: p.Packet) -> None:
         code, prm = pkt.code, pkt.params
         if code == p.SYNC_WRITE:
             if len(prm) < 2 or prm[1] == 0 or (len(prm) - 2) % (prm[1] + 1):
@@ -306,17 +307,16 @@ class SimulatedChain:
                 for servo in self._targets(sid):
                     data = servo.read(address, length)
                     if data is None:
-                        self._reply(servo, ERR_RANGE, b"", rx_bytes)
+                        self._reply(servo, ERR_RANGE, b"")
                     else:
-                        self._reply(servo, 0, data, rx_bytes)
-                rx_bytes = 0
+                        self._reply(servo, 0, data)
             return
         for servo in self._targets(pkt.id):
             error, params = self._execute(servo, code, prm)
             level = servo.get("status_return_level")
             answers = code == p.PING or level >= 2 or (level == 1 and code == p.READ)
             if pkt.id != p.BROADCAST_ID and answers and error is not None:
-                self._reply(servo, error, params, rx_bytes)
+                self._reply(servo, error, params)
 
     def _execute(self, servo: SimServo, code: int, prm: bytes) -> tuple[int | None, bytes]:
         """Apply one instruction; returns (error bits, reply parameters)."""

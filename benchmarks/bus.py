@@ -1,0 +1,167 @@
+"""Control cycle and trajectory streaming on the simulated Dynamixel chain.
+
+Control cycle = sync write of 8 goal positions + bulk read of position, speed
+and load of 8 servos (Justina's 7 joints and the joint-1 slave), compared side
+by side with ROBOTIS's dynamixel-sdk doing the same cycle on the same chain,
+and with the wire-time bound at 1 Mbps. Then a smooth synthetic joint
+trajectory is streamed with ArmDriver.execute at 100 and 200 Hz.
+
+    PYTHONPATH=src python benchmarks/bus.py [--quick] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from optgrasp.hardware import protocol as p
+from optgrasp.hardware.arm import ArmDriver
+from optgrasp.hardware.bus import DynamixelBus
+from optgrasp.hardware.servo_map import load_servo_map
+from optgrasp.hardware.sim import SimulatedChain
+
+BAUD = 1_000_000
+LOWER = np.array([-1.47, -0.21, -1.5707, -1.15, -1.5707, -1.35, -1.5707])
+UPPER = np.array([1.47, 1.25, 1.5707, 2.15, 1.5707, 1.50, 1.5707])
+BUDGET_S = 0.005
+
+
+class Sweep:
+    """Smooth synthetic joint trajectory: each joint swings out and back inside its limits."""
+
+    def __init__(self, duration: float) -> None:
+        self.duration = duration
+        self.amp = 0.8 * np.minimum(UPPER, 1.0)
+
+    def sample(self, dt: float):
+        t = np.arange(0.0, self.duration + 1e-9, dt)
+        s = np.sin(np.pi * t / self.duration) ** 2  # 0 -> 1 -> 0, zero speed at both ends
+        sd = np.pi / self.duration * np.sin(2 * np.pi * t / self.duration)
+        return t, np.outer(s, self.amp), np.outer(sd, self.amp)
+
+
+def stats(samples: list[float]) -> dict[str, float]:
+    a = np.asarray(samples)
+    return {"median_s": float(np.median(a)), "p95_s": float(np.percentile(a, 95)),
+            "max_s": float(a.max()), "n": int(a.size)}
+
+
+def cycle_bytes(ids: list[int]) -> tuple[int, int]:
+    tx = len(p.sync_write(30, 2, {i: b"\x00\x08" for i in ids})) + len(p.bulk_read([(i, 36, 6) for i in ids]))
+    rx = len(ids) * (6 + 6)
+    return tx, rx
+
+
+def bench_optgrasp(port: str, ids: list[int], n: int) -> list[float]:
+    times = []
+    with DynamixelBus(port, BAUD, latency_s=0.02) as bus:
+        for k in range(n):
+            goals = {i: (2048 + (k % 50)).to_bytes(2, "little") for i in ids}
+            t0 = time.perf_counter()
+            bus.sync_write(30, 2, goals)
+            bus.bulk_read([(i, 36, 6) for i in ids])
+            times.append(time.perf_counter() - t0)
+        assert bus.stats().timeouts == 0
+    return times
+
+
+def bench_sdk(port_name: str, ids: list[int], n: int) -> list[float] | None:
+    try:
+        import dynamixel_sdk as sdk
+    except ImportError:
+        return None
+    port = sdk.PortHandler(port_name)
+    port.openPort()
+    port.setBaudRate(BAUD)
+    ph = sdk.PacketHandler(1.0)
+    param = [x for i in ids for x in (6, i, 36)]
+    times = []
+    for k in range(n):
+        t0 = time.perf_counter()
+        group = sdk.GroupSyncWrite(port, ph, 30, 2)
+        for i in ids:
+            group.addParam(i, list((2048 + (k % 50)).to_bytes(2, "little")))
+        group.txPacket()
+        ph.bulkReadTx(port, param, len(param))
+        for i in ids:
+            _, result, _ = ph.readRx(port, i, 6)
+            if result != sdk.COMM_SUCCESS:
+                raise RuntimeError(f"dynamixel-sdk bulk read from ID {i} failed: {ph.getTxRxResult(result)}")
+        times.append(time.perf_counter() - t0)
+    port.closePort()
+    return times
+
+
+def bench_stream(chain: SimulatedChain, smap, duration: float, rate: float) -> dict[str, float]:
+    with DynamixelBus(chain.port, BAUD, latency_s=0.02) as bus:
+        arm = ArmDriver(bus, smap, LOWER, UPPER)
+        arm.connect()
+        rep = arm.execute(Sweep(duration), rate_hz=rate)
+        if not rep.ok:
+            raise RuntimeError(f"streaming failed: {rep.error}")
+        return {"rate_hz": rate, "samples": rep.n_samples, "achieved_rate_hz": rep.achieved_rate_hz,
+                "deadline_misses": rep.deadline_misses, "max_lateness_s": rep.max_lateness_s,
+                "cycle_median_s": rep.cycle_median_s, "cycle_p95_s": rep.cycle_p95_s,
+                "following_error_max_rad": float(rep.following_error_max.max())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short run")
+    ap.add_argument("--out", default="benchmarks/results/bus.json")
+    args = ap.parse_args(argv)
+    n = 200 if args.quick else 2000
+    duration = 1.0 if args.quick else 3.0
+    smap = load_servo_map()
+    ids = [j.id for j in smap.joints] + [j.slave.id for j in smap.joints if j.slave]
+    tx, rx = cycle_bytes(ids)
+    bound = (tx + rx) * 10 / BAUD
+    rows: dict[str, dict] = {}
+    for wire in (False, True):
+        with SimulatedChain(smap, wire_time=wire) as chain:
+            # the servos' factory return delay is 500 us; the driver sets it to 0
+            with chain.lock:
+                for s in chain.servos:
+                    s.mem[5] = 0
+            tag = "wire-time sim" if wire else "instant sim"
+            rows[f"optgrasp DynamixelBus, {tag}"] = stats(bench_optgrasp(chain.port, ids, n))
+            sdk_times = bench_sdk(chain.port, ids, n)
+            if sdk_times is not None:
+                rows[f"dynamixel-sdk, {tag}"] = stats(sdk_times)
+    streams = []
+    with SimulatedChain(smap, wire_time=True) as chain:
+        for rate in (100.0, 200.0):
+            streams.append(bench_stream(chain, smap, duration, rate))
+
+    print(f"control cycle: sync write 8 goals + bulk read 8 x 6 bytes, {n} cycles, 1 Mbps")
+    print(f"bytes per cycle: {tx} sent + {rx} received = {tx + rx}; wire-time bound {bound * 1e3:.3f} ms")
+    print(f"{'client':<42}{'median ms':>10}{'p95 ms':>10}{'x bound':>9}{'<=5 ms':>8}")
+    for name, r in rows.items():
+        ok = "yes" if r["p95_s"] <= BUDGET_S else "NO"
+        print(f"{name:<42}{r['median_s'] * 1e3:>10.3f}{r['p95_s'] * 1e3:>10.3f}{r['median_s'] / bound:>9.2f}{ok:>8}")
+    print(f"\nstreaming a {duration:.0f} s joint sweep with ArmDriver.execute (wire-time sim)")
+    print(f"{'rate Hz':>8}{'samples':>9}{'achieved Hz':>13}{'misses':>8}{'max late ms':>13}"
+          f"{'cycle med ms':>14}{'cycle p95 ms':>14}")
+    for s in streams:
+        print(f"{s['rate_hz']:>8.0f}{s['samples']:>9}{s['achieved_rate_hz']:>13.2f}{s['deadline_misses']:>8}"
+              f"{s['max_lateness_s'] * 1e3:>13.3f}{s['cycle_median_s'] * 1e3:>14.3f}{s['cycle_p95_s'] * 1e3:>14.3f}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
+        "benchmark": "bus", "quick": args.quick, "cycles": n, "baudrate": BAUD,
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
+        "bytes_per_cycle": {"sent": tx, "received": rx}, "wire_time_bound_s": bound,
+        "budget_s": BUDGET_S, "control_cycle": rows, "streaming": streams,
+    }, indent=2) + "\n")
+    print(f"\nwrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
