@@ -1,0 +1,210 @@
+"""Table plane and objects: the thesis' Algorithm 1/2 against the table-prior pipeline, side by side.
+
+Reproduces the thesis' Table 6.1 (RANSAC, t = 0.02 m, 1000 iterations: time and
+relative error of the inlier count against a known table plane) and its
+iteration sweep, on the mOSD learn scenes (real Kinect clouds with labels) and
+on synthetic scenes. For every setting and both methods: median and p95 time
+of the plane search and of the whole perception step (plane + objects +
+features), table IoU against the labels, normal-angle error, inlier-count
+relative error, and ground-truth objects matched by a detection (IoU >= 0.5).
+
+    PYTHONPATH=src python benchmarks/perception.py [--quick] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from optgrasp.errors import NoTableFound
+from optgrasp.perception import load_cloud, perceive
+from optgrasp.perception.synthetic import CATALOGUE, make_scene, place
+
+ROOT = Path(__file__).resolve().parents[1]
+MOSD = ROOT.parent / "shared" / "data" / "mosd" / "learn"
+SWEEP = (1000, 600, 200, 100, 50, 30, 24, 20)
+THESIS = {"time_ms": 701.5, "inlier_rel_error_pct": 8.78, "previous_time_ms": 96.24,
+          "previous_inlier_rel_error_pct": 39.95}
+
+
+def reference_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares plane through the ground-truth table points, normal toward the camera side."""
+    p = points.astype(np.float64)
+    c = p.mean(axis=0)
+    _, vecs = np.linalg.eigh((p - c).T @ (p - c))
+    n = vecs[:, 0]
+    return n, float(-n @ c)
+
+
+def random_layout(rng: np.random.Generator, count: int) -> list:
+    """``count`` catalogue objects at random non-overlapping places and yaws on the table."""
+    names = list(CATALOGUE)
+    placed: list = []
+    while len(placed) < count:
+        name = names[int(rng.integers(len(names)))]
+        x, y = rng.uniform(0.45, 0.95), rng.uniform(-0.4, 0.4)
+        r = 0.5 * np.hypot(*CATALOGUE[name].size[:2])
+        if all(np.hypot(x - o.x, y - o.y) > r + 0.5 * np.hypot(*o.size[:2]) + 0.02 for o in placed):
+            placed.append(place(name, x, y, rng.uniform(0, np.pi)))
+    return placed
+
+
+class Case:
+    """A cloud with its ground truth: table mask, object masks, reference plane."""
+
+    def __init__(self, name: str, cloud, table: np.ndarray, objects: list[np.ndarray]):
+        self.name, self.cloud, self.table, self.objects = name, cloud, table, objects
+        self.normal, self.offset = reference_plane(cloud.points[table])
+        dist = np.abs(cloud.flat @ self.normal.astype(np.float32) + np.float32(self.offset))
+        self.ref_count = {t: int(np.count_nonzero(dist < t)) for t in (0.01, 0.02)}
+
+
+def mosd_cases(limit: int | None) -> list[Case]:
+    files = sorted(MOSD.glob("learn*.pcd"), key=lambda p: int(p.stem[5:]))[:limit]
+    cases = []
+    for path in files:
+        cloud = load_cloud(path)
+        lab = cloud.labels
+        ids = np.unique(lab[lab >= 20] // 10)
+        cases.append(Case(path.stem, cloud, (lab >= 1) & (lab <= 9), [lab // 10 == k for k in ids]))
+    return cases
+
+
+def synthetic_cases(count: int) -> list[Case]:
+    cases = []
+    for i in range(count):
+        rng = np.random.default_rng(100 + i)
+        scene = make_scene(random_layout(rng, int(rng.integers(2, 6))), rng=rng)
+        lab = scene.labels
+        objs = [lab == 20 + 10 * k for k in range(len(scene.objects))]
+        cases.append(Case(f"synthetic{i}", scene.cloud, lab == 1, objs))
+    return cases
+
+
+def evaluate(case: Case, method: str, iterations: int, seed: int) -> dict:
+    if method == "thesis":
+        kw = dict(plane_method="thesis", object_method="thesis",
+                  plane_options={"iterations": iterations, "rng": seed})
+    else:
+        kw = dict(plane_options={"max_iterations": iterations, "rng": seed})
+    t0 = time.perf_counter()
+    try:
+        scene = perceive(case.cloud, **kw)
+    except NoTableFound:
+        return {"found": False, "time_total": time.perf_counter() - t0}
+    plane = scene.plane
+    inl = plane.inliers
+    masks = [o.mask(case.cloud.shape) for o in scene.objects]
+    matched = sum(
+        max(((g & m).sum() / (g | m).sum() for m in masks), default=0.0) >= 0.5 for g in case.objects
+    )
+    ref = case.ref_count[0.02 if plane.threshold >= 0.015 else 0.01]
+    return {
+        "found": True,
+        "time_plane": plane.time_s,
+        "time_total": scene.time_total,
+        "iterations_used": plane.iterations,
+        "iou": float((inl & case.table).sum() / (inl | case.table).sum()),
+        "angle_deg": float(np.degrees(np.arccos(min(1.0, abs(plane.normal @ case.normal))))),
+        "inlier_rel_err": abs(plane.inlier_count - ref) / ref,
+        "objects_found": len(scene.objects),
+        "objects_matched": int(matched),
+        "objects_total": len(case.objects),
+    }
+
+
+def summarise(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["found"]]
+    def stat(key: str, fn) -> float:
+        return float(fn([r[key] for r in ok])) if ok else float("nan")
+    tp = [r["time_plane"] for r in ok] or [np.nan]
+    tt = [r["time_total"] for r in rows]
+    return {
+        "runs": len(rows), "found": len(ok),
+        "plane_ms_median": 1e3 * float(np.median(tp)), "plane_ms_p95": 1e3 * float(np.percentile(tp, 95)),
+        "total_ms_median": 1e3 * float(np.median(tt)), "total_ms_p95": 1e3 * float(np.percentile(tt, 95)),
+        "iterations_median": stat("iterations_used", np.median),
+        # a scene with no plane counts as IoU 0
+        "iou_mean": float(np.mean([r["iou"] if r["found"] else 0.0 for r in rows])),
+        "iou_min": float(min(r["iou"] if r["found"] else 0.0 for r in rows)),
+        "angle_deg_median": stat("angle_deg", np.median),
+        "angle_deg_max": stat("angle_deg", np.max),
+        "inlier_rel_err_pct_mean": 100 * stat("inlier_rel_err", np.mean),
+        "objects_matched": int(sum(r.get("objects_matched", 0) for r in rows)),
+        "objects_total": int(sum(r.get("objects_total", 0) for r in rows)) if ok else 0,
+        "objects_found": int(sum(r.get("objects_found", 0) for r in rows)),
+    }
+
+
+HEADER = (f"{'data':<10} {'method':<7} {'k':>5} {'found':>6} {'iters':>6} {'plane ms':>15} "
+          f"{'total ms':>15} {'IoU mean/min':>13} {'angle med/max':>14} {'inl.err%':>8} {'objects':>12}")
+
+
+def fmt(data: str, method: str, k: int, s: dict, n_obj_total: int) -> str:
+    return (f"{data:<10} {method:<7} {k:>5} {s['found']:>3}/{s['runs']:<2} {s['iterations_median']:>6.0f} "
+            f"{s['plane_ms_median']:>7.1f}/{s['plane_ms_p95']:<7.1f} {s['total_ms_median']:>7.1f}/{s['total_ms_p95']:<7.1f} "
+            f"{s['iou_mean']:>6.3f}/{s['iou_min']:<6.3f} {s['angle_deg_median']:>6.2f}/{s['angle_deg_max']:<7.2f} "
+            f"{s['inlier_rel_err_pct_mean']:>8.2f} {s['objects_matched']:>4}/{n_obj_total:<3}({s['objects_found']})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="8 mOSD scenes, 3 synthetic scenes")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception.json")
+    args = ap.parse_args(argv)
+
+    datasets = []
+    if MOSD.is_dir():
+        datasets.append(("mOSD", mosd_cases(8 if args.quick else None)))
+    else:
+        print(f"mOSD scenes not found in {MOSD}: real-data rows skipped", file=sys.stderr)
+    datasets.append(("synthetic", synthetic_cases(3 if args.quick else 12)))
+
+    for _, cases in datasets:  # warm-up (imports, caches)
+        perceive(cases[0].cloud)
+
+    results = []
+    print(HEADER)
+    for data, cases in datasets:
+        n_obj = sum(len(c.objects) for c in cases)
+        for k in SWEEP:
+            for method in ("thesis", "ours"):
+                rows = [evaluate(c, method, k, seed) for seed, c in enumerate(cases)]
+                s = summarise(rows)
+                print(fmt(data, method, k, s, n_obj), flush=True)
+                results.append({"data": data, "method": method, "iterations": k, **s,
+                                "objects_total": n_obj, "scenes": [c.name for c in cases], "rows": rows})
+        budget = next(r for r in results if r["data"] == data and r["method"] == "ours" and r["iterations"] == 1000)
+        print(f"{data}: perceive (ours, adaptive) median {budget['total_ms_median']:.1f} ms, "
+              f"p95 {budget['total_ms_p95']:.1f} ms (budget 20 ms median)")
+    print(f"thesis Table 6.1 (its own data): {THESIS['time_ms']} ms, inlier-count error "
+          f"{THESIS['inlier_rel_error_pct']} % (previous Justina system {THESIS['previous_time_ms']} ms, "
+          f"{THESIS['previous_inlier_rel_error_pct']} %)")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({
+        "benchmark": "perception",
+        "quick": args.quick,
+        "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                    "processor": platform.processor()},
+        "columns": {
+            "k": "thesis: iterations; ours: cap on the adaptive iteration count",
+            "plane ms": "median/p95 of the plane search",
+            "total ms": "median/p95 of plane + objects + features (perceive)",
+            "inl.err%": "mean |inliers - inliers of the reference plane| / reference (the thesis' metric)",
+            "objects": "ground-truth objects matched by a detection with IoU >= 0.5 (detections)",
+        },
+        "thesis_table_6_1": THESIS,
+        "results": results,
+    }, indent=1))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
