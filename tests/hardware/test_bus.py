@@ -130,6 +130,24 @@ def test_bad_instruction_arguments_send_nothing(bus) -> None:
     assert bus.stats().bytes_sent == 0
 
 
+def test_port_must_be_a_path() -> None:
+    for bad in (None, "", 3):
+        with pytest.raises(InvalidInput, match="port must be a device path"):
+            DynamixelBus(bad)  # type: ignore[arg-type]
+
+
+def test_ftdi_latency_timer_sets_the_default_latency(chain, monkeypatch, caplog) -> None:
+    import optgrasp.hardware.bus as busmod
+
+    monkeypatch.setattr(busmod, "ftdi_latency_timer_ms", lambda port: 16)
+    with caplog.at_level("WARNING"), DynamixelBus(chain.port) as b:
+        assert b.latency_s == pytest.approx(0.016)
+    assert "latency timer" in caplog.text and "16 ms" in caplog.text
+    monkeypatch.setattr(busmod, "ftdi_latency_timer_ms", lambda port: None)
+    with DynamixelBus(chain.port) as b:
+        assert b.latency_s == busmod.DEFAULT_LATENCY_S
+
+
 def test_closed_bus(chain) -> None:
     b = DynamixelBus(chain.port, latency_s=0.03)
     b.close()

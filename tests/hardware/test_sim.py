@@ -8,6 +8,8 @@ from collections.abc import Iterator
 
 import pytest
 import serial
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
@@ -256,6 +258,27 @@ def test_wire_time_emulation_delays_replies() -> None:
         # 6 bytes in + 6 bytes out at 10 bits per byte, plus the 500 us return delay
         assert time.monotonic() - start >= 12 * 10 / 9600
         raw.close()
+
+
+instructions = st.sampled_from([p.PING, p.READ, p.WRITE, p.REG_WRITE, p.ACTION, p.RESET,
+                                p.SYNC_WRITE, p.BULK_READ, 0x00, 0x7F])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.sampled_from([1, 2, 3, p.BROADCAST_ID, 200]), instructions,
+                          st.binary(max_size=30)), min_size=1, max_size=8))
+def test_random_instructions_never_kill_the_chain(one, packets) -> None:
+    sim, raw = one
+    for sid, code, prm in packets:
+        if code in (p.WRITE, p.REG_WRITE, p.SYNC_WRITE) and prm[:1] == b"\x03":
+            continue  # renumbering is tested on its own
+        raw.send(p.frame(sid, code, prm))
+    raw.send(p.read(1, 0, 2))
+    end = time.monotonic() + 2.0
+    found = False
+    while not found and time.monotonic() < end:
+        found = any(r.id == 1 and r.params == b"\x40\x01" for r in raw.replies(1, timeout=0.1))
+    assert found  # the chain still answers: model number 320
 
 
 # --- lifecycle and bad input -------------------------------------------------------------------

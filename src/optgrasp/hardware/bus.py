@@ -84,6 +84,8 @@ class DynamixelBus:
         retries: int = 2,
         status_return_level: int = 2,
     ) -> None:
+        if not isinstance(port, str) or not port:
+            raise InvalidInput(f"port must be a device path such as '/dev/ttyUSB0', got {port!r}")
         if isinstance(baudrate, bool) or not isinstance(baudrate, int) or baudrate <= 0:
             raise InvalidInput(f"baudrate must be a positive integer, got {baudrate!r}")
         if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:

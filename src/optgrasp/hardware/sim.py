@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import enum
+import logging
 import os
 import select
 import sys
@@ -24,6 +25,8 @@ from optgrasp.hardware import protocol as p
 from optgrasp.hardware.servo_map import ServoMap, load_servo_map
 from optgrasp.hardware.servos import DRIVE_MODE_REVERSE, DRIVE_MODE_SLAVE, get_model
 from optgrasp.hardware.sim_servo import ERR_INSTRUCTION, ERR_OVERHEATING, ERR_OVERLOAD, ERR_RANGE, SimServo
+
+log = logging.getLogger(__name__)
 
 _TICK_S = 0.002  # physics step while idle
 
@@ -228,7 +231,10 @@ class SimulatedChain:
                     if self.wire_time:  # the instruction occupies the wire first
                         rx = (len(packet.params) + 6) * 10.0 / self.baudrate
                         self._bus_free = max(time.monotonic(), self._bus_free) + rx
-                    self._handle(packet)
+                    try:
+                        self._handle(packet)
+                    except Exception:  # a simulator bug must not silence the whole chain
+                        log.exception("simulated chain failed on packet %s", packet)
                 self._flush_due()
 
     def _advance(self) -> None:
