@@ -95,10 +95,13 @@ def as_box(box: Any, name: str = "object") -> BoxObstacle:
 
 
 def as_obstacle(table: Any) -> Obstacle:
-    """The table as a half-space (``.normal``/``.offset``) or as a box (``.frame``/``.extents``)."""
+    """The table as a half-space (``.normal``/``.offset`` or ``(normal, offset)``) or as a box
+    (``.frame``/``.extents`` or ``(4x4 frame, extents)``)."""
     if isinstance(table, (HalfSpace, BoxObstacle)):
         return table
     if hasattr(table, "frame") and hasattr(table, "extents"):
+        return as_box(table, "table")
+    if isinstance(table, (tuple, list)) and len(table) == 2 and np.shape(table[0]) == (4, 4):
         return as_box(table, "table")
     return as_plane(table, "table")
 
