@@ -92,11 +92,12 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
     segments, failure = _plan_segments(robot, q0, qd0, steps, settings)
     plan_time = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
+    check_time = 0.0
     if scene_table is not None or scene_target is not None:
+        t0 = time.perf_counter()
         segments = _check_collisions(robot, segments, steps, scene_table, scene_target,
                                      settings)
-    check_time = time.perf_counter() - t0
+        check_time = time.perf_counter() - t0
 
     status, message = OK, ""
     for seg in segments:

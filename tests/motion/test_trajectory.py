@@ -1,0 +1,224 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from optgrasp.errors import InvalidInput
+from optgrasp.motion import MotionLimits, MotionSettings, Waypoint, plan_motion
+
+SEEDS = st.integers(0, 2**32 - 1)
+TOL = 1e-6
+
+
+def rest_to_rest_time(distance: float, v: float, a: float, j: float) -> float:
+    """Time-optimal duration of a 1-DoF jerk-limited rest-to-rest move (closed form)."""
+    D = abs(distance)
+    if D == 0.0:
+        return 0.0
+
+    def ramp(vp: float) -> float:  # time to reach velocity vp from rest
+        return vp / a + a / j if vp >= a * a / j else 2.0 * math.sqrt(vp / j)
+
+    if D >= v * ramp(v):
+        return D / v + ramp(v)
+    vp = 0.5 * a * (-a / j + math.sqrt(a * a / (j * j) + 4.0 * D / a))
+    if vp < a * a / j:
+        vp = (D * math.sqrt(j) / 2.0) ** (2.0 / 3.0)
+    return 2.0 * ramp(vp)
+
+
+def _pair(robot, seed):
+    rng = np.random.default_rng(seed)
+    return robot.random_q(2, rng)
+
+
+def _assert_within_limits(robot, traj, dt=0.004):
+    t, q, qd, qdd = traj.sample_states(dt)
+    assert np.all(q >= robot.lower - TOL) and np.all(q <= robot.upper + TOL)
+    for seg in traj.segments:
+        inside = (t >= seg.t_start) & (t <= seg.t_end)
+        if seg.is_hold:
+            assert np.all(qd[inside] == 0.0)
+            continue
+        assert np.all(np.abs(qd[inside]) <= seg.velocity_limit * (1 + TOL) + TOL)
+        assert np.all(np.abs(qdd[inside]) <= seg.acceleration_limit * (1 + TOL) + TOL)
+        # jerk: a piecewise-linear acceleration's slope between samples is bounded by it
+        ts = np.linspace(seg.t_start, seg.t_end, 400)
+        acc = traj.states_at(ts)[2]
+        jerk = np.diff(acc, axis=0) / np.diff(ts)[:, None]
+        assert np.all(np.abs(jerk) <= seg.jerk_limit * (1 + 1e-4) + TOL)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 6), st.floats(-1.0, 1.0).filter(lambda x: abs(x) > 1e-3),
+       st.sampled_from([False, True]))
+def test_single_joint_move_is_time_optimal(robot, joint, fraction, near):
+    q0 = robot.mid.copy()
+    q1 = q0.copy()
+    q1[joint] += fraction * 0.5 * (robot.upper[joint] - robot.lower[joint])
+    traj = plan_motion(robot, q0, [Waypoint(q1, near=near)])
+    v, a, j = MotionLimits().resolve(robot.velocity_limit, near=near)
+    expected = rest_to_rest_time(q1[joint] - q0[joint], v[joint], a[joint], j[joint])
+    assert traj.success
+    assert traj.duration == pytest.approx(expected, rel=1e-6, abs=1e-9)
+
+
+def test_analytic_time_cases():
+    # reaches v and a: D/v + v/a + a/j
+    assert rest_to_rest_time(10.0, 2.0, 4.0, 20.0) == pytest.approx(5.0 + 0.5 + 0.2)
+    # short move, neither v nor a reached: 4 (D / 2j)^(1/3)
+    assert rest_to_rest_time(0.001, 2.0, 4.0, 20.0) == pytest.approx(4 * (0.001 / 40) ** (1 / 3))
+
+
+@settings(max_examples=25, deadline=None)
+@given(SEEDS, st.floats(0.1, 1.0), st.floats(0.5, 10.0), st.floats(2.0, 80.0))
+def test_random_moves_respect_the_limits(robot, seed, vscale, acc, jerk):
+    q0, q1 = _pair(robot, seed)
+    lim = MotionLimits(velocity_scale=vscale, acceleration=acc, jerk=jerk)
+    traj = plan_motion(robot, q0, [q1], settings=MotionSettings(limits=lim))
+    assert traj.success, traj.message
+    _assert_within_limits(robot, traj)
+    t, q, qd = traj.sample(0.01)
+    np.testing.assert_allclose(q[0], q0, atol=1e-12)
+    np.testing.assert_allclose(q[-1], q1, atol=1e-9)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(traj.duration)
+
+
+@settings(max_examples=15, deadline=None)
+@given(SEEDS)
+def test_chained_segments_are_continuous(robot, seed):
+    Q = np.random.default_rng(seed).uniform(robot.lower, robot.upper, (4, robot.nq))
+    traj = plan_motion(robot, Q[0], Q[1:])
+    assert [s.name for s in traj.segments] == ["move1", "move2", "move3"]
+    for prev, nxt in zip(traj.segments, traj.segments[1:]):
+        assert nxt.t_start == pytest.approx(prev.t_end)
+        np.testing.assert_array_equal(prev.q_to, nxt.q_from)
+        eps = 1e-7
+        before = traj.states_at([nxt.t_start - eps])
+        after = traj.states_at([nxt.t_start + eps])
+        np.testing.assert_allclose(before[0], after[0], atol=1e-5)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-4)
+        np.testing.assert_allclose(traj.states_at([nxt.t_start])[1], 0.0, atol=1e-9)
+    t, q, qd = traj.sample(0.002)
+    vmax = traj.segments[0].velocity_limit
+    assert np.all(np.abs(np.diff(q, axis=0)) <= vmax * 0.002 * (1 + 1e-6) + 1e-12)
+
+
+def test_planning_is_deterministic(robot, pick_plan, scene_q, table_plane, juice_box):
+    runs = [plan_motion(robot, scene_q["home"], pick_plan, table=table_plane, target=juice_box)
+            for _ in range(2)]
+    a, b = (r.sample(0.01) for r in runs)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert [s.clearance for s in runs[0].segments] == [s.clearance for s in runs[1].segments]
+
+
+def test_initial_velocity_toward_a_limit_is_reported(robot):
+    q0 = robot.mid.copy()
+    q0[1] = robot.upper[1] - 0.01
+    qd0 = np.zeros(robot.nq)
+    qd0[1] = 2.0  # rad/s toward the upper limit: braking overshoots it
+    traj = plan_motion(robot, q0, [robot.mid], qd_start=qd0)
+    assert not traj.success
+    assert traj.status == "joint_limits"
+    assert "joint right_arm_j2 reaches" in traj.message
+    assert "above its upper limit 1.25" in traj.message
+    assert traj.segments[0].status == "joint_limits"
+
+
+def test_initial_velocity_is_honoured(robot):
+    qd0 = np.zeros(robot.nq)
+    qd0[0] = 0.5
+    traj = plan_motion(robot, robot.mid, [robot.mid + 0.2], qd_start=qd0)
+    assert traj.success
+    np.testing.assert_allclose(traj.states_at([0.0])[1][0], qd0, atol=1e-12)
+
+
+def test_zero_length_move(robot):
+    traj = plan_motion(robot, robot.mid, [robot.mid])
+    assert traj.success and traj.duration == 0.0
+    t, q, qd = traj.sample(0.01)
+    assert t.tolist() == [0.0]
+    np.testing.assert_allclose(q[0], robot.mid)
+
+
+def test_plan_as_an_array(robot):
+    Q = np.stack([robot.mid + 0.1, robot.mid - 0.1])
+    assert [s.name for s in plan_motion(robot, robot.mid, Q).segments] == ["move1", "move2"]
+
+
+# ---- bad input --------------------------------------------------------------------------
+
+def test_q_start_with_nan(robot):
+    q = robot.mid.copy()
+    q[3] = np.nan
+    with pytest.raises(InvalidInput, match="q_start contains NaN or inf at \\['right_arm_j4'\\]"):
+        plan_motion(robot, q, [robot.mid])
+
+
+def test_q_start_outside_the_limits(robot):
+    q = robot.mid.copy()
+    q[1] = 1.4
+    with pytest.raises(InvalidInput, match="q_start: joint right_arm_j2 = 1.4 rad is outside "
+                                           "its limits \\[-0.21, 1.25\\]"):
+        plan_motion(robot, q, [robot.mid])
+
+
+def test_sequence_configuration_outside_the_limits(robot):
+    q = robot.mid.copy()
+    q[6] = -2.0
+    with pytest.raises(InvalidInput, match="plan\\[1\\]: joint right_arm_j7 = -2 rad is outside"):
+        plan_motion(robot, robot.mid, [robot.mid, q])
+
+
+def test_wrong_shapes_and_types(robot):
+    with pytest.raises(InvalidInput, match="plan\\[0\\] must have shape \\(7,\\)"):
+        plan_motion(robot, robot.mid, [np.zeros(6)])
+    with pytest.raises(InvalidInput, match="plan is an empty sequence"):
+        plan_motion(robot, robot.mid, [])
+    with pytest.raises(InvalidInput, match="plan must be a grasp plan .* got int"):
+        plan_motion(robot, robot.mid, 5)
+    with pytest.raises(InvalidInput, match="qd_start contains NaN"):
+        plan_motion(robot, robot.mid, [robot.mid], qd_start=np.full(7, np.nan))
+    with pytest.raises(InvalidInput, match="settings must be a MotionSettings, got dict"):
+        plan_motion(robot, robot.mid, [robot.mid], settings={})
+    with pytest.raises(InvalidInput, match="q_retreat applies to a grasp plan"):
+        plan_motion(robot, robot.mid, [robot.mid], q_retreat=robot.mid)
+
+
+def test_bad_waypoints(robot):
+    with pytest.raises(InvalidInput, match="plan\\[0\\].object_shapes must be 'all', 'arm' or "
+                                           "'none', got 'fingers'"):
+        plan_motion(robot, robot.mid, [Waypoint(robot.mid, object_shapes="fingers")])
+    with pytest.raises(InvalidInput, match="plan\\[0\\].hold must be a duration >= 0"):
+        plan_motion(robot, robot.mid, [Waypoint(robot.mid, hold=-1.0)])
+    with pytest.raises(InvalidInput, match="hold segment 'wait' must start at rest at its own"):
+        plan_motion(robot, robot.mid, [Waypoint(robot.mid + 0.1, name="wait", hold=1.0)])
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.01, float("nan"), float("inf"), "0.01", None, True])
+def test_sample_bad_dt(robot, dt):
+    traj = plan_motion(robot, robot.mid, [robot.mid + 0.1])
+    with pytest.raises(InvalidInput, match="dt must be a finite time step > 0 \\(s\\), got"):
+        traj.sample(dt)
+
+
+def test_sample_too_many_points(robot):
+    traj = plan_motion(robot, robot.mid, [robot.mid + 0.1])
+    with pytest.raises(InvalidInput, match="more than 10000000"):
+        traj.sample(1e-12)
+
+
+def test_states_outside_the_trajectory(robot):
+    traj = plan_motion(robot, robot.mid, [robot.mid + 0.1])
+    with pytest.raises(InvalidInput, match="times must lie in \\[0, "):
+        traj.states_at([-0.5])
+    with pytest.raises(InvalidInput, match="times must be finite, got \\[nan\\]"):
+        traj.states_at([np.nan])
+    with pytest.raises(InvalidInput, match="no segment 'lift'; segments: \\['move1'\\]"):
+        traj.segment("lift")
