@@ -1,0 +1,111 @@
+"""Grasps in the viewer: ghost grippers for the candidates (coloured by cost) and the chosen one.
+
+A gripper is drawn in the tool frame (z = approach, out of the palm; y = the
+fingers' closing direction; origin = the grasp point between the fingertips):
+a palm behind the grasp point, two fingers along z at +-opening/2 in y, and a
+stem pointing back along -z. Poses are 4x4 in the robot's base frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.errors import InvalidInput
+from optgrasp.viz import checks, shapes
+from optgrasp.viz.colors import CHOSEN, cost_colors
+
+#: Most candidates drawn by default (the cheapest ones).
+MAX_CANDIDATES = 30
+
+
+@dataclass(frozen=True)
+class GripperShape:
+    """Gripper dimensions (m); defaults are Justina's (models/justina.urdf)."""
+
+    finger_length: float = 0.09
+    finger_width: float = 0.02
+    finger_thickness: float = 0.012
+    opening: float = 0.09
+    palm_depth: float = 0.03
+    stem_length: float = 0.06
+
+    def parts(self) -> list[tuple[str, tuple[float, float, float], NDArray[np.float64]]]:
+        """``(name, box size, centre in the tool frame)`` of each box of the gripper."""
+        L, t = self.finger_length, self.finger_thickness
+        tip = 0.01  # the fingertips reach slightly past the grasp point
+        z_f = tip - L / 2
+        z_p = tip - L - self.palm_depth / 2
+        z_s = tip - L - self.palm_depth - self.stem_length / 2
+        return [
+            ("finger_a", (self.finger_width, t, L), np.array([0, self.opening / 2, z_f])),
+            ("finger_b", (self.finger_width, t, L), np.array([0, -self.opening / 2, z_f])),
+            ("palm", (self.finger_width * 2, self.opening + 2 * t, self.palm_depth),
+             np.array([0, 0, z_p])),
+            ("stem", (0.012, 0.012, self.stem_length), np.array([0, 0, z_s])),
+        ]
+
+
+def draw_gripper(vis: Any, pose: NDArray[np.float64], rgb: Sequence[float], opacity: float,
+                 gripper: GripperShape = GripperShape()) -> NDArray[np.float64]:
+    """A gripper at tool ``pose``; returns its box centres in the base frame."""
+    centres = []
+    for name, size, c in gripper.parts():
+        vis[name].set_object(shapes.box(size, rgb, opacity))
+        P = np.eye(4)
+        P[:3, 3] = c
+        vis[name].set_transform(P)
+        centres.append(pose[:3, :3] @ c + pose[:3, 3])
+    vis.set_transform(pose)
+    return np.array(centres)
+
+
+def _candidate(item: Any, name: str) -> tuple[NDArray[np.float64], float]:
+    if isinstance(item, np.ndarray):
+        return checks.pose(item, name), float("nan")
+    pose = getattr(item, "grasp_pose", None)
+    if pose is None:
+        pose = getattr(item, "pose", None)
+    if pose is None:
+        raise InvalidInput(f"{name} has neither .grasp_pose nor .pose: {type(item).__name__}")
+    cost = getattr(item, "cost", float("nan"))
+    try:
+        cost = float(cost)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"{name}.cost is not a number: {cost!r}") from exc
+    return checks.pose(pose, f"{name}.grasp_pose"), cost
+
+
+def draw_plan(vis: Any, plan: Any, gripper: GripperShape = GripperShape(),
+              max_candidates: int = MAX_CANDIDATES) -> NDArray[np.float64]:
+    """The plan's alternatives as ghosts coloured by cost (green cheapest, red dearest,
+    grey without a finite cost), the chosen grasp solid green and its pre-grasp as a
+    ghost joined to it by a line. Returns points worth keeping in view."""
+    max_candidates = checks.count(max_candidates, "max_candidates")
+    alternatives = list(getattr(plan, "alternatives", None) or ())
+    cands = [_candidate(a, f"plan.alternatives[{i}]") for i, a in enumerate(alternatives)]
+    keep: list[NDArray[np.float64]] = []
+    if cands:
+        costs = np.array([c for _, c in cands])
+        order = np.argsort(np.where(np.isfinite(costs), costs, np.inf), kind="stable")
+        order = order[:max_candidates]
+        colors = cost_colors(costs[order])
+        for rank, (i, rgb) in enumerate(zip(order, colors)):
+            keep.append(draw_gripper(vis["candidates"][f"{rank:03d}"], cands[i][0], rgb, 0.35,
+                                     gripper))
+    grasp = getattr(plan, "grasp_pose", None)
+    if grasp is not None:
+        G = checks.pose(grasp, "plan.grasp_pose")
+        ok = bool(getattr(plan, "success", True))
+        keep.append(draw_gripper(vis["chosen"], G, CHOSEN if ok else (0.9, 0.2, 0.1),
+                                 1.0 if ok else 0.5, gripper))
+        pre = getattr(plan, "pregrasp_pose", None)
+        if pre is not None:
+            P = checks.pose(pre, "plan.pregrasp_pose")
+            keep.append(draw_gripper(vis["pregrasp"], P, CHOSEN, 0.3, gripper))
+            vis["approach"].set_object(shapes.segments(P[None, :3, 3], G[None, :3, 3],
+                                                       np.array([CHOSEN])))
+    return np.concatenate(keep) if keep else np.zeros((0, 3))
