@@ -45,6 +45,7 @@ def make_driver(chain: SimulatedChain, smap: ServoMap, **kw) -> tuple[ArmDriver,
 def arm(chain, servo_map) -> Iterator[ArmDriver]:
     driver, bus = make_driver(chain, servo_map)
     driver.connect()
+    bus.ping(1)  # the chain has applied everything connect() sent
     yield driver
     bus.close()
 
@@ -194,6 +195,7 @@ def test_commands_before_connect_are_refused(chain, servo_map) -> None:
 # --- send and read --------------------------------------------------------------------
 
 def test_send_reaches_the_goal(chain, servo_map, arm) -> None:
+    flush(arm)
     before = chain.instructions_seen
     arm.send(Q1)
     flush(arm)
