@@ -141,9 +141,9 @@ class Trajectory:
         if t.size and (t.min() < 0.0 or t.max() > self.duration + 1e-12):
             raise InvalidInput(f"times must lie in [0, {self.duration}] s, got "
                                f"[{t.min()}, {t.max()}]")
-        out = np.empty((3, t.size, self.nq))
         if not self.segments:
             raise InvalidInput("the trajectory has no segments to sample")
+        out = np.empty((3, t.size, self.nq))
         starts = np.array([s.t_start for s in self.segments])
         idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.segments) - 1)
         for k in np.unique(idx):
