@@ -66,6 +66,27 @@ class FakePlane:
     offset: float
 
 
+TOL = 1e-6
+
+
+def assert_within_limits(robot, traj, dt: float = 0.004) -> None:
+    """Sampled positions, velocities, accelerations and jerks within the limits."""
+    t, q, qd, qdd = traj.sample_states(dt)
+    assert np.all(q >= robot.lower - TOL) and np.all(q <= robot.upper + TOL)
+    for seg in traj.segments:
+        inside = (t >= seg.t_start) & (t <= seg.t_end)
+        if seg.is_hold:
+            assert np.all(qd[inside] == 0.0)
+            continue
+        assert np.all(np.abs(qd[inside]) <= seg.velocity_limit * (1 + TOL) + TOL)
+        assert np.all(np.abs(qdd[inside]) <= seg.acceleration_limit * (1 + TOL) + TOL)
+        # jerk: a piecewise-linear acceleration's slope between samples is bounded by it
+        ts = np.linspace(seg.t_start, seg.t_end, 400)
+        acc = traj.states_at(ts)[2]
+        jerk = np.diff(acc, axis=0) / np.diff(ts)[:, None]
+        assert np.all(np.abs(jerk) <= seg.jerk_limit * (1 + 1e-4) + TOL)
+
+
 @pytest.fixture(scope="session")
 def scene_q():
     return {k: np.array(v) for k, v in Q.items()}

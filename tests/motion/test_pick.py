@@ -4,11 +4,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.motion import MotionLimits, MotionSettings, Waypoint, plan_motion
 
-from .conftest import POSES, FakeObject, FakePlan
+from .conftest import POSES, FakeObject, FakePlan, assert_within_limits
 
 PICK = ["approach", "grasp", "close", "lift", "retreat"]
 
@@ -159,3 +161,19 @@ def test_bad_scene(robot, pick_plan, scene_q):
 def test_fake_plan_is_the_documented_shape():
     assert {f.name for f in dataclasses.fields(FakePlan)} >= {"q_pregrasp", "q", "q_lift",
                                                                "success"}
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_pick_from_random_starts_respects_the_limits(robot, pick_plan, table_plane, juice_box,
+                                                     seed):
+    q0 = robot.random_q(1, np.random.default_rng(seed))[0]
+    traj = plan_motion(robot, q0, pick_plan, table=table_plane, target=juice_box)
+    assert [s.name for s in traj.segments] == PICK
+    assert traj.status in ("ok", "table_collision", "object_collision")
+    # everything after the approach starts from the same pre-grasp: independent of q0
+    assert all(s.status == "ok" for s in traj.segments[1:])
+    assert_within_limits(robot, traj, dt=0.01)
+    t, q, qd = traj.sample(0.01)
+    np.testing.assert_allclose(q[0], q0, atol=1e-12)
+    assert np.all(np.abs(np.diff(q, axis=0)) <= 0.01 * traj.segments[0].velocity_limit + 1e-9)

@@ -10,8 +10,9 @@ from hypothesis import strategies as st
 from optgrasp.errors import InvalidInput
 from optgrasp.motion import MotionLimits, MotionSettings, Waypoint, plan_motion
 
+from .conftest import assert_within_limits as _assert_within_limits
+
 SEEDS = st.integers(0, 2**32 - 1)
-TOL = 1e-6
 
 
 def rest_to_rest_time(distance: float, v: float, a: float, j: float) -> float:
@@ -34,23 +35,6 @@ def rest_to_rest_time(distance: float, v: float, a: float, j: float) -> float:
 def _pair(robot, seed):
     rng = np.random.default_rng(seed)
     return robot.random_q(2, rng)
-
-
-def _assert_within_limits(robot, traj, dt=0.004):
-    t, q, qd, qdd = traj.sample_states(dt)
-    assert np.all(q >= robot.lower - TOL) and np.all(q <= robot.upper + TOL)
-    for seg in traj.segments:
-        inside = (t >= seg.t_start) & (t <= seg.t_end)
-        if seg.is_hold:
-            assert np.all(qd[inside] == 0.0)
-            continue
-        assert np.all(np.abs(qd[inside]) <= seg.velocity_limit * (1 + TOL) + TOL)
-        assert np.all(np.abs(qdd[inside]) <= seg.acceleration_limit * (1 + TOL) + TOL)
-        # jerk: a piecewise-linear acceleration's slope between samples is bounded by it
-        ts = np.linspace(seg.t_start, seg.t_end, 400)
-        acc = traj.states_at(ts)[2]
-        jerk = np.diff(acc, axis=0) / np.diff(ts)[:, None]
-        assert np.all(np.abs(jerk) <= seg.jerk_limit * (1 + 1e-4) + TOL)
 
 
 @settings(max_examples=30, deadline=None)
@@ -222,3 +206,22 @@ def test_states_outside_the_trajectory(robot):
         traj.states_at([np.nan])
     with pytest.raises(InvalidInput, match="no segment 'lift'; segments: \\['move1'\\]"):
         traj.segment("lift")
+
+
+def test_ruckig_failure_is_a_status(robot):
+    qd0 = np.full(robot.nq, 1e6)  # far beyond any limit
+    traj = plan_motion(robot, robot.mid, [robot.mid + 0.3, robot.mid], qd_start=qd0)
+    assert traj.status == "ruckig_error" and not traj.success
+    assert traj.message.startswith("segment 'move1': ruckig found no trajectory ([ruckig] error")
+    assert traj.segments == () and traj.duration == 0.0
+    with pytest.raises(InvalidInput, match="the trajectory has no segments to sample"):
+        traj.sample(0.01)
+
+
+def test_failure_in_a_later_segment_keeps_the_earlier_ones(robot):
+    lim = MotionLimits(jerk=1e-300)
+    traj = plan_motion(robot, robot.mid, [Waypoint(robot.mid, hold=0.5), robot.mid + 0.3],
+                       settings=MotionSettings(limits=lim))
+    assert traj.status == "ruckig_error"
+    assert "segment 'move2'" in traj.message
+    assert [s.name for s in traj.segments] == ["move1"]

@@ -200,7 +200,10 @@ def _plan_segments(robot: Robot, q0: NDArray[np.float64], qd0: NDArray[np.float6
         try:
             result = otg.calculate(inp, traj)
         except RuckigError as exc:
-            return segments, ("ruckig_error", f"segment {step.name!r}: {exc}".strip())
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            first = lines[0].removesuffix("input:").strip() if lines else type(exc).__name__
+            return segments, ("ruckig_error", f"segment {step.name!r}: ruckig found no "
+                                              f"trajectory ({first})")
         if result not in (Result.Working, Result.Finished):
             return segments, ("ruckig_error", f"segment {step.name!r}: ruckig returned {result}")
         status, message = _check_extrema(robot, traj, step.name)
