@@ -53,7 +53,8 @@ def stats(samples: list[float]) -> dict[str, float]:
 
 
 def cycle_bytes(ids: list[int]) -> tuple[int, int]:
-    tx = len(p.sync_write(30, 2, {i: b"\x00\x08" for i in ids})) + len(p.bulk_read([(i, 36, 6) for i in ids]))
+    tx = len(p.sync_write(30, 2, {i: b"\x00\x08" for i in ids}))
+    tx += len(p.bulk_read([(i, 36, 6) for i in ids]))
     rx = len(ids) * (6 + 6)
     return tx, rx
 
@@ -92,7 +93,8 @@ def bench_sdk(port_name: str, ids: list[int], n: int) -> list[float] | None:
         for i in ids:
             _, result, _ = ph.readRx(port, i, 6)
             if result != sdk.COMM_SUCCESS:
-                raise RuntimeError(f"dynamixel-sdk bulk read from ID {i} failed: {ph.getTxRxResult(result)}")
+                why = ph.getTxRxResult(result)
+                raise RuntimeError(f"dynamixel-sdk bulk read from ID {i} failed: {why}")
         times.append(time.perf_counter() - t0)
     port.closePort()
     return times
@@ -140,17 +142,20 @@ def main(argv: list[str] | None = None) -> int:
             streams.append(bench_stream(chain, smap, duration, rate))
 
     print(f"control cycle: sync write 8 goals + bulk read 8 x 6 bytes, {n} cycles, 1 Mbps")
-    print(f"bytes per cycle: {tx} sent + {rx} received = {tx + rx}; wire-time bound {bound * 1e3:.3f} ms")
+    print(f"bytes per cycle: {tx} sent + {rx} received = {tx + rx}; "
+          f"wire-time bound {bound * 1e3:.3f} ms")
     print(f"{'client':<42}{'median ms':>10}{'p95 ms':>10}{'x bound':>9}{'<=5 ms':>8}")
     for name, r in rows.items():
         ok = "yes" if r["p95_s"] <= BUDGET_S else "NO"
-        print(f"{name:<42}{r['median_s'] * 1e3:>10.3f}{r['p95_s'] * 1e3:>10.3f}{r['median_s'] / bound:>9.2f}{ok:>8}")
+        print(f"{name:<42}{r['median_s'] * 1e3:>10.3f}{r['p95_s'] * 1e3:>10.3f}"
+              f"{r['median_s'] / bound:>9.2f}{ok:>8}")
     print(f"\nstreaming a {duration:.0f} s joint sweep with ArmDriver.execute (wire-time sim)")
     print(f"{'rate Hz':>8}{'samples':>9}{'achieved Hz':>13}{'misses':>8}{'max late ms':>13}"
           f"{'cycle med ms':>14}{'cycle p95 ms':>14}")
     for s in streams:
-        print(f"{s['rate_hz']:>8.0f}{s['samples']:>9}{s['achieved_rate_hz']:>13.2f}{s['deadline_misses']:>8}"
-              f"{s['max_lateness_s'] * 1e3:>13.3f}{s['cycle_median_s'] * 1e3:>14.3f}{s['cycle_p95_s'] * 1e3:>14.3f}")
+        print(f"{s['rate_hz']:>8.0f}{s['samples']:>9}{s['achieved_rate_hz']:>13.2f}"
+              f"{s['deadline_misses']:>8}{s['max_lateness_s'] * 1e3:>13.3f}"
+              f"{s['cycle_median_s'] * 1e3:>14.3f}{s['cycle_p95_s'] * 1e3:>14.3f}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({

@@ -286,6 +286,27 @@ def test_bad_trajectories_send_nothing(chain, servo_map, arm, args, match: str) 
     assert chain.goal_log == before
 
 
+def test_velocity_limit_refuses_fast_trajectories(chain, servo_map) -> None:
+    bus = DynamixelBus(chain.port, latency_s=TEST_LATENCY_S)
+    vmax = np.full(7, 2.0)
+    driver = ArmDriver(bus, servo_map, LOWER, UPPER, NAMES, velocity_limit=vmax)
+    driver.connect()
+    flush(driver)
+    before = chain.goal_log
+    # peak speed of the blend: pi / 2 * 1.0 rad / 0.3 s = 5.2 rad/s on joint 4
+    with pytest.raises(InvalidInput, match=r"joint right_arm_j4 moves at .* above its velocity limit 2 rad/s"):
+        driver.execute(Smooth(np.zeros(7), Q1, 0.3))
+    t, q, qd = Smooth(np.zeros(7), Q1, 0.3).sample(0.01)
+    with pytest.raises(InvalidInput, match=r"\(in qd\)"):
+        driver.execute_samples(t[:1], q[:1], qd[:1] + 3.0)
+    flush(driver)
+    assert chain.goal_log == before
+    assert driver.execute(Smooth(np.zeros(7), Q1, 1.0)).ok  # 1.6 rad/s peak
+    with pytest.raises(InvalidInput, match="velocity_limit must be 7 positive values"):
+        ArmDriver(bus, servo_map, LOWER, UPPER, NAMES, velocity_limit=np.zeros(7))
+    bus.close()
+
+
 @pytest.mark.parametrize("rate", [0.0, -100.0, float("nan"), float("inf")])
 def test_bad_rate_sends_nothing(chain, servo_map, arm, rate: float) -> None:
     before = chain.goal_log

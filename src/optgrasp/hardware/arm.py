@@ -24,6 +24,7 @@ from optgrasp.hardware.samples import (
     check_q,
     check_rate,
     check_samples,
+    check_speed,
 )
 from optgrasp.hardware.servo_map import JointServo, ServoMap
 from optgrasp.hardware.servos import (
@@ -54,19 +55,22 @@ class ArmDriver:
     """Drive the joints of ``servo_map`` on ``bus`` within ``[lower, upper]`` (rad).
 
     ``joint_names`` gives the order of ``lower``/``upper`` and of every q
-    (default: the servo map's order). ``on_error`` is what :meth:`execute`
+    (default: the servo map's order); ``velocity_limit`` (rad/s, optional)
+    bounds streamed trajectories. ``on_error`` is what :meth:`execute`
     does after a bus or servo error: ``"hold"`` (goal = measured position)
     or ``"torque_off"``.
     """
 
     def __init__(self, bus: DynamixelBus, servo_map: ServoMap, lower: ArrayLike, upper: ArrayLike,
-                 joint_names: Sequence[str] | None = None, *, on_error: str = "hold") -> None:
+                 joint_names: Sequence[str] | None = None, *,
+                 velocity_limit: ArrayLike | None = None, on_error: str = "hold") -> None:
         names = tuple(joint_names) if joint_names is not None else servo_map.joint_names
         by_name = {j.name: j for j in servo_map.joints}
         unknown = [n for n in names if n not in by_name]
         if unknown or len(names) != len(by_name):
             raise InvalidInput(
-                f"joint names {list(names)} do not match the servo map's {list(by_name)} ({servo_map.source})"
+                f"joint names {list(names)} do not match the servo map's {list(by_name)} "
+                f"({servo_map.source})"
             )
         lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
         for what, arr in (("lower", lo), ("upper", hi)):
@@ -77,6 +81,14 @@ class ArmDriver:
             raise InvalidInput(f"joint {names[i]}: lower {lo[i]} must be below upper {hi[i]}")
         if on_error not in STOP_ACTIONS:
             raise InvalidInput(f"on_error must be one of {STOP_ACTIONS}, got {on_error!r}")
+        self.velocity_limit = None
+        if velocity_limit is not None:
+            vl = np.asarray(velocity_limit, dtype=float)
+            if vl.shape != lo.shape or not np.all(vl > 0):
+                raise InvalidInput(
+                    f"velocity_limit must be {len(names)} positive values (rad/s), got {vl!r}"
+                )
+            self.velocity_limit = vl
         self.bus, self.servo_map, self.on_error = bus, servo_map, on_error
         self.joint_names = names
         self.lower, self.upper = lo, hi
@@ -132,7 +144,7 @@ class ArmDriver:
         if enable_torque:
             state = self.read_state()
             present = rad_to_ticks(state.q, self._dir, self._zero)
-            self.bus.sync_write(A_GOAL, 2, {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, present)})
+            self._send_ticks(present)
             self.bus.sync_write(A_TORQUE_ENABLE, 1, {sid: b"\x01" for sid in self._state_ids})
         self._connected = True
 
@@ -141,11 +153,14 @@ class ArmDriver:
         master_mode = self.bus.read_int(j.id, A_DRIVE_MODE, 1)
         slave_mode = self.bus.read_int(j.slave.id, A_DRIVE_MODE, 1)
         if master_mode & DRIVE_MODE_SLAVE:
-            raise ServoConfigError(f"{j.name}: master ID {j.id} is in slave drive mode ({master_mode:#04x})")
+            raise ServoConfigError(
+                f"{j.name}: master ID {j.id} is in slave drive mode ({master_mode:#04x})"
+            )
         want = DRIVE_MODE_SLAVE | (DRIVE_MODE_REVERSE if j.slave.reverse else 0)
         if slave_mode & (DRIVE_MODE_SLAVE | DRIVE_MODE_REVERSE) != want:
             raise ServoConfigError(
-                f"{j.name}: slave ID {j.slave.id} has drive mode {slave_mode:#04x}, expected {want:#04x} "
+                f"{j.name}: slave ID {j.slave.id} has drive mode {slave_mode:#04x}, "
+                f"expected {want:#04x} "
                 f"(slave{', reverse' if j.slave.reverse else ''})"
             )
 
@@ -155,7 +170,9 @@ class ArmDriver:
             raw = self.bus.read(j.id, A_CW_LIMIT, 4)
             cw, ccw = int.from_bytes(raw[:2], "little"), int.from_bytes(raw[2:], "little")
             if cw == 0 and ccw == 0:
-                raise ServoConfigError(f"{j.name}: servo ID {j.id} is in wheel mode (both angle limits 0)")
+                raise ServoConfigError(
+                    f"{j.name}: servo ID {j.id} is in wheel mode (both angle limits 0)"
+                )
             a, b = ticks_to_rad([cw, ccw], j.direction, j.zero_ticks)
             lo, hi = min(a, b), max(a, b)
             if lo > self.lower[i] + tol or hi < self.upper[i] - tol:
@@ -174,8 +191,8 @@ class ArmDriver:
                 tick = int(rad_to_ticks(angle, f.direction, f.zero_ticks))
                 if (cw or ccw) and not cw <= tick <= ccw:
                     raise ServoConfigError(
-                        f"gripper {f.name}: {what} = {angle} rad is tick {tick}, outside the EEPROM "
-                        f"angle limits {cw}..{ccw} of servo ID {f.id}"
+                        f"gripper {f.name}: {what} = {angle} rad is tick {tick}, "
+                        f"outside the EEPROM angle limits {cw}..{ccw} of servo ID {f.id}"
                     )
 
     def _require_connected(self) -> None:
@@ -193,7 +210,8 @@ class ArmDriver:
         self._send_ticks(rad_to_ticks(q, self._dir, self._zero))
 
     def _send_ticks(self, ticks: NDArray[np.int64]) -> None:
-        self.bus.sync_write(A_GOAL, 2, {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, ticks)})
+        goals = {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, ticks)}
+        self.bus.sync_write(A_GOAL, 2, goals)
 
     def read_state(self) -> ArmState:
         """Positions, speeds and loads of every joint (and slave loads), in one bulk read."""
@@ -226,7 +244,8 @@ class ArmDriver:
                         start_tolerance: float = 0.1) -> ExecutionReport:
         """Stream joint samples ``q[k]`` (rad) at times ``t[k]`` (s, strictly increasing).
 
-        The whole trajectory is validated first (shapes, NaN, time steps, limits, and
+        The whole trajectory is validated first (shapes, NaN, time steps, limits,
+        speeds against ``velocity_limit`` if given, and
         a first sample within ``start_tolerance`` rad of the measured position);
         then each cycle sends one goal packet at its time and reads the state.
         On a bus or servo error the arm is stopped (``on_error``) and the report says so.
@@ -236,9 +255,12 @@ class ArmDriver:
         if action not in STOP_ACTIONS:
             raise InvalidInput(f"on_error must be one of {STOP_ACTIONS}, got {action!r}")
         t, q, qd = check_samples(t, q, qd, self.lower, self.upper, self.joint_names)
+        if self.velocity_limit is not None:
+            check_speed(t, q, qd, self.velocity_limit, self.joint_names)
         ticks = rad_to_ticks(q, self._dir, self._zero)
         n, nq = q.shape
-        rate = rate_hz if rate_hz is not None else (1.0 / float(np.median(np.diff(t))) if n > 1 else 0.0)
+        if rate_hz is None:
+            rate_hz = 1.0 / float(np.median(np.diff(t))) if n > 1 else 0.0
         run = _Run(n, nq)
         try:
             gap = np.abs(self.read_state().q - q[0])
@@ -262,7 +284,7 @@ class ArmDriver:
         if run.status != "completed":
             log.warning("execution stopped after %d of %d samples: %s", run.sent, n, run.error)
             stopped = self._safe_stop(action)
-        return run.report(float(rate), stopped)
+        return run.report(float(rate_hz), stopped)
 
     def _stream(self, rel: NDArray[np.float64], ticks: NDArray[np.int64], q: NDArray[np.float64],
                 run: _Run) -> None:
@@ -284,7 +306,7 @@ class ArmDriver:
                 run.misses += 1
 
     def _safe_stop(self, action: str) -> str:
-        """Stop after an error: hold at the measured position, or torque off. Returns what was done."""
+        """Stop after an error: hold at the measured position, or torque off; returns which."""
         if action == "hold":
             try:
                 state = self.read_state()
@@ -325,11 +347,12 @@ class ArmDriver:
         limit = fraction_to_torque_limit(g.torque_limit if torque_limit is None else torque_limit)
         goals = {f.id: int(rad_to_ticks(angle, f.direction, f.zero_ticks)).to_bytes(2, "little")
                  for f in g.servos}
-        self.bus.sync_write(A_TORQUE_LIMIT, 2, {f.id: limit.to_bytes(2, "little") for f in g.servos})
+        limits = {f.id: limit.to_bytes(2, "little") for f in g.servos}
+        self.bus.sync_write(A_TORQUE_LIMIT, 2, limits)
         self.bus.sync_write(A_GOAL, 2, goals)
 
     def open_gripper(self, torque_limit: float | None = None) -> None:
-        """Open the fingers to the map's ``open_rad`` with the torque limit (fraction, default the map's)."""
+        """Open the fingers to the map's ``open_rad``; torque limit as for :meth:`close_gripper`."""
         g = self.servo_map.gripper
         self._gripper(g.open_rad if g else 0.0, torque_limit)
 

@@ -95,7 +95,9 @@ class DynamixelBus:
             if not (isinstance(value, (int, float)) and 0.0 <= value < 10.0):
                 raise InvalidInput(f"{name} must be in [0, 10) s, got {value!r}")
         if status_return_level not in (0, 1, 2):
-            raise InvalidInput(f"status_return_level must be 0, 1 or 2, got {status_return_level!r}")
+            raise InvalidInput(
+                f"status_return_level must be 0, 1 or 2, got {status_return_level!r}"
+            )
         self.port = port
         self.baudrate = baudrate
         self.retries = retries
@@ -104,7 +106,8 @@ class DynamixelBus:
         self.status_return_level = status_return_level
         ftdi = ftdi_latency_timer_ms(port)
         if ftdi is not None and ftdi > 1:
-            log.warning("FTDI latency timer of %s is %d ms; set it to 1 ms for fast loops", port, ftdi)
+            log.warning("FTDI latency timer of %s is %d ms; set it to 1 ms for fast loops",
+                        port, ftdi)
         if latency_s is None:
             latency_s = ftdi * 1e-3 if ftdi is not None else DEFAULT_LATENCY_S
         self.latency_s = float(latency_s)
@@ -179,7 +182,8 @@ class DynamixelBus:
         """ACTION: apply registered writes."""
         self._transact(p.action(servo_id), self._write_reply(servo_id))
 
-    def sync_write(self, address: int, length: int, data: Mapping[int, bytes | Sequence[int]]) -> None:
+    def sync_write(self, address: int, length: int,
+                   data: Mapping[int, bytes | Sequence[int]]) -> None:
         """SYNC_WRITE ``length`` bytes at ``address`` to several servos in one packet (no reply)."""
         self._transact(p.sync_write(address, length, data), [])
 
@@ -227,7 +231,8 @@ class DynamixelBus:
             raise BusError(f"writing to serial port {self.port!r} failed: {exc}") from None
         self._n["bytes_sent"] += len(packet)
 
-    def _receive(self, expect: list[tuple[int, int]], deadline: float) -> tuple[dict[int, p.Packet], str]:
+    def _receive(self, expect: list[tuple[int, int]],
+                 deadline: float) -> tuple[dict[int, p.Packet], str]:
         wanted = dict(expect)
         self._decoder.max_params = max(wanted.values())
         got: dict[int, p.Packet] = {}
@@ -245,7 +250,9 @@ class DynamixelBus:
                 if pkt.id not in wanted or pkt.id in got:
                     self._n["stray_packets"] += 1
                 elif len(pkt.params) != wanted[pkt.id] and not pkt.error:
-                    notes.append(f"ID {pkt.id} sent {len(pkt.params)} bytes, expected {wanted[pkt.id]}")
+                    notes.append(
+                        f"ID {pkt.id} sent {len(pkt.params)} bytes, expected {wanted[pkt.id]}"
+                    )
                 else:
                     got[pkt.id] = pkt
         bad = self._decoder.bad_checksums - bad_before

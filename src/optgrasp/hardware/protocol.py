@@ -139,7 +139,9 @@ def sync_write(address: int, length: int, data: Mapping[int, bytes | Sequence[in
     _check_byte("address", address)
     _check_byte("sync write length", length)
     if length == 0 or not data:
-        raise InvalidInput(f"sync write needs length >= 1 and data, got length {length}, {len(data)} IDs")
+        raise InvalidInput(
+            f"sync write needs length >= 1 and data, got length {length}, {len(data)} IDs"
+        )
     params = bytearray((address, length))
     for servo_id, chunk in data.items():
         _check_id(servo_id, broadcast=False)

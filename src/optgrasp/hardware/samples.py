@@ -21,7 +21,8 @@ class SampledTrajectory(Protocol):
 
 def check_rate(rate_hz: float) -> float:
     """The streaming rate as a float; InvalidInput unless finite and positive."""
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) or rate_hz <= 0:
+    number = isinstance(rate_hz, (int, float)) and not isinstance(rate_hz, bool)
+    if not number or not math.isfinite(rate_hz) or rate_hz <= 0:
         raise InvalidInput(f"rate_hz must be a finite positive number, got {rate_hz!r}")
     return float(rate_hz)
 
@@ -34,7 +35,8 @@ def check_q(q: ArrayLike, lower: NDArray[np.float64], upper: NDArray[np.float64]
         raise InvalidInput(f"{what} must have shape {lower.shape}, got {arr.shape}")
     bad = ~np.isfinite(arr)
     if bad.any():
-        raise InvalidInput(f"{what} has non-finite values at joint(s) {[names[i] for i in np.flatnonzero(bad)]}")
+        joints = [names[i] for i in np.flatnonzero(bad)]
+        raise InvalidInput(f"{what} has non-finite values at joint(s) {joints}")
     out = (arr < lower) | (arr > upper)
     if out.any():
         i = int(np.flatnonzero(out)[0])
@@ -57,14 +59,16 @@ def check_samples(t: ArrayLike, q: ArrayLike, qd: ArrayLike | None, lower: NDArr
     if q.shape != (t.shape[0], nq):
         raise InvalidInput(f"q must have shape ({t.shape[0]}, {nq}), got {q.shape}")
     if not np.all(np.isfinite(t)):
-        raise InvalidInput(f"t has non-finite values at sample(s) {np.flatnonzero(~np.isfinite(t))[:5].tolist()}")
+        where = np.flatnonzero(~np.isfinite(t))[:5].tolist()
+        raise InvalidInput(f"t has non-finite values at sample(s) {where}")
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.flatnonzero(steps <= 0)[0])
         raise InvalidInput(f"time step t[{i + 1}] - t[{i}] = {steps[i]:.6g} s must be > 0")
     rows = ~np.all(np.isfinite(q), axis=1)
     if rows.any():
-        raise InvalidInput(f"q has non-finite values (NaN/inf) at sample(s) {np.flatnonzero(rows)[:5].tolist()}")
+        where = np.flatnonzero(rows)[:5].tolist()
+        raise InvalidInput(f"q has non-finite values (NaN/inf) at sample(s) {where}")
     out = (q < lower) | (q > upper)
     if out.any():
         k, j = (int(v) for v in np.argwhere(out)[0])
@@ -79,6 +83,24 @@ def check_samples(t: ArrayLike, q: ArrayLike, qd: ArrayLike | None, lower: NDArr
         if not np.all(np.isfinite(qd)):
             raise InvalidInput("qd has non-finite values (NaN/inf)")
     return t, q, qd
+
+
+def check_speed(t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.float64] | None,
+                limit: NDArray[np.float64], names: tuple[str, ...]) -> None:
+    """Refuse samples whose speed (|qd|, and |dq/dt| between samples) exceeds ``limit`` (rad/s)."""
+    speeds = []
+    if len(t) > 1:
+        speeds.append(("between samples", np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]))
+    if qd is not None:
+        speeds.append(("in qd", np.abs(qd)))
+    for what, v in speeds:
+        over = v > limit * (1.0 + 1e-9)
+        if over.any():
+            k, j = (int(x) for x in np.argwhere(over)[0])
+            raise InvalidInput(
+                f"sample {k}: joint {names[j]} moves at {v[k, j]:.6g} rad/s ({what}), above its "
+                f"velocity limit {limit[j]:.6g} rad/s"
+            )
 
 
 @dataclass(frozen=True)

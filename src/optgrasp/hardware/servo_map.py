@@ -56,7 +56,7 @@ class FingerServo:
 
 @dataclass(frozen=True)
 class GripperMap:
-    """Gripper servos, finger angles (rad) when open and closed, and the grip torque limit (0..1)."""
+    """Gripper servos, finger angles (rad) open and closed, grip torque limit (0..1)."""
 
     servos: tuple[FingerServo, ...]
     open_rad: float
@@ -154,7 +154,9 @@ class _Checker:
         if "direction" in data and data["direction"] not in (1, -1):
             raise self.fail(f"{where}.direction must be 1 or -1, got {data['direction']}")
         if "zero_ticks" in data and not 0 <= data["zero_ticks"] <= MAX_TICK:
-            raise self.fail(f"{where}.zero_ticks must be in 0..{MAX_TICK}, got {data['zero_ticks']}")
+            raise self.fail(
+                f"{where}.zero_ticks must be in 0..{MAX_TICK}, got {data['zero_ticks']}"
+            )
 
 
 def parse_servo_map(data: dict[str, Any], source: str = "<memory>") -> ServoMap:
@@ -165,7 +167,9 @@ def parse_servo_map(data: dict[str, Any], source: str = "<memory>") -> ServoMap:
     if bus["baudrate"] <= 0:
         raise c.fail(f"bus.baudrate must be positive, got {bus['baudrate']}")
     if not 0 <= bus["return_delay_us"] <= 508 or bus["return_delay_us"] % 2:
-        raise c.fail(f"bus.return_delay_us must be even and in 0..508, got {bus['return_delay_us']}")
+        raise c.fail(
+            f"bus.return_delay_us must be even and in 0..508, got {bus['return_delay_us']}"
+        )
     if not top["joints"]:
         raise c.fail("joints must list at least one joint")
     joints = []
@@ -180,7 +184,8 @@ def parse_servo_map(data: dict[str, Any], source: str = "<memory>") -> ServoMap:
             if not MODELS[s["model"]].has_drive_mode or not MODELS[j["model"]].has_drive_mode:
                 raise c.fail(f"{where}.slave: master/slave needs models with a drive mode (MX-106)")
             slave = SlaveServo(s["id"], s["model"], s["reverse"])
-        joints.append(JointServo(j["name"], j["id"], j["model"], j["direction"], j["zero_ticks"], slave))
+        joints.append(JointServo(j["name"], j["id"], j["model"], j["direction"],
+                                 j["zero_ticks"], slave))
     gripper = None
     if "gripper" in top:
         g = c.table("gripper", top["gripper"], "gripper")
@@ -190,7 +195,8 @@ def parse_servo_map(data: dict[str, Any], source: str = "<memory>") -> ServoMap:
         for i, raw in enumerate(g["servos"]):
             f = c.table("finger", raw, f"gripper.servos[{i}]")
             c.servo_fields(f, f"gripper.servos[{i}]")
-            fingers.append(FingerServo(f["name"], f["id"], f["model"], f["direction"], f["zero_ticks"]))
+            fingers.append(FingerServo(f["name"], f["id"], f["model"], f["direction"],
+                                       f["zero_ticks"]))
         if not 0.0 <= g["torque_limit"] <= 1.0:
             raise c.fail(f"gripper.torque_limit must be in [0, 1], got {g['torque_limit']}")
         gripper = GripperMap(tuple(fingers), float(g["open_rad"]), float(g["closed_rad"]),
@@ -207,7 +213,7 @@ def parse_servo_map(data: dict[str, Any], source: str = "<memory>") -> ServoMap:
 
 
 def load_servo_map(path: str | Path | None = None) -> ServoMap:
-    """Load and validate a servo map TOML file (default: Justina's, see :func:`default_servo_map_path`)."""
+    """Load and validate a servo map TOML file (default: :func:`default_servo_map_path`)."""
     path = Path(path) if path is not None else default_servo_map_path()
     try:
         with path.open("rb") as fh:

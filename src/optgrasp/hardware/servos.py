@@ -155,7 +155,8 @@ def model_name(model_number: int) -> str:
     return model.name if model else f"unknown model {model_number}"
 
 
-def rad_to_ticks(q: ArrayLike, direction: ArrayLike = 1, zero: ArrayLike = CENTER_TICK) -> NDArray[np.int64]:
+def rad_to_ticks(q: ArrayLike, direction: ArrayLike = 1,
+                 zero: ArrayLike = CENTER_TICK) -> NDArray[np.int64]:
     """Joint angles (rad) to goal-position ticks: ``zero + direction * q / RAD_PER_TICK``.
 
     Raises InvalidInput if a result falls outside 0..4095.
@@ -164,11 +165,13 @@ def rad_to_ticks(q: ArrayLike, direction: ArrayLike = 1, zero: ArrayLike = CENTE
     ticks = np.rint(np.asarray(zero) + np.asarray(direction) * q / RAD_PER_TICK)
     bad = ~np.isfinite(ticks) | (ticks < 0) | (ticks > MAX_TICK)
     if np.any(bad):
-        raise InvalidInput(f"angle(s) {q[bad] if q.ndim else q} rad map outside ticks 0..{MAX_TICK}")
+        bad_q = q[bad] if q.ndim else q
+        raise InvalidInput(f"angle(s) {bad_q} rad map outside ticks 0..{MAX_TICK}")
     return ticks.astype(np.int64)
 
 
-def ticks_to_rad(ticks: ArrayLike, direction: ArrayLike = 1, zero: ArrayLike = CENTER_TICK) -> NDArray[np.float64]:
+def ticks_to_rad(ticks: ArrayLike, direction: ArrayLike = 1,
+                 zero: ArrayLike = CENTER_TICK) -> NDArray[np.float64]:
     """Position ticks to joint angles (rad), inverse of :func:`rad_to_ticks`."""
     ticks = np.asarray(ticks, dtype=float)
     return (ticks - np.asarray(zero)) * RAD_PER_TICK / np.asarray(direction)
@@ -184,7 +187,8 @@ def rad_s_to_speed(qd: ArrayLike) -> NDArray[np.int64]:
     units = np.rint(qd / RAD_S_PER_SPEED_UNIT)
     bad = ~np.isfinite(units) | (units > MAX_SPEED_UNIT)
     if np.any(bad):
-        raise InvalidInput(f"speed(s) {qd[bad] if qd.ndim else qd} rad/s exceed {MAX_SPEED_UNIT} units")
+        bad_qd = qd[bad] if qd.ndim else qd
+        raise InvalidInput(f"speed(s) {bad_qd} rad/s exceed {MAX_SPEED_UNIT} units")
     return np.maximum(units, 1).astype(np.int64)
 
 
@@ -211,6 +215,7 @@ def load_to_fraction(units: ArrayLike, direction: ArrayLike = 1) -> NDArray[np.f
 
 def fraction_to_torque_limit(fraction: float) -> int:
     """Torque limit as a fraction of the maximum torque (0..1) to register units 0..1023."""
-    if not (isinstance(fraction, (int, float)) and math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
+    number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
+    if not (number and math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
         raise InvalidInput(f"torque limit must be a fraction in [0, 1], got {fraction!r}")
     return int(round(fraction * 1023))

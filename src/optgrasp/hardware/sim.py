@@ -24,7 +24,13 @@ from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
 from optgrasp.hardware.servo_map import ServoMap, load_servo_map
 from optgrasp.hardware.servos import DRIVE_MODE_REVERSE, DRIVE_MODE_SLAVE, get_model
-from optgrasp.hardware.sim_servo import ERR_INSTRUCTION, ERR_OVERHEATING, ERR_OVERLOAD, ERR_RANGE, SimServo
+from optgrasp.hardware.sim_servo import (
+    ERR_INSTRUCTION,
+    ERR_OVERHEATING,
+    ERR_OVERLOAD,
+    ERR_RANGE,
+    SimServo,
+)
 
 log = logging.getLogger(__name__)
 
@@ -186,7 +192,8 @@ class SimulatedChain:
         try:
             fault = Fault(fault)
         except ValueError:
-            raise InvalidInput(f"unknown fault {fault!r}; known: {[f.value for f in Fault]}") from None
+            known = [f.value for f in Fault]
+            raise InvalidInput(f"unknown fault {fault!r}; known: {known}") from None
         if count < 1:
             raise InvalidInput(f"fault count must be at least 1, got {count}")
         with self._lock:

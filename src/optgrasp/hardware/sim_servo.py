@@ -132,8 +132,9 @@ class SimServo:
             self.velocity = 0.0
             return
         units = self.get("moving_speed") & 0x3FF
-        speed = units * RPM_PER_SPEED_UNIT * TICKS_PER_TURN / 60.0 if units else self.max_speed_ticks
-        speed = min(speed, self.max_speed_ticks)
+        speed = self.max_speed_ticks
+        if units:  # 0 = no speed control
+            speed = min(speed, units * RPM_PER_SPEED_UNIT * TICKS_PER_TURN / 60.0)
         err = self.get("goal_position") - self.position
         move = math.copysign(min(abs(err), speed * dt), err)
         self.position += move
