@@ -225,3 +225,17 @@ def test_failure_in_a_later_segment_keeps_the_earlier_ones(robot):
     assert traj.status == "ruckig_error"
     assert "segment 'move2'" in traj.message
     assert [s.name for s in traj.segments] == ["move1"]
+
+
+@settings(max_examples=20, deadline=None)
+@given(SEEDS)
+def test_moves_to_the_joint_limits_stay_inside_them(robot, seed):
+    rng = np.random.default_rng(seed)
+    q0 = robot.random_q(1, rng)[0]
+    corner = np.where(rng.random(robot.nq) < 0.5, robot.upper, robot.lower)
+    traj = plan_motion(robot, q0, [corner, q0])
+    assert traj.success, traj.message
+    t, q, qd = traj.sample(0.005)
+    # a driver rejects any sample outside [lower, upper]: no tolerance here
+    assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
+    np.testing.assert_array_equal(traj.states_at([traj.segments[0].t_end])[0][0], corner)
