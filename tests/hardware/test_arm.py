@@ -158,6 +158,18 @@ def test_angle_limits_must_cover_the_model(chain, servo_map, sid, cw, ccw, match
     assert chain.goal_log == ()
 
 
+def test_joint_outside_its_limits_at_connect(chain, servo_map) -> None:
+    with chain.lock:
+        chain.servo(3).position = 2048 + round(-0.5 / RAD_PER_TICK)
+    driver, bus = make_driver(chain, servo_map)
+    with pytest.raises(ServoConfigError, match=r"joint right_arm_j2 is at -0\.50.. rad, outside its limits"):
+        driver.connect()
+    bus.close()
+    assert chain.goal_log == ()
+    with chain.lock:
+        assert not any(chain.servo(j.id).get("torque_enable") for j in servo_map.joints)
+
+
 def test_limits_covering_exactly_are_accepted(chain, servo_map) -> None:
     with chain.lock:
         chain.servo(3).set("cw_angle_limit", 2048 + round(-0.21 / RAD_PER_TICK))

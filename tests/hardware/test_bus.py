@@ -50,8 +50,8 @@ def test_timeout_scales_with_bytes_and_baud(chain) -> None:
 
 @pytest.mark.parametrize("fault", [Fault.DROP, Fault.BAD_CHECKSUM, Fault.LATE])
 def test_transient_faults_are_retried(bus, chain, fault: Fault) -> None:
-    chain.inject(5, fault, count=2)
-    assert bus.read_int(5, 0, 2) == 320
+    chain.inject(4, fault, count=2)  # an MX-64, the model with occasional bad replies
+    assert bus.read_int(4, 0, 2) == 310
     stats = bus.stats()
     assert stats.retries == 2 and stats.timeouts == 0
     if fault is Fault.BAD_CHECKSUM:

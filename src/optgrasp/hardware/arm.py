@@ -142,11 +142,21 @@ class ArmDriver:
                 log.info("setting return delay of servo ID %d to %d us", sid, 2 * delay)
                 self.bus.write_int(sid, A_RETURN_DELAY, 1, delay)
         if enable_torque:
-            state = self.read_state()
-            present = rad_to_ticks(state.q, self._dir, self._zero)
-            self._send_ticks(present)
+            self._send_ticks(self._hold_ticks(self.read_state().q))
             self.bus.sync_write(A_TORQUE_ENABLE, 1, {sid: b"\x01" for sid in self._state_ids})
         self._connected = True
+
+    def _hold_ticks(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Goal ticks holding the arm where it is; refuses a joint outside its limits
+        by more than a tick (torque would make it jump)."""
+        out = (q < self.lower - RAD_PER_TICK) | (q > self.upper + RAD_PER_TICK)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise ServoConfigError(
+                f"joint {self.joint_names[i]} is at {q[i]:.4f} rad, outside its limits "
+                f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]: move it inside before enabling torque"
+            )
+        return rad_to_ticks(np.clip(q, self.lower, self.upper), self._dir, self._zero)
 
     def _check_pair(self, j: JointServo) -> None:
         assert j.slave is not None
