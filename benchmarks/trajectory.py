@@ -129,6 +129,7 @@ def main() -> None:
     ruckig_ms, call_ms, check_ms, sample_ms = [], [], [], []
     dur = {"ruckig": [], "quintic": [], "thesis": []}
     status: dict[str, int] = {}
+    resolution_mm = []
     max_excess = 0.0
     for plan, box in picks:
         for _ in range(args.repeats):
@@ -139,6 +140,7 @@ def main() -> None:
         checked = plan_motion(robot, home, plan, table=table, target=box)
         check_ms.append(checked.check_time_s * 1e3)
         status[checked.status] = status.get(checked.status, 0) + 1
+        resolution_mm.append(1e3 * max(seg.clearance.resolution for seg in checked.segments))
         t0 = time.perf_counter()
         t, q, qd = traj.sample(0.01)
         sample_ms.append((time.perf_counter() - t0) * 1e3)
@@ -171,6 +173,9 @@ def main() -> None:
     for k, s in ratio.items():
         print(f"{k:36s} {s['median']:9.3f} {s['p95']:9.3f} {s['max']:9.3f}")
     print(f"\nstatus with table plane + object box: {status}")
+    res = stats(resolution_mm)
+    print(f"collision-check resolution per pick (mm, bound on the dip between samples): "
+          f"median {res['median']:.2f}, p95 {res['p95']:.2f}")
     print(f"largest sampled |qd| above its limit: {max_excess:.2e} (relative)")
     print("thesis baseline: unbounded acceleration and jerk; quintic and ruckig: within "
           "the same limits")
@@ -185,7 +190,7 @@ def main() -> None:
                      "jerk": settings.limits.jerk, "near_scale": settings.limits.near_scale,
                      "check_step": settings.check_step, "gripper_time": settings.gripper_time},
         "timing_ms": timing, "duration_s": durations, "duration_ratio": ratio,
-        "status": status, "max_relative_velocity_excess": max_excess,
+        "status": status, "check_resolution_mm": res, "max_relative_velocity_excess": max_excess,
         "machine": {"python": sys.version.split()[0], "platform": platform.platform()},
     }, indent=2))
     print(f"wrote {out}")

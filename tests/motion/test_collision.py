@@ -153,3 +153,23 @@ def test_bad_boxes():
         col.as_box(FakeObject(np.eye(4), np.array([0.1, 0.0, 0.1])))
     with pytest.raises(InvalidInput, match="object must have .frame and .extents"):
         col.as_box(42)
+
+
+@settings(max_examples=20, deadline=None)
+@given(SEEDS)
+def test_reach_bounds_the_motion_of_every_corner(robot, seed):
+    geom = arm_geometry(robot)
+    rng = np.random.default_rng(seed)
+    q = robot.random_q(1, rng)[0]
+    dq = rng.normal(size=robot.nq) * 1e-3
+    P0, P1 = geom.poses(np.stack([q, q + dq]))
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
+    moved = 0.0
+    for k, s in enumerate(geom.shapes):
+        half = s.half if s.kind == "box" else np.array([s.half[0], s.half[0], s.half[1]])
+        corners = signs * half
+        a = corners @ P0[k][:3, :3].T + P0[k][:3, 3]
+        b = corners @ P1[k][:3, :3].T + P1[k][:3, 3]
+        moved = max(moved, float(np.max(np.linalg.norm(a - b, axis=1))))
+    assert moved <= np.abs(dq) @ geom.reach()
+    assert np.all(np.diff(geom.reach()) <= 1e-12)  # joints nearer the base move more

@@ -73,6 +73,8 @@ def test_clear_pick_reports_clearances(robot, pick_plan, scene_q, table_plane, j
     for seg in traj.segments:
         c = seg.clearance
         assert c.table is not None and c.table >= traj.settings.table_margin
+        # default check step 0.02 rad: the arm's points move under 2 x 2 cm between samples
+        assert (c.resolution == 0.0) == seg.is_hold and c.resolution < 0.02
         assert 0.0 <= c.table_time <= seg.duration
     for name in ("approach", "grasp", "close"):
         assert traj.segment(name).clearance.target >= traj.settings.object_margin

@@ -160,6 +160,24 @@ class ArmGeometry:
             out[:, i] = T
         return out
 
+    def reach(self, shapes: tuple[Shape, ...] | None = None) -> NDArray[np.float64]:
+        """Upper bound (m) of the distance from each joint's origin to any point of the
+        ``shapes`` it moves (nq,): a point moves at most ``sum_j |dq_j| reach_j`` when the
+        joints move monotonically by ``dq``."""
+        shapes = self.shapes if shapes is None else shapes
+        c = self._chain
+        link = np.array([np.linalg.norm(c.placements[m][:3, 3]) for m in range(1, c.n)])
+        # along[j, k]: path length of the chain from joint j's origin to joint k's
+        along = np.zeros((c.n, c.n))
+        for j in range(c.n):
+            along[j, j + 1:] = np.cumsum(link[j:])
+        out = np.zeros(c.n)
+        for s in shapes:
+            extent = np.linalg.norm(s.placement[:3, 3]) + s.radius
+            for j in range(s.joint + 1):
+                out[j] = max(out[j], along[j, s.joint] + extent)
+        return out
+
     def poses(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Poses of every shape for ``Q`` (N, nq): (N, S, 4, 4) in the base frame."""
         J = self.joint_frames(Q)

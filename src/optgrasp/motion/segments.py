@@ -37,9 +37,12 @@ class GripperCommand:
 @dataclass(frozen=True)
 class Clearance:
     """Smallest sampled clearance (m, negative = penetration) of a segment to the table
-    and to the object, the shape (``link`` name) and the time (s, from the segment's
-    start) where it occurs; ``None`` where that obstacle was not checked."""
+    and to the object, the shape and the time (s, from the segment's start) where it
+    occurs; ``None`` where that obstacle was not checked. ``resolution`` (m) bounds how
+    far below the sampled values the clearance can dip between two samples (half the
+    largest motion of any point of the arm between them, joints moving monotonically)."""
 
+    resolution: float = 0.0
     table: float | None = None
     table_shape: str = ""
     table_time: float | None = None

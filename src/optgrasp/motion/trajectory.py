@@ -254,7 +254,10 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             extra = geom.joint_frames(Q)[:, carried.joint] @ carried.placement
             poses = np.concatenate([poses, extra[:, None]], axis=1)
             seg_shapes = shapes + (carried,)
-        c = {}
+        c: dict[str, Any] = {}
+        if t.size > 1:
+            motion = np.abs(np.diff(Q, axis=0)) @ geom.reach(seg_shapes)
+            c["resolution"] = 0.5 * float(np.max(motion))
         status, message = seg.status, seg.message
         if table is not None:
             d, i, k = col.clearance(table, seg_shapes, poses)
