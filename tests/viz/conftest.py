@@ -168,3 +168,14 @@ def dark_mask(img: np.ndarray) -> np.ndarray:
     hi = np.maximum(np.maximum(r, g), b)
     lo = np.minimum(np.minimum(r, g), b)
     return (hi < 60) & (hi - lo < 20)
+
+
+@pytest.fixture(scope="session")
+def standins():
+    """The stand-in classes and helpers above, for test modules (importlib mode)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(Candidate=Candidate, Plan=Plan, make_plan=make_plan,
+                           LinearTrajectory=LinearTrajectory, ArrayTrajectory=ArrayTrajectory,
+                           Q_GRASP=Q_GRASP, Q_PREGRASP=Q_PREGRASP, orange_mask=orange_mask,
+                           dark_mask=dark_mask)

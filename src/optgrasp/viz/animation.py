@@ -59,11 +59,11 @@ def sample_trajectory(trajectory: Any, nq: int, joint_names: tuple[str, ...] | l
         raise InvalidInput(f"trajectory.sample q must have shape ({t.size}, {nq}), got {q.shape}")
     bad_t = np.flatnonzero(~np.isfinite(t))
     if bad_t.size:
-        raise InvalidInput(f"trajectory time at sample {bad_t[0]} is {t[bad_t[0]]!r}")
+        raise InvalidInput(f"trajectory time at sample {bad_t[0]} is {float(t[bad_t[0]])}")
     bad = np.argwhere(~np.isfinite(q))
     if bad.size:
         k, j = bad[0]
-        raise InvalidInput(f"trajectory q at sample {k} (t = {t[k]:.3f} s) is {q[k, j]!r} for joint "
+        raise InvalidInput(f"trajectory q at sample {k} (t = {t[k]:.3f} s) is {float(q[k, j])} for joint "
                            f"{joint_names[j]!r}: {q[k].tolist()}")
     if np.any(np.diff(t) < 0):
         k = int(np.flatnonzero(np.diff(t) < 0)[0])

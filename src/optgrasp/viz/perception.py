@@ -101,9 +101,7 @@ def draw_table(vis: Any, plane: Any, T: NDArray[np.float64], cloud: Any = None,
         if mask.size != flat.shape[0]:
             raise InvalidInput(f"{name}.inliers has {mask.size} entries but the cloud has "
                                f"{flat.shape[0]} points")
-        idx = np.flatnonzero(mask & np.isfinite(flat).all(axis=1))
-        idx = idx[subsample(idx.size, 20_000)]
-        pts = _apply(T, flat[idx])
+        pts = _apply(T, flat[mask & np.isfinite(flat).all(axis=1)])
     else:
         pts = np.zeros((0, 3))
     if pts.shape[0] >= 3:

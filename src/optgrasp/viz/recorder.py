@@ -14,6 +14,8 @@ from typing import Any, Iterator
 
 import umsgpack
 
+from optgrasp.errors import InvalidInput
+
 
 @dataclass
 class _Node:
@@ -55,7 +57,7 @@ class SceneRecorder:
         elif kind == "set_animation":
             node.animation = packet
         else:
-            raise ValueError(f"unknown meshcat command type {kind!r}")
+            raise InvalidInput(f"unknown meshcat command type {kind!r}")
 
     def packets(self) -> Iterator[tuple[str, str, bytes]]:
         """``(command type, path, msgpack packet)`` in replay order: objects, then their
