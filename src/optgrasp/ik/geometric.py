@@ -37,6 +37,9 @@ from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKRes
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)
 _TWO_PI = 2.0 * math.pi
+#: limit violation (rad) accepted as rounding (acos near +-1 amplifies 1e-16 to 1e-8 at
+#: stretched elbows); such solutions are clipped into the limits
+_LIMIT_SLACK = 1e-7
 
 
 def _check_table() -> None:
@@ -101,7 +104,7 @@ class GeometricIK:
     method = "geometric"
 
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, refine_levels: int = 0,
-                 rescue_levels: int = 4, position_tolerance: float = POSITION_TOLERANCE,
+                 rescue_levels: int = 40, position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
             raise InvalidInput(f"the geometric solver needs Justina's arm, got {robot!r}")
@@ -143,7 +146,7 @@ class GeometricIK:
         if seed_w > 0.0:
             d = Q - seed
             cost += seed_w * np.einsum("...i,...i->...", d, d)
-        feasible = viol <= 0.0
+        feasible = viol <= _LIMIT_SLACK
         if feasible.any():
             score = np.where(feasible, cost, np.inf)
             b, k = np.unravel_index(np.argmin(score), score.shape)
@@ -176,12 +179,17 @@ class GeometricIK:
         centre = q1[k]
         step = float(np.diff(q1).max()) if q1.size > 1 else 0.0
         levels = self.refine_levels if found else self.rescue_levels
+        stalled = 0
         while levels > 0 and step > 1e-9:
             levels -= 1
             lo, hi = max(centre - step, self._lo[0]), min(centre + step, self._hi[0])
             q1r = np.linspace(lo, hi, self.n_refine)
             ok, q, score, k = self._evaluate(T_dh, q1r, w, r, seed, seed_w)
             evals += 1
+            if not (ok or found):
+                stalled = stalled + 1 if score > 0.9 * best else 0
+                if stalled > 2:     # the least violation stopped shrinking: no solution here
+                    break
             if (ok and not found) or (ok == found and score < best):
                 if ok and not found:
                     found = True
@@ -192,7 +200,8 @@ class GeometricIK:
             return self._result(IKStatus.NO_CONVERGENCE, np.clip(best_q, self._lo, self._hi),
                                 target, weights, evals, t0,
                                 f"no in-limit branch found (least limit violation {best:.3g} rad)")
-        return self._result(IKStatus.SOLVED, best_q.copy(), target, weights, evals, t0, "")
+        return self._result(IKStatus.SOLVED, np.clip(best_q, self._lo, self._hi), target,
+                            weights, evals, t0, "")
 
     def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
         if q is None:

@@ -1,0 +1,137 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from optgrasp import dh
+from optgrasp.errors import InvalidInput
+from optgrasp.ik.cost import CostWeights, thesis_cost
+from optgrasp.ik.geometric import GeometricIK, reach_intervals
+from optgrasp.ik.justina_branches import all_branches_np, wrist_centre
+from optgrasp.ik.result import IKStatus
+
+LO, HI = np.asarray(dh.JUSTINA_ARM.lower), np.asarray(dh.JUSTINA_ARM.upper)
+# Interior configurations: with several joints exactly at their limits the in-limit
+# solutions can be isolated points of the q1 search (see test_one_joint_at_its_limit).
+unit = st.floats(1e-3, 1.0 - 1e-3)
+configs = st.tuples(*[unit] * 7).map(lambda u: LO + np.asarray(u) * (HI - LO))
+
+
+@pytest.fixture(scope="module")
+def solver(justina):
+    return GeometricIK(justina)
+
+
+@settings(max_examples=60, deadline=None)
+@given(configs)
+def test_branches_contain_the_configuration(q):
+    T = dh.JUSTINA_ARM.fk(q)
+    Q, ok = all_branches_np(T, q[:1])
+    assert ok.any()
+    # acos near +-1 (stretched elbow, q3 ~ 0) turns rounding into ~1e-8 rad
+    assert np.min(np.abs(Q[:, 0] - q).max(axis=1)) < 1e-6
+
+
+@settings(max_examples=60, deadline=None)
+@given(configs, st.floats(-1.47, 1.47))
+def test_every_existing_branch_reproduces_the_pose(q, q1):
+    T = dh.JUSTINA_ARM.fk(q)
+    Q, ok = all_branches_np(T, np.array([q1]))
+    if ok.any():
+        np.testing.assert_allclose(dh.JUSTINA_ARM.fk(Q[ok]), np.broadcast_to(T, (ok.sum(), 4, 4)),
+                                   atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(configs)
+def test_solution_reproduces_target_within_limits(solver, justina, in_limits, q):
+    T = justina.fk(q)
+    res = solver.solve(T)
+    assert res.status is IKStatus.SOLVED
+    assert in_limits(justina, res.q)
+    # at a corner of the joint box the rounding of acos near +-1 (~1e-8 rad) is clipped
+    margin = np.min(np.minimum(res.q - justina.lower, justina.upper - res.q))
+    atol = 1e-9 if margin > 1e-6 else 1e-6
+    np.testing.assert_allclose(justina.fk(res.q), T, atol=atol)
+    assert res.position_error < atol and res.orientation_error < atol
+    assert res.cost == pytest.approx(thesis_cost(res.q))
+
+
+@settings(max_examples=30, deadline=None)
+@given(configs)
+def test_left_arm_mirrors_right(justina_left, in_limits, q):
+    solver = GeometricIK(justina_left)
+    T = justina_left.fk(q)
+    res = solver.solve(T)
+    assert res.success and in_limits(justina_left, res.q)
+    margin = np.min(np.minimum(res.q - justina_left.lower, justina_left.upper - res.q))
+    np.testing.assert_allclose(justina_left.fk(res.q), T, atol=1e-9 if margin > 1e-6 else 1e-6)
+
+
+@pytest.mark.parametrize("joint", range(7))
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_one_joint_at_its_limit(solver, justina, in_limits, joint, side):
+    q = np.array([0.2, 0.4, -0.3, 1.1, 0.5, 0.3, -0.4])
+    q[joint] = getattr(justina, side)[joint]
+    res = solver.solve(justina.fk(q))
+    assert res.success and in_limits(justina, res.q)
+    np.testing.assert_allclose(justina.fk(res.q), justina.fk(q), atol=1e-9)
+
+
+def test_singular_wrist_is_exact(solver, justina):
+    q = np.array([0.2, 0.4, -0.3, 1.1, 0.5, 0.0, -0.4])      # q6 = 0: only q5 + q7 matters
+    res = solver.solve(justina.fk(q))
+    assert res.success
+    np.testing.assert_allclose(justina.fk(res.q), justina.fk(q), atol=1e-9)
+
+
+def test_cost_never_worse_than_a_coarser_search(justina):
+    rng = np.random.default_rng(7)
+    fine, coarse = GeometricIK(justina, n_samples=96), GeometricIK(justina, n_samples=8)
+    for q in justina.random_q(20, rng):
+        T = justina.fk(q)
+        a, b = fine.solve(T), coarse.solve(T)
+        if a.success and b.success:
+            assert a.cost <= b.cost + 0.05
+
+
+def test_weights_steer_the_choice(solver, justina):
+    q = np.array([0.3, 0.5, 0.4, 1.2, -0.3, 0.6, 0.2])
+    T = justina.fk(q)
+    free_q1 = CostWeights(joint=(0.0, 1, 1, 1, 1, 1, 1))
+    heavy_q1 = CostWeights(joint=(100.0, 1, 1, 1, 1, 1, 1))
+    assert abs(solver.solve(T, weights=heavy_q1).q[0]) <= abs(solver.solve(T, weights=free_q1).q[0])
+
+
+def test_far_target_is_unreachable(solver, justina):
+    T = justina.fk(np.zeros(7))
+    T[:3, 3] += (2.0, 0.0, 0.0)
+    res = solver.solve(T)
+    assert res.status is IKStatus.UNREACHABLE and res.q is None and res.iterations == 0
+
+
+def test_reach_intervals_cover_the_true_q1():
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(LO, HI, size=(200, 7)):
+        w = wrist_centre(dh.JUSTINA_ARM.fk(q))
+        assert any(lo - 1e-9 <= q[0] <= hi + 1e-9 for lo, hi in reach_intervals(w))
+
+
+def test_no_in_limit_solution_is_a_status(solver, justina, in_limits, unsolvable_target):
+    res = solver.solve(unsolvable_target(justina))
+    assert res.status is not IKStatus.SOLVED
+    if res.q is not None:
+        assert in_limits(justina, res.q)
+
+
+def test_rejects_other_robots(panda):
+    with pytest.raises(InvalidInput, match="needs Justina's arm"):
+        GeometricIK(panda)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(n_samples=2), "n_samples"), (dict(n_refine=1.5), "n_refine"),
+    (dict(refine_levels=-1), "refine_levels")])
+def test_bad_settings(justina, kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        GeometricIK(justina, **kwargs)
