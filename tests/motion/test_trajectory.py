@@ -239,3 +239,11 @@ def test_moves_to_the_joint_limits_stay_inside_them(robot, seed):
     # a driver rejects any sample outside [lower, upper]: no tolerance here
     assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
     np.testing.assert_array_equal(traj.states_at([traj.segments[0].t_end])[0][0], corner)
+
+
+def test_configurations_at_the_limits_pass_and_just_beyond_fail(robot):
+    assert plan_motion(robot, robot.upper.copy(), [robot.lower.copy()]).success
+    q = robot.upper.copy()
+    q[0] += 1e-12
+    with pytest.raises(InvalidInput, match="q_start: joint right_arm_j1 = 1.47 rad is outside"):
+        plan_motion(robot, q, [robot.mid])

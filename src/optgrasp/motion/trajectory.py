@@ -29,7 +29,8 @@ from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Tra
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.robot import Robot
 
-#: Slack (rad) on the joint limits for configurations and position extrema.
+#: Slack (rad) on the joint limits for ruckig's position extrema (rounding); the
+#: configurations themselves must lie within the limits exactly.
 LIMIT_TOL = 1e-9
 #: Which shapes are checked against the object box during a segment.
 OBJECT_ALL, OBJECT_ARM, OBJECT_NONE = "all", "arm", "none"
@@ -113,7 +114,7 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
 def _check_config(robot: Robot, q: ArrayLike, name: str) -> NDArray[np.float64]:
     q = robot.check_q(q, name)
     for j, (v, lo, hi) in enumerate(zip(q, robot.lower, robot.upper)):
-        if v < lo - LIMIT_TOL or v > hi + LIMIT_TOL:
+        if not lo <= v <= hi:
             raise InvalidInput(f"{name}: joint {robot.joint_names[j]} = {v:.6g} rad is outside "
                                f"its limits [{lo:.6g}, {hi:.6g}]")
     return q
