@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from optgrasp.errors import InvalidInput
 from optgrasp.motion import MotionLimits, MotionSettings, Waypoint, plan_motion
 
-from .conftest import POSES, FakeObject, FakePlan, assert_within_limits
+from .conftest import POSES, FakeObject, assert_within_limits
 
 PICK = ["approach", "grasp", "close", "lift", "retreat"]
 
@@ -158,11 +158,6 @@ def test_bad_scene(robot, pick_plan, scene_q):
         plan_motion(robot, scene_q["home"], pick_plan, table=((0, 0, 3.0), -0.75))
     with pytest.raises(InvalidInput, match="target must have .frame and .extents"):
         plan_motion(robot, scene_q["home"], pick_plan, target="box")
-
-
-def test_fake_plan_is_the_documented_shape():
-    assert {f.name for f in dataclasses.fields(FakePlan)} >= {"q_pregrasp", "q", "q_lift",
-                                                               "success"}
 
 
 @settings(max_examples=20, deadline=None)
