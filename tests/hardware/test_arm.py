@@ -357,6 +357,23 @@ def test_faults_during_execution_stop_the_arm(chain, servo_map, arm, fault, coun
             assert not any(chain.servo(j.id).get("torque_enable") for j in servo_map.joints)
 
 
+def test_chain_lost_during_execution(servo_map) -> None:
+    sim = SimulatedChain(servo_map).start()
+    driver, bus = make_driver(sim, servo_map)
+    driver.connect()
+    timer = threading.Timer(0.1, sim.close)
+    timer.start()
+    report = driver.execute(Smooth(np.zeros(7), Q1, 0.5))
+    timer.join()
+    assert report.status == "bus_error" and "failed" in report.error
+    assert report.stop_action == "failed"
+    with pytest.raises(BusError, match="serial port"):
+        driver.stop()
+    with pytest.raises(BusError, match="could not stop the arm"):
+        driver.stop(torque_off=False)
+    bus.close()
+
+
 def test_transient_fault_during_execution_is_retried(chain, servo_map, arm) -> None:
     timer = inject_later(chain, 0.05, 4, Fault.DROP, 1)
     report = arm.execute(Smooth(np.zeros(7), Q1, 0.3), rate_hz=100)

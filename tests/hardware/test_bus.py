@@ -148,6 +148,17 @@ def test_ftdi_latency_timer_sets_the_default_latency(chain, monkeypatch, caplog)
         assert b.latency_s == busmod.DEFAULT_LATENCY_S
 
 
+def test_chain_gone_mid_use_is_a_bus_error(servo_map) -> None:
+    from optgrasp.hardware.sim import SimulatedChain
+
+    sim = SimulatedChain(servo_map).start()
+    with DynamixelBus(sim.port, latency_s=0.03) as b:
+        b.ping(1)
+        sim.close()
+        with pytest.raises(BusError, match="serial port .* failed"):
+            b.ping(1)
+
+
 def test_closed_bus(chain) -> None:
     b = DynamixelBus(chain.port, latency_s=0.03)
     b.close()

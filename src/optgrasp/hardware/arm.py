@@ -316,7 +316,8 @@ class ArmDriver:
                 run.misses += 1
 
     def _safe_stop(self, action: str) -> str:
-        """Stop after an error: hold at the measured position, or torque off; returns which."""
+        """Stop after an error: hold at the measured position (clipped into the limits),
+        or torque off; returns which, or ``"failed"`` if the bus took neither."""
         if action == "hold":
             try:
                 state = self.read_state()
@@ -329,7 +330,10 @@ class ArmDriver:
                     return "hold"
                 except (BusError, InvalidInput):
                     pass
-        self._torque_off(self._state_ids)
+        try:
+            self._torque_off(self._state_ids)
+        except BusError:
+            return "failed"
         return "torque_off"
 
     def _torque_off(self, ids: Sequence[int]) -> None:
@@ -343,10 +347,9 @@ class ArmDriver:
         """Emergency stop: torque off on every servo (one packet, no reply awaited),
         or with ``torque_off=False`` hold every joint at its measured position."""
         if torque_off:
-            ids = list(self.servo_map.models())
-            self._torque_off(ids)
-        else:
-            self._safe_stop("hold")
+            self._torque_off(list(self.servo_map.models()))
+        elif self._safe_stop("hold") == "failed":
+            raise BusError(f"could not stop the arm: the bus on {self.bus.port} is not responding")
 
     # --- gripper ----------------------------------------------------------------------------
     def _gripper(self, angle: float, torque_limit: float | None) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import os
 import select
+import termios
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -113,7 +114,7 @@ class DynamixelBus:
         self.latency_s = float(latency_s)
         try:
             self._ser = serial.Serial(port, baudrate, timeout=0, write_timeout=1.0)
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (serial.SerialException, OSError, ValueError, termios.error) as exc:
             raise PortError(f"cannot open serial port {port!r} at {baudrate} bps: {exc}") from None
         self._fd = self._ser.fileno() if hasattr(self._ser, "fileno") else None
         self._decoder = p.PacketDecoder()
@@ -227,7 +228,7 @@ class DynamixelBus:
             self._ser.reset_input_buffer()
             self._decoder.clear()
             self._ser.write(packet)
-        except (serial.SerialException, OSError) as exc:
+        except (serial.SerialException, OSError, termios.error) as exc:
             raise BusError(f"writing to serial port {self.port!r} failed: {exc}") from None
         self._n["bytes_sent"] += len(packet)
 
@@ -269,5 +270,5 @@ class DynamixelBus:
             else:
                 time.sleep(min(remaining, 1e-4))
             return self._ser.read(max(1, self._ser.in_waiting))
-        except (serial.SerialException, OSError) as exc:
+        except (serial.SerialException, OSError, termios.error) as exc:
             raise BusError(f"reading from serial port {self.port!r} failed: {exc}") from None

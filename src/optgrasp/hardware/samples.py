@@ -120,7 +120,8 @@ class ExecutionReport:
     """Outcome of :meth:`ArmDriver.execute`.
 
     ``status`` is ``"completed"``, ``"bus_error"`` or ``"servo_error"``; after an
-    error the arm was stopped with ``stop_action`` (``"hold"`` or ``"torque_off"``).
+    error the arm was stopped with ``stop_action`` (``"hold"`` or ``"torque_off"``;
+    ``"failed"`` if the bus was too dead to take either).
     Following error = measured - commanded position (rad), per joint.
     """
 
