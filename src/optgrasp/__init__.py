@@ -15,6 +15,14 @@ __version__ = "0.1.0"
 _EXPORTS: dict[str, str] = {
     "Robot": "optgrasp.robot",
     "load_robot": "optgrasp.robot",
+    "plan_motion": "optgrasp.motion.trajectory",
+    "Waypoint": "optgrasp.motion.trajectory",
+    "Trajectory": "optgrasp.motion.segments",
+    "Segment": "optgrasp.motion.segments",
+    "GripperCommand": "optgrasp.motion.segments",
+    "Clearance": "optgrasp.motion.segments",
+    "MotionLimits": "optgrasp.motion.settings",
+    "MotionSettings": "optgrasp.motion.settings",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
