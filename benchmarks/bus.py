@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from optgrasp.errors import BusError
 from optgrasp.hardware import protocol as p
 from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
@@ -46,10 +47,11 @@ class Sweep:
         return t, np.outer(s, self.amp), np.outer(sd, self.amp)
 
 
-def stats(samples: list[float]) -> dict[str, float]:
+def stats(samples: list[float], errors: int, retries: int) -> dict[str, float]:
+    """Timing of the successful cycles; ``errors`` failed cycles, ``retries`` resent packets."""
     a = np.asarray(samples)
     return {"median_s": float(np.median(a)), "p95_s": float(np.percentile(a, 95)),
-            "max_s": float(a.max()), "n": int(a.size)}
+            "max_s": float(a.max()), "n": int(a.size), "errors": errors, "retries": retries}
 
 
 def cycle_bytes(ids: list[int]) -> tuple[int, int]:
@@ -59,20 +61,23 @@ def cycle_bytes(ids: list[int]) -> tuple[int, int]:
     return tx, rx
 
 
-def bench_optgrasp(port: str, ids: list[int], n: int) -> list[float]:
-    times = []
+def bench_optgrasp(port: str, ids: list[int], n: int) -> dict[str, float]:
+    times, errors = [], 0
     with DynamixelBus(port, BAUD, latency_s=0.02) as bus:
         for k in range(n):
             goals = {i: (2048 + (k % 50)).to_bytes(2, "little") for i in ids}
             t0 = time.perf_counter()
-            bus.sync_write(30, 2, goals)
-            bus.bulk_read([(i, 36, 6) for i in ids])
+            try:
+                bus.sync_write(30, 2, goals)
+                bus.bulk_read([(i, 36, 6) for i in ids])
+            except BusError:
+                errors += 1
+                continue
             times.append(time.perf_counter() - t0)
-        assert bus.stats().timeouts == 0
-    return times
+        return stats(times, errors, bus.stats().retries)
 
 
-def bench_sdk(port_name: str, ids: list[int], n: int) -> list[float] | None:
+def bench_sdk(port_name: str, ids: list[int], n: int) -> dict[str, float] | None:
     try:
         import dynamixel_sdk as sdk
     except ImportError:
@@ -82,7 +87,7 @@ def bench_sdk(port_name: str, ids: list[int], n: int) -> list[float] | None:
     port.setBaudRate(BAUD)
     ph = sdk.PacketHandler(1.0)
     param = [x for i in ids for x in (6, i, 36)]
-    times = []
+    times, errors = [], 0
     for k in range(n):
         t0 = time.perf_counter()
         group = sdk.GroupSyncWrite(port, ph, 30, 2)
@@ -90,14 +95,13 @@ def bench_sdk(port_name: str, ids: list[int], n: int) -> list[float] | None:
             group.addParam(i, list((2048 + (k % 50)).to_bytes(2, "little")))
         group.txPacket()
         ph.bulkReadTx(port, param, len(param))
-        for i in ids:
-            _, result, _ = ph.readRx(port, i, 6)
-            if result != sdk.COMM_SUCCESS:
-                why = ph.getTxRxResult(result)
-                raise RuntimeError(f"dynamixel-sdk bulk read from ID {i} failed: {why}")
+        results = [ph.readRx(port, i, 6)[1] for i in ids]
+        if any(r != sdk.COMM_SUCCESS for r in results):
+            errors += 1  # the SDK does not retry
+            continue
         times.append(time.perf_counter() - t0)
     port.closePort()
-    return times
+    return stats(times, errors, 0)
 
 
 def bench_stream(chain: SimulatedChain, smap, duration: float, rate: float) -> dict[str, float]:
@@ -132,23 +136,25 @@ def main(argv: list[str] | None = None) -> int:
                 for s in chain.servos:
                     s.mem[5] = 0
             tag = "wire-time sim" if wire else "instant sim"
-            rows[f"optgrasp DynamixelBus, {tag}"] = stats(bench_optgrasp(chain.port, ids, n))
-            sdk_times = bench_sdk(chain.port, ids, n)
-            if sdk_times is not None:
-                rows[f"dynamixel-sdk, {tag}"] = stats(sdk_times)
+            rows[f"optgrasp DynamixelBus, {tag}"] = bench_optgrasp(chain.port, ids, n)
+            sdk_row = bench_sdk(chain.port, ids, n)
+            if sdk_row is not None:
+                rows[f"dynamixel-sdk, {tag}"] = sdk_row
     streams = []
     with SimulatedChain(smap, wire_time=True) as chain:
         for rate in (100.0, 200.0):
             streams.append(bench_stream(chain, smap, duration, rate))
 
+    print(f"machine load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"control cycle: sync write 8 goals + bulk read 8 x 6 bytes, {n} cycles, 1 Mbps")
     print(f"bytes per cycle: {tx} sent + {rx} received = {tx + rx}; "
           f"wire-time bound {bound * 1e3:.3f} ms")
-    print(f"{'client':<42}{'median ms':>10}{'p95 ms':>10}{'x bound':>9}{'<=5 ms':>8}")
+    print(f"{'client':<42}{'median ms':>10}{'p95 ms':>10}{'x bound':>9}{'p95<=5ms':>9}"
+          f"{'failed':>8}{'retries':>8}")
     for name, r in rows.items():
         ok = "yes" if r["p95_s"] <= BUDGET_S else "NO"
         print(f"{name:<42}{r['median_s'] * 1e3:>10.3f}{r['p95_s'] * 1e3:>10.3f}"
-              f"{r['median_s'] / bound:>9.2f}{ok:>8}")
+              f"{r['median_s'] / bound:>9.2f}{ok:>9}{r['errors']:>8}{r['retries']:>8}")
     print(f"\nstreaming a {duration:.0f} s joint sweep with ArmDriver.execute (wire-time sim)")
     print(f"{'rate Hz':>8}{'samples':>9}{'achieved Hz':>13}{'misses':>8}{'max late ms':>13}"
           f"{'cycle med ms':>14}{'cycle p95 ms':>14}")
@@ -160,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "benchmark": "bus", "quick": args.quick, "cycles": n, "baudrate": BAUD,
-        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                    "load_average_1min": os.getloadavg()[0]},
         "bytes_per_cycle": {"sent": tx, "received": rx}, "wire_time_bound_s": bound,
         "budget_s": BUDGET_S, "control_cycle": rows, "streaming": streams,
     }, indent=2) + "\n")
