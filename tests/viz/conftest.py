@@ -179,3 +179,13 @@ def standins():
                            LinearTrajectory=LinearTrajectory, ArrayTrajectory=ArrayTrajectory,
                            Q_GRASP=Q_GRASP, Q_PREGRASP=Q_PREGRASP, orange_mask=orange_mask,
                            dark_mask=dark_mask)
+
+
+@pytest.fixture(scope="session")
+def shared_data():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+    if not (path / "mosd" / "learn" / "learn0.pcd").is_file():
+        pytest.skip(f"real clouds not found in {path}")
+    return path

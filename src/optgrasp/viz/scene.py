@@ -29,6 +29,8 @@ from optgrasp.viz.robot import RobotView, check_robot
 
 #: Pose of the optical frame in the z-up frame used to show camera data without a robot.
 OPTICAL_TO_VIEW = np.array([[0.0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 0, 1]])
+#: Camera direction (target -> eye) for such data: from the sensor's side, a little above.
+SENSOR_VIEW = np.array([-1.0, 0.0, 0.3])
 ROOT = "optgrasp"
 
 
@@ -48,6 +50,7 @@ class SceneView:
         self.duration = 0.0
         self._focus: list[NDArray[np.float64]] = []
         self._cloud_box = np.zeros((0, 3))
+        self._direction = camera.VIEW_DIRECTION
         camera.set_background(self.vis)
         camera.hide_helpers(self.vis)
         self.root["base_axes"].set_object(shapes.triad(0.2))
@@ -64,6 +67,7 @@ class SceneView:
         if self.robot_view is not None:
             raise InvalidInput(f"{what} is in the camera frame: pass T_base_camera= (the optical "
                                "frame's pose in the robot base frame, e.g. robot.camera_pose(pan, tilt))")
+        self._direction = SENSOR_VIEW
         return OPTICAL_TO_VIEW
 
     # -- content ---------------------------------------------------------------------------
@@ -135,9 +139,10 @@ class SceneView:
         return np.concatenate(pts) if pts else np.zeros((0, 3))
 
     def set_camera(self, target: ArrayLike | None = None, eye: ArrayLike | None = None) -> None:
-        """Aim the camera; defaults frame every drawn item from the front right, above."""
+        """Aim the camera; defaults frame the drawn items from the robot's front right, above
+        (camera data without a robot: from the sensor's side)."""
         if target is None or eye is None:
-            t, e = camera.fit_camera(self.focus_points())
+            t, e = camera.fit_camera(self.focus_points(), self._direction)
             target = t if target is None else target
             eye = e if eye is None else eye
         camera.set_camera(self.vis, self.root, target, eye)
