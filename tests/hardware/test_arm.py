@@ -260,6 +260,11 @@ def test_execute_streams_a_trajectory(chain, servo_map, arm, rate: float) -> Non
     assert joint_goals_within_limits(chain, servo_map)
 
 
+def test_numpy_scalars_are_accepted(chain, servo_map, arm) -> None:
+    assert arm.execute(Smooth(np.zeros(7), Q1, 0.1), rate_hz=np.int64(100)).ok
+    arm.close_gripper(torque_limit=np.float32(0.25))
+
+
 def test_execute_samples_plain_arrays(chain, servo_map, arm) -> None:
     t, q, _ = Smooth(np.zeros(7), Q1, 0.2).sample(0.01)
     report = arm.execute_samples(t, q)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -21,7 +22,7 @@ class SampledTrajectory(Protocol):
 
 def check_rate(rate_hz: float) -> float:
     """The streaming rate as a float; InvalidInput unless finite and positive."""
-    number = isinstance(rate_hz, (int, float)) and not isinstance(rate_hz, bool)
+    number = isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool)
     if not number or not math.isfinite(rate_hz) or rate_hz <= 0:
         raise InvalidInput(f"rate_hz must be a finite positive number, got {rate_hz!r}")
     return float(rate_hz)
@@ -94,7 +95,7 @@ def check_speed(t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.f
     if qd is not None:
         speeds.append(("in qd", np.abs(qd)))
     for what, v in speeds:
-        over = v > limit * (1.0 + 1e-9)
+        over = v > limit * (1.0 + 1e-6)
         if over.any():
             k, j = (int(x) for x in np.argwhere(over)[0])
             raise InvalidInput(

@@ -8,6 +8,7 @@ direction in bit 10 (set = clockwise); load is 0.1 % of the maximum torque per u
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -215,7 +216,7 @@ def load_to_fraction(units: ArrayLike, direction: ArrayLike = 1) -> NDArray[np.f
 
 def fraction_to_torque_limit(fraction: float) -> int:
     """Torque limit as a fraction of the maximum torque (0..1) to register units 0..1023."""
-    number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
+    number = isinstance(fraction, numbers.Real) and not isinstance(fraction, bool)
     if not (number and math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
         raise InvalidInput(f"torque limit must be a fraction in [0, 1], got {fraction!r}")
     return int(round(fraction * 1023))
