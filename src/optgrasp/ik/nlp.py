@@ -15,8 +15,9 @@ runs ``inner`` iterations. ``backend="sqpmethod"`` or ``"ipopt"`` then polish
 that feasible point with CasADi's NLP solvers (pose as an equality
 constraint), keeping it when the polished one fails the checks.
 
-Starts: the seed, else Justina's closed-form solution, else mid-limits,
-then a fixed pseudo-random sequence (multi-start, deterministic). Targets
+Starts: the seed then mid-limits, else Justina's closed-form solution, else
+mid-limits, then a fixed pseudo-random sequence (multi-start, deterministic);
+a start whose error stops shrinking is abandoned. Targets
 whose position is outside a conservative reach sphere are rejected first.
 """
 
@@ -54,15 +55,17 @@ class NlpIK:
     ``inner`` iterations (plus one pure pose correction) per compiled call, at most ``max_calls`` calls per
     start and ``restarts`` extra starts; ``polish_calls`` more calls of cost
     descent after the pose is met; ``mu`` (rad) smooths |q|; ``null_gain``
-    scales the null-space cost step. ``compile=False`` uses CasADi's virtual
+    scales the null-space cost step; ``damping`` times |e|^2 is the Levenberg-Marquardt
+    damping and ``max_step`` (rad) bounds each joint step. ``compile=False`` uses CasADi's virtual
     machine (no gcc; slower, for tests).
     """
 
     method = "nlp"
 
     def __init__(self, robot, backend: str = "dls", inner: int = 8, max_calls: int = 6,
-                 restarts: int = 40, polish_calls: int = 1, mu: float = 1e-2,
-                 null_gain: float = 0.05, compile: bool = True, seed: int = 0,
+                 restarts: int = 80, polish_calls: int = 1, mu: float = 1e-2,
+                 null_gain: float = 0.05, damping: float = 1.0, max_step: float = 0.5,
+                 compile: bool = True, seed: int = 0,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if backend not in BACKENDS:
@@ -71,11 +74,14 @@ class NlpIK:
                             ("restarts", restarts, 0), ("polish_calls", polish_calls, 0)):
             if int(v) != v or v < lo:
                 raise InvalidInput(f"{name} must be an integer >= {lo}, got {v!r}")
-        if not (mu > 0 and null_gain >= 0):
-            raise InvalidInput(f"mu must be > 0 and null_gain >= 0, got {mu!r}, {null_gain!r}")
+        if not (mu > 0 and null_gain >= 0 and damping > 0 and max_step > 0):
+            raise InvalidInput(f"mu, damping and max_step must be > 0 and null_gain >= 0, got "
+                               f"mu={mu!r}, null_gain={null_gain!r}, damping={damping!r}, "
+                               f"max_step={max_step!r}")
         self.robot, self.backend = robot, backend
         self.inner, self.max_calls, self.restarts = int(inner), int(max_calls), int(restarts)
         self.polish_calls, self.mu, self.null_gain = int(polish_calls), float(mu), null_gain
+        self.damping, self.max_step = float(damping), float(max_step)
         self.position_tolerance = position_tolerance
         self.orientation_tolerance = orientation_tolerance
         self.n = robot.nq
@@ -95,7 +101,8 @@ class NlpIK:
         self._p = np.zeros(12 + 3 * self.n + 1)
         self.settings = {"backend": backend, "inner": self.inner, "max_calls": self.max_calls,
                          "restarts": self.restarts, "polish_calls": self.polish_calls,
-                         "mu": self.mu, "null_gain": null_gain, "compiled": bool(compile)}
+                         "mu": self.mu, "null_gain": null_gain, "damping": self.damping,
+                         "max_step": self.max_step, "compiled": bool(compile)}
 
     # -- symbolic problem ---------------------------------------------------------------
     def _symbols(self):
@@ -124,14 +131,14 @@ class NlpIK:
             ek, Jk, gk = err_fn(qk, P)
             e2 = ca.sumsqr(ek)
             JtJ = ca.mtimes(Jk.T, Jk)
-            A = JtJ + (e2 + 1e-9) * ca.SX.eye(n)
+            A = JtJ + (self.damping * e2 + 1e-9) * ca.SX.eye(n)
             # Levenberg-Marquardt step on the pose error plus cost descent projected on
             # the (damped) null space: g - (J^T J + l I)^-1 J^T J g
             dq = -ca.solve(A, ca.mtimes(Jk.T, ek))
             if k < self.inner:      # the last step is a pure pose correction
                 gain = self.null_gain / (1.0 + 1e4 * e2)
                 dq = dq - gain * (gk - ca.solve(A, ca.mtimes(JtJ, gk)))
-            scale = ca.fmin(1.0, 0.5 / ca.fmax(ca.norm_inf(dq), 1e-12))
+            scale = ca.fmin(1.0, self.max_step / ca.fmax(ca.norm_inf(dq), 1e-12))
             qk = ca.fmin(ca.fmax(qk + scale * dq, lo), hi)
         eK, _, _ = err_fn(qk, P)
         name = f"ik_dls_{self.robot.name}_{n}"
@@ -177,6 +184,7 @@ class NlpIK:
         """Starting points ``(q, known_feasible)``; Justina's closed form comes first."""
         if seed is not None:
             yield seed, False
+            yield 0.5 * (self.lo + self.hi), False
         elif self._geometric is not None:
             g = self._geometric.solve(target, None, weights, validate=False)
             if g.status is IKStatus.UNREACHABLE:
@@ -215,6 +223,7 @@ class NlpIK:
         for q0, feasible in self._starts_for(target, seed, weights):
             q = np.clip(q0, self.lo, self.hi)
             if not feasible:
+                prev = math.inf
                 for _ in range(self.max_calls):
                     q_dm, e_dm = self._step(q, p)
                     calls += 1
@@ -222,6 +231,10 @@ class NlpIK:
                     if self._met(e):
                         feasible = True
                         break
+                    e_norm = float(e @ e)
+                    if e_norm > 0.25 * prev:      # stalled (a limit, a local minimum)
+                        break
+                    prev = e_norm
                 e_norm = float(e @ e)
                 if e_norm < best_e:
                     best_q, best_e = q, e_norm

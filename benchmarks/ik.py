@@ -1,0 +1,302 @@
+"""IK benchmark: the thesis' 150-target experiment and TRAC-IK's random-configuration protocol.
+
+    PYTHONPATH=src python benchmarks/ik.py [--quick] [--out PATH]
+
+Part 1 (thesis, Figures 6.18-6.22 / Table 6.3): 150 Cartesian targets in the
+thesis' workspace prism with grasp-like orientations (top-down with any yaw,
+horizontal forward with any roll, tilted), solved by the geometric, NLP and QP
+solvers on Justina's right arm: targets solved, time when solved and when not,
+cost, how often each has the lower cost, paired t-test on the cost.
+
+Part 2 (TRAC-IK's protocol): random in-limit configurations turned into
+targets by FK, seeds at mid-limits and random, on Justina's arm and the
+Franka Panda (fingers locked): success, median / mean / p95 time and the
+thesis cost against TRAC-IK (pytracik, Speed 5 ms and Distance 5 ms; skipped
+when pytracik is missing). Part 3: targets out of reach, time to reject.
+Every solution is checked by pinocchio FK (1e-4 m, 1e-3 rad) and the limits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import platform
+import site
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from scipy.spatial.transform import Rotation
+
+from optgrasp.ik import solve_ik
+from optgrasp.ik.result import pose_errors
+from optgrasp.robot import justina_urdf, load_robot
+
+try:
+    import pytracik
+except ImportError:  # pragma: no cover - optional
+    pytracik = None
+
+POS_TOL, ORI_TOL = 1e-4, 1e-3
+PRISM = dict(x=(0.165837, 0.606291), y=(-0.57737, 0.064973), z=(0.719878, 1.09449))
+
+
+def panda_robot():
+    for root in site.getsitepackages():
+        hits = glob.glob(f"{root}/cmeel.prefix/share/example-robot-data/robots/"
+                         "panda_description/urdf/panda.urdf")
+        if hits:
+            robot = load_robot(urdf=hits[0], tip="panda_hand_tcp",
+                               locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+            return robot, Path(hits[0])
+    return None, None
+
+
+def check(robot, q, T) -> bool:
+    if q is None or np.any(q < robot.lower - 1e-12) or np.any(q > robot.upper + 1e-12):
+        return False
+    pe, oe = pose_errors(robot.fk(q), T)
+    return pe <= POS_TOL and oe <= ORI_TOL
+
+
+def cost(q) -> float:
+    return 0.5 * float(np.abs(q).sum())
+
+
+def summary(times) -> dict:
+    t = np.asarray(times) * 1e3
+    if t.size == 0:
+        return {"n": 0, "median_ms": None, "mean_ms": None, "p95_ms": None}
+    return {"n": int(t.size), "median_ms": float(np.median(t)), "mean_ms": float(t.mean()),
+            "p95_ms": float(np.percentile(t, 95))}
+
+
+def fmt(x, digits=3) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+# -- solvers under test -------------------------------------------------------------------
+def ours(robot, method, seed_mode):
+    def run(T, seed):
+        t0 = time.perf_counter()
+        res = solve_ik(robot, T, method=method, seed=seed if seed_mode else None)
+        dt = time.perf_counter() - t0
+        return (res.q if res.success else None), dt
+    return run
+
+
+class TracIK:
+    def __init__(self, robot, urdf: Path, base: str, tip: str, mode: str, timeout=0.005):
+        kind = getattr(pytracik.SolveType, mode)
+        self.solver = pytracik.TRAC_IK(base, tip, urdf.read_text(), timeout, 1e-5, kind)
+        # its URDF parser reads <safety_controller> limits as zero: set them explicitly
+        pytracik.set_joint_limits(self.solver, list(robot.lower), list(robot.upper))
+
+    def __call__(self, T, seed, quat):
+        t0 = time.perf_counter()
+        out = pytracik.ik(self.solver, seed, T[0, 3], T[1, 3], T[2, 3], *quat)
+        dt = time.perf_counter() - t0
+        return (np.asarray(out[1:]) if out[0] >= 0 else None), dt
+
+
+# -- part 1: the thesis' experiment ---------------------------------------------------------
+def grasp_targets(robot, n, rng):
+    """Positions uniform in the thesis prism's bounding box, grasp-like orientations."""
+    out = []
+    for i in range(n):
+        p = np.array([rng.uniform(*PRISM[k]) for k in "xyz"])
+        kind = i % 3
+        if kind == 0:      # top-down, tool z = -z_base, any yaw
+            R = Rotation.from_euler("zyx", [rng.uniform(-np.pi, np.pi), 0, 0]).as_matrix() @ \
+                np.array([[1, 0, 0], [0, -1, 0], [0, 0, -1.0]])
+        elif kind == 1:    # horizontal, approach forward (+x_base), any roll about it
+            R = np.array([[0, 0, 1.0], [0, 1, 0], [-1, 0, 0]]) @ \
+                Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix()
+        else:              # forward approach tilted down by up to 45 deg
+            R = Rotation.from_euler("y", rng.uniform(0.0, np.pi / 4)).as_matrix() @ \
+                np.array([[0, 0, 1.0], [0, 1, 0], [-1, 0, 0]]) @ \
+                Rotation.from_euler("z", rng.uniform(-np.pi / 2, np.pi / 2)).as_matrix()
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        out.append(T)
+    return out
+
+
+def thesis_experiment(robot, n, rng) -> dict:
+    targets = grasp_targets(robot, n, rng)
+    methods = {"geometric": ours(robot, "geometric", False), "nlp": ours(robot, "nlp", False),
+               "qp": ours(robot, "qp", False)}
+    rows = {}
+    for name, run in methods.items():
+        run(targets[0], None)
+        qs, times = [], []
+        for T in targets:
+            q, dt = run(T, None)
+            qs.append(q if check(robot, q, T) else None)
+            times.append(dt)
+        rows[name] = (qs, np.array(times))
+    table = {}
+    for name, (qs, times) in rows.items():
+        ok = np.array([q is not None for q in qs])
+        costs = [cost(q) for q in qs if q is not None]
+        table[name] = {"solved": int(ok.sum()), "of": n, "time_solved": summary(times[ok]),
+                       "time_unsolved": summary(times[~ok]),
+                       "mean_cost": float(np.mean(costs)) if costs else None}
+    pairs = {}
+    names = list(rows)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            both = [(cost(qa), cost(qb)) for qa, qb in zip(rows[a][0], rows[b][0])
+                    if qa is not None and qb is not None]
+            if len(both) < 2:
+                continue
+            ca, cb = np.array(both).T
+            t, p = stats.ttest_rel(ca, cb)
+            pairs[f"{a} vs {b}"] = {
+                "both_solved": len(both), f"{a}_lower": int(np.sum(ca < cb - 1e-9)),
+                f"{b}_lower": int(np.sum(cb < ca - 1e-9)),
+                "ties": int(np.sum(np.abs(ca - cb) <= 1e-9)),
+                "t": float(t), "p": float(p)}
+    return {"per_method": table, "pairs": pairs}
+
+
+# -- part 2: TRAC-IK's protocol -------------------------------------------------------------
+def tracik_protocol(robot, urdf, base, tip, n, rng, qp_max, label) -> dict:
+    Q = robot.random_q(n, rng)
+    targets = [robot.fk(q) for q in Q]
+    quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
+    seeds = {"mid": [robot.mid] * n, "random": list(robot.random_q(n, rng))}
+    solvers = {"ours auto": (ours(robot, "auto", True), n)}
+    if robot.arm is not None:
+        solvers["ours nlp"] = (ours(robot, "nlp", True), n)
+    solvers["ours qp"] = (ours(robot, "qp", True), min(n, qp_max))
+    if pytracik is not None:
+        for mode in ("Speed", "Distance"):
+            solvers[f"TRAC-IK {mode} 5ms"] = (TracIK(robot, urdf, base, tip, mode), n)
+    out = {}
+    for seed_name, seed_list in seeds.items():
+        for name, (run, count) in solvers.items():
+            is_trac = name.startswith("TRAC")
+            call = (lambda i: run(targets[i], seed_list[i], quats[i])) if is_trac else \
+                (lambda i: run(targets[i], seed_list[i]))
+            for i in range(min(20, count)):       # warm process
+                call(i)
+            times, qs = np.empty(count), []
+            for i in range(count):
+                q, times[i] = call(i)
+                qs.append(q if check(robot, q, targets[i]) else None)
+            ok = np.array([q is not None for q in qs])
+            out[f"{seed_name} | {name}"] = {
+                "robot": label, "seed": seed_name, "solver": name, "targets": count,
+                "success": float(ok.mean()), "time_all": summary(times),
+                "time_solved": summary(times[ok]), "time_unsolved": summary(times[~ok]),
+                "costs": [cost(q) if q is not None else None for q in qs]}
+    # cost against TRAC-IK Speed, same targets and seeds
+    for key, row in out.items():
+        ref = out.get(f"{row['seed']} | TRAC-IK Speed 5ms")
+        if ref is None or row["solver"].startswith("TRAC"):
+            continue
+        pairs = [(a, b) for a, b in zip(row["costs"], ref["costs"])
+                 if a is not None and b is not None]
+        if pairs:
+            a, b = np.array(pairs).T
+            row["lower_cost_than_tracik_speed"] = float(np.mean(a < b - 1e-9))
+    for row in out.values():
+        c = [x for x in row.pop("costs") if x is not None]
+        row["mean_cost"] = float(np.mean(c)) if c else None
+    return out
+
+
+# -- part 3: unreachable targets -----------------------------------------------------------
+def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
+    T0 = robot.fk(robot.mid)
+    targets = []
+    for _ in range(n):
+        d = rng.normal(size=3)
+        T = T0.copy()
+        T[:3, 3] = T0[:3, 3] + d / np.linalg.norm(d) * rng.uniform(1.5, 3.0)
+        targets.append(T)
+    quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
+    out = {}
+    for method in ("auto", "nlp", "qp"):
+        times = []
+        for T in targets:
+            t0 = time.perf_counter()
+            res = solve_ik(robot, T, method=method)
+            times.append(time.perf_counter() - t0)
+            assert not res.success
+        out[f"ours {method}"] = {"robot": label, **summary(times)}
+    if pytracik is not None:
+        run = TracIK(robot, urdf, base, tip, "Speed")
+        times = [run(T, robot.mid, q)[1] for T, q in zip(targets[: max(5, n // 10)], quats)]
+        out["TRAC-IK Speed 5ms"] = {"robot": label, **summary(times)}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short run (well under a minute)")
+    ap.add_argument("--out", default="benchmarks/results/ik.json")
+    ap.add_argument("--n", type=int, default=None, help="targets of the TRAC-IK protocol")
+    args = ap.parse_args()
+    n_trac = args.n or (300 if args.quick else 10_000)
+    qp_max = 100 if args.quick else 2000
+    rng = np.random.default_rng(2018)
+    justina = load_robot()
+    panda, panda_urdf = panda_robot()
+    report = {"settings": {"quick": args.quick, "tracik_targets": n_trac, "qp_targets": qp_max,
+                           "thesis_targets": 150, "pytracik": pytracik is not None,
+                           "python": platform.python_version(), "machine": platform.machine()}}
+
+    print("== Thesis experiment: 150 grasp-like targets in the thesis prism (Justina) ==")
+    th = thesis_experiment(justina, 150, rng)
+    report["thesis"] = th
+    print(f"{'method':<10} {'solved':>7} {'t solved med/p95 ms':>22} {'t unsolved med/p95 ms':>24}"
+          f" {'mean cost':>10}")
+    for name, r in th["per_method"].items():
+        s, u = r["time_solved"], r["time_unsolved"]
+        print(f"{name:<10} {r['solved']:>3}/{r['of']:<3} {fmt(s['median_ms']):>10} / "
+              f"{fmt(s['p95_ms']):<9} {fmt(u['median_ms']):>11} / {fmt(u['p95_ms']):<10} "
+              f"{fmt(r['mean_cost']):>10}")
+    for pair, r in th["pairs"].items():
+        a, b = pair.split(" vs ")
+        print(f"  {pair}: both solved {r['both_solved']}, {a} lower {r[f'{a}_lower']}, "
+              f"{b} lower {r[f'{b}_lower']}, ties {r['ties']}, paired t = {r['t']:.3f}, "
+              f"p = {r['p']:.3g}")
+
+    report["tracik_protocol"] = {}
+    report["unreachable"] = {}
+    arms = [(justina, justina_urdf(), "base_link", "right_tool", "Justina")]
+    if panda is not None:
+        arms.append((panda, panda_urdf, "panda_link0", "panda_hand_tcp", "Panda"))
+    for robot, urdf, base, tip, label in arms:
+        print(f"\n== TRAC-IK protocol on {label}: {n_trac} random in-limit targets ==")
+        rows = tracik_protocol(robot, urdf, base, tip, n_trac, rng, qp_max, label)
+        report["tracik_protocol"][label] = rows
+        print(f"{'seed':<7} {'solver':<22} {'n':>6} {'success':>8} {'median':>8} {'mean':>8} "
+              f"{'p95 ms':>8} {'mean cost':>10} {'cost < TRAC-IK':>15}")
+        for r in rows.values():
+            t = r["time_all"]
+            lower = r.get("lower_cost_than_tracik_speed")
+            print(f"{r['seed']:<7} {r['solver']:<22} {r['targets']:>6} {100 * r['success']:>7.2f}% "
+                  f"{fmt(t['median_ms']):>8} {fmt(t['mean_ms']):>8} {fmt(t['p95_ms']):>8} "
+                  f"{fmt(r['mean_cost']):>10} "
+                  f"{'-' if lower is None else f'{100 * lower:.1f}%':>15}")
+        ur = unreachable(robot, urdf, base, tip, 50 if args.quick else 1000, rng, label)
+        report["unreachable"][label] = ur
+        print(f"-- {label}, targets 1.5-3 m beyond the mid-limit pose: time to reject (ms)")
+        for name, r in ur.items():
+            print(f"   {name:<20} n={r['n']:<5} median {fmt(r['median_ms'], 4)}  "
+                  f"p95 {fmt(r['p95_ms'], 4)}")
+
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=1))
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()
