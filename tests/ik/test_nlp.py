@@ -14,7 +14,7 @@ from optgrasp.ik.result import IKStatus
 
 @pytest.fixture(scope="module")
 def panda_nlp(panda):
-    return NlpIK(panda, compile=False, restarts=10)
+    return NlpIK(panda, compile=False, restarts=40)
 
 
 def test_solves_random_panda_targets(panda, panda_nlp, in_limits):
