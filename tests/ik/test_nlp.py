@@ -1,4 +1,3 @@
-import time
 
 import casadi as ca
 import numpy as np
@@ -108,3 +107,17 @@ def test_compiled_function_is_cached_on_disk(tmp_path, monkeypatch):
     assert files[0].stat().st_mtime_ns == stamp
     assert float(f1([0.5, 2.0])) == pytest.approx(np.sin(0.5) * 2.0)
     assert float(f2([0.5, 2.0])) == pytest.approx(np.sin(0.5) * 2.0)
+
+
+def test_workspace_map_rejects_unreached_positions(panda):
+    from optgrasp.workspace import build_workspace
+    ws = build_workspace(panda, n_samples=20_000, voxel=0.05, seed=1).dilated(1)
+    nlp = NlpIK(panda, compile=False, restarts=5, workspace=ws)
+    q = np.array([0.3, 0.2, -0.1, -1.5, 0.2, 1.6, 0.4])
+    assert nlp.solve(panda.fk(q), seed=panda.mid).success
+    T = np.eye(4)
+    T[:3, 3] = nlp.reach.centre + (0.0, 0.0, -0.99 * nlp.reach.radius)   # inside the sphere
+    assert nlp.reach.contains(T[:3, 3]) and not ws.is_reachable(T[:3, 3])
+    res = nlp.solve(T)
+    assert res.status is IKStatus.UNREACHABLE and res.iterations == 0
+    assert "workspace map" in res.detail

@@ -28,7 +28,7 @@ import time
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.compiled import compiled
@@ -52,12 +52,14 @@ def _pose_error_sx(T, Rt, pt):
 class NlpIK:
     """CasADi IK for ``robot`` (any arm from ``load_robot``); targets are 4x4 base-frame poses.
 
-    ``inner`` iterations (plus one pure pose correction) per compiled call, at most ``max_calls`` calls per
-    start and ``restarts`` extra starts; ``polish_calls`` more calls of cost
+    ``inner`` iterations (plus one pure pose correction) per compiled call, at most
+    ``max_calls`` calls per start and ``restarts`` extra starts; ``polish_calls`` more calls of cost
     descent after the pose is met; ``mu`` (rad) smooths |q|; ``null_gain``
     scales the null-space cost step; ``damping`` times |e|^2 is the Levenberg-Marquardt
     damping and ``max_step`` (rad) bounds each joint step. ``compile=False`` uses CasADi's virtual
-    machine (no gcc; slower, for tests).
+    machine (no gcc; slower, for tests). ``workspace`` (an ``optgrasp.workspace.Workspace``,
+    preferably ``.dilated(1)`` since sampling leaves holes at the border) rejects targets
+    whose position lies in no reached voxel, after the reach sphere.
     """
 
     method = "nlp"
@@ -65,7 +67,7 @@ class NlpIK:
     def __init__(self, robot, backend: str = "dls", inner: int = 8, max_calls: int = 6,
                  restarts: int = 80, polish_calls: int = 1, mu: float = 1e-2,
                  null_gain: float = 0.05, damping: float = 1.0, max_step: float = 0.5,
-                 compile: bool = True, seed: int = 0,
+                 compile: bool = True, seed: int = 0, workspace=None,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if backend not in BACKENDS:
@@ -88,6 +90,7 @@ class NlpIK:
         self.lo = np.array(robot.lower, dtype=float)
         self.hi = np.array(robot.upper, dtype=float)
         self.reach = ReachSphere.from_chain(robot.chain)
+        self.workspace = workspace
         rng = np.random.default_rng(seed)
         self._starts = rng.uniform(self.lo, self.hi, size=(max(self.restarts, 1), self.n))
         self._geometric = None
@@ -218,6 +221,9 @@ class NlpIK:
         if not self.reach.contains(target[:3, 3]):
             return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
                                 "target position outside the reach sphere")
+        if self.workspace is not None and not self.workspace.is_reachable(target[:3, 3]):
+            return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
+                                "target position outside the workspace map")
         p = self._params(target, w, r, seed, beta)
         calls, best_q, best_e = 0, None, math.inf
         for q0, feasible in self._starts_for(target, seed, weights):

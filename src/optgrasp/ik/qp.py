@@ -7,8 +7,8 @@ Each step solves
 
 with ``e`` the 6-D pose error (position in m, rotation vector in rad, base
 axes), ``J`` the tool Jacobian of ``robot.jacobian`` and ``dq_cost`` a step of
-``cost_step`` rad down the smoothed thesis cost, fading out near the target. :meth:`QpIK.step` is one
-control cycle; :meth:`QpIK.solve` iterates to the tolerances.
+``cost_step`` rad down the smoothed thesis cost, fading out near the target.
+:meth:`QpIK.step` is one control cycle; :meth:`QpIK.solve` iterates to the tolerances.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANC
     if method not in METHODS[1:]:
         raise InvalidInput(f"unknown IK method {method!r}; choose one of {METHODS}")
     key = (method, float(position_tolerance), float(orientation_tolerance),
-           tuple(sorted(options.items())))
+           tuple(sorted((k, _key(v)) for k, v in options.items())))
     cache = _SOLVERS.setdefault(robot, {})
     solver = cache.get(key)
     if solver is None:
@@ -50,6 +50,14 @@ def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANC
             solver = QpIK(robot, **tol, **options)
         cache[key] = solver
     return solver
+
+
+def _key(value):
+    try:
+        hash(value)
+        return value
+    except TypeError:            # e.g. a Workspace: the same object means the same setting
+        return ("id", id(value))
 
 
 def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | None = None,
