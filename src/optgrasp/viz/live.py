@@ -11,6 +11,7 @@ import os
 import selectors
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -33,18 +34,34 @@ class ViewerError(OptgraspError):
     """The live viewer's server did not start or stopped answering."""
 
 
-def _read_line(proc: subprocess.Popen, deadline: float) -> str:
+def _read_urls(proc: subprocess.Popen, deadline: float) -> dict[str, str]:
+    """The ``zmq_url=`` and ``web_url=`` lines the server prints on start."""
+    fd = proc.stdout.fileno()
+    buffer = b""
+    found: dict[str, str] = {}
     sel = selectors.DefaultSelector()
-    sel.register(proc.stdout, selectors.EVENT_READ)
+    sel.register(fd, selectors.EVENT_READ)
     try:
-        while time.monotonic() < deadline:
-            if proc.poll() is not None:
+        while len(found) < 2:
+            if time.monotonic() > deadline:
+                raise ViewerError(f"the meshcat server did not start within {START_TIMEOUT} s")
+            if not sel.select(timeout=0.1):
+                if proc.poll() is not None:
+                    raise ViewerError(f"the meshcat server exited with code {proc.returncode}")
+                continue
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                proc.wait(timeout=5)
                 raise ViewerError(f"the meshcat server exited with code {proc.returncode}")
-            if sel.select(timeout=0.1):
-                return proc.stdout.readline().decode("utf-8").strip()
+            buffer += chunk
+            *lines, buffer = buffer.split(b"\n")
+            for line in lines:
+                key, _, value = line.decode("utf-8", "replace").strip().partition("=")
+                if key in ("zmq_url", "web_url"):
+                    found[key] = value
     finally:
         sel.close()
-    raise ViewerError(f"the meshcat server did not start within {START_TIMEOUT} s")
+    return found
 
 
 class LiveViewer:
@@ -59,20 +76,27 @@ class LiveViewer:
             stderr=subprocess.DEVNULL, env=env, start_new_session=True)
         self._context = zmq.Context()
         self._socket = None
+        self._drainer: threading.Thread | None = None
         try:
-            deadline = time.monotonic() + START_TIMEOUT
-            lines: dict[str, str] = {}
-            while len(lines) < 2:
-                key, _, value = _read_line(self.process, deadline).partition("=")
-                if key in ("zmq_url", "web_url"):
-                    lines[key] = value
-            self.zmq_url, self.url = lines["zmq_url"], lines["web_url"]
+            urls = _read_urls(self.process, time.monotonic() + START_TIMEOUT)
+            self.zmq_url, self.url = urls["zmq_url"], urls["web_url"]
+            # keep the server's stdout pipe from filling up
+            self._drainer = threading.Thread(target=self._drain, daemon=True)
+            self._drainer.start()
             self._socket = self._context.socket(zmq.REQ)
             self._socket.setsockopt(zmq.LINGER, 0)
             self._socket.connect(self.zmq_url)
         except BaseException:
             self.close()
             raise
+
+    def _drain(self) -> None:
+        try:
+            fd = self.process.stdout.fileno()
+            while os.read(fd, 4096):
+                pass
+        except (OSError, ValueError):
+            pass
 
     def _request(self, frames: list[bytes]) -> bytes:
         if self._socket is None:
@@ -109,6 +133,9 @@ class LiveViewer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait(timeout=5)
+        if self._drainer is not None:
+            self._drainer.join(timeout=5)  # the pipe ends with the process
+            self._drainer = None
         if self.process.stdout is not None:
             self.process.stdout.close()
         self._context.term()
