@@ -106,8 +106,9 @@ def check_speed(t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.f
 
 @dataclass(frozen=True)
 class ArmState:
-    """Measured joint state: ``q`` (rad), ``qd`` (rad/s), ``load`` (signed fraction of
-    the maximum torque), per joint in the driver's joint order; ``slave_load`` per slave ID."""
+    """Measured joint state at ``time_s`` (``time.monotonic()``, s): ``q`` (rad), ``qd``
+    (rad/s), ``load`` (signed fraction of the maximum torque), per joint in the driver's
+    joint order; ``slave_load`` per slave ID."""
 
     time_s: float
     q: NDArray[np.float64]
