@@ -94,8 +94,10 @@ class GeometricIK:
     """Closed-form IK for Justina's arm (right or left), searched over ``q1``.
 
     ``n_samples`` values of ``q1`` are spread over the interval where the wrist
-    centre is in reach and all 8 branches evaluated at once; ``refine_levels``
-    times, ``n_refine`` more samples around the best one narrow the choice.
+    centre is in reach and all 8 branches evaluated at once; then ``n_refine``
+    samples around each of the ``windows`` lowest local minima of the per-sample
+    score go in one more batch, and ``refine_levels`` times ``n_refine`` around
+    the best one.
     When no sample has an in-limit branch, up to ``rescue_levels`` refinements
     around the least limit violation look for one. Targets are 4x4 tool poses
     in the robot's base frame.
@@ -103,7 +105,8 @@ class GeometricIK:
 
     method = "geometric"
 
-    def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, refine_levels: int = 0,
+    def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
+                 refine_levels: int = 0,
                  rescue_levels: int = 40, position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
@@ -111,12 +114,14 @@ class GeometricIK:
         for name, v in (("n_samples", n_samples), ("n_refine", n_refine)):
             if int(v) != v or v < 3:
                 raise InvalidInput(f"{name} must be an integer >= 3, got {v!r}")
-        for name, v in (("refine_levels", refine_levels), ("rescue_levels", rescue_levels)):
+        for name, v in (("refine_levels", refine_levels), ("rescue_levels", rescue_levels),
+                        ("windows", windows)):
             if int(v) != v or v < 0:
                 raise InvalidInput(f"{name} must be an integer >= 0, got {v!r}")
         self.robot = robot
         self.n_samples, self.n_refine = int(n_samples), int(n_refine)
         self.refine_levels, self.rescue_levels = int(refine_levels), int(rescue_levels)
+        self.windows = int(windows)
         self.position_tolerance = position_tolerance
         self.orientation_tolerance = orientation_tolerance
         self._base_inv = np.linalg.inv(robot.dh_base_pose)
@@ -124,6 +129,7 @@ class GeometricIK:
         self._lo = np.asarray(robot.lower, dtype=float)
         self._hi = np.asarray(robot.upper, dtype=float)
         self.settings = {"n_samples": self.n_samples, "n_refine": self.n_refine,
+                         "windows": self.windows,
                          "refine_levels": self.refine_levels,
                          "rescue_levels": self.rescue_levels}
 
@@ -139,6 +145,8 @@ class GeometricIK:
         return bool(reach_intervals(T[:3, 3] - _L3 * T[:3, 2]))
 
     def _evaluate(self, T_dh, q1, w, r, seed, seed_w):
+        """Best branch over the samples ``q1``: (feasible?, q, cost or violation, sample index,
+        per-sample score: the best cost, or 1e3 + the least violation when none is in limits)."""
         Q, ok = all_branches_np(T_dh, q1)
         viol = (np.maximum(self._lo - Q, 0.0) + np.maximum(Q - self._hi, 0.0)).sum(axis=-1)
         viol[~ok] = np.inf
@@ -147,12 +155,12 @@ class GeometricIK:
             d = Q - seed
             cost += seed_w * np.einsum("...i,...i->...", d, d)
         feasible = viol <= _LIMIT_SLACK
-        if feasible.any():
-            score = np.where(feasible, cost, np.inf)
-            b, k = np.unravel_index(np.argmin(score), score.shape)
-            return True, Q[b, k], score[b, k], k
-        b, k = np.unravel_index(np.argmin(viol), viol.shape)
-        return False, Q[b, k], viol[b, k], k
+        score = np.where(feasible, cost, 1e3 + viol)
+        b = np.argmin(score, axis=0)
+        per_sample = score[b, np.arange(q1.size)]
+        k = int(np.argmin(per_sample))
+        found = bool(feasible[b[k], k])
+        return found, Q[b[k], k], (cost if found else viol)[b[k], k], k, per_sample
 
     def solve(self, target: ArrayLike, seed: ArrayLike | None = None,
               weights: CostWeights | None = None, *, validate: bool = True) -> IKResult:
@@ -174,17 +182,31 @@ class GeometricIK:
             return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
                                 "wrist centre out of reach")
         q1 = _spread(intervals, self.n_samples)
-        found, best_q, best, k = self._evaluate(T_dh, q1, w, r, seed, seed_w)
+        found, best_q, best, k, per_sample = self._evaluate(T_dh, q1, w, r, seed, seed_w)
         evals = 1
         centre = q1[k]
         step = float(np.diff(q1).max()) if q1.size > 1 else 0.0
+        if self.windows > 0 and q1.size > 2:
+            # one batch around the lowest local minima of the per-sample score: narrow
+            # in-limit intervals and cheaper valleys that the coarse grid straddles
+            inner = (per_sample[1:-1] <= per_sample[:-2]) & (per_sample[1:-1] <= per_sample[2:])
+            minima = np.flatnonzero(inner) + 1
+            minima = minima[np.argsort(per_sample[minima])[: self.windows]]
+            if minima.size:
+                q1w = np.concatenate([np.linspace(q1[i - 1], q1[i + 1], self.n_refine)
+                                      for i in minima])
+                ok, q, score, kw, _ = self._evaluate(T_dh, q1w, w, r, seed, seed_w)
+                evals += 1
+                if (ok and not found) or (ok == found and score < best):
+                    found, best_q, best, centre = ok, q, score, q1w[kw]
+                    step = 2.0 * step / (self.n_refine - 1)
         levels = self.refine_levels if found else self.rescue_levels
         stalled = 0
         while levels > 0 and step > 1e-9:
             levels -= 1
             lo, hi = max(centre - step, self._lo[0]), min(centre + step, self._hi[0])
             q1r = np.linspace(lo, hi, self.n_refine)
-            ok, q, score, k = self._evaluate(T_dh, q1r, w, r, seed, seed_w)
+            ok, q, score, k, _ = self._evaluate(T_dh, q1r, w, r, seed, seed_w)
             evals += 1
             if not (ok or found):
                 stalled = stalled + 1 if score > 0.9 * best else 0

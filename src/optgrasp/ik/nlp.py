@@ -15,9 +15,9 @@ runs ``inner`` iterations. ``backend="sqpmethod"`` or ``"ipopt"`` then polish
 that feasible point with CasADi's NLP solvers (pose as an equality
 constraint), keeping it when the polished one fails the checks.
 
-Starts: the seed then mid-limits, else Justina's closed-form solution, else
-mid-limits, then a fixed pseudo-random sequence (multi-start, deterministic);
-a start whose error stops shrinking is abandoned. Targets
+Starts: Justina's closed-form solution (on Justina), the seed, mid-limits,
+then a fixed pseudo-random sequence (multi-start, deterministic); a start
+whose error stops shrinking is abandoned. Targets
 whose position is outside a conservative reach sphere are rejected first.
 """
 
@@ -184,19 +184,17 @@ class NlpIK:
         return ep < 0.5 * self.position_tolerance and eo < 0.5 * self.orientation_tolerance
 
     def _starts_for(self, target, seed, weights):
-        """Starting points ``(q, known_feasible)``; Justina's closed form comes first."""
-        if seed is not None:
-            yield seed, False
-            yield 0.5 * (self.lo + self.hi), False
-        elif self._geometric is not None:
-            g = self._geometric.solve(target, None, weights, validate=False)
+        """Starting points ``(q, known_feasible)``: Justina's closed form (its cost counts the
+        seed term), the seed, mid-limits, then the fixed pseudo-random sequence."""
+        if self._geometric is not None:
+            g = self._geometric.solve(target, seed, weights, validate=False)
             if g.status is IKStatus.UNREACHABLE:
                 return
             if g.q is not None:
                 yield g.q, g.success
-            yield 0.5 * (self.lo + self.hi), False
-        else:
-            yield 0.5 * (self.lo + self.hi), False
+        if seed is not None:
+            yield seed, False
+        yield 0.5 * (self.lo + self.hi), False
         for q in self._starts[: self.restarts]:
             yield q, False
 
