@@ -138,12 +138,12 @@ def screenshot(tmp_path_factory):
     if browser is None:
         pytest.skip("no headless Chromium (apt package chromium-headless-shell) installed")
 
-    def shoot(html_path) -> np.ndarray:
+    def shoot(html_path, budget_ms: int = 5000) -> np.ndarray:
         work = tmp_path_factory.mktemp("browser")
         png = work / "out.png"
         cmd = [browser, "--headless", "--no-sandbox", "--use-angle=swiftshader",
                "--enable-unsafe-swiftshader", "--window-size=800,600",
-               "--virtual-time-budget=5000", "--disable-background-networking",
+               f"--virtual-time-budget={budget_ms}", "--disable-background-networking",
                "--disable-component-update", "--no-first-run", "--disable-sync",
                "--hide-scrollbars", f"--user-data-dir={work / 'profile'}",
                f"--screenshot={png}", f"file://{html_path}"]

@@ -48,6 +48,28 @@ def test_grasps_are_drawn(tmp_path, screenshot, robot, plan):
     assert red.sum() > 50  # the dearest candidates
 
 
+def test_the_trajectory_plays(tmp_path, screenshot, standins, robot, perceived):
+    # half a second from hanging to the grasp, then held there for a minute
+    t = np.concatenate([np.linspace(0.0, 0.5, 16), [60.0]])
+    s = np.clip(t / 0.5, 0.0, 1.0)[:, None]
+    traj = standins.ArrayTrajectory(t, s * standins.Q_GRASP)
+    camera = {"camera_target": [0.35, -0.25, 0.85], "camera_eye": [0.95, -1.2, 1.3]}
+    pages = {}
+    for name, kw in (("moving", {"trajectory": traj}), ("start", {"q": np.zeros(robot.nq)}),
+                     ("end", {"q": standins.Q_GRASP})):
+        pages[name] = tmp_path / f"{name}.html"
+        export_html(pages[name], robot=robot, scene=perceived, **kw, **camera)
+
+    def changed(a: np.ndarray, b: np.ndarray) -> int:
+        return int((np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 30).sum())
+
+    moved = body(screenshot(pages["moving"]))
+    start, end = body(screenshot(pages["start"])), body(screenshot(pages["end"]))
+    assert changed(start, end) > 3_000
+    # after the motion the animated arm looks like the arm drawn at the last configuration
+    assert changed(moved, end) < 0.05 * changed(start, end)
+
+
 def test_a_real_kinect_cloud_in_its_colours(tmp_path, screenshot, shared_data):
     from optgrasp.perception import load_cloud
     from optgrasp.perception.cloud import PointCloud
