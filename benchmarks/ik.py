@@ -2,9 +2,10 @@
 
     PYTHONPATH=src python benchmarks/ik.py [--quick] [--out PATH]
 
-Part 1 (thesis, Figures 6.18-6.22 / Table 6.3): 150 Cartesian targets in the
-thesis' workspace prism with grasp-like orientations (top-down with any yaw,
-horizontal forward with any roll, tilted), solved by the geometric, NLP and QP
+Part 1 (thesis, Figures 6.18-6.22 / Table 6.3): 150 Cartesian targets spread
+over the sampled workspace with grasp-like orientations (top-down with any yaw
+from the top-down grasp map, side approaches from the side map), solved by the
+geometric, NLP and QP
 solvers on Justina's right arm: targets solved, time when solved and when not,
 cost, how often each has the lower cost, paired t-test on the cost.
 
@@ -19,6 +20,7 @@ Every solution is checked by pinocchio FK (1e-4 m, 1e-3 rad) and the limits.
 from __future__ import annotations
 
 import argparse
+import math
 import glob
 import json
 import platform
@@ -33,6 +35,7 @@ from scipy.spatial.transform import Rotation
 from optgrasp.ik import solve_ik
 from optgrasp.ik.result import pose_errors
 from optgrasp.robot import justina_urdf, load_robot
+from optgrasp.workspace import build_workspace
 
 try:
     import pytracik
@@ -40,7 +43,6 @@ except ImportError:  # pragma: no cover - optional
     pytracik = None
 
 POS_TOL, ORI_TOL = 1e-4, 1e-3
-PRISM = dict(x=(0.165837, 0.606291), y=(-0.57737, 0.064973), z=(0.719878, 1.09449))
 
 
 def panda_robot():
@@ -103,21 +105,32 @@ class TracIK:
 
 # -- part 1: the thesis' experiment ---------------------------------------------------------
 def grasp_targets(robot, n, rng):
-    """Positions uniform in the thesis prism's bounding box, grasp-like orientations."""
+    """Half top-down, half side grasps at positions drawn from the workspace's grasp maps.
+
+    Top-down: tool z straight down, any yaw. Side: approach horizontal pointing
+    away from the shoulder (+-45 deg), tilted down by up to 30 deg, any roll
+    in +-90 deg. Positions: a random voxel of the matching map, jittered inside it.
+    """
+    ws = build_workspace(robot, n_samples=200_000, voxel=0.03, seed=0)
+    shoulder = robot.dh_base_pose[:3, 3]
+    down = np.array([[1, 0, 0], [0, -1, 0], [0, 0, -1.0]])
     out = []
     for i in range(n):
-        p = np.array([rng.uniform(*PRISM[k]) for k in "xyz"])
-        kind = i % 3
-        if kind == 0:      # top-down, tool z = -z_base, any yaw
-            R = Rotation.from_euler("zyx", [rng.uniform(-np.pi, np.pi), 0, 0]).as_matrix() @ \
-                np.array([[1, 0, 0], [0, -1, 0], [0, 0, -1.0]])
-        elif kind == 1:    # horizontal, approach forward (+x_base), any roll about it
-            R = np.array([[0, 0, 1.0], [0, 1, 0], [-1, 0, 0]]) @ \
-                Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix()
-        else:              # forward approach tilted down by up to 45 deg
-            R = Rotation.from_euler("y", rng.uniform(0.0, np.pi / 4)).as_matrix() @ \
-                np.array([[0, 0, 1.0], [0, 1, 0], [-1, 0, 0]]) @ \
-                Rotation.from_euler("z", rng.uniform(-np.pi / 2, np.pi / 2)).as_matrix()
+        kind = "top_down" if i % 2 == 0 else "side"
+        centres = ws.centers(kind)
+        p = centres[rng.integers(len(centres))] + rng.uniform(-0.5, 0.5, 3) * ws.voxel
+        if kind == "top_down":
+            R = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix() @ down
+        else:
+            azimuth = math.atan2(p[1] - shoulder[1], p[0] - shoulder[0]) + \
+                rng.uniform(-np.pi / 4, np.pi / 4)
+            tilt, roll = rng.uniform(0.0, np.pi / 6), rng.uniform(-np.pi / 2, np.pi / 2)
+            z = np.array([math.cos(tilt) * math.cos(azimuth), math.cos(tilt) * math.sin(azimuth),
+                          -math.sin(tilt)])
+            x0 = np.cross(z, [0.0, 0.0, 1.0])
+            x0 /= np.linalg.norm(x0)
+            y0 = np.cross(z, x0)
+            R = np.column_stack([x0, y0, z]) @ Rotation.from_euler("z", roll).as_matrix()
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, p
         out.append(T)
@@ -250,7 +263,7 @@ def main() -> None:
                            "thesis_targets": 150, "pytracik": pytracik is not None,
                            "python": platform.python_version(), "machine": platform.machine()}}
 
-    print("== Thesis experiment: 150 grasp-like targets in the thesis prism (Justina) ==")
+    print("== Thesis experiment: 150 grasp-like targets over the workspace (Justina) ==")
     th = thesis_experiment(justina, 150, rng)
     report["thesis"] = th
     print(f"{'method':<10} {'solved':>7} {'t solved med/p95 ms':>22} {'t unsolved med/p95 ms':>24}"
