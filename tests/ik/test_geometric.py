@@ -110,6 +110,25 @@ def test_far_target_is_unreachable(solver, justina):
     assert res.status is IKStatus.UNREACHABLE and res.q is None and res.iterations == 0
 
 
+def test_is_reachable_is_necessary(solver, justina):
+    rng = np.random.default_rng(4)
+    assert all(solver.is_reachable(justina.fk(q)) for q in justina.random_q(50, rng))
+    far = justina.fk(np.zeros(7))
+    far[:3, 3] += (0.0, 0.0, 1.5)
+    assert not solver.is_reachable(far)
+
+
+def test_windows_lower_the_cost(justina):
+    rng = np.random.default_rng(9)
+    plain, windowed = GeometricIK(justina, windows=0), GeometricIK(justina, windows=4)
+    gaps = []
+    for q in justina.random_q(30, rng):
+        a, b = plain.solve(justina.fk(q)), windowed.solve(justina.fk(q))
+        assert b.success and a.success
+        gaps.append(a.cost - b.cost)
+    assert min(gaps) >= -1e-12 and max(gaps) > 0.0
+
+
 def test_reach_intervals_cover_the_true_q1():
     rng = np.random.default_rng(3)
     for q in rng.uniform(LO, HI, size=(200, 7)):
@@ -131,7 +150,7 @@ def test_rejects_other_robots(panda):
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(n_samples=2), "n_samples"), (dict(n_refine=1.5), "n_refine"),
-    (dict(refine_levels=-1), "refine_levels")])
+    (dict(refine_levels=-1), "refine_levels"), (dict(windows=-2), "windows")])
 def test_bad_settings(justina, kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         GeometricIK(justina, **kwargs)
