@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from optgrasp.viz.export import export_html
 
@@ -91,7 +90,6 @@ def test_a_real_kinect_cloud_in_its_colours(tmp_path, screenshot, shared_data):
         bg = np.median(np.concatenate([px[:2000], px[-2000:]]), axis=0)
         assert (np.abs(px - bg).sum(axis=1) > 60).mean() > 0.1, "the cloud fills little of the view"
     # the boxes' printed colours (saturated reds and blues) come through; the height
-    # colour map of the same points has none (the base axes' red and blue lines only)
-    assert saturated(img) > 1000, saturated(img)
-    assert saturated(ctrl) < 300, saturated(ctrl)
-    assert saturated(img) > 4 * saturated(ctrl)
+    # colour map of the same points has none: both pictures share only the base axes'
+    # red, green and blue lines (same points, same camera)
+    assert saturated(img) - saturated(ctrl) > 1000, (saturated(img), saturated(ctrl))

@@ -87,3 +87,38 @@ def test_bad_q_is_rejected(robot, view):
 def test_not_a_robot():
     with pytest.raises(InvalidInput, match="robot must be an optgrasp Robot .* got str"):
         check_robot("justina")
+
+
+def panda_urdf():
+    import glob
+    import site
+
+    for root in site.getsitepackages():
+        hits = glob.glob(f"{root}/cmeel.prefix/share/example-robot-data/robots/"
+                         "panda_description/urdf/panda.urdf")
+        if hits:
+            return hits[0]
+    return None
+
+
+def test_a_urdf_with_meshes():
+    from optgrasp.robot import load_robot
+
+    urdf = panda_urdf()
+    if urdf is None:
+        pytest.skip("example-robot-data's Panda is not installed")
+    panda = load_robot(urdf=urdf, tip="panda_hand_tcp",
+                       locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    view = RobotView(panda, geometry="collision")
+    assert view.skipped == []
+    rec = SceneRecorder()
+    q = 0.5 * (panda.lower + panda.upper)
+    view.draw(meshcat.Visualizer(window=rec)["robot"], q)
+    geoms = [rec.decoded(p)["object"]["object"]["geometries"][0] for p in rec.paths()
+             if rec.decoded(p)["object"] is not None]
+    stl = [g for g in geoms if g["type"] == "_meshfile" and g["format"] == "stl"]
+    assert len(stl) >= 7
+    np.testing.assert_allclose(view.poses(q)["panda_joint4"], panda.frame_pose("panda_link4", q),
+                               atol=1e-9)
+    with pytest.raises(InvalidInput, match="geometry must be one of \\['collision', 'visual'\\], got 'mesh'"):
+        RobotView(panda, geometry="mesh")

@@ -22,6 +22,8 @@ from optgrasp.viz import checks
 FOV_DEG = 75.0
 #: Default viewing direction, target -> eye: to the robot's right, in front, above.
 VIEW_DIRECTION = np.array([0.6, -1.0, 0.7])
+#: Added to the radius of the points kept in view (m).
+PAD = 0.1
 BACKGROUND_TOP = (0.93, 0.94, 0.96)
 BACKGROUND_BOTTOM = (0.70, 0.73, 0.78)
 
@@ -41,7 +43,7 @@ def set_camera(vis: Any, root: Any, target: ArrayLike, eye: ArrayLike) -> None:
 
 
 def fit_camera(points: ArrayLike, direction: ArrayLike = VIEW_DIRECTION,
-               margin: float = 0.9) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+               margin: float = 0.85) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(target, eye)`` that keep ``points`` (N, 3) in view, looking along ``-direction``."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
@@ -49,7 +51,8 @@ def fit_camera(points: ArrayLike, direction: ArrayLike = VIEW_DIRECTION,
         return np.zeros(3), np.asarray(VIEW_DIRECTION, dtype=float) * 2.0
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     target = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(pts - target, axis=1).max()), 0.2)
+    # the points are body origins and box corners: pad for the bodies around them
+    radius = float(np.linalg.norm(pts - target, axis=1).max()) + PAD
     u = checks.vector(direction, "camera direction", 3)
     u = u / np.linalg.norm(u)
     distance = margin * radius / np.sin(np.radians(FOV_DEG) / 2)

@@ -1,9 +1,11 @@
-"""The robot in the viewer: the URDF's visual primitives, one node per moving body.
+"""The robot in the viewer: the URDF's visual (or collision) geometry, one node per moving body.
 
-Geometry comes from pinocchio's visual geometry model
+Geometry comes from pinocchio's geometry model
 (``pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.VISUAL)``) of the whole
-robot; boxes, cylinders, spheres and capsules are drawn (capsules as
-cylinders), anything else is listed in ``RobotView.skipped``. The scene tree is
+robot: boxes, cylinders, spheres and capsules (as cylinders) are drawn as
+primitives, STL/OBJ/Collada meshes from their files (inlined: a URDF with big
+visual meshes makes a big page; ``geometry="collision"`` is often lighter);
+anything else is listed in ``RobotView.skipped``. The scene tree is
 ``<root>/<joint>`` (pose of the joint frame in the robot's base frame) with one
 child per geometry at its fixed placement, so an animation moves only the
 joint nodes. Joints off the arm stay at zero unless ``locked`` gives them a
@@ -12,6 +14,7 @@ value (rad or m).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Mapping
 
 import coal
@@ -19,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.errors import InvalidInput, UnknownFrame
+from optgrasp.errors import InvalidInput, ModelError, UnknownFrame
 from optgrasp.viz import shapes
 
 #: Largest disagreement (m) tolerated between the drawn tool and ``robot.fk``.
@@ -34,11 +37,12 @@ class RobotView:
     """Draws ``robot`` (a :class:`~optgrasp.robot.Robot`) and poses its bodies for arm
     configurations ``q`` (rad); every pose is in the robot's base frame."""
 
-    def __init__(self, robot: Any, locked: Mapping[str, float] | None = None):
+    def __init__(self, robot: Any, locked: Mapping[str, float] | None = None,
+                 geometry: str = "visual"):
         self.robot = robot
         self.model: pin.Model = robot.full_model
         self.data = self.model.createData()
-        self.geom = pin.buildGeomFromUrdf(self.model, str(robot.urdf), pin.GeometryType.VISUAL)
+        self.geom = load_geometry(self.model, Path(robot.urdf), geometry)
         self.q_ref = pin.neutral(self.model)
         for name, value in (locked or {}).items():
             if not self.model.existJointName(name):
@@ -75,6 +79,10 @@ class RobotView:
         if isinstance(G, coal.Sphere):
             d = 2 * G.radius
             return shapes.box([d, d, d], rgb, opacity), placement
+        mesh = Path(g.meshPath) if g.meshPath else None
+        if mesh is not None and mesh.suffix.lower() in shapes.MESH_FORMATS and mesh.is_file():
+            scale = np.diag(np.append(np.asarray(g.meshScale, dtype=float), 1.0))
+            return shapes.mesh_file(mesh, rgb, opacity), placement @ scale
         return None
 
     @property
@@ -128,6 +136,22 @@ class RobotView:
         (the head) at ``q``, for framing the camera on the arm rather than the base."""
         names = {_node_name(self.model.names[j]) for j in self.body_ids if j != 0}
         return np.array([T[:3, 3] for n, T in self.poses(q).items() if n in names])
+
+
+GEOMETRY_TYPES = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
+
+
+def load_geometry(model: pin.Model, urdf: Path, geometry: str = "visual") -> pin.GeometryModel:
+    """The URDF's ``geometry`` ("visual" or "collision") model; ``package://`` mesh paths
+    are looked up in the folders above the URDF."""
+    if geometry not in GEOMETRY_TYPES:
+        raise InvalidInput(f"geometry must be one of {sorted(GEOMETRY_TYPES)}, got {geometry!r}")
+    package_dirs = [str(p) for p in list(urdf.resolve().parents)[:6]]
+    try:
+        return pin.buildGeomFromUrdf(model, str(urdf), GEOMETRY_TYPES[geometry],
+                                     package_dirs=package_dirs)
+    except (ValueError, RuntimeError) as exc:
+        raise ModelError(f"cannot load the {geometry} geometry of {str(urdf)!r}: {exc}") from exc
 
 
 def check_robot(robot: Any) -> None:

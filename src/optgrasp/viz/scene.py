@@ -72,10 +72,11 @@ class SceneView:
 
     # -- content ---------------------------------------------------------------------------
     def add_robot(self, robot: Any, q: ArrayLike | None = None,
-                  locked: dict[str, float] | None = None) -> RobotView:
-        """The robot at arm configuration ``q`` (rad; default zeros clipped to the limits)."""
+                  locked: dict[str, float] | None = None, geometry: str = "visual") -> RobotView:
+        """The robot at arm configuration ``q`` (rad; default zeros clipped to the limits),
+        drawn from its URDF's ``geometry`` ("visual" or "collision")."""
         check_robot(robot)
-        view = RobotView(robot, locked)
+        view = RobotView(robot, locked, geometry)
         if q is None:
             q = np.clip(np.zeros(robot.nq), robot.lower, robot.upper)
         self.q = robot.check_q(q)

@@ -8,6 +8,7 @@ to the same bytes. Lengths in metres, colours ``(r, g, b)`` in [0, 1].
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 from typing import Sequence
 
 import meshcat.geometry as mg
@@ -15,6 +16,7 @@ import numpy as np
 import umsgpack
 from numpy.typing import NDArray
 
+from optgrasp.errors import InvalidInput
 from optgrasp.viz.colors import hex_color
 
 _ids = itertools.count()
@@ -53,6 +55,22 @@ def cylinder(radius: float, length: float, rgb: Sequence[float],
     puts its axis on the frame's z (compose it after the frame's pose)."""
     geometry = _name(mg.Cylinder(float(length), float(radius)), "geo")
     return _name(mg.Mesh(geometry, material(rgb, opacity)), "obj"), Y_TO_Z
+
+
+MESH_FORMATS = (".stl", ".obj", ".dae")
+
+
+def mesh_file(path: str | Path, rgb: Sequence[float], opacity: float = 1.0) -> mg.Mesh:
+    """A mesh read from an STL, OBJ or Collada file (its bytes are inlined in the scene)."""
+    path = Path(path)
+    kind = path.suffix.lower()
+    if kind == ".stl":
+        geometry = mg.StlMeshGeometry.from_file(str(path))
+    elif kind in (".obj", ".dae"):
+        geometry = mg.MeshGeometry(path.read_text(encoding="utf-8", errors="replace"), kind[1:])
+    else:
+        raise InvalidInput(f"mesh {str(path)!r}: only {', '.join(MESH_FORMATS)} files are drawn")
+    return _name(mg.Mesh(_name(geometry, "geo"), material(rgb, opacity)), "obj")
 
 
 class ColoredPoints(mg.Geometry):
