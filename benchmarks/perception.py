@@ -24,6 +24,7 @@ import numpy as np
 
 from optgrasp.errors import NoTableFound
 from optgrasp.perception import load_cloud, perceive
+from optgrasp.perception.orientation import thesis_axis_angle
 from optgrasp.perception.synthetic import CATALOGUE, make_scene, place
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -153,6 +154,42 @@ def fmt(data: str, method: str, k: int, s: dict, n_obj_total: int) -> str:
             f"{s['inlier_rel_err_pct_mean']:>8.2f} {s['objects_matched']:>4}/{n_obj_total:<3}({s['objects_found']})")
 
 
+def orientation_study(captures: int) -> list[dict]:
+    """Boxes at 0, 45 and 90 deg: yaw and height error of ours (minimum-area rectangle, mean-shift top)
+    against the thesis (PCA major axis folded as in its measurement; height = highest point)."""
+    out = []
+    for name, model in CATALOGUE.items():
+        if model.shape != "box":
+            continue
+        for deg in (0, 45, 90):
+            yaw = np.radians(deg)
+            ours_yaw, thesis_yaw, ours_h, thesis_h = [], [], [], []
+            for c in range(captures):
+                scene = make_scene([place(name, 0.6, -0.05, yaw)], rng=1000 * deg + c)
+                res = perceive(scene.cloud)
+                if not res.objects:
+                    continue
+                obj = res.objects[0]
+                ours_yaw.append(_fold_error(obj.yaw, yaw))
+                # the thesis measures the major axis against the robot's y axis
+                thesis_yaw.append(_fold_error(thesis_axis_angle(obj.axes), yaw - np.pi / 2))
+                h = res.plane.signed_distance(obj.points)
+                ours_h.append(obj.height - model.size[2])
+                thesis_h.append(float(h.max()) - model.size[2])
+            out.append({
+                "object": name, "yaw_deg": deg, "captures": len(ours_yaw),
+                "ours_yaw_err_deg_max": float(np.max(ours_yaw)), "thesis_yaw_err_deg_max": float(np.max(thesis_yaw)),
+                "ours_height_err_mm_mean": 1e3 * float(np.mean(ours_h)),
+                "thesis_height_err_mm_mean": 1e3 * float(np.mean(thesis_h)),
+            })
+    return out
+
+
+def _fold_error(a: float, b: float) -> float:
+    d = (a - b) % np.pi
+    return float(np.degrees(min(d, np.pi - d)))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="8 mOSD scenes, 3 synthetic scenes")
@@ -183,6 +220,13 @@ def main(argv: list[str] | None = None) -> int:
         budget = next(r for r in results if r["data"] == data and r["method"] == "ours" and r["iterations"] == 1000)
         print(f"{data}: perceive (ours, adaptive) median {budget['total_ms_median']:.1f} ms, "
               f"p95 {budget['total_ms_p95']:.1f} ms (budget 20 ms median)")
+    print("\norientation and height on synthetic boxes (max yaw error, mean height error)")
+    print(f"{'object':<16} {'yaw':>4} {'n':>3} {'ours deg':>9} {'thesis deg':>11} {'ours mm':>8} {'thesis mm':>10}")
+    orient = orientation_study(2 if args.quick else 10)
+    for r in orient:
+        print(f"{r['object']:<16} {r['yaw_deg']:>4} {r['captures']:>3} {r['ours_yaw_err_deg_max']:>9.2f} "
+              f"{r['thesis_yaw_err_deg_max']:>11.2f} {r['ours_height_err_mm_mean']:>8.1f} "
+              f"{r['thesis_height_err_mm_mean']:>10.1f}")
     print(f"thesis Table 6.1 (its own data): {THESIS['time_ms']} ms, inlier-count error "
           f"{THESIS['inlier_rel_error_pct']} % (previous Justina system {THESIS['previous_time_ms']} ms, "
           f"{THESIS['previous_inlier_rel_error_pct']} %)")
@@ -201,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "thesis_table_6_1": THESIS,
         "results": results,
+        "orientation": orient,
     }, indent=1))
     print(f"wrote {args.out}")
     return 0
