@@ -99,9 +99,16 @@ class NlpIK:
             self._geometric = GeometricIK(robot, position_tolerance=position_tolerance,
                                           orientation_tolerance=orientation_tolerance)
         step = self._build_step()
-        self._step = compiled(step, tag=f"{robot.name}") if compile else step
+        self._fn = compiled(step, tag=f"{robot.name}") if compile else step
         self._nlpsol = self._build_nlpsol() if backend != "dls" else None
+        # zero-copy evaluation on preallocated arrays: a third of the plain call's time
         self._p = np.zeros(12 + 3 * self.n + 1)
+        self._q_in, self._q_out, self._e_out = np.zeros(self.n), np.zeros(self.n), np.zeros(12)
+        self._buf, self._eval = self._fn.buffer()
+        for i, arr in enumerate((self._q_in, self._p)):
+            self._buf.set_arg(i, memoryview(arr))
+        for i, arr in enumerate((self._q_out, self._e_out)):
+            self._buf.set_res(i, memoryview(arr))
         self.settings = {"backend": backend, "inner": self.inner, "max_calls": self.max_calls,
                          "restarts": self.restarts, "polish_calls": self.polish_calls,
                          "mu": self.mu, "null_gain": null_gain, "damping": self.damping,
@@ -177,6 +184,13 @@ class NlpIK:
         p[12 + 3 * n] = beta
         return p
 
+    def _step(self, q):
+        """``inner`` + 1 compiled iterations from ``q`` on the current parameters ``self._p``:
+        (new q, pose error there), both fresh arrays."""
+        self._q_in[:] = q
+        self._eval()
+        return self._q_out.copy(), self._e_out.copy()
+
     def _met(self, e) -> bool:
         ep = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
         eo = math.sqrt(float(e[3:] @ e[3:]))
@@ -229,9 +243,8 @@ class NlpIK:
             if not feasible:
                 prev = math.inf
                 for _ in range(self.max_calls):
-                    q_dm, e_dm = self._step(q, p)
+                    q, e = self._step(q)
                     calls += 1
-                    q, e = q_dm.full().ravel(), e_dm.full().ravel()
                     if self._met(e):
                         feasible = True
                         break
@@ -246,11 +259,10 @@ class NlpIK:
                 continue
             cost = self._cost(q, w, r, seed, beta)
             for _ in range(self.polish_calls):
-                q_dm, e_dm = self._step(q, p)
+                q2, e2 = self._step(q)
                 calls += 1
-                q2 = q_dm.full().ravel()
                 c2 = self._cost(q2, w, r, seed, beta)
-                if not (self._met(e_dm.full().ravel()) and c2 < cost):
+                if not (self._met(e2) and c2 < cost):
                     break
                 q, cost = q2, c2
             if self._nlpsol is not None:
