@@ -194,3 +194,24 @@ def test_scene_and_cloud_frames_must_agree(synthetic, perceived):
 def test_unknown_frame_name():
     with pytest.raises(InvalidInput, match="scene.frame must be 'base' or 'camera', got 'world'"):
         SceneView().add_scene(_Scene(None, (), frame="world"))
+
+
+def test_camera_frame_scene_next_to_the_robot(robot):
+    from optgrasp.perception import perceive
+    from optgrasp.perception.synthetic import make_scene, place
+
+    syn = make_scene([place("juice box", 0.5, -0.15)], frame="camera", rng=1)
+    scene = perceive(syn.cloud)
+    assert scene.frame == "camera"
+    view = SceneView()
+    view.add_robot(robot)
+    with pytest.raises(InvalidInput, match="scene is in the camera frame: pass T_base_camera"):
+        view.add_scene(scene, syn.cloud)
+    view.add_scene(scene, syn.cloud, T_base_camera=syn.camera_pose)
+    F = transform(view, f"{ROOT}/objects/00/frame")
+    np.testing.assert_allclose(F, syn.camera_pose @ scene.objects[0].frame, atol=1e-9)
+    # in the base frame the box stands where it was placed, on the 0.75 m table
+    assert np.hypot(F[0, 3] - 0.5, F[1, 3] + 0.15) < 0.03
+    table = transform(view, f"{ROOT}/table")
+    assert abs(table[2, 3] + PATCH_THICKNESS / 2 - 0.75) < 0.01
+    assert table[2, 2] > 0.99

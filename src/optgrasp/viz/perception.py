@@ -46,9 +46,10 @@ def subsample(n_valid: int, max_points: int) -> NDArray[np.intp]:
 
 
 def draw_cloud(vis: Any, cloud: Any, T: NDArray[np.float64], max_points: int = MAX_POINTS,
-               point_size: float = 0.005) -> NDArray[np.float64]:
+               point_size: float = 0.005) -> tuple[NDArray[np.float64], int]:
     """The cloud's valid points (at most ``max_points``, evenly spread over the grid) in
-    their colours, or coloured by height when the cloud has none."""
+    their colours, or coloured by height when the cloud has none. Returns the 2nd and
+    98th percentile corners of the drawn points and their number."""
     max_points = checks.count(max_points, "max_points")
     point_size = checks.positive(point_size, "point_size")
     flat = _points_array(cloud)
@@ -62,9 +63,9 @@ def draw_cloud(vis: Any, cloud: Any, T: NDArray[np.float64], max_points: int = M
         rgb = np.round(255 * height_colors(pts[:, 2])).astype(np.uint8)
     vis.set_object(shapes.points(pts, rgb, point_size))
     if pts.shape[0] == 0:
-        return np.zeros((0, 3))
+        return np.zeros((0, 3)), 0
     lo, hi = np.percentile(pts, [2, 98], axis=0)
-    return np.array([lo, hi])
+    return np.array([lo, hi]), int(pts.shape[0])
 
 
 def plane_frame(normal: NDArray[np.float64], centre: NDArray[np.float64],

@@ -89,10 +89,8 @@ class SceneView:
                   max_points: int = MAX_POINTS, point_size: float = 0.005) -> None:
         """The cloud's points in their colours (at most ``max_points``)."""
         T = self.data_transform(getattr(cloud, "frame", "base"), T_base_camera, "cloud")
-        box = draw_cloud(self.root["cloud"], cloud, T, max_points, point_size)
-        self.n_points = min(max_points, int(np.isfinite(
-            np.asarray(cloud.points).reshape(-1, 3)).all(axis=1).sum()))
-        self._cloud_box = box
+        self._cloud_box, self.n_points = draw_cloud(self.root["cloud"], cloud, T, max_points,
+                                                    point_size)
 
     def add_scene(self, scene: Any, cloud: Any = None,
                   T_base_camera: ArrayLike | None = None) -> None:
@@ -153,9 +151,11 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
                trajectory: Any = None, *, q: ArrayLike | None = None,
                T_base_camera: ArrayLike | None = None, max_points: int = MAX_POINTS,
                fps: float = DEFAULT_FPS, camera_target: ArrayLike | None = None,
-               camera_eye: ArrayLike | None = None) -> SceneView:
-    """One scene with whatever is given. The robot stands at ``q``, else at the
-    trajectory's start, else at ``plan.q`` of a successful plan, else at zero."""
+               camera_eye: ArrayLike | None = None, geometry: str = "visual") -> SceneView:
+    """One scene with whatever is given. The robot (its URDF's ``geometry``, "visual" or
+    "collision") stands at ``q``, else at the trajectory's start, else at ``plan.q`` of a
+    successful plan, else at zero. ``T_base_camera`` places camera-frame data;
+    ``camera_target``/``camera_eye`` (m, base frame) override the default view."""
     if all(x is None for x in (robot, scene, cloud, plan, trajectory)):
         raise InvalidInput("nothing to show: give at least one of robot, scene, cloud, plan, trajectory")
     view = SceneView()
@@ -169,7 +169,7 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
         if q is None and plan is not None and bool(getattr(plan, "success", False)) \
                 and getattr(plan, "q", None) is not None:
             q = checks.vector(plan.q, "plan.q", robot.nq)
-        view.add_robot(robot, q)
+        view.add_robot(robot, q, geometry=geometry)
     elif trajectory is not None:
         raise InvalidInput("a trajectory needs a robot: pass robot=")
     elif q is not None:

@@ -2,7 +2,9 @@
 
 meshcat names every geometry and material with a ``uuid1`` (host address and
 clock); here ids come from a counter, so that the same scene always exports
-to the same bytes. Lengths in metres, colours ``(r, g, b)`` in [0, 1].
+to the same bytes. The viewer resolves ids within one ``set_object`` command
+only, so restarting the counter for each scene is safe. Lengths in metres,
+colours ``(r, g, b)`` in [0, 1].
 """
 
 from __future__ import annotations
