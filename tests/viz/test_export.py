@@ -119,3 +119,17 @@ def test_explicit_camera(robot):
         build_view(robot=robot, camera_target=[1, 1, 1], camera_eye=[1, 1, 1])
     with pytest.raises(InvalidInput, match="camera target contains NaN"):
         build_view(robot=robot, camera_target=[np.nan, 1, 1], camera_eye=[1, 1, 1])
+
+
+def test_wrong_kinds_of_input_are_named(tmp_path, synthetic, perceived):
+    with pytest.raises(InvalidInput, match="path must be a file path, got 123"):
+        export_html(123, scene=perceived)
+    with pytest.raises(InvalidInput, match=r"scene must have \.plane and \.objects .* got PointCloud"):
+        export_html(tmp_path / "a.html", scene=synthetic.cloud)
+    with pytest.raises(InvalidInput, match=r"plan must have \.grasp_pose or \.alternatives .* got Scene"):
+        export_html(tmp_path / "a.html", plan=perceived)
+    with pytest.raises(InvalidInput, match=r"cloud must have \.points .* got Scene"):
+        export_html(tmp_path / "a.html", cloud=perceived)
+    with pytest.raises(InvalidInput, match="robot must be an optgrasp Robot"):
+        export_html(tmp_path / "a.html", robot="justina")
+    assert not (tmp_path / "a.html").exists()

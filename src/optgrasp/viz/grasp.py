@@ -85,6 +85,9 @@ def draw_plan(vis: Any, plan: Any, gripper: GripperShape = GripperShape(),
     grey without a finite cost), the chosen grasp solid green and its pre-grasp as a
     ghost joined to it by a line. Returns points worth keeping in view."""
     max_candidates = checks.count(max_candidates, "max_candidates")
+    if not (hasattr(plan, "grasp_pose") or hasattr(plan, "alternatives")):
+        raise InvalidInput("plan must have .grasp_pose or .alternatives (a GraspPlan), got "
+                           f"{type(plan).__name__}")
     alternatives = list(getattr(plan, "alternatives", None) or ())
     cands = [_candidate(a, f"plan.alternatives[{i}]") for i, a in enumerate(alternatives)]
     keep: list[NDArray[np.float64]] = []

@@ -96,6 +96,9 @@ class SceneView:
                   T_base_camera: ArrayLike | None = None) -> None:
         """The table patch and each object's box and frame (objects' own points too when
         there is no cloud)."""
+        if not (hasattr(scene, "plane") or hasattr(scene, "objects")):
+            raise InvalidInput("scene must have .plane and .objects (a perception Scene), got "
+                               f"{type(scene).__name__}")
         T = self.data_transform(getattr(scene, "frame", "base"), T_base_camera, "scene")
         objects = list(getattr(scene, "objects", None) or ())
         corners = [draw_object(self.root["objects"][f"{i:02d}"], o, T, i, with_points=cloud is None)
