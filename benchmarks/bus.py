@@ -6,16 +6,24 @@ by side with ROBOTIS's dynamixel-sdk doing the same cycle on the same chain,
 and with the wire-time bound at 1 Mbps. Then a smooth synthetic joint
 trajectory is streamed with ArmDriver.execute at 100 and 200 Hz.
 
-    PYTHONPATH=src python benchmarks/bus.py [--quick] [--out PATH]
+The chain runs in its own process (``optgrasp sim-bus``), as real servos sit
+outside the client; ``--in-process`` runs it in a thread of this process.
+
+    PYTHONPATH=src python benchmarks/bus.py [--quick] [--in-process] [--out PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
+import signal
+import subprocess
+import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -104,8 +112,35 @@ def bench_sdk(port_name: str, ids: list[int], n: int) -> dict[str, float] | None
     return stats(times, errors, 0)
 
 
-def bench_stream(chain: SimulatedChain, smap, duration: float, rate: float) -> dict[str, float]:
-    with DynamixelBus(chain.port, BAUD, latency_s=0.02) as bus:
+@contextlib.contextmanager
+def simulated_chain(wire_time: bool, in_process: bool) -> Iterator[str]:
+    """Start Justina's simulated chain; yields its device path."""
+    if in_process:
+        with SimulatedChain(load_servo_map(), wire_time=wire_time) as chain:
+            yield chain.port
+        return
+    code = "import sys; from optgrasp.hardware.sim import main_sim_bus; main_sim_bus(sys.argv[1:])"
+    cmd = [sys.executable, "-c", code] + (["--wire-time"] if wire_time else [])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    try:
+        port = proc.stdout.readline().strip()
+        if not port:
+            raise RuntimeError("the simulated chain did not start")
+        yield port
+    finally:
+        proc.send_signal(signal.SIGINT)  # clean shutdown of the chain
+        proc.wait(timeout=10)
+
+
+def zero_return_delay(port: str) -> None:
+    """The servos' factory return delay is 500 us; the arm driver sets it to 0."""
+    with DynamixelBus(port, BAUD, latency_s=0.02) as bus:
+        bus.write(p.BROADCAST_ID, 5, [0])
+
+
+def bench_stream(port: str, smap, duration: float, rate: float) -> dict[str, float]:
+    with DynamixelBus(port, BAUD, latency_s=0.02) as bus:
         arm = ArmDriver(bus, smap, LOWER, UPPER)
         arm.connect()
         rep = arm.execute(Sweep(duration), rate_hz=rate)
@@ -120,6 +155,7 @@ def bench_stream(chain: SimulatedChain, smap, duration: float, rate: float) -> d
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run")
+    ap.add_argument("--in-process", action="store_true", help="run the chain in a thread")
     ap.add_argument("--out", default="benchmarks/results/bus.json")
     args = ap.parse_args(argv)
     n = 200 if args.quick else 2000
@@ -130,22 +166,21 @@ def main(argv: list[str] | None = None) -> int:
     bound = (tx + rx) * 10 / BAUD
     rows: dict[str, dict] = {}
     for wire in (False, True):
-        with SimulatedChain(smap, wire_time=wire) as chain:
-            # the servos' factory return delay is 500 us; the driver sets it to 0
-            with chain.lock:
-                for s in chain.servos:
-                    s.mem[5] = 0
+        with simulated_chain(wire, args.in_process) as port:
+            zero_return_delay(port)
             tag = "wire-time sim" if wire else "instant sim"
-            rows[f"optgrasp DynamixelBus, {tag}"] = bench_optgrasp(chain.port, ids, n)
-            sdk_row = bench_sdk(chain.port, ids, n)
+            rows[f"optgrasp DynamixelBus, {tag}"] = bench_optgrasp(port, ids, n)
+            sdk_row = bench_sdk(port, ids, n)
             if sdk_row is not None:
                 rows[f"dynamixel-sdk, {tag}"] = sdk_row
     streams = []
-    with SimulatedChain(smap, wire_time=True) as chain:
+    with simulated_chain(True, args.in_process) as port:
         for rate in (100.0, 200.0):
-            streams.append(bench_stream(chain, smap, duration, rate))
+            streams.append(bench_stream(port, smap, duration, rate))
 
     print(f"machine load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    where = "a thread of this process" if args.in_process else "its own process"
+    print(f"simulated chain in {where}")
     print(f"control cycle: sync write 8 goals + bulk read 8 x 6 bytes, {n} cycles, 1 Mbps")
     print(f"bytes per cycle: {tx} sent + {rx} received = {tx + rx}; "
           f"wire-time bound {bound * 1e3:.3f} ms")
@@ -166,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "benchmark": "bus", "quick": args.quick, "cycles": n, "baudrate": BAUD,
+        "chain_in_process": args.in_process,
         "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
                     "load_average_1min": os.getloadavg()[0]},
         "bytes_per_cycle": {"sent": tx, "received": rx}, "wire_time_bound_s": bound,
