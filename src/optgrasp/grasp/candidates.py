@@ -1,0 +1,235 @@
+"""Grasp candidate families: top-down and side grasps with their freedoms and symmetries.
+
+A grasp is parametrised in the object frame (z = table normal, x = long side)
+by ``theta = (psi, alpha, s, h)``:
+
+    R = Rz(psi) R_family Ry(alpha),   p = Rz(psi) (s, 0, 0) + (0, 0, h)
+
+``psi`` (rad) turns the hand about the table normal (for a top grasp, about
+the approach axis), ``alpha`` (rad) tilts the approach about the closing
+axis (tool y) inside a cone, ``s`` (m) slides the grasp point along the
+object's axis ``Rz(psi) x`` (top: along the long side; side: along the
+approach) and ``h`` (m) is its height above the object's centre. The tool
+frame of ``R_family`` is, in object axes: top = (-x, y, -z) (approach down,
+closing across y), side = (-z, y, x) (approach along x, closing across y).
+
+Discrete symmetries give one :class:`Variant` each: a box's pi flips
+(``psi0`` = 0, pi; and +-pi/2, closing across the long side, when it fits),
+a cylinder's free yaw split into sectors. Every constraint of a variant
+(closing width, fingertips and palm above the table, palm clear of the object,
+fingers overlapping it) is turned into bounds on ``theta``, conservatively
+over the tilt range, so the optimiser only needs box bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.errors import InvalidInput
+from optgrasp.grasp.gripper import Gripper
+from optgrasp.grasp.target import GraspTarget
+
+FAMILIES = ("top", "side")
+
+R_FAMILY = {
+    "top": np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]).T,
+    "side": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]).T,
+}
+
+#: Samples of the tilt range over which the bounds are made conservative.
+_TILT_SAMPLES = 9
+
+
+@dataclass(frozen=True, eq=False)
+class Variant:
+    """One family at one discrete symmetry: bounds and nominal value of ``theta``
+    (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers."""
+
+    family: str
+    label: str
+    psi0: float
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    closing_width: float
+
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """``R_family`` (object frame)."""
+        return R_FAMILY[self.family]
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """A variant that cannot hold the object, and why."""
+
+    family: str
+    label: str
+    reason: str
+
+
+def rot_z(a: float) -> NDArray[np.float64]:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_y(a: float) -> NDArray[np.float64]:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def local_pose(family: str, theta) -> NDArray[np.float64]:
+    """Tool pose (4x4) in the object frame for ``theta`` = (psi, alpha, s, h)."""
+    psi, alpha, s, h = (float(v) for v in theta)
+    Rz = rot_z(psi)
+    T = np.eye(4)
+    T[:3, :3] = Rz @ R_FAMILY[family] @ rot_y(alpha)
+    T[:3, 3] = Rz[:, 0] * s + np.array([0.0, 0.0, h])
+    return T
+
+
+def grasp_pose(target: GraspTarget, family: str, theta) -> NDArray[np.float64]:
+    """Tool pose (4x4, base frame) of the grasp ``theta`` of ``family`` on ``target``."""
+    return target.frame @ local_pose(family, theta)
+
+
+def _support(target: GraspTarget, d: NDArray[np.float64]) -> float:
+    """Largest extent (m) of the object from its centre along the object-frame direction ``d``."""
+    half = target.extents / 2
+    if target.shape == "cylinder":
+        return target.radius * math.hypot(d[0], d[1]) + half[2] * abs(d[2])
+    return float(half @ np.abs(d))
+
+
+def _width(target: GraspTarget, phi: float) -> float:
+    """Object extent (m) along the in-plane direction at angle ``phi + pi/2`` (closing)."""
+    if target.shape == "cylinder":
+        return 2.0 * target.radius
+    L, W = target.extents[:2]
+    return float(L * abs(math.sin(phi)) + W * abs(math.cos(phi)))
+
+
+def _symmetries(target: GraspTarget, yaw_tolerance: float, sectors: int
+                ) -> list[tuple[str, float, float]]:
+    """(label, psi0, half range of psi) of each discrete symmetry."""
+    if target.shape == "cylinder":
+        half = math.pi / sectors
+        return [(f"yaw{k * 360 // sectors}", 2 * math.pi * k / sectors - (2 * math.pi if
+                 2 * k > sectors else 0.0), half) for k in range(sectors)]
+    return [("0", 0.0, yaw_tolerance), ("pi", math.pi, yaw_tolerance),
+            ("+pi/2", math.pi / 2, yaw_tolerance), ("-pi/2", -math.pi / 2, yaw_tolerance)]
+
+
+def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: float) -> float:
+    """Largest ``d <= half`` with the closing width within ``usable`` on all of psi0 +- d."""
+    if target.shape == "cylinder":
+        return half
+    for d in np.linspace(half, 0.0, 16):
+        if all(_width(target, psi0 + e) <= usable for e in np.linspace(-d, d, 9)):
+            return float(d)
+    return 0.0
+
+
+def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
+            tilt: tuple[float, float]) -> tuple[NDArray, NDArray] | str:
+    """Bounds of theta, or the reason there are none."""
+    H = float(target.extents[2])
+    alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
+    psis = (psi0 - dpsi, psi0, psi0 + dpsi)
+    pts = gripper.hand_points()
+    reach = gripper.reach - gripper.palm_clearance
+    Rf = R_FAMILY[family]
+    # lowest hand point relative to the grasp point (object z), per tilt
+    low = np.array([float(np.min(pts @ (Rf @ rot_y(a)).T[:, 2])) for a in alphas])
+    h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
+    depth_along = _depth_extent(target, psi0)
+    if family == "top":
+        s_max = 0.0 if target.shape == "cylinder" else max(
+            0.0, depth_along / 2 - gripper.finger_width / 2)
+        h_palm = -math.inf
+        for a in alphas:
+            for p in psis:
+                z = rot_z(p) @ Rf @ rot_y(a)[:, 2]
+                a_s = abs(float(rot_z(p)[:, 0] @ z))
+                h_palm = max(h_palm, (_support(target, z) + a_s * s_max - reach) / math.cos(a))
+        h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
+        if h_lo > h_hi:
+            if h_table >= h_palm:
+                return (f"too flat for a top grasp: {H * 1e3:.1f} mm high, the fingertips need "
+                        f"{(gripper.table_clearance + gripper.tip_offset + gripper.min_contact) * 1e3:.1f} mm "
+                        "to clear the table")
+            return "the palm would hit the object in a top grasp"
+        s_lo, s_hi = -s_max, s_max
+    else:
+        h_lo, h_hi = h_table, H / 2 - gripper.finger_width / 2
+        if h_lo > h_hi:
+            return (f"too low for a side grasp: {H * 1e3:.1f} mm high, the hand would hit "
+                    "the table")
+        s_lo = -depth_along / 2 + gripper.min_contact
+        s_hi = depth_along / 2 - gripper.min_contact
+        for a in alphas:
+            for p in psis:
+                z = rot_z(p) @ Rf @ rot_y(a)[:, 2]
+                a_s = float(rot_z(p)[:, 0] @ z)
+                a_h = float(z[2])
+                s_hi = min(s_hi, (reach - _support(target, z) - a_h * h_lo) / a_s)
+        if s_lo > s_hi:
+            return (f"too deep along the approach: {depth_along * 1e3:.0f} mm, the palm would "
+                    "hit the object")
+    lower = np.array([psi0 - dpsi, tilt[0], s_lo, h_lo])
+    upper = np.array([psi0 + dpsi, tilt[1], s_hi, h_hi])
+    return lower, upper
+
+
+def _depth_extent(target: GraspTarget, psi: float) -> float:
+    """Object extent (m) along the in-plane direction at angle ``psi``."""
+    if target.shape == "cylinder":
+        return 2.0 * target.radius
+    L, W = target.extents[:2]
+    return float(L * abs(math.cos(psi)) + W * abs(math.sin(psi)))
+
+
+def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
+             max_tilt: float = math.radians(30.0), yaw_tolerance: float = 0.15,
+             cylinder_sectors: int = 6) -> tuple[list[Variant], list[Rejection]]:
+    """Every variant of ``families`` on ``target`` that ``gripper`` can hold, and the
+    rejected ones with their reasons. Angles in rad."""
+    families = tuple(families)
+    for f in families:
+        if f not in FAMILIES:
+            raise InvalidInput(f"unknown grasp family {f!r}; choose from {FAMILIES}")
+    if not families:
+        raise InvalidInput("families must name at least one grasp family")
+    if not (math.isfinite(max_tilt) and 0.0 <= max_tilt < math.pi / 2):
+        raise InvalidInput(f"max_tilt must be in [0, pi/2) rad, got {max_tilt!r}")
+    if not (math.isfinite(yaw_tolerance) and 0.0 <= yaw_tolerance <= math.pi / 4):
+        raise InvalidInput(f"yaw_tolerance must be in [0, pi/4] rad, got {yaw_tolerance!r}")
+    if int(cylinder_sectors) != cylinder_sectors or cylinder_sectors < 1:
+        raise InvalidInput(f"cylinder_sectors must be an integer >= 1, got {cylinder_sectors!r}")
+    usable = gripper.usable_opening
+    out: list[Variant] = []
+    rejected: list[Rejection] = []
+    for family in families:
+        tilt = (-max_tilt, max_tilt) if family == "top" else (0.0, max_tilt)
+        for label, psi0, half in _symmetries(target, yaw_tolerance, int(cylinder_sectors)):
+            name = f"{family}@{label}"
+            width = _width(target, psi0)
+            if width > usable:
+                rejected.append(Rejection(family, name, f"too wide: {width * 1e3:.0f} mm across "
+                                          f"the fingers, usable opening {usable * 1e3:.0f} mm"))
+                continue
+            dpsi = _fitting_half_range(target, psi0, half, usable)
+            b = _bounds(target, gripper, family, psi0, dpsi, tilt)
+            if isinstance(b, str):      # retry with the nominal approach only
+                b = _bounds(target, gripper, family, psi0, dpsi, (0.0, 0.0))
+            if isinstance(b, str):
+                rejected.append(Rejection(family, name, b))
+                continue
+            lo, hi = b
+            nominal = np.clip(np.array([psi0, 0.0, 0.0, 0.0]), lo, hi)
+            out.append(Variant(family, name, psi0, lo, hi, nominal, width))
+    return out, rejected

@@ -1,0 +1,115 @@
+"""The parallel gripper as the grasp planner sees it: opening, fingers, palm, margins.
+
+Dimensions are metres in the tool frame (origin = the grasp point, z =
+approach out of the palm, y = closing direction, x = the fingers' width).
+Justina's defaults come from the robot description (finger pivots 0.085 m
+and tool point 0.165 m beyond the wrist centre, 0.02 x 0.012 m fingers,
+MX-28 wrist servos forming the palm); the maximum opening, the finger length
+and the three margins are ASSUMED until measured (thesis facts, section 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.errors import InvalidInput
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """A two-finger parallel gripper (metres).
+
+    ``max_opening``: distance between the open fingertips (ASSUMED 0.10);
+    ``finger_length``: pivot to fingertip (ASSUMED 0.09); ``finger_width``
+    (along tool x) and ``finger_thickness`` (along y); ``tip_offset``: how far
+    the fingertips reach past the grasp point along the approach;
+    ``palm_width`` (x), ``palm_height`` (y), ``palm_depth`` (z): the box
+    behind the fingers; ``opening_margin``: the closing width must be this
+    much below ``max_opening`` (ASSUMED); ``table_clearance``: every part of
+    the hand stays this high above the table (ASSUMED); ``palm_clearance``:
+    the gap kept between the palm and the object (ASSUMED); ``min_contact``: the
+    fingers overlap the object by at least this much along the approach
+    (ASSUMED).
+    """
+
+    max_opening: float = 0.10
+    finger_length: float = 0.09
+    finger_width: float = 0.02
+    finger_thickness: float = 0.012
+    tip_offset: float = 0.01
+    palm_width: float = 0.036
+    palm_height: float = 0.14
+    palm_depth: float = 0.036
+    opening_margin: float = 0.005
+    table_clearance: float = 0.004
+    palm_clearance: float = 0.005
+    min_contact: float = 0.004
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InvalidInput(f"Gripper.{f.name} must be a finite number of metres, got {v!r}")
+            object.__setattr__(self, f.name, float(v))
+            if v < 0:
+                raise InvalidInput(f"Gripper.{f.name} must be >= 0 m, got {v!r}")
+        for name in ("max_opening", "finger_length", "finger_width", "finger_thickness",
+                     "palm_width", "palm_height", "palm_depth"):
+            if getattr(self, name) <= 0:
+                raise InvalidInput(f"Gripper.{name} must be > 0 m, got {getattr(self, name)!r}")
+        if self.opening_margin >= self.max_opening:
+            raise InvalidInput(f"Gripper.opening_margin {self.opening_margin} m leaves no opening "
+                               f"of max_opening {self.max_opening} m")
+        if self.tip_offset >= self.finger_length:
+            raise InvalidInput(f"Gripper.tip_offset {self.tip_offset} m must be below "
+                               f"finger_length {self.finger_length} m")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], where: str = "gripper") -> "Gripper":
+        """A gripper from a mapping of field names (e.g. a problem file's ``[gripper]`` table);
+        unknown keys raise :class:`InvalidInput` naming ``where``."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise InvalidInput(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+        return cls(**dict(values))
+
+    @property
+    def usable_opening(self) -> float:
+        """Widest object (m) the planner will close on: opening minus margin."""
+        return self.max_opening - self.opening_margin
+
+    @property
+    def reach(self) -> float:
+        """Distance (m) from the grasp point back to the finger roots (the palm's face)."""
+        return self.finger_length - self.tip_offset
+
+    def palm_box(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(centre, half sizes) of the palm box in the tool frame."""
+        centre = np.array([0.0, 0.0, -self.reach - self.palm_depth / 2])
+        half = np.array([self.palm_width, self.palm_height, self.palm_depth]) / 2
+        return centre, half
+
+    def finger_boxes(self, opening: float | None = None) -> list[tuple[NDArray[np.float64],
+                                                                       NDArray[np.float64]]]:
+        """(centre, half sizes) of the two finger boxes (tool frame) at ``opening`` (m,
+        default the maximum)."""
+        w = self.max_opening if opening is None else float(opening)
+        z = self.tip_offset - self.finger_length / 2
+        half = np.array([self.finger_width, self.finger_thickness, self.finger_length]) / 2
+        y = w / 2 + self.finger_thickness / 2
+        return [(np.array([0.0, y, z]), half), (np.array([0.0, -y, z]), half)]
+
+    def hand_points(self) -> NDArray[np.float64]:
+        """Corners (tool frame, (24, 3)) of the open fingers and the palm, for table checks."""
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+        boxes = [self.palm_box()] + self.finger_boxes()
+        return np.concatenate([c + signs * h for c, h in boxes])
+
+
+JUSTINA_GRIPPER = Gripper()

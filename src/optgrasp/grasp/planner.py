@@ -1,0 +1,472 @@
+"""``plan_grasp``: the choice of grasp as an optimisation, and the two strategies it replaces.
+
+For every grasp family and discrete symmetry (:mod:`optgrasp.grasp.candidates`)
+the planner warm-starts from the closed-form IK of the nominal grasp (any arm:
+the NLP IK) and solves one NLP (:mod:`optgrasp.grasp.nlp`) over the grasp,
+pre-grasp and lift configurations and the grasp parameters. The objective is
+
+    joint    thesis cost alpha sum w_i |q_i - r_i| of the grasp configuration
+    travel   |q - q_current|^2 (when q_current is given)
+    approach |q_pre - q|^2 + |q_lift - q|^2
+    limits   mean of ((q - mid) / half range)^4 over the three configurations
+    centring (s / half depth)^2 + (h / half height)^2 (grasp point off the centre)
+    gravity  sin^2(alpha), the approach's deviation from vertical (top) or horizontal (side)
+
+each times its weight in :class:`GraspWeights`. The baselines for comparison,
+:func:`plan_position_only` (the old Justina strategy) and :func:`plan_thesis`
+(Algorithm 4 angles and the geometric IK), return the same :class:`GraspPlan`.
+Every pose is a 4x4 tool pose in the robot's base frame (tool z = approach,
+y = closing direction); joint values in rad.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.errors import InvalidInput
+from optgrasp.grasp import candidates as cand
+from optgrasp.grasp import nlp
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+from optgrasp.grasp.target import GraspTarget, grasp_target
+from optgrasp.ik.cost import CostWeights, thesis_cost
+from optgrasp.ik.result import IKStatus, pose_errors
+from optgrasp.ik.solve import get_solver, has_geometric
+
+TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
+
+
+@dataclass(frozen=True)
+class GraspWeights:
+    """Weights of the grasp objective (see the module docstring).
+
+    ``joint`` is the thesis' cost (alpha, per-joint weights, reference
+    posture); the others are plain factors (1/rad^2 for travel and approach).
+    """
+
+    joint: CostWeights = field(default_factory=CostWeights)
+    travel: float = 0.1
+    approach: float = 1.0
+    limits: float = 0.2
+    centring: float = 0.1
+    gravity: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.joint, CostWeights):
+            raise InvalidInput(f"GraspWeights.joint must be a CostWeights, got {self.joint!r}")
+        for name in TERMS[1:]:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v < 0:
+                raise InvalidInput(f"GraspWeights.{name} must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, name, float(v))
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings of :func:`plan_grasp` (metres and radians).
+
+    ``families`` to try; ``max_tilt`` of the approach; ``yaw_tolerance``
+    about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
+    backed off along the approach; ``lift_height`` along the table normal;
+    ``max_posture_change``: largest joint change (rad) from the grasp to the
+    pre-grasp or lift configuration; ``starts_per_family``: variants refined
+    per family (cheapest warm starts first); ``max_iter`` of the SQP;
+    tolerances of the final poses; ``compile`` the NLP to C.
+    """
+
+    families: tuple[str, ...] = cand.FAMILIES
+    max_tilt: float = math.radians(30.0)
+    yaw_tolerance: float = 0.15
+    cylinder_sectors: int = 6
+    pregrasp_distance: float = 0.08
+    lift_height: float = 0.10
+    max_posture_change: float = 1.2
+    starts_per_family: int = 2
+    max_iter: int = 30
+    position_tolerance: float = 1e-4
+    orientation_tolerance: float = 1e-3
+    compile: bool = True
+
+    def __post_init__(self) -> None:
+        fam = tuple(self.families) if not isinstance(self.families, str) else (self.families,)
+        for f in fam:
+            if f not in cand.FAMILIES:
+                raise InvalidInput(f"unknown grasp family {f!r}; choose from {cand.FAMILIES}")
+        if not fam:
+            raise InvalidInput("PlannerSettings.families must name at least one family")
+        object.__setattr__(self, "families", fam)
+        for name in ("pregrasp_distance", "lift_height", "max_posture_change",
+                     "position_tolerance", "orientation_tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidInput(f"PlannerSettings.{name} must be a finite number > 0, "
+                                   f"got {v!r}")
+        for name, lo in (("starts_per_family", 1), ("max_iter", 1), ("cylinder_sectors", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < lo:
+                raise InvalidInput(f"PlannerSettings.{name} must be an integer >= {lo}, got {v!r}")
+        if not (math.isfinite(self.max_tilt) and 0 <= self.max_tilt < math.pi / 2):
+            raise InvalidInput(f"PlannerSettings.max_tilt must be in [0, pi/2) rad, "
+                               f"got {self.max_tilt!r}")
+        if not (math.isfinite(self.yaw_tolerance) and 0 <= self.yaw_tolerance <= math.pi / 4):
+            raise InvalidInput(f"PlannerSettings.yaw_tolerance must be in [0, pi/4] rad, "
+                               f"got {self.yaw_tolerance!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCandidate:
+    """One solved variant: poses (base frame), configurations (rad), cost by term.
+
+    ``theta`` = (psi, alpha, s, h) of :mod:`optgrasp.grasp.candidates`.
+    """
+
+    family: str
+    label: str
+    grasp_pose: NDArray[np.float64]
+    pregrasp_pose: NDArray[np.float64]
+    lift_pose: NDArray[np.float64]
+    q: NDArray[np.float64]
+    q_pregrasp: NDArray[np.float64]
+    q_lift: NDArray[np.float64]
+    cost: float
+    cost_terms: dict[str, float]
+    theta: NDArray[np.float64]
+    iterations: int
+
+
+@dataclass(frozen=True, eq=False)
+class GraspPlan:
+    """The chosen grasp and what else was considered.
+
+    ``success``; the grasp, pre-grasp and lift poses (4x4, base frame, with
+    ``robot.fk(q) == grasp_pose``) and configurations (rad), all None without
+    success; ``cost`` (inf without success) and ``cost_terms``; ``family``
+    and ``label`` (family@symmetry); ``alternatives``: the other feasible
+    grasps, cheapest first; ``reasons``: family -> why it has no grasp;
+    ``strategy``; timings (s) and the settings that produced the plan.
+    """
+
+    success: bool
+    grasp_pose: NDArray[np.float64] | None
+    pregrasp_pose: NDArray[np.float64] | None
+    lift_pose: NDArray[np.float64] | None
+    q: NDArray[np.float64] | None
+    q_pregrasp: NDArray[np.float64] | None
+    q_lift: NDArray[np.float64] | None
+    cost: float
+    cost_terms: dict[str, float]
+    family: str
+    label: str
+    alternatives: tuple[GraspCandidate, ...]
+    reasons: dict[str, str]
+    strategy: str
+    time_s: float
+    timings: dict[str, float] = field(default_factory=dict)
+    settings: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def thesis_cost(self) -> float:
+        """The thesis' joint-magnitude cost of ``q`` (inf without success)."""
+        return self.cost_terms.get("joint", math.inf) if self.success else math.inf
+
+
+def _failed(strategy: str, reasons: dict[str, str], t0: float, timings=None, settings=None,
+            alternatives=()) -> GraspPlan:
+    return GraspPlan(False, None, None, None, None, None, None, math.inf, {}, "", "",
+                     tuple(alternatives), reasons, strategy, time.perf_counter() - t0,
+                     timings or {}, settings or {})
+
+
+def _from_candidate(c: GraspCandidate, alternatives, reasons, strategy, t0, timings, settings):
+    return GraspPlan(True, c.grasp_pose, c.pregrasp_pose, c.lift_pose, c.q, c.q_pregrasp, c.q_lift,
+                     c.cost, c.cost_terms, c.family, c.label, tuple(alternatives), reasons,
+                     strategy, time.perf_counter() - t0, timings, settings)
+
+
+def _check_inputs(robot, gripper, weights, settings, q_current):
+    if not hasattr(robot, "chain") or not hasattr(robot, "fk"):
+        raise InvalidInput(f"robot must be a Robot from load_robot(), got {type(robot).__name__}")
+    gripper = JUSTINA_GRIPPER if gripper is None else gripper
+    if not isinstance(gripper, Gripper):
+        raise InvalidInput(f"gripper must be a Gripper, got {type(gripper).__name__}")
+    weights = GraspWeights() if weights is None else weights
+    if not isinstance(weights, GraspWeights):
+        raise InvalidInput(f"weights must be a GraspWeights, got {type(weights).__name__}")
+    settings = PlannerSettings() if settings is None else settings
+    if not isinstance(settings, PlannerSettings):
+        raise InvalidInput(f"settings must be a PlannerSettings, got {type(settings).__name__}")
+    if q_current is not None:
+        q_current = robot.check_q(q_current, "q_current")
+        if not robot.within_limits(q_current, tol=1e-9):
+            raise InvalidInput(f"q_current is outside the joint limits: {q_current.tolist()}")
+    return gripper, weights, settings, q_current
+
+
+class _WarmStart:
+    """Closed-form IK (Justina) or a few NLP IK starts (other arms) for nominal grasps."""
+
+    def __init__(self, robot, settings: PlannerSettings):
+        tol = dict(position_tolerance=settings.position_tolerance,
+                   orientation_tolerance=settings.orientation_tolerance)
+        if has_geometric(robot):
+            self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=6, **tol)
+        else:
+            self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
+
+    def __call__(self, T, weights: CostWeights, seed=None):
+        return self.solver.solve(T, seed, weights, validate=False)
+
+
+def _tilts(v: cand.Variant) -> list[float]:
+    lo, hi = v.lower[1], v.upper[1]
+    out = [float(np.clip(0.0, lo, hi))]
+    for a in (0.5 * hi, 0.5 * lo, hi, lo):
+        if abs(a - out[0]) > 1e-6 and all(abs(a - b) > 1e-6 for b in out):
+            out.append(float(a))
+    return out
+
+
+def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
+               gripper: Gripper | None = None, q_current=None, *,
+               settings: PlannerSettings | None = None, camera_pose=None) -> GraspPlan:
+    """The cheapest feasible grasp of ``obj`` (a ``DetectedObject``) for ``robot``.
+
+    ``scene`` gives the table plane (and the frame: a camera-frame scene needs
+    ``camera_pose``, the camera optical frame's 4x4 pose in the base frame);
+    ``q_current`` (rad) the arm's present configuration. Bad input raises
+    :class:`InvalidInput`; an object nothing can grasp gives a plan with
+    ``success=False`` and ``reasons`` per family.
+    """
+    t0 = time.perf_counter()
+    gripper, weights, settings, q_current = _check_inputs(robot, gripper, weights, settings,
+                                                          q_current)
+    target = grasp_target(obj, scene, camera_pose)
+    return plan_for_target(robot, target, weights, gripper, q_current, settings, t0)
+
+
+def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper,
+                    q_current, settings: PlannerSettings, t0: float | None = None) -> GraspPlan:
+    """:func:`plan_grasp` on an already checked :class:`GraspTarget` (base frame)."""
+    t0 = time.perf_counter() if t0 is None else t0
+    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper)}
+    variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
+                                       settings.yaw_tolerance, settings.cylinder_sectors)
+    t_var = time.perf_counter()
+    warm = _WarmStart(robot, settings)
+    starts: dict[str, list] = {f: [] for f in settings.families}
+    fallback: dict[str, tuple] = {}
+    for v in variants:
+        for a in _tilts(v):
+            theta = v.nominal.copy()
+            theta[1] = a
+            res = warm(cand.grasp_pose(target, v.family, theta), weights.joint)
+            if res.success:
+                starts[v.family].append((res.cost, v, theta, res.q))
+                break
+            if res.q is not None and v.family not in fallback:
+                fallback[v.family] = (math.inf, v, theta, res.q)
+    t_warm = time.perf_counter()
+    fn = nlp.residual_function(robot, settings.compile)
+    n = robot.nq
+    found: list[GraspCandidate] = []
+    failures: dict[str, str] = {}
+    near = CostWeights(weights.joint.alpha, weights.joint.joint, weights.joint.reference,
+                       seed_weight=10.0)
+    for family in settings.families:
+        chosen = sorted(starts[family], key=lambda s: s[0])[: settings.starts_per_family]
+        for _, v, theta0, q0 in chosen:
+            c, why = _refine(robot, fn, target, v, theta0, q0, weights, q_current, settings, n,
+                             warm, near)
+            if c is not None:
+                found.append(c)
+            else:
+                failures.setdefault(family, why)
+    if not found:       # last resort: start from the least limit violation of each family
+        for family, (_, v, theta0, q0) in fallback.items():
+            if starts[family]:
+                continue
+            c, why = _refine(robot, fn, target, v, theta0, q0, weights, q_current, settings, n,
+                             warm, near)
+            if c is not None:
+                found.append(c)
+            else:
+                failures.setdefault(family, why)
+    t_nlp = time.perf_counter()
+    found.sort(key=lambda c: c.cost)
+    reasons = _reasons(settings.families, found, failures, rejected, variants)
+    timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "nlp": t_nlp - t_warm}
+    if not found:
+        return _failed("optimised", reasons, t0, timings, info)
+    return _from_candidate(found[0], found[1:], reasons, "optimised", t0, timings, info)
+
+
+def _reasons(families, found, failures, rejected, variants) -> dict[str, str]:
+    ok = {c.family for c in found}
+    out: dict[str, str] = {}
+    for f in families:
+        if f in ok:
+            continue
+        msgs = []
+        if f in failures:
+            msgs.append(failures[f])
+        elif any(v.family == f for v in variants):
+            msgs.append("unreachable: no in-limit arm configuration for any nominal grasp")
+        for r in rejected:
+            if r.family == f and r.reason not in msgs:
+                msgs.append(r.reason)
+        out[f] = "; ".join(msgs) if msgs else "no candidate"
+    return out
+
+
+def _offset_poses(target: GraspTarget, G, settings: PlannerSettings):
+    P = G.copy()
+    P[:3, 3] -= settings.pregrasp_distance * G[:3, 2]
+    L = G.copy()
+    L[:3, 3] += settings.lift_height * target.frame[:3, 2]
+    return P, L
+
+
+def _refine(robot, fn, target, v: cand.Variant, theta0, q0, weights: GraspWeights, q_current,
+            settings: PlannerSettings, n: int, warm: _WarmStart, near: CostWeights
+            ) -> tuple[GraspCandidate | None, str]:
+    scale = np.array([1.0, 1.0, 1.0 / nlp.LENGTH_SCALE, 1.0 / nlp.LENGTH_SCALE])
+    lo_q, hi_q = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
+    lower = np.concatenate([np.tile(lo_q, 3), v.lower * scale])
+    upper = np.concatenate([np.tile(hi_q, 3), v.upper * scale])
+    P0, L0 = _offset_poses(target, cand.grasp_pose(target, v.family, theta0), settings)
+    q_pre0, q_lift0 = q0, q0
+    for k, T0 in enumerate((P0, L0)):
+        res = warm(T0, near, q0)
+        # a far branch would trap the NLP in a posture change: then start from q0 itself
+        if res.success and float(np.max(np.abs(res.q - q0))) <= settings.max_posture_change:
+            if k == 0:
+                q_pre0 = res.q
+            else:
+                q_lift0 = res.q
+    x0 = np.concatenate([q0, q_pre0, q_lift0, theta0 * scale])
+    depth = cand._depth_extent(target, v.psi0)
+    cost = nlp.CostModel(
+        joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
+        q_current=q_current, travel=weights.travel, approach=weights.approach,
+        limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
+        mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
+        s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01))
+    p = nlp.pack_params(target.frame, v.rotation, settings.pregrasp_distance,
+                        settings.lift_height)
+    sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
+    x = sol.x
+    q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
+    G = cand.grasp_pose(target, v.family, theta)
+    P, L = _offset_poses(target, G, settings)
+    poses = []
+    for name, qk, Tk in (("grasp", q, G), ("pre-grasp", q_pre, P), ("lift", q_lift, L)):
+        F = robot.fk(qk)
+        pe, oe = pose_errors(F, Tk)
+        if pe > settings.position_tolerance or oe > settings.orientation_tolerance:
+            return None, (f"unreachable: the {name} pose is missed by {pe * 1e3:.1f} mm / "
+                          f"{math.degrees(oe):.1f} deg after {sol.iterations} iterations")
+        poses.append(F)
+    change = max(float(np.max(np.abs(q_pre - q))), float(np.max(np.abs(q_lift - q))))
+    if change > settings.max_posture_change:
+        return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
+                      f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
+    terms = cost.terms(x, n)
+    return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q.copy(),
+                          q_pre.copy(), q_lift.copy(), float(sum(terms.values())), terms,
+                          theta, sol.iterations), ""
+
+
+# -- baselines -------------------------------------------------------------------------------
+#: The old strategy's fixed hand: approach straight forward (base +x), fingers closing along
+#: base y, tool x pointing down.
+FIXED_HAND = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]).T
+
+
+def _hand(closing, approach) -> NDArray[np.float64]:
+    y = np.asarray(closing, float) / np.linalg.norm(closing)
+    z = np.asarray(approach, float) / np.linalg.norm(approach)
+    return np.column_stack([np.cross(y, z), y, z])
+
+
+def thesis_hand(obj_axes, normal=(0.0, 0.0, 1.0)) -> tuple[NDArray[np.float64], str]:
+    """The thesis' Algorithm 4 as a hand rotation (base frame) and its family.
+
+    The angle atan(minor.y / minor.x) of :func:`~optgrasp.perception.orientation.
+    thesis_grasp_angles` is read as the direction of the fingers' closing axis in the
+    table plane. A tall object (major axis along z) is taken from the side with a
+    horizontal approach perpendicular to it, pointing away from the robot (+x); a lying
+    one from above. No symmetry flip, no tilt, no choice among them.
+    """
+    from optgrasp.perception.orientation import thesis_grasp_angles
+
+    ang = thesis_grasp_angles(np.asarray(obj_axes, dtype=float))
+    up = np.asarray(normal, float)
+    if ang.tall:
+        c = np.array([math.cos(ang.yaw), math.sin(ang.yaw), 0.0])
+        a = np.cross(up, c)
+        if a[0] < 0:
+            a = -a
+        return _hand(c, a), "side"
+    c = np.array([math.cos(ang.roll), math.sin(ang.roll), 0.0])
+    return _hand(c, -up), "top"
+
+
+def _fixed_plan(robot, target: GraspTarget, R, family, strategy, gripper, settings, t0,
+                weights: CostWeights):
+    G = np.eye(4)
+    G[:3, :3] = R
+    G[:3, 3] = target.centroid
+    P, L = _offset_poses(target, G, settings)
+    warm = _WarmStart(robot, settings)
+    near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
+    res = warm(G, weights)
+    info = {"planner": asdict(settings), "gripper": asdict(gripper)}
+    if not res.success:
+        return _failed(strategy, {family: f"unreachable: IK {res.status.value}"}, t0, {}, info)
+    out = [res.q]
+    for name, T in (("pre-grasp", P), ("lift", L)):
+        r2 = warm(T, near, res.q)
+        if not r2.success:
+            return _failed(strategy, {family: f"unreachable: {name} IK {r2.status.value}"},
+                           t0, {}, info)
+        out.append(r2.q)
+    q, qp, ql = out
+    cost = float(thesis_cost(q, weights))
+    c = GraspCandidate(family, family, robot.fk(q), robot.fk(qp), robot.fk(ql), q, qp, ql, cost,
+                       {"joint": cost}, np.full(4, np.nan), 0)
+    return _from_candidate(c, (), {}, strategy, t0, {}, info)
+
+
+def plan_position_only(robot, obj, scene=None, gripper: Gripper | None = None, *,
+                       settings: PlannerSettings | None = None, camera_pose=None,
+                       weights: CostWeights | None = None) -> GraspPlan:
+    """The old Justina strategy: the object's centroid with a fixed hand orientation
+    (:data:`FIXED_HAND`: approach along base +x) and the closed-form IK (any arm: NLP)."""
+    t0 = time.perf_counter()
+    gripper, _, settings, _ = _check_inputs(robot, gripper, None, settings, None)
+    target = grasp_target(obj, scene, camera_pose)
+    return _fixed_plan(robot, target, FIXED_HAND, "side", "position_only", gripper, settings,
+                       t0, weights or CostWeights())
+
+
+def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
+                settings: PlannerSettings | None = None, camera_pose=None,
+                weights: CostWeights | None = None) -> GraspPlan:
+    """The thesis' strategy: Algorithm 4 angles of the object's PCA axes
+    (:func:`thesis_hand`) at its centroid, and the closed-form IK (any arm: NLP)."""
+    t0 = time.perf_counter()
+    gripper, _, settings, _ = _check_inputs(robot, gripper, None, settings, None)
+    target = grasp_target(obj, scene, camera_pose)
+    axes = np.asarray(getattr(obj, "axes", None), dtype=float)
+    if axes.shape != (3, 3) or not np.all(np.isfinite(axes)):
+        raise InvalidInput(f"object has no finite (3, 3) PCA axes: {getattr(obj, 'axes', None)!r}")
+    if camera_pose is not None:
+        axes = axes @ np.asarray(camera_pose, float)[:3, :3].T
+    R, family = thesis_hand(axes, target.table_normal)
+    return _fixed_plan(robot, target, R, family, "thesis", gripper, settings, t0,
+                       weights or CostWeights())
