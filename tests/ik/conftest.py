@@ -16,6 +16,20 @@ def panda_urdf() -> str | None:
     return None
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compile_cache(tmp_path_factory):
+    """Compiled solvers go to a fresh folder, never the user's cache."""
+    import os
+    path = tmp_path_factory.mktemp("optgrasp_cache")
+    old = os.environ.get("OPTGRASP_CACHE")
+    os.environ["OPTGRASP_CACHE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("OPTGRASP_CACHE", None)
+    else:
+        os.environ["OPTGRASP_CACHE"] = old
+
+
 @pytest.fixture(scope="session")
 def justina():
     return load_robot()

@@ -110,6 +110,21 @@ def test_far_target_is_unreachable(solver, justina):
     assert res.status is IKStatus.UNREACHABLE and res.q is None and res.iterations == 0
 
 
+def test_compiled_and_numpy_branches_agree(solver, justina):
+    plain = GeometricIK(justina, compile=False)
+    rng = np.random.default_rng(12)
+    for q in justina.random_q(40, rng):
+        a, b = solver.solve(justina.fk(q)), plain.solve(justina.fk(q))
+        assert a.status is b.status
+        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+
+
+def test_seed_weight_pulls_toward_the_seed(solver, justina):
+    q = np.array([0.3, 0.5, 0.4, 1.2, -0.3, 0.6, 0.2])
+    res = solver.solve(justina.fk(q), seed=q, weights=CostWeights(alpha=0.0, seed_weight=1.0))
+    assert res.success and np.max(np.abs(res.q - q)) < 0.05
+
+
 def test_is_reachable_is_necessary(solver, justina):
     rng = np.random.default_rng(4)
     assert all(solver.is_reachable(justina.fk(q)) for q in justina.random_q(50, rng))

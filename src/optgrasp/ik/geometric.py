@@ -97,7 +97,8 @@ class GeometricIK:
     centre is in reach and all 8 branches evaluated at once; then ``n_refine``
     samples around each of the ``windows`` lowest local minima of the per-sample
     score go in one more batch, and ``refine_levels`` times ``n_refine`` around
-    the best one.
+    the best one. With ``compile`` the branches are evaluated by generated C
+    (CasADi, cached on disk like the NLP), otherwise by numpy.
     When no sample has an in-limit branch, up to ``rescue_levels`` refinements
     around the least limit violation look for one. Targets are 4x4 tool poses
     in the robot's base frame.
@@ -107,7 +108,8 @@ class GeometricIK:
 
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
                  refine_levels: int = 0,
-                 rescue_levels: int = 40, position_tolerance: float = POSITION_TOLERANCE,
+                 rescue_levels: int = 40, compile: bool = True,
+                 position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
             raise InvalidInput(f"the geometric solver needs Justina's arm, got {robot!r}")
@@ -128,10 +130,31 @@ class GeometricIK:
         self._mirror = robot.arm == "left"
         self._lo = np.asarray(robot.lower, dtype=float)
         self._hi = np.asarray(robot.upper, dtype=float)
+        self._compiled = None
+        if compile:
+            self._setup_compiled()
         self.settings = {"n_samples": self.n_samples, "n_refine": self.n_refine,
+                         "compiled": bool(compile),
                          "windows": self.windows,
                          "refine_levels": self.refine_levels,
                          "rescue_levels": self.rescue_levels}
+
+    def _setup_compiled(self) -> None:
+        from optgrasp.ik.compiled import compiled
+        from optgrasp.ik.justina_branches import scored_branches_function
+        m = self._batch = max(self.n_samples + 4, self.windows * self.n_refine, self.n_refine)
+        self._compiled = compiled(scored_branches_function(m))
+        self._T_in, self._q1_in = np.zeros(12), np.zeros(m)
+        self._lo_in, self._hi_in = self._lo.copy(), self._hi.copy()
+        self._w_in, self._r_in = np.zeros(7), np.zeros(7)
+        self._Q_out, self._v_out, self._c_out = np.zeros(56 * m), np.zeros(8 * m), np.zeros(8 * m)
+        # zero-copy evaluation on these preallocated arrays
+        self._buf, self._eval = self._compiled.buffer()
+        for i, arr in enumerate((self._T_in, self._q1_in, self._lo_in, self._hi_in, self._w_in,
+                                 self._r_in)):
+            self._buf.set_arg(i, memoryview(arr))
+        for i, arr in enumerate((self._Q_out, self._v_out, self._c_out)):
+            self._buf.set_res(i, memoryview(arr))
 
     def to_dh(self, target: NDArray[np.float64]) -> NDArray[np.float64]:
         """Target in the base frame -> tool pose in the right arm's DH frame 0."""
@@ -144,13 +167,31 @@ class GeometricIK:
         T = self.to_dh(target)
         return bool(reach_intervals(T[:3, 3] - _L3 * T[:3, 2]))
 
+    def _branches(self, T_dh, q1, w, r):
+        """(Q (8, N, 7), limit violation (8, N), cost (8, N)) for the samples ``q1``."""
+        if self._compiled is None:
+            Q, ok = all_branches_np(T_dh, q1)
+            viol = (np.maximum(self._lo - Q, 0.0) + np.maximum(Q - self._hi, 0.0)).sum(axis=-1)
+            viol[~ok] = np.inf
+            return Q, viol, np.abs(Q - r) @ w
+        n, m = q1.size, self._batch
+        if n > m:
+            parts = [self._branches(T_dh, q1[i:i + m], w, r) for i in range(0, n, m)]
+            return tuple(np.concatenate(x, axis=1) for x in zip(*parts))
+        self._T_in[:] = T_dh[:3, :4].ravel(order="F")
+        self._q1_in[:n] = q1
+        self._q1_in[n:] = q1[-1]
+        self._w_in[:], self._r_in[:] = w, r
+        self._eval()
+        Q = self._Q_out.reshape(m, 8, 7)[:n].transpose(1, 0, 2).copy()
+        viol = self._v_out.reshape(m, 8)[:n].T.copy()
+        cost = self._c_out.reshape(m, 8)[:n].T.copy()
+        return Q, viol, cost
+
     def _evaluate(self, T_dh, q1, w, r, seed, seed_w):
         """Best branch over the samples ``q1``: (feasible?, q, cost or violation, sample index,
         per-sample score: the best cost, or 1e3 + the least violation when none is in limits)."""
-        Q, ok = all_branches_np(T_dh, q1)
-        viol = (np.maximum(self._lo - Q, 0.0) + np.maximum(Q - self._hi, 0.0)).sum(axis=-1)
-        viol[~ok] = np.inf
-        cost = np.abs(Q - r) @ w
+        Q, viol, cost = self._branches(T_dh, q1, w, r)
         if seed_w > 0.0:
             d = Q - seed
             cost += seed_w * np.einsum("...i,...i->...", d, d)

@@ -136,3 +136,41 @@ def all_branches_np(T_dh: np.ndarray, q1: np.ndarray) -> tuple[np.ndarray, np.nd
             Q[k, ..., i] = qi
     okb = np.broadcast_to(np.asarray(ok, dtype=bool), shape)
     return Q.reshape(8, q1.size, 7), np.broadcast_to(okb, (2,) + shape).reshape(8, q1.size)
+
+
+class CasadiOps:
+    """The array functions :func:`branches` needs, from CasADi (SX scalars)."""
+
+    def __init__(self) -> None:
+        import casadi as ca
+        self.cos, self.sin, self.acos, self.atan2 = ca.cos, ca.sin, ca.acos, ca.atan2
+        self.sqrt, self.fabs, self.floor, self.where = ca.sqrt, ca.fabs, ca.floor, ca.if_else
+        self._ca = ca
+
+    def clip(self, x, lo, hi):
+        return self._ca.fmin(self._ca.fmax(x, lo), hi)
+
+
+def scored_branches_function(n: int):
+    """CasADi function over ``n`` samples of ``q1``: ``(T[3x4], q1[1xn], lo, hi, w, r) ->
+    (Q[7 x 8n], viol[1 x 8n], cost[1 x 8n])``, sample-major blocks of the 8 branches in the
+    order of :func:`all_branches_np`. ``viol`` sums the limit violations (rad; 1e6 for a
+    branch that does not exist), ``cost`` is ``sum_i w_i |q_i - r_i|``."""
+    import casadi as ca
+    ops = CasadiOps()
+    T, q1 = ca.SX.sym("T", 3, 4), ca.SX.sym("q1")
+    lo, hi, wt, ref = (ca.SX.sym(name, 7) for name in ("lo", "hi", "w", "r"))
+    R = [[T[i, j] for j in range(3)] for i in range(3)]
+    w = [T[i, 3] - L3 * T[i, 2] for i in range(3)]
+    parts = [branches(ops, R, w, q1, s4, s3) for s4 in (1.0, -1.0) for s3 in (1.0, -1.0)]
+    cols, viols, costs = [], [], []
+    for wrist in (0, 1):
+        for part in parts:
+            qv = ca.vertcat(*part[wrist])
+            v = ca.sum1(ca.fmax(lo - qv, 0.0) + ca.fmax(qv - hi, 0.0))
+            cols.append(qv)
+            viols.append(ca.if_else(part[2], v, 1e6))
+            costs.append(ca.sum1(wt * ca.fabs(qv - ref)))
+    outs = ca.cse([ca.horzcat(*cols), ca.horzcat(*viols), ca.horzcat(*costs)])
+    one = ca.Function("justina_branches", [T, q1, lo, hi, wt, ref], outs)
+    return one.map(n, [True, False, True, True, True, True], [False, False, False], {})

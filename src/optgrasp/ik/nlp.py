@@ -96,7 +96,8 @@ class NlpIK:
         self._geometric = None
         if getattr(robot, "arm", None) in ("right", "left") and self.n == 7:
             from optgrasp.ik.geometric import GeometricIK
-            self._geometric = GeometricIK(robot, position_tolerance=position_tolerance,
+            self._geometric = GeometricIK(robot, compile=compile,
+                                          position_tolerance=position_tolerance,
                                           orientation_tolerance=orientation_tolerance)
         step = self._build_step()
         self._fn = compiled(step, tag=f"{robot.name}") if compile else step
