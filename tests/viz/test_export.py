@@ -133,3 +133,17 @@ def test_wrong_kinds_of_input_are_named(tmp_path, synthetic, perceived):
     with pytest.raises(InvalidInput, match="robot must be an optgrasp Robot"):
         export_html(tmp_path / "a.html", robot="justina")
     assert not (tmp_path / "a.html").exists()
+
+
+def test_camera_data_and_a_plan_need_the_camera_pose(tmp_path, plan):
+    from optgrasp.perception.cloud import PointCloud
+
+    cloud = PointCloud(points=np.ones((4, 3), dtype=np.float32), frame="camera")
+    with pytest.raises(InvalidInput, match="cloud is in the camera frame and the view holds "
+                                           "base-frame items"):
+        export_html(tmp_path / "a.html", cloud=cloud, plan=plan)
+    view = build_view(cloud=cloud)
+    with pytest.raises(InvalidInput, match="the plan's poses are in the robot's base frame"):
+        view.add_plan(plan)
+    res = export_html(tmp_path / "a.html", cloud=cloud, plan=plan, T_base_camera=np.eye(4))
+    assert res.n_points == 4

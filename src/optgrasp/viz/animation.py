@@ -54,7 +54,8 @@ def sample_trajectory(trajectory: Any, nq: int, joint_names: tuple[str, ...] | l
     except (TypeError, ValueError, IndexError) as exc:
         raise InvalidInput(f"trajectory.sample must return (t, q, qd) arrays, got {out!r}") from exc
     if t.ndim != 1 or t.size == 0:
-        raise InvalidInput(f"trajectory.sample times must be a non-empty 1-D array, got shape {t.shape}")
+        raise InvalidInput("trajectory.sample times must be a non-empty 1-D array, got shape "
+                           f"{t.shape}")
     if q.shape != (t.size, nq):
         raise InvalidInput(f"trajectory.sample q must have shape ({t.size}, {nq}), got {q.shape}")
     bad_t = np.flatnonzero(~np.isfinite(t))
@@ -63,8 +64,8 @@ def sample_trajectory(trajectory: Any, nq: int, joint_names: tuple[str, ...] | l
     bad = np.argwhere(~np.isfinite(q))
     if bad.size:
         k, j = bad[0]
-        raise InvalidInput(f"trajectory q at sample {k} (t = {t[k]:.3f} s) is {float(q[k, j])} for joint "
-                           f"{joint_names[j]!r}: {q[k].tolist()}")
+        raise InvalidInput(f"trajectory q at sample {k} (t = {t[k]:.3f} s) is {float(q[k, j])} "
+                           f"for joint {joint_names[j]!r}: {q[k].tolist()}")
     if np.any(np.diff(t) < 0):
         k = int(np.flatnonzero(np.diff(t) < 0)[0])
         raise InvalidInput(f"trajectory times decrease at sample {k + 1}: {t[k]} then {t[k + 1]}")

@@ -110,7 +110,8 @@ def export_html(path: str | os.PathLike[str], robot: Any = None, scene: Any = No
     return write_view(out, view, title)
 
 
-def write_view(path: str | os.PathLike[str], view: SceneView, title: str = "optgrasp") -> ExportResult:
+def write_view(path: str | os.PathLike[str], view: SceneView,
+               title: str = "optgrasp") -> ExportResult:
     """Write an already built :class:`SceneView` to an HTML file."""
     out = _output_path(path)
     data = page(view.recorder, title).encode("utf-8")

@@ -83,7 +83,8 @@ def plane_frame(normal: NDArray[np.float64], centre: NDArray[np.float64],
 
 
 def draw_table(vis: Any, plane: Any, T: NDArray[np.float64], cloud: Any = None,
-               near: Sequence[NDArray[np.float64]] = (), name: str = "scene.plane") -> NDArray[np.float64]:
+               near: Sequence[NDArray[np.float64]] = (),
+               name: str = "scene.plane") -> NDArray[np.float64]:
     """A thin patch on the table plane: the rectangle (aligned with the principal axes)
     around the inliers of ``cloud`` when given, else a square of ``DEFAULT_PATCH`` m
     centred below the ``near`` points (viewer frame) or at the plane's closest point."""
@@ -159,6 +160,7 @@ def draw_object(vis: Any, obj: Any, T: NDArray[np.float64], index: int,
         pts = _apply(T, pts[subsample(pts.shape[0], 5_000)]).astype(np.float32)
         rgb8 = np.tile(np.round(255 * np.asarray(rgb)).astype(np.uint8), (pts.shape[0], 1))
         vis["points"].set_object(shapes.points(pts, rgb8, 0.005))
-    corners = np.array([[sx, sy, sz, 1.0] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
+    half = (-0.5, 0.5)
+    corners = np.array([[sx, sy, sz, 1.0] for sx in half for sy in half for sz in half])
     corners[:, :3] *= ext
     return (F @ corners.T).T[:, :3]

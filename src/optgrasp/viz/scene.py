@@ -51,12 +51,15 @@ class SceneView:
         self._focus: list[NDArray[np.float64]] = []
         self._cloud_box = np.zeros((0, 3))
         self._direction = camera.VIEW_DIRECTION
+        self._optical = False  # camera-frame data shown without its pose
+        self._base_content = False  # items that are in the robot's base frame
         camera.set_background(self.vis)
         camera.hide_helpers(self.vis)
         self.root["base_axes"].set_object(shapes.triad(0.2))
 
     # -- frames ----------------------------------------------------------------------------
-    def data_transform(self, frame: Any, T_base_camera: ArrayLike | None, what: str) -> NDArray[np.float64]:
+    def data_transform(self, frame: Any, T_base_camera: ArrayLike | None,
+                       what: str) -> NDArray[np.float64]:
         """Pose of a data frame (``"base"`` or ``"camera"``) in the viewer's frame."""
         if frame in (None, "base"):
             return np.eye(4)
@@ -65,9 +68,14 @@ class SceneView:
         if T_base_camera is not None:
             return checks.pose(T_base_camera, "T_base_camera")
         if self.robot_view is not None:
-            raise InvalidInput(f"{what} is in the camera frame: pass T_base_camera= (the optical "
-                               "frame's pose in the robot base frame, e.g. robot.camera_pose(pan, tilt))")
+            raise InvalidInput(f"{what} is in the camera frame: pass T_base_camera= (the "
+                               "optical frame's pose in the robot base frame, e.g. "
+                               "robot.camera_pose(pan, tilt))")
+        if self._base_content:
+            raise InvalidInput(f"{what} is in the camera frame and the view holds base-frame "
+                               "items (a plan): pass T_base_camera=")
         self._direction = SENSOR_VIEW
+        self._optical = True
         return OPTICAL_TO_VIEW
 
     # -- content ---------------------------------------------------------------------------
@@ -101,11 +109,12 @@ class SceneView:
                                f"{type(scene).__name__}")
         T = self.data_transform(getattr(scene, "frame", "base"), T_base_camera, "scene")
         objects = list(getattr(scene, "objects", None) or ())
-        corners = [draw_object(self.root["objects"][f"{i:02d}"], o, T, i, with_points=cloud is None)
-                   for i, o in enumerate(objects)]
+        corners = [draw_object(self.root["objects"][f"{i:02d}"], o, T, i,
+                               with_points=cloud is None) for i, o in enumerate(objects)]
         plane = getattr(scene, "plane", None)
         if plane is not None:
-            if cloud is not None and getattr(cloud, "frame", "base") != getattr(scene, "frame", "base"):
+            if cloud is not None and \
+                    getattr(cloud, "frame", "base") != getattr(scene, "frame", "base"):
                 raise InvalidInput(f"cloud.frame {cloud.frame!r} differs from scene.frame "
                                    f"{scene.frame!r}; the plane's inliers index the scene's cloud")
             near = [c.mean(axis=0) for c in corners]
@@ -117,6 +126,10 @@ class SceneView:
     def add_plan(self, plan: Any, gripper: GripperShape = GripperShape(),
                  max_candidates: int = MAX_CANDIDATES) -> None:
         """Grasp candidates as ghosts coloured by cost, and the chosen grasp (base frame)."""
+        if self._optical:
+            raise InvalidInput("the plan's poses are in the robot's base frame but the view shows "
+                               "camera-frame data without its pose: pass T_base_camera=")
+        self._base_content = True
         self._focus.append(draw_plan(self.root["grasps"], plan, gripper, max_candidates))
 
     def add_trajectory(self, trajectory: Any, fps: float = DEFAULT_FPS, loop: bool = True) -> None:
@@ -129,7 +142,8 @@ class SceneView:
         self.vis.set_animation(anim, play=True, repetitions=1_000_000 if loop else 1)
         self.n_frames = samples.t.size
         self.duration = float(samples.t[-1] - samples.t[0])
-        self._focus.append(np.array([view.tool_pose(q)[:3, 3] for q in samples.q[:: max(1, samples.t.size // 20)]]))
+        step = max(1, samples.t.size // 20)
+        self._focus.append(np.array([view.tool_pose(q)[:3, 3] for q in samples.q[::step]]))
 
     # -- camera ----------------------------------------------------------------------------
     def focus_points(self) -> NDArray[np.float64]:
@@ -160,7 +174,8 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
     successful plan, else at zero. ``T_base_camera`` places camera-frame data;
     ``camera_target``/``camera_eye`` (m, base frame) override the default view."""
     if all(x is None for x in (robot, scene, cloud, plan, trajectory)):
-        raise InvalidInput("nothing to show: give at least one of robot, scene, cloud, plan, trajectory")
+        raise InvalidInput("nothing to show: give at least one of robot, scene, cloud, plan, "
+                           "trajectory")
     view = SceneView()
     samples = None
     if robot is not None:
@@ -177,12 +192,12 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
         raise InvalidInput("a trajectory needs a robot: pass robot=")
     elif q is not None:
         raise InvalidInput("q= needs a robot: pass robot=")
+    if plan is not None:
+        view.add_plan(plan)
     if cloud is not None:
         view.add_cloud(cloud, T_base_camera, max_points)
     if scene is not None:
         view.add_scene(scene, cloud, T_base_camera)
-    if plan is not None:
-        view.add_plan(plan)
     if trajectory is not None:
         view.add_trajectory(trajectory, fps)
     view.set_camera(camera_target, camera_eye)
