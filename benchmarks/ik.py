@@ -14,6 +14,7 @@ targets by FK, seeds at mid-limits and random, on Justina's arm and the
 Franka Panda (fingers locked): success, median / mean / p95 time and the
 thesis cost against TRAC-IK (pytracik, Speed 5 ms and Distance 5 ms; skipped
 when pytracik is missing). Part 3: targets out of reach, time to reject.
+Part 4: the NLP's default iteration alone and polished by sqpmethod / ipopt.
 Every solution is checked by pinocchio FK (1e-4 m, 1e-3 rad) and the limits.
 """
 
@@ -166,12 +167,12 @@ def thesis_experiment(robot, n, rng) -> dict:
             if len(both) < 2:
                 continue
             ca, cb = np.array(both).T
-            t, p = stats.ttest_rel(ca, cb)
+            t, p = stats.ttest_rel(ca, cb) if np.any(np.abs(ca - cb) > 1e-12) else (None, None)
             pairs[f"{a} vs {b}"] = {
                 "both_solved": len(both), f"{a}_lower": int(np.sum(ca < cb - 1e-9)),
                 f"{b}_lower": int(np.sum(cb < ca - 1e-9)),
                 "ties": int(np.sum(np.abs(ca - cb) <= 1e-9)),
-                "t": float(t), "p": float(p)}
+                "t": None if t is None else float(t), "p": None if p is None else float(p)}
     return {"per_method": table, "pairs": pairs}
 
 
@@ -248,6 +249,29 @@ def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
     return out
 
 
+# -- part 4: NLP backends ------------------------------------------------------------------
+def nlp_backends(robot, n, rng, label) -> dict:
+    """The default compiled Levenberg-Marquardt iteration alone and followed by CasADi's
+    sqpmethod (qrqp) or ipopt on the constrained problem, same targets, mid-limit seeds."""
+    from optgrasp.ik.nlp import NlpIK
+    targets = [robot.fk(q) for q in robot.random_q(n, rng)]
+    out = {}
+    for backend in ("dls", "sqpmethod", "ipopt"):
+        solver = NlpIK(robot, backend=backend)
+        solver.solve(targets[0], seed=robot.mid)
+        times, costs, ok = [], [], 0
+        for T in targets:
+            t0 = time.perf_counter()
+            res = solver.solve(T, seed=robot.mid, validate=False)
+            times.append(time.perf_counter() - t0)
+            if check(robot, res.q, T) and res.success:
+                ok += 1
+                costs.append(cost(res.q))
+        out[backend] = {"robot": label, "success": ok / n, **summary(times),
+                        "mean_cost": float(np.mean(costs)) if costs else None}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run (well under a minute)")
@@ -276,8 +300,9 @@ def main() -> None:
     for pair, r in th["pairs"].items():
         a, b = pair.split(" vs ")
         print(f"  {pair}: both solved {r['both_solved']}, {a} lower {r[f'{a}_lower']}, "
-              f"{b} lower {r[f'{b}_lower']}, ties {r['ties']}, paired t = {r['t']:.3f}, "
-              f"p = {r['p']:.3g}")
+              f"{b} lower {r[f'{b}_lower']}, ties {r['ties']}, " +
+              ("identical costs" if r["t"] is None else
+               f"paired t = {r['t']:.3f}, p = {r['p']:.3g}"))
 
     report["tracik_protocol"] = {}
     report["unreachable"] = {}
@@ -303,6 +328,16 @@ def main() -> None:
         for name, r in ur.items():
             print(f"   {name:<20} n={r['n']:<5} median {fmt(r['median_ms'], 4)}  "
                   f"p95 {fmt(r['p95_ms'], 4)}")
+
+    report["nlp_backends"] = {}
+    for robot, label in [(a[0], a[4]) for a in arms]:
+        rows = nlp_backends(robot, 30 if args.quick else 300, rng, label)
+        report["nlp_backends"][label] = rows
+        print(f"\n== NLP backends on {label} ({rows['dls']['n']} targets, mid-limit seed) ==")
+        print(f"{'backend':<10} {'success':>8} {'median':>8} {'p95 ms':>8} {'mean cost':>10}")
+        for name, r in rows.items():
+            print(f"{name:<10} {100 * r['success']:>7.2f}% {fmt(r['median_ms']):>8} "
+                  f"{fmt(r['p95_ms']):>8} {fmt(r['mean_cost']):>10}")
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

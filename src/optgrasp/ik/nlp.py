@@ -142,7 +142,7 @@ class NlpIK:
             ek, Jk, gk = err_fn(qk, P)
             e2 = ca.sumsqr(ek)
             JtJ = ca.mtimes(Jk.T, Jk)
-            A = JtJ + (self.damping * e2 + 1e-9) * ca.SX.eye(n)
+            A = JtJ + (self.damping * e2 + 1e-6) * ca.SX.eye(n)
             # Levenberg-Marquardt step on the pose error plus cost descent projected on
             # the (damped) null space: g - (J^T J + l I)^-1 J^T J g
             dq = -ca.solve(A, ca.mtimes(Jk.T, ek))
