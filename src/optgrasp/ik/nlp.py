@@ -11,14 +11,17 @@ a Levenberg-Marquardt iteration on the pose error with joint limits by
 projection and the cost descended in the null space of the task, unrolled
 ``inner`` times into one CasADi function that is generated as C, compiled by
 gcc and cached on disk (see :mod:`optgrasp.ik.compiled`); one call from Python
-runs ``inner`` iterations. ``backend="sqpmethod"`` or ``"ipopt"`` then polish
-that feasible point with CasADi's NLP solvers (pose as an equality
-constraint), keeping it when the polished one fails the checks.
+runs ``inner`` iterations and a last pure pose correction. Started far from
+the target, CasADi's ``sqpmethod`` (qrqp) and ``ipopt`` were measured less
+robust and slower on this problem, so ``backend="sqpmethod"`` or ``"ipopt"``
+only polish the feasible point (pose as an equality constraint), which is
+kept when the polished one fails the checks or costs more.
 
 Starts: Justina's closed-form solution (on Justina), the seed, mid-limits,
 then a fixed pseudo-random sequence (multi-start, deterministic); a start
-whose error stops shrinking is abandoned. Targets
-whose position is outside a conservative reach sphere are rejected first.
+whose error stops shrinking is abandoned. Targets whose position is outside
+a conservative reach sphere (or an optional workspace map) are rejected
+before any iteration.
 """
 
 from __future__ import annotations
