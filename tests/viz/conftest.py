@@ -139,6 +139,7 @@ def screenshot(tmp_path_factory):
         pytest.skip("no headless Chromium (apt package chromium-headless-shell) installed")
 
     def shoot(html_path, budget_ms: int = 5000) -> np.ndarray:
+        """``html_path``: a local file, or an ``http://127.0.0.1`` URL."""
         work = tmp_path_factory.mktemp("browser")
         png = work / "out.png"
         cmd = [browser, "--headless", "--no-sandbox", "--use-angle=swiftshader",
@@ -146,7 +147,9 @@ def screenshot(tmp_path_factory):
                f"--virtual-time-budget={budget_ms}", "--disable-background-networking",
                "--disable-component-update", "--no-first-run", "--disable-sync",
                "--hide-scrollbars", f"--user-data-dir={work / 'profile'}",
-               f"--screenshot={png}", f"file://{html_path}"]
+               f"--screenshot={png}",
+               str(html_path) if str(html_path).startswith("http://127.0.0.1:")
+               else f"file://{html_path}"]
         done = subprocess.run(cmd, capture_output=True, timeout=120)
         if not png.exists():
             raise AssertionError(f"{browser} wrote no screenshot (exit {done.returncode}): "

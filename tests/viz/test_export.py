@@ -147,3 +147,20 @@ def test_camera_data_and_a_plan_need_the_camera_pose(tmp_path, plan):
         view.add_plan(plan)
     res = export_html(tmp_path / "a.html", cloud=cloud, plan=plan, T_base_camera=np.eye(4))
     assert res.n_points == 4
+
+
+def test_a_real_scene_perceived_from_a_kinect_cloud(tmp_path, shared_data):
+    from optgrasp.perception import load_cloud, perceive
+
+    cloud = load_cloud(shared_data / "mosd" / "learn" / "learn33.pcd")
+    scene = perceive(cloud)
+    assert scene.frame == "camera" and scene.objects
+    res = export_html(tmp_path / "real.html", scene=scene, cloud=cloud)
+    cmds = packets(res.path.read_text(encoding="utf-8"))
+    shapes = [c for c in cmds if c["type"] == "set_object"
+              and c["path"].startswith("/meshcat/optgrasp/objects/") and c["path"].endswith("/shape")]
+    assert len(shapes) == len(scene.objects)
+    kinds = {c["object"]["geometries"][0]["type"] for c in shapes}
+    assert kinds <= {"BoxGeometry", "CylinderGeometry"}
+    assert ("CylinderGeometry" in kinds) == any(o.shape == "cylinder" for o in scene.objects)
+    assert res.size_bytes < 2e6

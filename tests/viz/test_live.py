@@ -71,3 +71,10 @@ def test_close_stops_the_server(robot, plan):
 
     with pytest.raises(ViewerError, match="the live viewer is closed"):
         viewer.static_html()
+
+
+def test_a_browser_on_the_live_page_shows_the_robot(robot, screenshot, standins):
+    with show(robot=robot, q=standins.Q_GRASP) as viewer:
+        img = screenshot(viewer.url)[30:]
+    assert standins.orange_mask(img).sum() > 150
+    assert standins.dark_mask(img).sum() > 10_000
