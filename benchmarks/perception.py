@@ -193,6 +193,7 @@ def _fold_error(a: float, b: float) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="8 mOSD scenes, 3 synthetic scenes")
+    ap.add_argument("--skip-sweep", action="store_true", help="only the budget and orientation sections")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception.json")
     args = ap.parse_args(argv)
 
@@ -210,16 +211,30 @@ def main(argv: list[str] | None = None) -> int:
     print(HEADER)
     for data, cases in datasets:
         n_obj = sum(len(c.objects) for c in cases)
-        for k in SWEEP:
+        for k in () if args.skip_sweep else SWEEP:
             for method in ("thesis", "ours"):
                 rows = [evaluate(c, method, k, seed) for seed, c in enumerate(cases)]
                 s = summarise(rows)
                 print(fmt(data, method, k, s, n_obj), flush=True)
                 results.append({"data": data, "method": method, "iterations": k, **s,
                                 "objects_total": n_obj, "scenes": [c.name for c in cases], "rows": rows})
-        budget = next(r for r in results if r["data"] == data and r["method"] == "ours" and r["iterations"] == 1000)
-        print(f"{data}: perceive (ours, adaptive) median {budget['total_ms_median']:.1f} ms, "
-              f"p95 {budget['total_ms_p95']:.1f} ms (budget 20 ms median)")
+    budget = {}
+    print("\nbudget: perceive (ours, defaults), every scene 5 times after a warm-up run")
+    print(f"{'data':<10} {'runs':>5} {'plane ms':>15} {'objects ms':>15} {'total ms':>15}")
+    for data, cases in datasets:
+        runs = []
+        for c in cases:
+            perceive(c.cloud)
+            for _ in range(5):
+                sc = perceive(c.cloud)
+                runs.append((sc.time_plane, sc.time_objects, sc.time_total))
+        t = 1e3 * np.array(runs)
+        med, p95 = np.median(t, axis=0), np.percentile(t, 95, axis=0)
+        budget[data] = {"runs": len(runs), "plane_ms_median": med[0], "plane_ms_p95": p95[0],
+                        "objects_ms_median": med[1], "objects_ms_p95": p95[1],
+                        "total_ms_median": med[2], "total_ms_p95": p95[2], "budget_ms_median": 20.0}
+        print(f"{data:<10} {len(runs):>5} {med[0]:>7.1f}/{p95[0]:<7.1f} {med[1]:>7.1f}/{p95[1]:<7.1f} "
+              f"{med[2]:>7.1f}/{p95[2]:<7.1f}  (budget 20 ms median)")
     print("\norientation and height on synthetic boxes (max yaw error, mean height error)")
     print(f"{'object':<16} {'yaw':>4} {'n':>3} {'ours deg':>9} {'thesis deg':>11} {'ours mm':>8} {'thesis mm':>10}")
     orient = orientation_study(2 if args.quick else 10)
@@ -246,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         "thesis_table_6_1": THESIS,
         "results": results,
         "orientation": orient,
+        "budget": budget,
     }, indent=1))
     print(f"wrote {args.out}")
     return 0

@@ -185,7 +185,7 @@ class Features:
 
 
 def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_fill: float = 0.9,
-             cylinder_aspect: float = 0.8) -> Features:
+             cylinder_aspect: float = 0.8, max_points: int = 5000) -> Features:
     """Features of an object standing on the plane ``normal . p + offset = 0``.
 
     The box: the minimum-area rectangle of the points projected on the plane,
@@ -193,15 +193,19 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     normal, x = the rectangle's long side, origin at the box centre. A
     footprint close to a disc (hull area over rectangle area below
     ``cylinder_fill``, width over length above ``cylinder_aspect``) gives the
-    shape hint "cylinder", otherwise "box".
+    shape hint "cylinder", otherwise "box". Objects of more than
+    ``max_points`` points are measured on an even subsample of them (the
+    centroid and PCA use all).
     """
     p = np.asarray(points, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 3:
         raise InvalidInput(f"describe needs (n >= 3, 3) points, got shape {p.shape}")
     n = np.asarray(normal, dtype=float)
     e1, e2 = plane_basis(n)
-    h = p @ n + offset
-    uv = np.stack([p @ e1, p @ e2], axis=1)
+    # the box comes from an even subsample of big objects: quantiles need no more points
+    q = p[:: -(-p.shape[0] // max_points)] if p.shape[0] > max_points else p
+    h = q @ n + offset
+    uv = np.stack([q @ e1, q @ e2], axis=1)
     rect = min_area_rectangle(uv)
     height = max(top_height(h), 0.0)
     origin = -offset * n
