@@ -136,6 +136,10 @@ def ransac_table(
     Hypotheses (3 points drawn from a random subset of ``sample_size`` valid
     points) that violate the prior (normal more than ``max_tilt_deg`` from
     ``up``; plane height ``-offset`` outside ``height_range``) are discarded.
+    ``-offset`` is the plane's height above the frame origin along its normal:
+    the table height in the base frame, minus the camera's height above the
+    table in the camera frame. Defaults: up = +z and 15 deg in the base frame;
+    in the camera frame up = -y and 60 deg (25 deg when ``up`` is given).
     The rest are scored on the subset; drawing stops once the probability of
     having missed a better all-inlier triple is below ``1 - confidence``. The
     ``rescore`` best are re-scored on all points, and the winner is refitted
