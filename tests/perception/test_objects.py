@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception import perceive
@@ -119,3 +121,18 @@ def test_bad_arguments(busy_scene):
 def test_perceive_on_a_cloud_with_no_table_raises():
     with pytest.raises(NoTableFound, match="valid points"):
         perceive(PointCloud(np.full((20, 30, 3), np.nan, np.float32)))
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(yaw_a=st.floats(0, np.pi), yaw_b=st.floats(0, np.pi), x=st.floats(0.5, 0.8), seed=st.integers(0, 999))
+def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
+    a = place("cereal box", x, -0.15, yaw_a)
+    b = place("game controller", x, 0.15, yaw_b)  # 30 cm apart: no contact whatever the yaws
+    scene = make_scene([a, b], rng=seed)
+    objects = sorted(perceive(scene.cloud).objects, key=lambda o: o.box_centre[1])
+    assert len(objects) == 2
+    for obj, truth in zip(objects, (a, b)):
+        d = (obj.yaw - truth.yaw) % np.pi
+        assert np.degrees(min(d, np.pi - d)) < 3.0
+        assert abs(obj.height - truth.size[2]) < 0.005
+        assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.01
