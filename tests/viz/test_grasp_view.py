@@ -26,15 +26,32 @@ def transform(view, path):
 
 
 def test_gripper_geometry_in_the_tool_frame():
-    g = GripperShape(finger_length=0.1, opening=0.08)
+    g = GripperShape(finger_length=0.1, opening=0.08, finger_thickness=0.01, tip_offset=0.02)
     parts = {name: (np.array(size), c) for name, size, c in g.parts()}
     for name, sign in (("finger_a", 1), ("finger_b", -1)):
         size, c = parts[name]
-        assert c[1] == pytest.approx(sign * 0.04)
-        assert c[2] + size[2] / 2 == pytest.approx(0.01)  # tips just past the grasp point
+        assert c[1] - sign * size[1] / 2 == pytest.approx(sign * 0.04)  # inner faces
+        assert c[2] + size[2] / 2 == pytest.approx(0.02)  # tips past the grasp point
     # palm and stem sit behind the fingers, against the approach (z)
-    assert parts["palm"][1][2] < parts["finger_a"][1][2] < 0.01
-    assert parts["stem"][1][2] < parts["palm"][1][2]
+    palm_size, palm = parts["palm"]
+    assert palm[2] + palm_size[2] / 2 == pytest.approx(0.02 - 0.1)
+    assert parts["stem"][1][2] < palm[2]
+    with pytest.raises(InvalidInput, match="GripperShape.opening must be a positive number"):
+        GripperShape(opening=0.0)
+
+
+def test_the_planners_gripper_is_drawn_as_it_is_modelled():
+    from optgrasp.grasp.gripper import Gripper
+
+    g = Gripper(max_opening=0.12, finger_length=0.1)
+    shape = GripperShape.from_gripper(g)
+    parts = {name: (np.array(size), c) for name, size, c in shape.parts()}
+    boxes = [("palm", g.palm_box())] + list(zip(("finger_a", "finger_b"), g.finger_boxes()))
+    for name, (centre, half) in boxes:
+        np.testing.assert_allclose(parts[name][1], centre)
+        np.testing.assert_allclose(parts[name][0], 2 * half)
+    with pytest.raises(InvalidInput, match="gripper must be a GripperShape or a Gripper, got str"):
+        GripperShape.from_gripper("parallel")
 
 
 def test_chosen_grasp_and_pregrasp(robot, standins):
@@ -55,12 +72,36 @@ def test_candidates_are_drawn_cheapest_first(robot, standins, costs, limit):
     base = standins.make_plan(robot, n_alternatives=0)
     alts = tuple(standins.Candidate(base.grasp_pose, c) for c in costs)
     view = SceneView()
-    view.add_plan(replace(base, alternatives=alts), max_candidates=limit)
+    # a failed plan: the candidates alone set the colour scale
+    view.add_plan(replace(base, success=False, alternatives=alts), max_candidates=limit)
     drawn = sorted({p.split("/")[5] for p in view.recorder.paths() if "/candidates/" in p})
     assert len(drawn) == min(limit, len(costs))
     assert color_of(view, f"{ROOT}/candidates/000/palm") == hex_color(COST_MAP[0])
     if limit >= len(costs):
-        assert color_of(view, f"{ROOT}/candidates/{len(costs) - 1:03d}/palm") == hex_color(COST_MAP[-1])
+        last = f"{ROOT}/candidates/{len(costs) - 1:03d}/palm"
+        assert color_of(view, last) == hex_color(COST_MAP[-1])
+
+
+def test_the_chosen_cost_anchors_the_colours(robot, standins):
+    base = standins.make_plan(robot, n_alternatives=0)  # cost 1.0
+    view = SceneView()
+    view.add_plan(replace(base, alternatives=(standins.Candidate(base.grasp_pose, 3.0),)))
+    assert color_of(view, f"{ROOT}/candidates/000/palm") == hex_color(COST_MAP[-1])
+    with pytest.raises(InvalidInput, match="plan.cost is not a number: 'low'"):
+        SceneView().add_plan(replace(base, cost="low", alternatives=base.alternatives + (
+            standins.Candidate(base.grasp_pose, 3.0),)))
+
+
+def test_a_plan_from_the_grasp_planner(robot, perceived):
+    from optgrasp.grasp import plan_grasp
+
+    plan = plan_grasp(robot, perceived.objects[0], scene=perceived)
+    assert plan.success
+    view = SceneView()
+    view.add_plan(plan)
+    np.testing.assert_allclose(transform(view, f"{ROOT}/chosen"), plan.grasp_pose, atol=1e-9)
+    n = sum(p.endswith("/palm") and "/candidates/" in p for p in view.recorder.paths())
+    assert n == min(len(plan.alternatives), 30)
 
 
 def test_candidates_without_cost_are_grey_and_last(robot, standins):
@@ -69,7 +110,8 @@ def test_candidates_without_cost_are_grey_and_last(robot, standins):
             standins.Candidate(base.grasp_pose, 2.0), base.grasp_pose.copy())
     view = SceneView()
     view.add_plan(replace(base, alternatives=alts))
-    assert color_of(view, f"{ROOT}/candidates/000/palm") == hex_color(COST_MAP[0])
+    # dearer than the chosen grasp (cost 1.0): red
+    assert color_of(view, f"{ROOT}/candidates/000/palm") == hex_color(COST_MAP[-1])
     assert color_of(view, f"{ROOT}/candidates/001/palm") == hex_color(NO_COST)
     assert color_of(view, f"{ROOT}/candidates/002/palm") == hex_color(NO_COST)
 

@@ -100,13 +100,15 @@ def export_html(path: str | os.PathLike[str], robot: Any = None, scene: Any = No
                 q: ArrayLike | None = None, T_base_camera: ArrayLike | None = None,
                 max_points: int = MAX_POINTS, fps: float = DEFAULT_FPS,
                 camera_target: ArrayLike | None = None, camera_eye: ArrayLike | None = None,
-                geometry: str = "visual", title: str = "optgrasp") -> ExportResult:
+                geometry: str = "visual", gripper: Any = None,
+                title: str = "optgrasp") -> ExportResult:
     """Write one self-contained HTML file showing the given items (see
     :func:`~optgrasp.viz.scene.build_view` for their frames and defaults)."""
     out = _output_path(path)
     view = build_view(robot, scene, cloud, plan, trajectory, q=q, T_base_camera=T_base_camera,
                       max_points=max_points, fps=fps, camera_target=camera_target,
-                      camera_eye=camera_eye, geometry=geometry)
+                      camera_eye=camera_eye, geometry=geometry,
+                      gripper=gripper)
     return write_view(out, view, title)
 
 

@@ -8,7 +8,7 @@ stem pointing back along -z. Poses are 4x4 in the robot's base frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Sequence
 
 import numpy as np
@@ -24,28 +24,53 @@ MAX_CANDIDATES = 30
 
 @dataclass(frozen=True)
 class GripperShape:
-    """Gripper dimensions (m); defaults are Justina's (models/justina.urdf)."""
+    """Gripper dimensions (m), named as in :class:`optgrasp.grasp.gripper.Gripper`; the
+    defaults are Justina's. ``opening`` is the distance between the open fingers' inner
+    faces, ``tip_offset`` how far the fingertips reach past the grasp point."""
 
     finger_length: float = 0.09
     finger_width: float = 0.02
     finger_thickness: float = 0.012
-    opening: float = 0.09
-    palm_depth: float = 0.03
+    opening: float = 0.10
+    tip_offset: float = 0.01
+    palm_width: float = 0.036
+    palm_height: float = 0.14
+    palm_depth: float = 0.036
     stem_length: float = 0.06
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            checks.positive(getattr(self, f.name), f"GripperShape.{f.name}")
+
+    @classmethod
+    def from_gripper(cls, gripper: Any) -> "GripperShape":
+        """The shape of a planner's gripper (anything with the fields of
+        :class:`optgrasp.grasp.gripper.Gripper`; ``max_opening`` gives ``opening``)."""
+        if isinstance(gripper, GripperShape):
+            return gripper
+        values = {f.name: getattr(gripper, f.name) for f in fields(cls)
+                  if f.name not in ("opening", "stem_length") and hasattr(gripper, f.name)}
+        if hasattr(gripper, "max_opening"):
+            values["opening"] = gripper.max_opening
+        if not values:
+            raise InvalidInput(f"gripper must be a GripperShape or a Gripper, got "
+                               f"{type(gripper).__name__}")
+        return cls(**values)
 
     def parts(self) -> list[tuple[str, tuple[float, float, float], NDArray[np.float64]]]:
         """``(name, box size, centre in the tool frame)`` of each box of the gripper."""
         L, t = self.finger_length, self.finger_thickness
-        tip = 0.01  # the fingertips reach slightly past the grasp point
-        z_f = tip - L / 2
-        z_p = tip - L - self.palm_depth / 2
-        z_s = tip - L - self.palm_depth - self.stem_length / 2
+        y = self.opening / 2 + t / 2
+        z_f = self.tip_offset - L / 2
+        z_p = self.tip_offset - L - self.palm_depth / 2
+        z_s = z_p - self.palm_depth / 2 - self.stem_length / 2
+        finger = (self.finger_width, t, L)
         return [
-            ("finger_a", (self.finger_width, t, L), np.array([0, self.opening / 2, z_f])),
-            ("finger_b", (self.finger_width, t, L), np.array([0, -self.opening / 2, z_f])),
-            ("palm", (self.finger_width * 2, self.opening + 2 * t, self.palm_depth),
-             np.array([0, 0, z_p])),
-            ("stem", (0.012, 0.012, self.stem_length), np.array([0, 0, z_s])),
+            ("finger_a", finger, np.array([0.0, y, z_f])),
+            ("finger_b", finger, np.array([0.0, -y, z_f])),
+            ("palm", (self.palm_width, self.palm_height, self.palm_depth),
+             np.array([0.0, 0.0, z_p])),
+            ("stem", (0.012, 0.012, self.stem_length), np.array([0.0, 0.0, z_s])),
         ]
 
 
@@ -79,12 +104,24 @@ def _candidate(item: Any, name: str) -> tuple[NDArray[np.float64], float]:
     return checks.pose(pose, f"{name}.grasp_pose"), cost
 
 
-def draw_plan(vis: Any, plan: Any, gripper: GripperShape = GripperShape(),
+def _chosen_cost(plan: Any) -> float:
+    if not bool(getattr(plan, "success", True)) or getattr(plan, "grasp_pose", None) is None:
+        return float("nan")
+    try:
+        return float(getattr(plan, "cost", float("nan")))
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"plan.cost is not a number: {plan.cost!r}") from exc
+
+
+def draw_plan(vis: Any, plan: Any, gripper: Any = GripperShape(),
               max_candidates: int = MAX_CANDIDATES) -> NDArray[np.float64]:
-    """The plan's alternatives as ghosts coloured by cost (green cheapest, red dearest,
-    grey without a finite cost), the chosen grasp solid green and its pre-grasp as a
-    ghost joined to it by a line. Returns points worth keeping in view."""
+    """The plan's alternatives as ghosts coloured by cost (green for the cheapest grasp,
+    the chosen one included, red for the dearest, grey without a finite cost), the
+    chosen grasp solid green and its pre-grasp as a ghost joined to it by a line.
+    ``gripper``: a :class:`GripperShape` or a planner's ``Gripper``. Returns points
+    worth keeping in view."""
     max_candidates = checks.count(max_candidates, "max_candidates")
+    gripper = GripperShape.from_gripper(gripper)
     if not (hasattr(plan, "grasp_pose") or hasattr(plan, "alternatives")):
         raise InvalidInput("plan must have .grasp_pose or .alternatives (a GraspPlan), got "
                            f"{type(plan).__name__}")
@@ -95,7 +132,9 @@ def draw_plan(vis: Any, plan: Any, gripper: GripperShape = GripperShape(),
         costs = np.array([c for _, c in cands])
         order = np.argsort(np.where(np.isfinite(costs), costs, np.inf), kind="stable")
         order = order[:max_candidates]
-        colors = cost_colors(costs[order])
+        # the chosen grasp's cost anchors the scale: a lone alternative is red
+        chosen = _chosen_cost(plan)
+        colors = cost_colors(np.append(costs[order], chosen))[: order.size]
         for rank, (i, rgb) in enumerate(zip(order, colors)):
             keep.append(draw_gripper(vis["candidates"][f"{rank:03d}"], cands[i][0], rgb, 0.35,
                                      gripper))

@@ -155,13 +155,14 @@ def show(robot: Any = None, scene: Any = None, cloud: Any = None, plan: Any = No
          T_base_camera: ArrayLike | None = None, max_points: int = MAX_POINTS,
          fps: float = DEFAULT_FPS, camera_target: ArrayLike | None = None,
          camera_eye: ArrayLike | None = None, geometry: str = "visual",
-         view: SceneView | None = None) -> LiveViewer:
+         gripper: Any = None, view: SceneView | None = None) -> LiveViewer:
     """Serve the scene (built as :func:`~optgrasp.viz.scene.build_view` does, or the given
     ``view``) at ``LiveViewer.url`` on 127.0.0.1; close the returned viewer to stop it."""
     if view is None:
         view = build_view(robot, scene, cloud, plan, trajectory, q=q, T_base_camera=T_base_camera,
                           max_points=max_points, fps=fps, camera_target=camera_target,
-                          camera_eye=camera_eye, geometry=geometry)
+                          camera_eye=camera_eye, geometry=geometry,
+                          gripper=gripper)
     live = LiveViewer()
     try:
         live.replay(view.recorder)

@@ -123,9 +123,10 @@ class SceneView:
                 self._focus.append(table)
         self._focus.extend(corners)
 
-    def add_plan(self, plan: Any, gripper: GripperShape = GripperShape(),
+    def add_plan(self, plan: Any, gripper: Any = GripperShape(),
                  max_candidates: int = MAX_CANDIDATES) -> None:
-        """Grasp candidates as ghosts coloured by cost, and the chosen grasp (base frame)."""
+        """Grasp candidates as ghosts coloured by cost, and the chosen grasp (base frame);
+        ``gripper`` a :class:`GripperShape` or a planner's ``Gripper``."""
         if self._optical:
             raise InvalidInput("the plan's poses are in the robot's base frame but the view shows "
                                "camera-frame data without its pose: pass T_base_camera=")
@@ -168,11 +169,14 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
                trajectory: Any = None, *, q: ArrayLike | None = None,
                T_base_camera: ArrayLike | None = None, max_points: int = MAX_POINTS,
                fps: float = DEFAULT_FPS, camera_target: ArrayLike | None = None,
-               camera_eye: ArrayLike | None = None, geometry: str = "visual") -> SceneView:
+               camera_eye: ArrayLike | None = None, geometry: str = "visual",
+               gripper: Any = None) -> SceneView:
     """One scene with whatever is given. The robot (its URDF's ``geometry``, "visual" or
     "collision") stands at ``q``, else at the trajectory's start, else at ``plan.q`` of a
-    successful plan, else at zero. ``T_base_camera`` places camera-frame data;
-    ``camera_target``/``camera_eye`` (m, base frame) override the default view."""
+    successful plan, else at zero. ``gripper`` (a :class:`GripperShape` or the planner's
+    ``Gripper``; default Justina's) draws the grasps. ``T_base_camera`` places
+    camera-frame data; ``camera_target``/``camera_eye`` (m, base frame) override the
+    default view."""
     if all(x is None for x in (robot, scene, cloud, plan, trajectory)):
         raise InvalidInput("nothing to show: give at least one of robot, scene, cloud, plan, "
                            "trajectory")
@@ -193,7 +197,7 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
     elif q is not None:
         raise InvalidInput("q= needs a robot: pass robot=")
     if plan is not None:
-        view.add_plan(plan)
+        view.add_plan(plan, GripperShape() if gripper is None else gripper)
     if cloud is not None:
         view.add_cloud(cloud, T_base_camera, max_points)
     if scene is not None:
