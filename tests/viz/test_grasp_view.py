@@ -100,6 +100,8 @@ def test_a_plan_from_the_grasp_planner(robot, perceived):
     view = SceneView()
     view.add_plan(plan)
     np.testing.assert_allclose(transform(view, f"{ROOT}/chosen"), plan.grasp_pose, atol=1e-9)
+    np.testing.assert_allclose(transform(view, f"{ROOT}/lift"), plan.lift_pose, atol=1e-9)
+    assert view.recorder.decoded(f"{ROOT}/lift_path")["object"] is not None
     n = sum(p.endswith("/palm") and "/candidates/" in p for p in view.recorder.paths())
     assert n == min(len(plan.alternatives), 30)
 

@@ -2,8 +2,9 @@
 
 A gripper is drawn in the tool frame (z = approach, out of the palm; y = the
 fingers' closing direction; origin = the grasp point between the fingertips):
-a palm behind the grasp point, two fingers along z at +-opening/2 in y, and a
-stem pointing back along -z. Poses are 4x4 in the robot's base frame.
+two fingers along z whose inner faces are ``opening`` apart in y, the palm
+behind them and a stem pointing back along -z, the boxes of
+:class:`optgrasp.grasp.gripper.Gripper`. Poses are 4x4 in the robot's base frame.
 """
 
 from __future__ import annotations
@@ -117,7 +118,8 @@ def draw_plan(vis: Any, plan: Any, gripper: Any = GripperShape(),
               max_candidates: int = MAX_CANDIDATES) -> NDArray[np.float64]:
     """The plan's alternatives as ghosts coloured by cost (green for the cheapest grasp,
     the chosen one included, red for the dearest, grey without a finite cost), the
-    chosen grasp solid green and its pre-grasp as a ghost joined to it by a line.
+    chosen grasp solid green, its pre-grasp and lift poses (when the plan has them) as
+    ghosts joined to it by lines.
     ``gripper``: a :class:`GripperShape` or a planner's ``Gripper``. Returns points
     worth keeping in view."""
     max_candidates = checks.count(max_candidates, "max_candidates")
@@ -144,10 +146,12 @@ def draw_plan(vis: Any, plan: Any, gripper: Any = GripperShape(),
         ok = bool(getattr(plan, "success", True))
         keep.append(draw_gripper(vis["chosen"], G, CHOSEN if ok else (0.9, 0.2, 0.1),
                                  1.0 if ok else 0.5, gripper))
-        pre = getattr(plan, "pregrasp_pose", None)
-        if pre is not None:
-            P = checks.pose(pre, "plan.pregrasp_pose")
-            keep.append(draw_gripper(vis["pregrasp"], P, CHOSEN, 0.3, gripper))
-            vis["approach"].set_object(shapes.segments(P[None, :3, 3], G[None, :3, 3],
-                                                       np.array([CHOSEN])))
+        for name, line in (("pregrasp", "approach"), ("lift", "lift_path")):
+            pose = getattr(plan, f"{name}_pose", None)
+            if pose is None:
+                continue
+            P = checks.pose(pose, f"plan.{name}_pose")
+            keep.append(draw_gripper(vis[name], P, CHOSEN, 0.3, gripper))
+            vis[line].set_object(shapes.segments(P[None, :3, 3], G[None, :3, 3],
+                                                 np.array([CHOSEN])))
     return np.concatenate(keep) if keep else np.zeros((0, 3))
