@@ -71,6 +71,7 @@ def test_close_stops_the_server(robot, plan):
 
     with pytest.raises(ViewerError, match="the live viewer is closed"):
         viewer.static_html()
+    viewer.close()  # closing again is harmless
 
 
 def test_a_browser_on_the_live_page_shows_the_robot(robot, screenshot, standins):

@@ -18,7 +18,7 @@ import meshcat
 import numpy as np
 from numpy.typing import ArrayLike
 
-from optgrasp.errors import InvalidInput
+from optgrasp.errors import InvalidInput, OptgraspError
 from optgrasp.viz.animation import DEFAULT_FPS
 from optgrasp.viz.perception import MAX_POINTS
 from optgrasp.viz.recorder import SceneRecorder
@@ -76,7 +76,7 @@ def page(recorder: SceneRecorder, title: str = "optgrasp") -> str:
     """The HTML page that shows the recorded scene."""
     js = VIEWER_JS.read_text(encoding="utf-8")
     if "</script" in js.lower():
-        raise RuntimeError(f"{VIEWER_JS} contains '</script' and cannot be inlined")
+        raise OptgraspError(f"{VIEWER_JS} contains '</script' and cannot be inlined")
     lines = ",\n".join(f'    "{base64.b64encode(p).decode("ascii")}"'
                        for _, _, p in recorder.packets())
     return _PAGE.format(title=html.escape(title), viewer_js=js, packets=lines)

@@ -138,7 +138,8 @@ class LiveViewer:
             self._drainer = None
         if self.process.stdout is not None:
             self.process.stdout.close()
-        self._context.term()
+        if not self._context.closed:
+            self._context.term()
 
     def __enter__(self) -> "LiveViewer":
         return self
