@@ -213,6 +213,9 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
     usable = gripper.usable_opening
     out: list[Variant] = []
     rejected: list[Rejection] = []
+    # bounds relative to psi0 repeat with a box's pi flip and with every cylinder sector
+    period = 2 * math.pi / cylinder_sectors if target.shape == "cylinder" else math.pi
+    memo: dict[tuple, tuple | str] = {}
     for family in families:
         tilt = (-max_tilt, max_tilt) if family == "top" else (0.0, max_tilt)
         for label, psi0, half in _symmetries(target, yaw_tolerance, int(cylinder_sectors)):
@@ -223,13 +226,18 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
                                           f"the fingers, usable opening {usable * 1e3:.0f} mm"))
                 continue
             dpsi = _fitting_half_range(target, psi0, half, usable)
-            b = _bounds(target, gripper, family, psi0, dpsi, tilt)
-            if isinstance(b, str):      # retry with the nominal approach only
-                b = _bounds(target, gripper, family, psi0, dpsi, (0.0, 0.0))
+            key = (family, round(math.remainder(psi0, period), 9), dpsi)
+            if key not in memo:
+                b = _bounds(target, gripper, family, psi0, dpsi, tilt)
+                if isinstance(b, str):      # retry with the nominal approach only
+                    b = _bounds(target, gripper, family, psi0, dpsi, (0.0, 0.0))
+                memo[key] = b
+            b = memo[key]
             if isinstance(b, str):
                 rejected.append(Rejection(family, name, b))
                 continue
-            lo, hi = b
+            lo, hi = b[0].copy(), b[1].copy()
+            lo[0], hi[0] = psi0 - dpsi, psi0 + dpsi
             nominal = np.clip(np.array([psi0, 0.0, 0.0, 0.0]), lo, hi)
             out.append(Variant(family, name, psi0, lo, hi, nominal, width))
     return out, rejected

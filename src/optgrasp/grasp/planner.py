@@ -33,9 +33,9 @@ from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.target import GraspTarget, grasp_target
+from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.ik.result import IKStatus, pose_errors
-from optgrasp.ik.solve import get_solver, has_geometric
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
 
@@ -50,10 +50,10 @@ class GraspWeights:
 
     joint: CostWeights = field(default_factory=CostWeights)
     travel: float = 0.1
-    approach: float = 1.0
-    limits: float = 0.2
-    centring: float = 0.1
-    gravity: float = 0.2
+    approach: float = 0.3
+    limits: float = 0.02
+    centring: float = 0.02
+    gravity: float = 0.05
 
     def __post_init__(self) -> None:
         if not isinstance(self.joint, CostWeights):
@@ -74,8 +74,10 @@ class PlannerSettings:
     about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
     backed off along the approach; ``lift_height`` along the table normal;
     ``max_posture_change``: largest joint change (rad) from the grasp to the
-    pre-grasp or lift configuration; ``starts_per_family``: variants refined
-    per family (cheapest warm starts first); ``max_iter`` of the SQP;
+    pre-grasp or lift configuration; ``starts_per_family``: most variants
+    refined per family, cheapest warm start first, stopping at the first
+    feasible one unless ``refine_all`` (then every one is refined and
+    becomes an alternative); ``max_iter`` of the SQP;
     tolerances of the final poses; ``compile`` the NLP to C.
     """
 
@@ -86,7 +88,8 @@ class PlannerSettings:
     pregrasp_distance: float = 0.08
     lift_height: float = 0.10
     max_posture_change: float = 1.2
-    starts_per_family: int = 2
+    starts_per_family: int = 3
+    refine_all: bool = False
     max_iter: int = 30
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
@@ -207,30 +210,6 @@ def _check_inputs(robot, gripper, weights, settings, q_current):
     return gripper, weights, settings, q_current
 
 
-class _WarmStart:
-    """Closed-form IK (Justina) or a few NLP IK starts (other arms) for nominal grasps."""
-
-    def __init__(self, robot, settings: PlannerSettings):
-        tol = dict(position_tolerance=settings.position_tolerance,
-                   orientation_tolerance=settings.orientation_tolerance)
-        if has_geometric(robot):
-            self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=6, **tol)
-        else:
-            self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
-
-    def __call__(self, T, weights: CostWeights, seed=None):
-        return self.solver.solve(T, seed, weights, validate=False)
-
-
-def _tilts(v: cand.Variant) -> list[float]:
-    lo, hi = v.lower[1], v.upper[1]
-    out = [float(np.clip(0.0, lo, hi))]
-    for a in (0.5 * hi, 0.5 * lo, hi, lo):
-        if abs(a - out[0]) > 1e-6 and all(abs(a - b) > 1e-6 for b in out):
-            out.append(float(a))
-    return out
-
-
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
                gripper: Gripper | None = None, q_current=None, *,
                settings: PlannerSettings | None = None, camera_pose=None) -> GraspPlan:
@@ -257,43 +236,20 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors)
     t_var = time.perf_counter()
-    warm = _WarmStart(robot, settings)
-    starts: dict[str, list] = {f: [] for f in settings.families}
-    fallback: dict[str, tuple] = {}
-    for v in variants:
-        for a in _tilts(v):
-            theta = v.nominal.copy()
-            theta[1] = a
-            res = warm(cand.grasp_pose(target, v.family, theta), weights.joint)
-            if res.success:
-                starts[v.family].append((res.cost, v, theta, res.q))
-                break
-            if res.q is not None and v.family not in fallback:
-                fallback[v.family] = (math.inf, v, theta, res.q)
+    warm = WarmStarter(robot, settings, weights.joint)
+    starts = warm.search(target, variants, settings.families)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
     n = robot.nq
     found: list[GraspCandidate] = []
     failures: dict[str, str] = {}
-    near = CostWeights(weights.joint.alpha, weights.joint.joint, weights.joint.reference,
-                       seed_weight=10.0)
     for family in settings.families:
-        chosen = sorted(starts[family], key=lambda s: s[0])[: settings.starts_per_family]
-        for _, v, theta0, q0 in chosen:
-            c, why = _refine(robot, fn, target, v, theta0, q0, weights, q_current, settings, n,
-                             warm, near)
+        for st in starts[family][: settings.starts_per_family]:
+            c, why = _refine(robot, fn, target, st, weights, q_current, settings, n)
             if c is not None:
                 found.append(c)
-            else:
-                failures.setdefault(family, why)
-    if not found:       # last resort: start from the least limit violation of each family
-        for family, (_, v, theta0, q0) in fallback.items():
-            if starts[family]:
-                continue
-            c, why = _refine(robot, fn, target, v, theta0, q0, weights, q_current, settings, n,
-                             warm, near)
-            if c is not None:
-                found.append(c)
+                if not settings.refine_all:
+                    break
             else:
                 failures.setdefault(family, why)
     t_nlp = time.perf_counter()
@@ -323,32 +279,16 @@ def _reasons(families, found, failures, rejected, variants) -> dict[str, str]:
     return out
 
 
-def _offset_poses(target: GraspTarget, G, settings: PlannerSettings):
-    P = G.copy()
-    P[:3, 3] -= settings.pregrasp_distance * G[:3, 2]
-    L = G.copy()
-    L[:3, 3] += settings.lift_height * target.frame[:3, 2]
-    return P, L
-
-
-def _refine(robot, fn, target, v: cand.Variant, theta0, q0, weights: GraspWeights, q_current,
-            settings: PlannerSettings, n: int, warm: _WarmStart, near: CostWeights
-            ) -> tuple[GraspCandidate | None, str]:
+def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
+            settings: PlannerSettings, n: int) -> tuple[GraspCandidate | None, str]:
+    """The NLP from the start ``st``; a complete start is kept when the NLP result fails
+    or costs more."""
+    v = st.variant
     scale = np.array([1.0, 1.0, 1.0 / nlp.LENGTH_SCALE, 1.0 / nlp.LENGTH_SCALE])
     lo_q, hi_q = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     lower = np.concatenate([np.tile(lo_q, 3), v.lower * scale])
     upper = np.concatenate([np.tile(hi_q, 3), v.upper * scale])
-    P0, L0 = _offset_poses(target, cand.grasp_pose(target, v.family, theta0), settings)
-    q_pre0, q_lift0 = q0, q0
-    for k, T0 in enumerate((P0, L0)):
-        res = warm(T0, near, q0)
-        # a far branch would trap the NLP in a posture change: then start from q0 itself
-        if res.success and float(np.max(np.abs(res.q - q0))) <= settings.max_posture_change:
-            if k == 0:
-                q_pre0 = res.q
-            else:
-                q_lift0 = res.q
-    x0 = np.concatenate([q0, q_pre0, q_lift0, theta0 * scale])
+    x0 = np.concatenate([st.q, st.q_pre, st.q_lift, st.theta * scale])
     depth = cand._depth_extent(target, v.psi0)
     cost = nlp.CostModel(
         joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
@@ -359,17 +299,26 @@ def _refine(robot, fn, target, v: cand.Variant, theta0, q0, weights: GraspWeight
     p = nlp.pack_params(target.frame, v.rotation, settings.pregrasp_distance,
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
-    x = sol.x
+    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
+    if st.complete:
+        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0)
+        if c0 is not None and (c is None or c0.cost < c.cost):
+            return c0, ""
+    return c, why
+
+
+def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
+    """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
     q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
     G = cand.grasp_pose(target, v.family, theta)
-    P, L = _offset_poses(target, G, settings)
+    P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
     poses = []
     for name, qk, Tk in (("grasp", q, G), ("pre-grasp", q_pre, P), ("lift", q_lift, L)):
         F = robot.fk(qk)
         pe, oe = pose_errors(F, Tk)
         if pe > settings.position_tolerance or oe > settings.orientation_tolerance:
             return None, (f"unreachable: the {name} pose is missed by {pe * 1e3:.1f} mm / "
-                          f"{math.degrees(oe):.1f} deg after {sol.iterations} iterations")
+                          f"{math.degrees(oe):.1f} deg after {iterations} iterations")
         poses.append(F)
     change = max(float(np.max(np.abs(q_pre - q))), float(np.max(np.abs(q_lift - q))))
     if change > settings.max_posture_change:
@@ -378,7 +327,7 @@ def _refine(robot, fn, target, v: cand.Variant, theta0, q0, weights: GraspWeight
     terms = cost.terms(x, n)
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q.copy(),
                           q_pre.copy(), q_lift.copy(), float(sum(terms.values())), terms,
-                          theta, sol.iterations), ""
+                          theta, iterations), ""
 
 
 # -- baselines -------------------------------------------------------------------------------
@@ -421,16 +370,15 @@ def _fixed_plan(robot, target: GraspTarget, R, family, strategy, gripper, settin
     G = np.eye(4)
     G[:3, :3] = R
     G[:3, 3] = target.centroid
-    P, L = _offset_poses(target, G, settings)
-    warm = _WarmStart(robot, settings)
-    near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
-    res = warm(G, weights)
+    P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
+    warm = WarmStarter(robot, settings, weights)
+    res = warm.ik(G)
     info = {"planner": asdict(settings), "gripper": asdict(gripper)}
     if not res.success:
         return _failed(strategy, {family: f"unreachable: IK {res.status.value}"}, t0, {}, info)
     out = [res.q]
     for name, T in (("pre-grasp", P), ("lift", L)):
-        r2 = warm(T, near, res.q)
+        r2 = warm.ik(T, res.q)
         if not r2.success:
             return _failed(strategy, {family: f"unreachable: {name} IK {r2.status.value}"},
                            t0, {}, info)

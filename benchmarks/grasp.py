@@ -1,0 +1,257 @@
+"""Grasp selection: the optimising planner against the thesis' and the old Justina strategy.
+
+Synthetic scenes of the thesis' seven objects (assumed sizes of
+``perception.CATALOGUE``), 100 each by default, at random positions in the
+design's tabletop region (x 0.30-0.45 m, y -0.35 to -0.10 m, table top at
+0.75 m) and random yaw; boxes alternate between two resting poses (standing
+and lying for the upright ones, flat and on edge for the flat ones; the
+cylinder stands). Each scene is rendered as a Kinect cloud and perceived
+(``--truth``: the ground-truth box instead), then planned by
+
+* ``optimised``: ``plan_grasp`` (families, symmetries, one NLP per variant);
+* ``thesis``: Algorithm 4 angles at the centroid + geometric IK;
+* ``position_only``: the centroid with a fixed forward hand + geometric IK.
+
+Every plan is judged by the independent checks of ``optgrasp.grasp.checks``
+against the true box and table. A scene "has a grasp" when any strategy's
+plan passes, or an exhaustive sampled search (geometric IK over a grid of the
+family parameters, true box) finds one; it runs only where the optimiser
+fails. Reported per object and overall: pass rate, pass rate on scenes with a
+grasp, mean thesis cost of passing plans, planning time (median, p95), and
+the thesis cost of ``optimised`` vs ``thesis`` on the scenes both solve.
+
+    PYTHONPATH=src python benchmarks/grasp.py [--quick] [--truth] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from optgrasp.grasp import candidates as cand
+from optgrasp.grasp.checks import check_grasp
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER
+from optgrasp.grasp.planner import (GraspWeights, PlannerSettings, plan_for_target, plan_grasp,
+                                    plan_position_only, plan_thesis)
+from optgrasp.grasp.target import box_target
+from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.solve import get_solver
+from optgrasp.perception import perceive
+from optgrasp.perception.synthetic import CATALOGUE, SceneObject, make_scene
+from optgrasp.robot import load_robot
+
+TABLE_Z = 0.75
+REGION = ((0.30, 0.45), (-0.35, -0.10))
+STRATEGIES = ("optimised", "thesis", "position_only")
+
+
+def resting_poses(name: str) -> list[tuple[str, tuple[float, float, float]]]:
+    """(label, size) of the resting poses used for ``name``."""
+    m = CATALOGUE[name]
+    if m.shape == "cylinder":
+        return [("standing", m.size)]
+    L, M, S = sorted(m.size, reverse=True)
+    if m.size[2] == S:                      # flat: lying on its largest face, or on edge
+        return [("flat", (L, M, S)), ("on edge", (L, S, M))]
+    return [("standing", m.size), ("lying", (L, M, S))]
+
+
+def make_scenes(n_per_object: int, rng: np.random.Generator) -> list[SceneObject]:
+    scenes = []
+    for name in CATALOGUE:
+        poses = resting_poses(name)
+        for k in range(n_per_object):
+            label, size = poses[k % len(poses)]
+            x, y = rng.uniform(*REGION[0]), rng.uniform(*REGION[1])
+            yaw = rng.uniform(0.0, math.pi)
+            scenes.append(SceneObject(f"{name}|{label}", CATALOGUE[name].shape, size, x, y, yaw))
+    return scenes
+
+
+def truth_object(o: SceneObject):
+    """A DetectedObject-like view of the true box (points on its top face for the count)."""
+    T = o.pose(TABLE_Z)
+    size = np.asarray(o.size)
+    u = np.linspace(-0.5, 0.5, 8)
+    top = np.array([[a * size[0], b * size[1], size[2] / 2] for a in u for b in u])
+    pts = top @ T[:3, :3].T + T[:3, 3]
+    axes = (T[:3, :3] * (size / math.sqrt(12.0))).T
+    return SimpleNamespace(frame=T, extents=size, points=pts, shape=o.shape,
+                           radius=size[0] / 2 if o.shape == "cylinder" else 0.0,
+                           centroid=T[:3, 3].copy(), axes=axes, height=size[2]), None
+
+
+def perceived_object(o: SceneObject, seed: int):
+    syn = make_scene([o], rng=seed)
+    scene = perceive(syn.cloud)
+    if not scene.objects:
+        return None, scene
+    true_c = o.pose(TABLE_Z)[:3, 3]
+    best = min(scene.objects, key=lambda d: float(np.linalg.norm(d.box_centre - true_c)))
+    return best, scene
+
+
+def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
+    """Exhaustive sampled search for any grasp passing the checks (true box, closed-form IK)."""
+    T = o.pose(TABLE_Z)
+    target = box_target(T, o.size, o.shape, TABLE_Z)
+    vs, _ = cand.variants(target, JUSTINA_GRIPPER, settings.families, settings.max_tilt,
+                          settings.yaw_tolerance, settings.cylinder_sectors)
+    geo = get_solver(robot, "geometric")
+    near = CostWeights(seed_weight=10.0)
+    for v in vs:
+        grids = [np.linspace(v.lower[i], v.upper[i], k) for i, k in enumerate((3, 5, 3, 4))]
+        for theta in itertools.product(*grids):
+            G = cand.grasp_pose(target, v.family, theta)
+            res = geo.solve(G, validate=False)
+            if not res.success:
+                continue
+            P, L = G.copy(), G.copy()
+            P[:3, 3] -= settings.pregrasp_distance * G[:3, 2]
+            L[:3, 3] += settings.lift_height * T[:3, 2]
+            rp, rl = geo.solve(P, res.q, near, validate=False), geo.solve(L, res.q, near,
+                                                                           validate=False)
+            if not (rp.success and rl.success):
+                continue
+            if max(np.max(np.abs(rp.q - res.q)), np.max(np.abs(rl.q - res.q))) > \
+                    settings.max_posture_change:
+                continue
+            plan = SimpleNamespace(success=True, grasp_pose=robot.fk(res.q),
+                                   pregrasp_pose=robot.fk(rp.q), q=res.q, q_pregrasp=rp.q,
+                                   q_lift=rl.q)
+            if check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape).ok:
+                return True
+    return False
+
+
+def run(args) -> dict:
+    robot = load_robot()
+    rng = np.random.default_rng(args.seed)
+    settings = PlannerSettings()
+    scenes = make_scenes(args.per_object, rng)
+    warm = truth_object(scenes[0])[0]
+    plan_grasp(robot, warm, settings=settings)     # compile / load the NLP once
+    rows = []
+    t_start = time.perf_counter()
+    for i, o in enumerate(scenes):
+        obj, scene = truth_object(o) if args.truth else perceived_object(o, args.seed + i)
+        row = {"object": o.name.split("|")[0], "pose": o.name.split("|")[1], "x": o.x, "y": o.y,
+               "yaw": o.yaw, "perceived": obj is not None}
+        T = o.pose(TABLE_Z)
+        for s in STRATEGIES:
+            if obj is None:
+                row[s] = {"ok": False, "failed": ["perception"], "cost": None, "time": None}
+                continue
+            fn = {"optimised": plan_grasp, "thesis": plan_thesis,
+                  "position_only": plan_position_only}[s]
+            plan = fn(robot, obj, scene)
+            ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
+            row[s] = {"ok": ck.ok, "failed": list(ck.failed), "time": plan.time_s,
+                      "cost": plan.thesis_cost if plan.success else None,
+                      "family": plan.family, "reasons": plan.reasons}
+        exists = any(row[s]["ok"] for s in STRATEGIES)
+        if not exists and not args.no_oracle:
+            exists = oracle(robot, o, settings)
+        row["grasp_exists"] = exists
+        rows.append(row)
+        if args.verbose:
+            print(i, o.name, {s: row[s]["ok"] for s in STRATEGIES}, exists)
+    return {"rows": rows, "wall_s": time.perf_counter() - t_start}
+
+
+def summarise(rows: list[dict]) -> dict:
+    groups = {name: [r for r in rows if r["object"] == name] for name in CATALOGUE}
+    groups["all"] = rows
+    out = {}
+    for g, rs in groups.items():
+        if not rs:
+            continue
+        ex = [r for r in rs if r["grasp_exists"]]
+        entry = {"scenes": len(rs), "grasp_exists": len(ex),
+                 "perceived": sum(r["perceived"] for r in rs)}
+        for s in STRATEGIES:
+            ok = [r for r in rs if r[s]["ok"]]
+            times = [r[s]["time"] for r in rs if r[s]["time"] is not None]
+            entry[s] = {
+                "pass": len(ok) / len(rs),
+                "pass_where_exists": (sum(r[s]["ok"] for r in ex) / len(ex)) if ex else None,
+                "mean_cost": float(np.mean([r[s]["cost"] for r in ok])) if ok else None,
+                "time_median_ms": 1e3 * float(np.median(times)) if times else None,
+                "time_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else None,
+            }
+        both = [r for r in rs if r["optimised"]["ok"] and r["thesis"]["ok"]]
+        entry["vs_thesis"] = {
+            "both_solved": len(both),
+            "optimised_cost": float(np.mean([r["optimised"]["cost"] for r in both])) if both else None,
+            "thesis_cost": float(np.mean([r["thesis"]["cost"] for r in both])) if both else None,
+            "optimised_not_dearer": sum(r["optimised"]["cost"] <= r["thesis"]["cost"] + 1e-9
+                                        for r in both),
+        }
+        out[g] = entry
+    return out
+
+
+def _f(v, fmt):
+    return "-" if v is None else format(v, fmt)
+
+
+def print_table(summary: dict, mode: str) -> None:
+    print(f"\ngrasp selection on synthetic scenes, planning on {mode}; "
+          "pass = independent checks on the true box")
+    head = f"{'object':16s} {'n':>4s} {'exist':>5s} " + " ".join(
+        f"{s[:13]:>13s} {'ex%':>5s} {'cost':>5s} {'med ms':>7s} {'p95 ms':>7s}" for s in STRATEGIES)
+    print(head)
+    print("-" * len(head))
+    for g, e in summary.items():
+        cells = []
+        for s in STRATEGIES:
+            d = e[s]
+            cells.append(f"{100 * d['pass']:12.1f}% {_f(d['pass_where_exists'] and 100 * d['pass_where_exists'], '5.1f')} "
+                         f"{_f(d['mean_cost'], '5.2f')} {_f(d['time_median_ms'], '7.2f')} "
+                         f"{_f(d['time_p95_ms'], '7.2f')}")
+        print(f"{g:16s} {e['scenes']:4d} {e['grasp_exists']:5d} " + " ".join(cells))
+    print("\nthesis cost on the scenes both optimised and thesis solve:")
+    print(f"{'object':16s} {'both':>5s} {'optimised':>10s} {'thesis':>8s} {'opt <= thesis':>14s}")
+    for g, e in summary.items():
+        v = e["vs_thesis"]
+        print(f"{g:16s} {v['both_solved']:5d} {_f(v['optimised_cost'], '10.3f')} "
+              f"{_f(v['thesis_cost'], '8.3f')} {v['optimised_not_dearer']:14d}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short run (10 scenes per object)")
+    ap.add_argument("--per-object", type=int, default=100)
+    ap.add_argument("--truth", action="store_true", help="plan on ground-truth boxes")
+    ap.add_argument("--no-oracle", action="store_true", help="skip the exhaustive search")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--out", default="benchmarks/results/grasp.json")
+    args = ap.parse_args()
+    if args.quick:
+        args.per_object = min(args.per_object, 10)
+    result = run(args)
+    mode = "ground-truth boxes" if args.truth else "perceived boxes (rendered Kinect cloud)"
+    summary = summarise(result["rows"])
+    print_table(summary, mode)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
+        "benchmark": "grasp", "mode": mode, "per_object": args.per_object, "seed": args.seed,
+        "machine": {"python": platform.python_version(), "processor": platform.processor(),
+                    "node_cores": __import__("os").cpu_count()},
+        "wall_s": result["wall_s"], "summary": summary, "rows": result["rows"],
+    }, indent=1, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()

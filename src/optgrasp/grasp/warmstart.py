@@ -1,0 +1,139 @@
+"""Warm starts for the grasp NLP: in-limit grasp, pre-grasp and lift configurations.
+
+For each variant the nominal grasp is tried first (closed-form IK of the
+grasp pose, then of the pre-grasp and lift poses seeded near it); a family
+with no complete start then searches a small grid of its parameters (tilts,
+grasp heights, offsets), a bounded number of IK calls per family. A complete
+start is itself a feasible grasp: the planner keeps it when the NLP does not
+improve on it. Poses are 4x4 in the base frame, joint values in rad.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.grasp import candidates as cand
+from optgrasp.grasp.target import GraspTarget
+from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.solve import get_solver, has_geometric
+
+
+@dataclass(frozen=True, eq=False)
+class Start:
+    """A variant, its parameters ``theta`` and configurations; ``complete`` when all three
+    configurations were found (else ``q_pre``/``q_lift`` repeat ``q``); ``cost`` of ``q``."""
+
+    variant: cand.Variant
+    theta: NDArray[np.float64]
+    q: NDArray[np.float64]
+    q_pre: NDArray[np.float64]
+    q_lift: NDArray[np.float64]
+    cost: float
+    complete: bool
+
+
+def offset_poses(target: GraspTarget, G: NDArray, backoff: float, lift: float):
+    """Pre-grasp (``backoff`` m back along the approach) and lift (``lift`` m up the object's z
+    axis, the table normal) poses of the grasp pose ``G``."""
+    P = G.copy()
+    P[:3, 3] -= backoff * G[:3, 2]
+    L = G.copy()
+    L[:3, 3] += lift * target.frame[:3, 2]
+    return P, L
+
+
+class WarmStarter:
+    """Closed-form IK (Justina) or a few NLP IK starts (other arms) for grasp triples."""
+
+    def __init__(self, robot, settings, weights: CostWeights) -> None:
+        tol = dict(position_tolerance=settings.position_tolerance,
+                   orientation_tolerance=settings.orientation_tolerance)
+        if has_geometric(robot):
+            self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=4, **tol)
+        else:
+            self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
+        self.settings = settings
+        self.weights = weights
+        self.near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
+        self.calls = 0
+
+    def ik(self, T, seed=None):
+        self.calls += 1
+        return self.solver.solve(T, seed, self.near if seed is not None else self.weights,
+                                 validate=False)
+
+    def triple(self, target: GraspTarget, v: cand.Variant, theta) -> Start | None:
+        """The start at ``theta``; None when the grasp pose itself has no IK solution."""
+        s = self.settings
+        G = cand.grasp_pose(target, v.family, theta)
+        res = self.ik(G)
+        if not res.success:
+            return None
+        P, L = offset_poses(target, G, s.pregrasp_distance, s.lift_height)
+        out = []
+        for T in (P, L):
+            r = self.ik(T, res.q)
+            ok = r.success and float(np.max(np.abs(r.q - res.q))) <= s.max_posture_change
+            out.append(r.q if ok else None)
+        complete = all(q is not None for q in out)
+        return Start(v, np.asarray(theta, float), res.q, out[0] if out[0] is not None else res.q,
+                     out[1] if out[1] is not None else res.q, res.cost, complete)
+
+    def search(self, target: GraspTarget, variants: list[cand.Variant], families,
+               budget: int = 64) -> dict[str, list[Start]]:
+        """Starts per family: nominal ones for every variant, then grid points for the
+        families that have no complete one (at most ``budget`` IK calls per family)."""
+        starts: dict[str, list[Start]] = {f: [] for f in families}
+        for v in variants:
+            st = self.triple(target, v, v.nominal)
+            if st is not None:
+                starts[v.family].append(st)
+        for family in families:
+            if any(s.complete for s in starts[family]):
+                continue
+            used = self.calls
+            mine = [v for v in variants if v.family == family]
+            # variants whose grasp pose was reachable first
+            mine.sort(key=lambda v: not any(s.variant is v for s in starts[family]))
+            for v in mine:
+                found = False
+                for theta in _grid(v):
+                    if self.calls - used >= budget:
+                        break
+                    st = self.triple(target, v, theta)
+                    if st is not None:
+                        starts[family].append(st)
+                        if st.complete:
+                            found = True
+                            break
+                if found or self.calls - used >= budget:
+                    break
+        for family in starts:
+            starts[family].sort(key=lambda s: (not s.complete, s.cost))
+        return starts
+
+
+def _grid(v: cand.Variant):
+    """Parameter points of a variant other than the nominal one: those changing fewer
+    parameters from the nominal first (tilt and yaw before height and offset)."""
+    lo, hi, nom = v.lower, v.upper, v.nominal
+    tilts = [a for a in (nom[1], 0.5 * hi[1], 0.5 * lo[1], hi[1], lo[1]) if lo[1] <= a <= hi[1]]
+    psis = [nom[0], lo[0], hi[0]]
+    heights = [nom[3], hi[3], 0.5 * (lo[3] + hi[3]), lo[3]]
+    offsets = [nom[2], lo[2], hi[2]]
+    points = []
+    seen = {tuple(np.round(nom, 9))}
+    for a, p, h, s in itertools.product(tilts, psis, heights, offsets):
+        theta = np.array([p, a, s, h])
+        key = tuple(np.round(theta, 9))
+        if key not in seen:
+            seen.add(key)
+            changed = np.abs(theta - nom) > 1e-9
+            points.append((int(changed[2]) + int(changed[3]), int(changed.sum()), theta))
+    points.sort(key=lambda t: (t[0], t[1]))
+    for *_, theta in points:
+        yield theta
