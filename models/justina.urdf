@@ -38,6 +38,15 @@
       <origin xyz="-0.05 0 0" rpy="0 0 0"/>
       <geometry><box size="0.16 0.3 0.9"/></geometry>
     </collision>
+    <visual>
+      <origin xyz="0 0 0.525" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="0.15"/></geometry>
+      <material name="base"/>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0.525" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="0.15"/></geometry>
+    </collision>
   </link>
   <!-- torso fixed at its mounting height -->
   <joint name="torso_joint" type="fixed">

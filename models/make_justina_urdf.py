@@ -242,7 +242,9 @@ def build() -> str:
     w = Writer()
     w.link("base_link", [(pose((0, 0, 0.15)), cylinder(0.25, 0.30))], mass=20.0,
            com=(0, 0, 0.15), inertia_box=(0.5, 0.5, 0.3), material="base")
-    w.link("torso_link", [(pose((-0.05, 0, 0.0)), box((0.16, 0.30, 0.90)))], mass=8.0,
+    torso = [(pose((-0.05, 0, 0.0)), box((0.16, 0.30, 0.90))),
+             (pose((0, 0, 0.525)), cylinder(0.03, 0.15))]  # neck up to the head pan joint
+    w.link("torso_link", torso, mass=8.0,
            com=(-0.05, 0, 0), inertia_box=(0.16, 0.30, 0.90), material="base")
     w.joint("torso_joint", "fixed", "base_link", "torso_link", pose((0, 0, 0.80)),
             comment="torso fixed at its mounting height")

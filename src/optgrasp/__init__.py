@@ -23,6 +23,13 @@ _EXPORTS: dict[str, str] = {
     "Clearance": "optgrasp.motion.segments",
     "MotionLimits": "optgrasp.motion.settings",
     "MotionSettings": "optgrasp.motion.settings",
+    "export_html": "optgrasp.viz.export",
+    "ExportResult": "optgrasp.viz.export",
+    "show": "optgrasp.viz.live",
+    "LiveViewer": "optgrasp.viz.live",
+    "build_view": "optgrasp.viz.scene",
+    "SceneView": "optgrasp.viz.scene",
+    "GripperShape": "optgrasp.viz.grasp",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
