@@ -110,7 +110,7 @@ def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
     for v in vs:
         grids = [np.linspace(v.lower[i], v.upper[i], k) for i, k in enumerate((3, 5, 3, 4))]
         for theta in itertools.product(*grids):
-            G = cand.grasp_pose(target, v.family, theta)
+            G = cand.grasp_pose(target, v.family, theta, v.flipped)
             res = geo.solve(G, validate=False)
             if not res.success:
                 continue

@@ -3,7 +3,7 @@
 A grasp is parametrised in the object frame (z = table normal, x = long side)
 by ``theta = (psi, alpha, s, h)``:
 
-    R = Rz(psi) R_family Ry(alpha),   p = Rz(psi) (s, 0, 0) + (0, 0, h)
+    R = Rz(psi) R_family Ry(alpha) [F],   p = Rz(psi) (s, 0, 0) + (0, 0, h)
 
 ``psi`` (rad) turns the hand about the table normal (for a top grasp, about
 the approach axis), ``alpha`` (rad) tilts the approach about the closing
@@ -15,7 +15,10 @@ closing across y), side = (-z, y, x) (approach along x, closing across y).
 
 Discrete symmetries give one :class:`Variant` each: a box's pi flips
 (``psi0`` = 0, pi; and +-pi/2, closing across the long side, when it fits),
-a cylinder's free yaw split into sectors. Every constraint of a variant
+a cylinder's free yaw split into sectors, and for side grasps the hand
+turned by pi about its approach (``F``, palm up; for a top grasp that is
+psi + pi). ``F`` leaves the approach and the hand's extent unchanged, so the
+bounds hold for both. Every constraint of a variant
 (closing width, fingertips and palm above the table, palm clear of the object,
 fingers overlapping it) is turned into bounds on ``theta``, conservatively
 over the tilt range, so the optimiser only needs box bounds.
@@ -44,10 +47,15 @@ R_FAMILY = {
 _TILT_SAMPLES = 9
 
 
+#: The hand turned by pi about its approach axis (a parallel gripper's own symmetry).
+FLIP = np.diag([-1.0, -1.0, 1.0])
+
+
 @dataclass(frozen=True, eq=False)
 class Variant:
     """One family at one discrete symmetry: bounds and nominal value of ``theta``
-    (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers."""
+    (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers;
+    ``flipped``: the hand turned by pi about the approach (side grasps: palm up)."""
 
     family: str
     label: str
@@ -56,11 +64,17 @@ class Variant:
     upper: NDArray[np.float64]
     nominal: NDArray[np.float64]
     closing_width: float
+    flipped: bool = False
 
     @property
     def rotation(self) -> NDArray[np.float64]:
         """``R_family`` (object frame)."""
         return R_FAMILY[self.family]
+
+    @property
+    def post(self) -> NDArray[np.float64]:
+        """The rotation applied last, in the tool frame: ``FLIP`` or the identity."""
+        return FLIP if self.flipped else np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -82,19 +96,23 @@ def rot_y(a: float) -> NDArray[np.float64]:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def local_pose(family: str, theta) -> NDArray[np.float64]:
-    """Tool pose (4x4) in the object frame for ``theta`` = (psi, alpha, s, h)."""
+def local_pose(family: str, theta, flipped: bool = False) -> NDArray[np.float64]:
+    """Tool pose (4x4) in the object frame for ``theta`` = (psi, alpha, s, h) of ``family``;
+    ``flipped`` turns the hand by pi about its approach axis."""
     psi, alpha, s, h = (float(v) for v in theta)
     Rz = rot_z(psi)
     T = np.eye(4)
     T[:3, :3] = Rz @ R_FAMILY[family] @ rot_y(alpha)
+    if flipped:
+        T[:3, :3] = T[:3, :3] @ FLIP
     T[:3, 3] = Rz[:, 0] * s + np.array([0.0, 0.0, h])
     return T
 
 
-def grasp_pose(target: GraspTarget, family: str, theta) -> NDArray[np.float64]:
+def grasp_pose(target: GraspTarget, family: str, theta, flipped: bool = False
+               ) -> NDArray[np.float64]:
     """Tool pose (4x4, base frame) of the grasp ``theta`` of ``family`` on ``target``."""
-    return target.frame @ local_pose(family, theta)
+    return target.frame @ local_pose(family, theta, flipped)
 
 
 def _support(target: GraspTarget, d: NDArray[np.float64]) -> float:
@@ -239,5 +257,7 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             lo, hi = b[0].copy(), b[1].copy()
             lo[0], hi[0] = psi0 - dpsi, psi0 + dpsi
             nominal = np.clip(np.array([psi0, 0.0, 0.0, 0.0]), lo, hi)
-            out.append(Variant(family, name, psi0, lo, hi, nominal, width))
+            for flipped in ((False, True) if family == "side" else (False,)):
+                out.append(Variant(family, name + ("/up" if flipped else ""), psi0, lo, hi,
+                                   nominal, width, flipped))
     return out, rejected

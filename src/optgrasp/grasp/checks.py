@@ -69,6 +69,44 @@ CHECKS = ("planned", "fk", "limits", "fingers_clear", "palm_clear", "pregrasp_cl
           "above_table", "contact")
 
 
+def check_hand(G: NDArray, P: NDArray, box_pose: NDArray, box_size, gripper: Gripper,
+               table_normal=(0.0, 0.0, 1.0), table_offset: float = -0.75,
+               shape: str = "box") -> list[str]:
+    """Names of the failed geometric checks of the hand at the grasp pose ``G`` and the
+    pre-grasp pose ``P`` (4x4, base frame) against the true box (see :func:`check_grasp`)."""
+    G = np.asarray(G, float)
+    c, Rb = box_pose[:3, 3], box_pose[:3, :3].copy()
+    hb = np.asarray(box_size, float) / 2
+    if shape == "cylinder":
+        z = Rb[:, 2]
+        a = G[:3, 2] - (G[:3, 2] @ z) * z
+        if np.linalg.norm(a) < 1e-9:
+            a = G[:3, 1] - (G[:3, 1] @ z) * z
+        a /= np.linalg.norm(a)
+        Rb = np.column_stack([a, np.cross(z, a), z])
+
+    def hits(T, centre, half) -> bool:
+        return boxes_intersect(T[:3, :3] @ centre + T[:3, 3], T[:3, :3], half, c, Rb, hb)
+
+    failed = []
+    if any(hits(G, fc, fh) for fc, fh in gripper.finger_boxes()):
+        failed.append("fingers_clear")
+    if hits(G, *gripper.palm_box()):
+        failed.append("palm_clear")
+    P = np.asarray(P, float)
+    if any(hits(P, bc, bh) for bc, bh in [gripper.palm_box()] + gripper.finger_boxes()):
+        failed.append("pregrasp_clear")
+    n = np.asarray(table_normal, float)
+    pts = gripper.hand_points() @ G[:3, :3].T + G[:3, 3]
+    if float(np.min(pts @ n + table_offset)) < 0.0:
+        failed.append("above_table")
+    half_open = gripper.max_opening / 2
+    if not segment_hits_box(G[:3, 3] - half_open * G[:3, 1], G[:3, 3] + half_open * G[:3, 1],
+                            c, Rb, hb):
+        failed.append("contact")
+    return failed
+
+
 def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
                 table_normal=(0.0, 0.0, 1.0), table_offset: float = -0.75,
                 pose_tol: tuple[float, float] = (1e-3, 1e-2), shape: str = "box") -> GraspCheck:
@@ -92,32 +130,6 @@ def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
         failed.append("fk")
     if not all(robot.within_limits(q, tol=1e-9) for q in (plan.q, plan.q_pregrasp, plan.q_lift)):
         failed.append("limits")
-    c, Rb = box_pose[:3, 3], box_pose[:3, :3].copy()
-    hb = np.asarray(box_size, float) / 2
-    if shape == "cylinder":
-        z = Rb[:, 2]
-        a = G[:3, 2] - (G[:3, 2] @ z) * z
-        if np.linalg.norm(a) < 1e-9:
-            a = G[:3, 1] - (G[:3, 1] @ z) * z
-        a /= np.linalg.norm(a)
-        Rb = np.column_stack([a, np.cross(z, a), z])
-
-    def hits(T, centre, half) -> bool:
-        return boxes_intersect(T[:3, :3] @ centre + T[:3, 3], T[:3, :3], half, c, Rb, hb)
-
-    if any(hits(G, fc, fh) for fc, fh in gripper.finger_boxes()):
-        failed.append("fingers_clear")
-    if hits(G, *gripper.palm_box()):
-        failed.append("palm_clear")
-    P = np.asarray(plan.pregrasp_pose, float)
-    if any(hits(P, bc, bh) for bc, bh in [gripper.palm_box()] + gripper.finger_boxes()):
-        failed.append("pregrasp_clear")
-    n = np.asarray(table_normal, float)
-    pts = gripper.hand_points() @ G[:3, :3].T + G[:3, 3]
-    if float(np.min(pts @ n + table_offset)) < 0.0:
-        failed.append("above_table")
-    half_open = gripper.max_opening / 2
-    if not segment_hits_box(G[:3, 3] - half_open * G[:3, 1], G[:3, 3] + half_open * G[:3, 1],
-                            c, Rb, hb):
-        failed.append("contact")
+    failed += check_hand(G, plan.pregrasp_pose, box_pose, box_size, gripper, table_normal,
+                         table_offset, shape)
     return GraspCheck(not failed, tuple(failed))

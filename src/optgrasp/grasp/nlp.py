@@ -32,7 +32,7 @@ from optgrasp.ik.symbolic import fk_sx
 #: Scale of the length parameters s and h inside x (m per unit).
 LENGTH_SCALE = 0.1
 N_THETA = 4
-N_PARAMS = 9 + 3 + 9 + 2
+N_PARAMS = 9 + 3 + 9 + 9 + 2
 _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
@@ -60,11 +60,12 @@ def build_residual(chain, name: str) -> ca.Function:
     p = ca.SX.sym("p", N_PARAMS)
     O_R, O_t = ca.reshape(p[:9], 3, 3), p[9:12]
     Rf = ca.reshape(p[12:21], 3, 3)
-    backoff, lift = p[21], p[22]
+    Rpost = ca.reshape(p[21:30], 3, 3)
+    backoff, lift = p[30], p[31]
     psi, alpha = x[3 * n], x[3 * n + 1]
     s, h = LENGTH_SCALE * x[3 * n + 2], LENGTH_SCALE * x[3 * n + 3]
     Rz = _rot_z_sx(psi)
-    R = ca.mtimes(O_R, ca.mtimes(Rz, ca.mtimes(Rf, _rot_y_sx(alpha))))
+    R = ca.mtimes(O_R, ca.mtimes(Rz, ca.mtimes(Rf, ca.mtimes(_rot_y_sx(alpha), Rpost))))
     t = ca.mtimes(O_R, Rz[:, 0] * s + ca.vertcat(0, 0, h)) + O_t
     targets = ((R, t), (R, t - backoff * R[:, 2]), (R, t + lift * O_R[:, 2]))
     e = ca.vertcat(*[_pose_residual(fk_sx(chain, x[k * n:(k + 1) * n]), Rk, tk)
@@ -112,11 +113,12 @@ def residual_function(robot, compile: bool = True) -> Residual:
     return fn
 
 
-def pack_params(object_frame: NDArray, R_family: NDArray, backoff: float,
+def pack_params(object_frame: NDArray, R_family: NDArray, R_post: NDArray, backoff: float,
                 lift: float) -> NDArray[np.float64]:
     """The parameter vector of the residual function."""
     return np.concatenate([object_frame[:3, :3].ravel(order="F"), object_frame[:3, 3],
-                           np.asarray(R_family).ravel(order="F"), [backoff, lift]])
+                           np.asarray(R_family).ravel(order="F"),
+                           np.asarray(R_post).ravel(order="F"), [backoff, lift]])
 
 
 @dataclass(frozen=True)

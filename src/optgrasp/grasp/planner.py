@@ -296,7 +296,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
         s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01))
-    p = nlp.pack_params(target.frame, v.rotation, settings.pregrasp_distance,
+    p = nlp.pack_params(target.frame, v.rotation, v.post, settings.pregrasp_distance,
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
     c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
@@ -310,7 +310,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
 def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
     """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
     q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
-    G = cand.grasp_pose(target, v.family, theta)
+    G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
     poses = []
     for name, qk, Tk in (("grasp", q, G), ("pre-grasp", q_pre, P), ("lift", q_lift, L)):

@@ -69,7 +69,7 @@ class WarmStarter:
     def triple(self, target: GraspTarget, v: cand.Variant, theta) -> Start | None:
         """The start at ``theta``; None when the grasp pose itself has no IK solution."""
         s = self.settings
-        G = cand.grasp_pose(target, v.family, theta)
+        G = cand.grasp_pose(target, v.family, theta, v.flipped)
         res = self.ik(G)
         if not res.success:
             return None

@@ -1,0 +1,58 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from optgrasp.errors import InvalidInput
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+
+
+def test_justina_defaults_follow_the_robot_description():
+    g = JUSTINA_GRIPPER
+    # fingertips 0.175 m and the tool point 0.165 m beyond the wrist centre; pivots at 0.085 m
+    assert g.tip_offset == pytest.approx(0.01)
+    assert g.reach == pytest.approx(0.08)
+    assert g.usable_opening == pytest.approx(g.max_opening - g.opening_margin)
+    assert g.max_opening == pytest.approx(0.10) and g.finger_length == pytest.approx(0.09)
+
+
+def test_hand_points_are_the_corners_of_fingers_and_palm():
+    g = JUSTINA_GRIPPER
+    pts = g.hand_points()
+    assert pts.shape == (24, 3)
+    palm = pts[:8]
+    assert np.all(palm[:, 2] <= -g.reach + 1e-12)
+    fingers = pts[8:]
+    assert np.max(fingers[:, 2]) == pytest.approx(g.tip_offset)
+    inner = np.min(np.abs(fingers[:, 1]))
+    assert inner == pytest.approx(g.max_opening / 2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.03, 0.2), st.floats(0.03, 0.15), st.floats(0.0, 0.02))
+def test_finger_boxes_open_to_the_opening(opening, length, tip):
+    g = Gripper(max_opening=opening, finger_length=length, tip_offset=min(tip, length / 2),
+                opening_margin=0.0)
+    for (c, h), sign in zip(g.finger_boxes(), (1, -1)):
+        assert sign * (c[1] - sign * h[1]) == pytest.approx(opening / 2)
+        assert c[2] + h[2] == pytest.approx(g.tip_offset)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"finger_length": -0.09}, r"Gripper.finger_length must be >= 0 m, got -0.09"),
+    ({"max_opening": 0.0}, r"Gripper.max_opening must be > 0 m"),
+    ({"palm_depth": math.nan}, r"Gripper.palm_depth must be a finite number"),
+    ({"table_clearance": True}, r"Gripper.table_clearance must be a finite number"),
+    ({"opening_margin": 0.2}, r"opening_margin 0.2 m leaves no opening"),
+    ({"tip_offset": 0.1}, r"tip_offset 0.1 m must be below finger_length"),
+])
+def test_bad_gripper_sizes_are_named(kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        Gripper(**kwargs)
+
+
+def test_from_dict_rejects_unknown_keys():
+    assert Gripper.from_dict({"max_opening": 0.12}).max_opening == 0.12
+    with pytest.raises(InvalidInput, match=r"problem.toml \[gripper\]: unknown key\(s\) \['fingers'\]"):
+        Gripper.from_dict({"fingers": 2}, where="problem.toml [gripper]")
