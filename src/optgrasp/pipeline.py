@@ -1,0 +1,322 @@
+"""The pick task as an explicit state machine over the pipeline's stages.
+
+perceive -> select object -> plan grasp -> plan motion -> execute -> close
+gripper -> lift -> verify. Each stage is one call of the public API; each way a
+stage can fail is a named final state with its reason. Bad input raises
+:class:`~optgrasp.errors.InvalidInput` before anything moves; everything that
+can happen to valid input ends in a :class:`PickReport`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.errors import BusError, InvalidInput, NoTableFound
+
+
+class PickState(StrEnum):
+    """Stages of the pick task, then its final states (one success, one per failure)."""
+
+    PERCEIVE = "perceive"
+    SELECT_OBJECT = "select_object"
+    PLAN_GRASP = "plan_grasp"
+    PLAN_MOTION = "plan_motion"
+    EXECUTE = "execute"
+    CLOSE_GRIPPER = "close_gripper"
+    LIFT = "lift"
+    VERIFY = "verify"
+    DONE = "done"
+    PLANNED = "planned"
+    NO_TABLE = "no_table"
+    NO_OBJECT = "no_object"
+    UNREACHABLE = "unreachable"
+    TRAJECTORY_INVALID = "trajectory_invalid"
+    BUS_ERROR = "bus_error"
+    VERIFY_FAILED = "verify_failed"
+
+
+#: the failure state each stage ends in
+_FAILS = {
+    PickState.PERCEIVE: PickState.NO_TABLE,
+    PickState.SELECT_OBJECT: PickState.NO_OBJECT,
+    PickState.PLAN_GRASP: PickState.UNREACHABLE,
+    PickState.PLAN_MOTION: PickState.TRAJECTORY_INVALID,
+    PickState.EXECUTE: PickState.BUS_ERROR,
+    PickState.CLOSE_GRIPPER: PickState.BUS_ERROR,
+    PickState.LIFT: PickState.BUS_ERROR,
+    PickState.VERIFY: PickState.VERIFY_FAILED,
+}
+
+SELECTIONS = ("nearest", "largest")
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """One stage: whether it succeeded, why not, how long it took (s), what it produced."""
+
+    stage: PickState
+    ok: bool
+    reason: str
+    time_s: float
+    result: Any = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class PickReport:
+    """Outcome of :func:`pick`: the final state, its reason and every stage's result.
+
+    ``cloud`` (in the base frame), ``scene``, ``plan``, ``trajectory`` and
+    ``executions`` are the stages' outputs (``None`` where the task stopped
+    earlier); poses in the base frame. ``state`` is ``done`` after a pick,
+    ``planned`` after a dry run without a driver, else the failure state.
+    """
+
+    state: PickState
+    reason: str
+    stages: tuple[StageResult, ...]
+    cloud: Any = None
+    scene: Any = None
+    object_index: int | None = None
+    plan: Any = None
+    trajectory: Any = None
+    executions: tuple[Any, ...] = ()
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.state is PickState.DONE
+
+    @property
+    def time_s(self) -> float:
+        """Total time of the stages (s)."""
+        return float(sum(s.time_s for s in self.stages))
+
+    def stage(self, name: str | PickState) -> StageResult:
+        """The result of one stage, by name."""
+        for s in self.stages:
+            if s.stage == name:
+                return s
+        raise InvalidInput(f"stage {str(name)!r} did not run; ran: "
+                           f"{', '.join(s.stage.value for s in self.stages)}")
+
+
+class _Fail(Exception):
+    def __init__(self, reason: str, result: Any = None) -> None:
+        super().__init__(reason)
+        self.result = result
+
+
+class _Run:
+    """Runs stages in order and records each one's result and time."""
+
+    def __init__(self) -> None:
+        self.stages: list[StageResult] = []
+
+    def __call__(self, stage: PickState, fn, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            out = fn(*args, **kwargs)
+        except _Fail as exc:
+            self.stages.append(StageResult(stage, False, str(exc), time.perf_counter() - t0,
+                                           exc.result))
+            raise
+        self.stages.append(StageResult(stage, True, "", time.perf_counter() - t0, out))
+        return out
+
+
+def select_object(scene, how: str | int = "nearest", reference: NDArray | None = None) -> int:
+    """Index of the object to pick: ``"nearest"`` to ``reference`` (base frame, horizontal
+    distance; default the base origin), ``"largest"`` (most points), or an index."""
+    n = len(scene.objects)
+    if isinstance(how, (int, np.integer)) and not isinstance(how, bool):
+        if not 0 <= how < n:
+            raise _Fail(f"object index {how} out of range: the scene has {n} objects")
+        return int(how)
+    if how not in SELECTIONS:
+        raise InvalidInput(f"object selection must be an index or one of {SELECTIONS}, "
+                           f"got {how!r}")
+    if n == 0:
+        raise _Fail("the table holds no object")
+    if how == "largest":
+        return int(np.argmax([len(o.indices) for o in scene.objects]))
+    ref = np.zeros(3) if reference is None else np.asarray(reference, float)
+    d = [np.hypot(*(o.box_centre[:2] - ref[:2])) for o in scene.objects]
+    return int(np.argmin(d))
+
+
+def table_box(plane, cloud, thickness: float = 0.04) -> tuple[NDArray[np.float64],
+                                                              NDArray[np.float64]]:
+    """The table top as a box (4x4 frame at its centre, full extents in m) from the
+    plane's inliers in ``cloud``: their minimum-area rectangle in the plane, ``thickness``
+    below it (the cloud's frame)."""
+    from optgrasp.perception.orientation import min_area_rectangle, plane_basis
+
+    pts = cloud.flat[plane.inliers.reshape(-1)]
+    n = np.asarray(plane.normal, float)
+    e1, e2 = plane_basis(n)
+    rect = min_area_rectangle(np.stack([pts @ e1, pts @ e2], axis=1))
+    c, s = np.cos(rect.angle), np.sin(rect.angle)
+    x = c * e1 + s * e2
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+    on_plane = rect.centre[0] * e1 + rect.centre[1] * e2 - plane.offset * n
+    T[:3, 3] = on_plane - 0.5 * thickness * n
+    return T, np.array([rect.length, rect.width, thickness])
+
+
+def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
+         select: str | int = "nearest", q_start=None, weights=None, gripper=None,
+         planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
+         verify_tolerance: float = 0.05, retreat: float = 0.10,
+         perceive_options: dict | None = None) -> PickReport:
+    """Run the pick task on ``cloud`` with ``robot``.
+
+    A camera-frame cloud needs ``T_base_camera`` (4x4, e.g. ``robot.camera_pose(pan,
+    tilt)``). ``driver`` is a connected :class:`~optgrasp.hardware.arm.ArmDriver`
+    (real or simulated chain); without one the task stops after motion planning
+    in state ``plan_motion`` (nothing to execute). ``q_start`` defaults to the
+    driver's measured position, else zero. After the lift the object is carried
+    ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
+    tracking error.
+    """
+    from optgrasp.grasp.planner import plan_grasp
+    from optgrasp.motion.trajectory import plan_motion
+    from optgrasp.perception import PointCloud, perceive
+
+    if not isinstance(cloud, PointCloud):
+        raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
+    if cloud.frame != "base":
+        if T_base_camera is None:
+            raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera "
+                               "(e.g. robot.camera_pose(pan, tilt))")
+        cloud = cloud.transform(T_base_camera)
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise InvalidInput(f"rate_hz must be a positive number, got {rate_hz!r}")
+    if q_start is None:
+        q_start = driver.read_state().q if driver is not None else np.zeros(robot.nq)
+    q_start = robot.check_q(q_start, "q_start")
+    settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
+                "executed": driver is not None}
+    run = _Run()
+    out: dict[str, Any] = {"cloud": cloud}
+
+    def do_perceive():
+        try:
+            return perceive(cloud, **(perceive_options or {}))
+        except NoTableFound as exc:
+            raise _Fail(str(exc)) from None
+
+    def do_plan_grasp(scene, obj):
+        plan = plan_grasp(robot, obj, scene, weights=weights, gripper=gripper,
+                          q_current=q_start, settings=planner_settings)
+        if not plan.success:
+            why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items()) or "no feasible grasp"
+            raise _Fail(f"no feasible grasp ({why})", plan)
+        return plan
+
+    def do_plan_motion(scene, obj, plan):
+        traj = plan_motion(robot, q_start, plan, table=table_box(scene.plane, cloud), target=obj,
+                           q_retreat=retreat_configuration(robot, plan, retreat),
+                           settings=motion_settings)
+        if not traj.success:
+            raise _Fail(f"{traj.status}: {traj.message}", traj)
+        return traj
+
+    def stream(names: tuple[str, ...]):
+        reports = []
+        for seg in out["trajectory"].segments:
+            if seg.name not in names or seg.is_hold:
+                continue
+            t, q, qd = _sample_segment(seg, 1.0 / rate_hz)
+            rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
+            reports.append(rep)
+            if not rep.ok:
+                raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports))
+        return tuple(reports)
+
+    def do_close():
+        try:
+            driver.close_gripper()
+            time.sleep(out["trajectory"].settings.gripper_time)
+        except BusError as exc:
+            driver.stop(torque_off=False)
+            raise _Fail(f"gripper: {exc}") from None
+
+    def do_verify():
+        q_goal = out["trajectory"].segments[-1].q_to
+        try:
+            state = driver.read_state()
+        except BusError as exc:
+            raise _Fail(f"state read: {exc}") from None
+        err = np.abs(state.q - q_goal)
+        if err.max() > verify_tolerance:
+            j = int(np.argmax(err))
+            raise _Fail(f"arm at {state.q[j]:.3f} rad on {robot.joint_names[j]}, "
+                        f"{err[j]:.3f} rad from the planned {q_goal[j]:.3f}", state)
+        return state
+
+    try:
+        out["scene"] = scene = run(PickState.PERCEIVE, do_perceive)
+        out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
+                                      robot.dh_base_pose[:3, 3] if robot.arm else None)
+        obj = scene.objects[k]
+        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
+        out["trajectory"] = run(PickState.PLAN_MOTION, do_plan_motion, scene, obj, plan)
+        if driver is None:
+            return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
+                           settings)
+        execs = list(run(PickState.EXECUTE, stream, _before_close(out["trajectory"])))
+        run(PickState.CLOSE_GRIPPER, do_close)
+        execs += run(PickState.LIFT, stream, _after_close(out["trajectory"]))
+        out["executions"] = tuple(execs)
+        run(PickState.VERIFY, do_verify)
+    except _Fail as exc:
+        failed = run.stages[-1].stage
+        if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
+            out["executions"] = tuple(out.get("executions", ())) + tuple(exc.result)
+        return _report(_FAILS[failed], str(exc), run, out, settings)
+    return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+
+
+def retreat_configuration(robot, plan, distance: float = 0.10) -> NDArray[np.float64]:
+    """Where to carry the lifted object: the lift pose drawn ``distance`` (m) back toward
+    the robot's body (base -x, height kept), solved from ``plan.q_lift``; the lift
+    configuration itself when that pose has no solution."""
+    from optgrasp.ik.solve import solve_ik
+
+    T = np.array(plan.lift_pose, dtype=float)
+    T[0, 3] -= distance
+    res = solve_ik(robot, T, method="qp", seed=plan.q_lift)
+    return res.q if res.success else np.array(plan.q_lift, dtype=float)
+
+
+def _before_close(traj) -> tuple[str, ...]:
+    names = [s.name for s in traj.segments]
+    k = next(i for i, s in enumerate(traj.segments) if s.gripper is not None
+             and s.gripper.action == "close")
+    return tuple(names[:k])
+
+
+def _after_close(traj) -> tuple[str, ...]:
+    names = [s.name for s in traj.segments]
+    return tuple(names[len(_before_close(traj)) + 1:])
+
+
+def _sample_segment(seg, dt: float):
+    n = max(int(np.ceil(seg.duration / dt)), 1)
+    t = np.linspace(0.0, seg.duration, n + 1)
+    q, qd = seg.states(t)[:2]
+    return t, q, qd
+
+
+def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict) -> PickReport:
+    return PickReport(state=state, reason=reason, stages=tuple(run.stages),
+                      cloud=out.get("cloud"), scene=out.get("scene"), object_index=out.get("object_index"),
+                      plan=out.get("plan"), trajectory=out.get("trajectory"),
+                      executions=tuple(out.get("executions", ())), settings=settings)
