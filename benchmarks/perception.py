@@ -185,6 +185,65 @@ def orientation_study(captures: int) -> list[dict]:
     return out
 
 
+def fusion_study(trials: int) -> dict:
+    """Registration of head views (pan 0, -0.3, +0.3 rad) from guesses off by ~1 cm / 1 deg, and of PCL's
+    three consecutive real frames (identity guesses): pose errors, residuals, and the boxes of the
+    fused cloud against one view."""
+    from scipy.spatial.transform import Rotation
+
+    from optgrasp.perception.fusion import fuse_views, pose_error
+    from optgrasp.perception.synthetic import head_camera_pose
+
+    rows = []
+    for trial in range(trials):
+        rng = np.random.default_rng(500 + trial)
+        layout = random_layout(rng, 4)
+        views, truth, guesses = [], [], []
+        for k, pan in enumerate((0.0, -0.3, 0.3)):
+            T = head_camera_pose(pan, 0.85)
+            views.append(make_scene(layout, camera_pose=T, rng=rng, frame="camera").cloud)
+            truth.append(T)
+            P = np.eye(4)
+            if k:
+                P[:3, :3] = Rotation.from_rotvec(rng.normal(0, np.radians(1.0), 3)).as_matrix()
+                P[:3, 3] = rng.normal(0, 0.01, 3)
+            guesses.append(T @ P)  # the error is about the camera, as from the head's encoders
+        fused = fuse_views(views, guesses)
+        errs = [pose_error(p, t) for p, t in zip(fused.poses[1:], truth[1:])]
+        init = [pose_error(g, t) for g, t in zip(guesses[1:], truth[1:])]
+        single = perceive(views[0].transform(truth[0])).objects
+        merged = perceive(fused.cloud, plane_options={"height_range": (0.3, 1.5)}).objects
+        def box_err(objs):
+            out = []
+            for o in layout:
+                if objs:
+                    d = min(objs, key=lambda q: np.hypot(q.box_centre[0] - o.x, q.box_centre[1] - o.y))
+                    out.append((np.hypot(d.box_centre[0] - o.x, d.box_centre[1] - o.y),
+                                float(np.abs(np.sort(d.extents[:2]) - np.sort(o.size[:2])).max())))
+            return np.array(out)
+        bs, bm = box_err(single), box_err(merged)
+        rows.append({
+            "trial": trial, "time_s": fused.time_s,
+            "initial_mm": [1e3 * e[0] for e in init], "initial_deg": [float(np.degrees(e[1])) for e in init],
+            "error_mm": [1e3 * e[0] for e in errs], "error_deg": [float(np.degrees(e[1])) for e in errs],
+            "residual_mm": [1e3 * r for r in fused.residuals[1:]],
+            "single_view_centre_mm": 1e3 * float(bs[:, 0].mean()), "fused_centre_mm": 1e3 * float(bm[:, 0].mean()),
+            "single_view_footprint_err_mm": 1e3 * float(bs[:, 1].mean()),
+            "fused_footprint_err_mm": 1e3 * float(bm[:, 1].mean()),
+        })
+    real = None
+    frames = sorted((ROOT.parent / "shared" / "data" / "pcl").glob("frame_*.pcd"))
+    if len(frames) == 3:
+        fused = fuse_views([load_cloud(p) for p in frames])
+        real = {"frames": [p.name for p in frames], "time_s": fused.time_s,
+                "residual_mm": [1e3 * r for r in fused.residuals[1:]],
+                "initial_residual_mm": [1e3 * r for r in fused.initial_residuals[1:]],
+                "overlap": list(fused.overlaps[1:]),
+                "motion_mm": [1e3 * pose_error(p, np.eye(4))[0] for p in fused.poses[1:]],
+                "motion_deg": [float(np.degrees(pose_error(p, np.eye(4))[1])) for p in fused.poses[1:]]}
+    return {"synthetic": rows, "real": real}
+
+
 def _fold_error(a: float, b: float) -> float:
     d = (a - b) % np.pi
     return float(np.degrees(min(d, np.pi - d)))
@@ -242,6 +301,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['object']:<16} {r['yaw_deg']:>4} {r['captures']:>3} {r['ours_yaw_err_deg_max']:>9.2f} "
               f"{r['thesis_yaw_err_deg_max']:>11.2f} {r['ours_height_err_mm_mean']:>8.1f} "
               f"{r['thesis_height_err_mm_mean']:>10.1f}")
+    fusion = fusion_study(1 if args.quick else 4)
+    print("\nfusion of three head views (guesses ~1 cm / 1 deg off at the camera): pose error after registration")
+    print(f"{'trial':>5} {'guess mm':>14} {'error mm':>12} {'error deg':>12} {'resid mm':>11} "
+          f"{'centre mm 1 view/fused':>23} {'footprint mm 1 view/fused':>26} {'time s':>7}")
+    for r in fusion["synthetic"]:
+        print(f"{r['trial']:>5} {r['initial_mm'][0]:>6.1f} {r['initial_mm'][1]:>6.1f} "
+              f"{r['error_mm'][0]:>5.2f} {r['error_mm'][1]:>5.2f} {r['error_deg'][0]:>5.2f} {r['error_deg'][1]:>5.2f} "
+              f"{r['residual_mm'][0]:>5.2f} {r['residual_mm'][1]:>5.2f} "
+              f"{r['single_view_centre_mm']:>11.1f}/{r['fused_centre_mm']:<11.1f} "
+              f"{r['single_view_footprint_err_mm']:>12.1f}/{r['fused_footprint_err_mm']:<13.1f} {r['time_s']:>7.2f}")
+    if fusion["real"]:
+        r = fusion["real"]
+        print(f"PCL frames: residual {', '.join(f'{v:.2f}' for v in r['residual_mm'])} mm after registration "
+              f"(identity guess: {', '.join(f'{v:.2f}' for v in r['initial_residual_mm'])} mm), overlap "
+              f"{', '.join(f'{v:.3f}' for v in r['overlap'])}, motion {', '.join(f'{v:.1f}' for v in r['motion_mm'])} mm "
+              f"/ {', '.join(f'{v:.2f}' for v in r['motion_deg'])} deg")
     print(f"thesis Table 6.1 (its own data): {THESIS['time_ms']} ms, inlier-count error "
           f"{THESIS['inlier_rel_error_pct']} % (previous Justina system {THESIS['previous_time_ms']} ms, "
           f"{THESIS['previous_inlier_rel_error_pct']} %)")
@@ -262,6 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
         "orientation": orient,
         "budget": budget,
+        "fusion": fusion,
     }, indent=1))
     print(f"wrote {args.out}")
     return 0

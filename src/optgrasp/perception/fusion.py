@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception.cloud import PointCloud, check_pose
-from optgrasp.perception.plane import find_table
+from optgrasp.perception.plane import Plane, find_table
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,7 @@ class FusionSettings:
     source_voxel: float = 0.01
     table_voxel: float = 0.05
     map_voxel: float = 0.005
+    level_on_table: bool = True
     sigmas: tuple[float, ...] = (0.02, 0.006, 0.003)
     max_iterations: int = 10
     convergence: float = 1e-5
@@ -80,17 +81,34 @@ def _kiss():
     return kiss_icp_pybind
 
 
-def _view_points(cloud: PointCloud, s: FusionSettings) -> tuple[np.ndarray, np.ndarray]:
-    """Valid points within the sensor's range (camera frame, float64 (N, 3)) and which lie on the table."""
+def _view_points(cloud: PointCloud, s: FusionSettings) -> tuple[np.ndarray, np.ndarray, Plane | None]:
+    """Valid points within the sensor's range (camera frame, float64 (N, 3)), which lie on the table, the table."""
     idx = cloud.valid_indices
     pts = cloud.flat[idx].astype(np.float64)
     r = np.linalg.norm(pts, axis=1)
     keep = (r >= s.min_range) & (r <= s.max_range)
     try:
-        on_table = find_table(cloud).inliers.reshape(-1)[idx]
+        plane = find_table(cloud)
+        on_table = plane.inliers.reshape(-1)[idx]
     except NoTableFound:
-        on_table = np.zeros(idx.size, dtype=bool)
-    return pts[keep], on_table[keep]
+        plane, on_table = None, np.zeros(idx.size, dtype=bool)
+    return pts[keep], on_table[keep], plane
+
+
+def _level_on_table(T: np.ndarray, plane: Plane, ref_normal: np.ndarray, ref_offset: float) -> np.ndarray:
+    """Correct a view pose so that its table plane coincides with the reference table (base frame).
+
+    Fixes the two tilts about the table and the height exactly (rotating about
+    the camera centre), leaving the in-plane motion to ICP.
+    """
+    n = T[:3, :3] @ plane.normal
+    axis = np.cross(n, ref_normal)
+    s, c = np.linalg.norm(axis), float(n @ ref_normal)
+    out = T.copy()
+    if s > 1e-12:
+        out[:3, :3] = _so3_exp(axis / s * np.arctan2(s, c)) @ T[:3, :3]
+    out[:3, 3] += (plane.offset - ref_offset - ref_normal @ out[:3, 3]) * ref_normal
+    return out
 
 
 def _downsample(points: np.ndarray, voxel: float) -> np.ndarray:
@@ -188,14 +206,20 @@ def fuse_views(
                           convergence_criterion=settings.convergence, max_num_threads=settings.threads)
     poses, corrections, residuals, overlaps, merged = [], [], [], [], []
     initial_residuals: list[float] = []
+    ref_normal, ref_offset = None, 0.0
     initial_overlaps: list[float] = []
     for i, (cloud, guess) in enumerate(zip(clouds, guesses)):
-        pts, on_table = _view_points(cloud, settings)
+        pts, on_table, plane = _view_points(cloud, settings)
         if pts.shape[0] < 100:
             raise InvalidInput(f"view {i} has only {pts.shape[0]} valid points in range "
                                f"[{settings.min_range}, {settings.max_range}] m")
         dense = _downsample(pts, settings.map_resolution) if settings.map_resolution > 0 else pts
         pose = guess
+        if i == 0 and plane is not None:
+            ref_normal = guess[:3, :3] @ plane.normal
+            ref_offset = plane.offset - ref_normal @ guess[:3, 3]
+        if i > 0 and plane is not None and ref_normal is not None and settings.level_on_table:
+            pose = _level_on_table(pose, plane, ref_normal, ref_offset)
         if i > 0:
             # the table would dominate a point-to-point fit and let the view slide along it:
             # it is sampled sparsely, the objects densely
@@ -203,9 +227,10 @@ def fuse_views(
                 _downsample(pts[~on_table], settings.source_voxel),
                 _downsample(pts[on_table], settings.table_voxel),
             ]))
-            pose = np.asarray(icp._align_points_to_map(
-                points=source, voxel_map=vmap, initial_guess=pose,
-                max_correspondance_distance=3 * settings.sigmas[0], kernel=settings.sigmas[0]))
+            if settings.max_iterations > 0:
+                pose = np.asarray(icp._align_points_to_map(
+                    points=source, voxel_map=vmap, initial_guess=pose,
+                    max_correspondance_distance=3 * settings.sigmas[0], kernel=settings.sigmas[0]))
             target = _downsample(np.asarray(vmap._point_cloud()), settings.map_voxel)
             src = np.vstack([_downsample(pts[~on_table], settings.source_voxel),
                              _downsample(pts[on_table], 0.5 * settings.table_voxel)])
