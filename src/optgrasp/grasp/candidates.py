@@ -246,10 +246,13 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             dpsi = _fitting_half_range(target, psi0, half, usable)
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
-                b = _bounds(target, gripper, family, psi0, dpsi, tilt)
-                if isinstance(b, str):      # retry with the nominal approach only
-                    b = _bounds(target, gripper, family, psi0, dpsi, (0.0, 0.0))
-                memo[key] = b
+                # the bounds hold over the whole tilt range: narrow it until they exist
+                for k in (1.0, 0.5, 0.25, 0.0):
+                    b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]))
+                    if not isinstance(b, str):
+                        break
+                    first = b if k == 1.0 else first
+                memo[key] = b if not isinstance(b, str) else first
             b = memo[key]
             if isinstance(b, str):
                 rejected.append(Rejection(family, name, b))

@@ -21,7 +21,7 @@ from optgrasp.perception.cloud import check_pose
 MIN_POINTS = 20
 #: Largest angle (rad) between an object frame's z axis and the base z axis accepted
 #: without a scene (a camera-frame object is tilted far more than this).
-MAX_UP_TILT = math.radians(45.0)
+MAX_UP_TILT = math.radians(15.0)
 
 
 @dataclass(frozen=True, eq=False)

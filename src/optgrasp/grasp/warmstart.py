@@ -84,7 +84,7 @@ class WarmStarter:
                      out[1] if out[1] is not None else res.q, res.cost, complete)
 
     def search(self, target: GraspTarget, variants: list[cand.Variant], families,
-               budget: int = 64) -> dict[str, list[Start]]:
+               budget: int = 120) -> dict[str, list[Start]]:
         """Starts per family: nominal ones for every variant, then grid points for the
         families that have no complete one (at most ``budget`` IK calls per family)."""
         starts: dict[str, list[Start]] = {f: [] for f in families}

@@ -1,0 +1,158 @@
+import math
+
+import numpy as np
+import pytest
+
+from optgrasp.errors import InvalidInput
+from optgrasp.grasp.candidates import FAMILIES
+from optgrasp.grasp.checks import check_grasp
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+from optgrasp.grasp.planner import (FIXED_HAND, GraspWeights, PlannerSettings, plan_grasp,
+                                    plan_position_only, plan_thesis, thesis_hand)
+from optgrasp.ik.cost import thesis_cost
+from optgrasp.perception.synthetic import CATALOGUE
+
+JUICE = CATALOGUE["juice box"].size
+
+
+@pytest.fixture(scope="module")
+def juice_plan(robot, make_object):
+    return plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6))
+
+
+def test_plan_poses_configurations_and_cost(robot, juice_plan, make_object):
+    plan = juice_plan
+    assert plan.success and plan.family in FAMILIES and plan.strategy == "optimised"
+    np.testing.assert_allclose(robot.fk(plan.q), plan.grasp_pose, atol=1e-12)
+    np.testing.assert_allclose(robot.fk(plan.q_pregrasp), plan.pregrasp_pose, atol=1e-12)
+    np.testing.assert_allclose(robot.fk(plan.q_lift), plan.lift_pose, atol=1e-12)
+    back = plan.grasp_pose[:3, 3] - plan.pregrasp_pose[:3, 3]
+    np.testing.assert_allclose(back, 0.08 * plan.grasp_pose[:3, 2], atol=2e-4)
+    np.testing.assert_allclose(plan.lift_pose[:3, 3] - plan.grasp_pose[:3, 3], [0, 0, 0.10],
+                               atol=2e-4)
+    for q in (plan.q, plan.q_pregrasp, plan.q_lift):
+        assert robot.within_limits(q)
+    assert plan.cost == pytest.approx(sum(plan.cost_terms.values()))
+    assert plan.cost_terms["joint"] == pytest.approx(thesis_cost(plan.q))
+    assert plan.thesis_cost == plan.cost_terms["joint"]
+    costs = [plan.cost] + [a.cost for a in plan.alternatives]
+    assert costs == sorted(costs)
+    T = make_object(JUICE, 0.36, -0.22, 0.6).frame
+    assert check_grasp(robot, plan, T, JUICE, JUSTINA_GRIPPER).ok
+    assert set(plan.timings) == {"variants", "warm_start", "nlp"}
+    assert plan.settings["gripper"]["max_opening"] == JUSTINA_GRIPPER.max_opening
+
+
+def test_planning_is_deterministic(robot, juice_plan, make_object):
+    again = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6))
+    np.testing.assert_array_equal(again.q, juice_plan.q)
+    assert again.label == juice_plan.label
+
+
+@pytest.mark.parametrize("x, y, yaw", [(0.36, -0.20, 1.2), (0.42, -0.30, 0.3)])
+def test_flat_bar_is_taken_from_above_with_the_fingertips_off_the_table(robot, make_object,
+                                                                         x, y, yaw):
+    size = CATALOGUE["chocolate bar"].size
+    obj = make_object(size, x, y, yaw)
+    plan = plan_grasp(robot, obj)
+    assert plan.success and plan.family == "top"
+    assert "too low for a side grasp" in plan.reasons["side"]
+    assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    tips = JUSTINA_GRIPPER.hand_points() @ plan.grasp_pose[:3, :3].T + plan.grasp_pose[:3, 3]
+    assert tips[:, 2].min() >= 0.75 + JUSTINA_GRIPPER.table_clearance - 1e-3
+
+
+def test_nothing_can_hold_a_lying_book(robot, make_object):
+    plan = plan_grasp(robot, make_object(CATALOGUE["book"].size, 0.4, -0.2, 0.5))
+    assert not plan.success and plan.grasp_pose is None and plan.q is None
+    assert math.isinf(plan.cost) and plan.alternatives == ()
+    assert set(plan.reasons) == set(FAMILIES)
+    assert all(r.startswith("too wide") for r in plan.reasons.values())
+
+
+def test_out_of_reach_object_gives_reasons(robot, make_object):
+    plan = plan_grasp(robot, make_object(JUICE, 1.2, 0.6, 0.0))
+    assert not plan.success
+    assert all("unreachable" in r for r in plan.reasons.values())
+
+
+def test_wider_gripper_holds_the_paper_bag(robot, make_object):
+    bag = make_object(CATALOGUE["paper bag"].size, 0.38, -0.22, 0.2)
+    assert not plan_grasp(robot, bag).success
+    wide = Gripper(max_opening=0.14, palm_height=0.18)
+    plan = plan_grasp(robot, bag, gripper=wide)
+    assert plan.success
+    assert check_grasp(robot, plan, bag.frame, CATALOGUE["paper bag"].size, wide).ok
+
+
+def test_travel_weight_pulls_towards_the_current_configuration(robot, make_object):
+    obj = make_object(CATALOGUE["milk drink"].size, 0.36, -0.18, 0.0, shape="cylinder")
+    q_now = np.array([0.6, 0.3, -0.5, 1.2, 0.4, -0.6, 0.2])
+    free = plan_grasp(robot, obj, q_current=q_now, weights=GraspWeights(travel=0.0))
+    pulled = plan_grasp(robot, obj, q_current=q_now, weights=GraspWeights(travel=5.0))
+    assert free.success and pulled.success
+    assert np.sum((pulled.q - q_now) ** 2) < np.sum((free.q - q_now) ** 2)
+    assert pulled.cost_terms["travel"] > 0 and free.cost_terms["travel"] == 0
+
+
+def test_refine_all_lists_more_alternatives(robot, make_object):
+    obj = make_object(JUICE, 0.36, -0.22, 0.6)
+    one = plan_grasp(robot, obj)
+    every = plan_grasp(robot, obj, settings=PlannerSettings(refine_all=True))
+    assert len(every.alternatives) >= len(one.alternatives)
+    assert every.cost <= one.cost + 1e-9
+
+
+def test_families_can_be_restricted(robot, make_object):
+    plan = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6),
+                      settings=PlannerSettings(families=("side",)))
+    assert plan.success and plan.family == "side"
+    assert all(a.family == "side" for a in plan.alternatives)
+
+
+def test_baselines(robot, make_object):
+    milk = make_object(CATALOGUE["milk drink"].size, 0.32, -0.12, 0.0, shape="cylinder")
+    old = plan_position_only(robot, milk)
+    assert old.success and old.strategy == "position_only"
+    np.testing.assert_allclose(old.grasp_pose[:3, :3], FIXED_HAND, atol=1e-6)
+    np.testing.assert_allclose(old.grasp_pose[:3, 3], milk.centroid, atol=1e-4)
+    thesis = plan_thesis(robot, milk)
+    assert thesis.success and thesis.strategy == "thesis" and thesis.family == "side"
+    assert thesis.cost == pytest.approx(thesis_cost(thesis.q))
+    # the optimiser searches a superset of the thesis' grasps
+    assert plan_grasp(robot, milk).thesis_cost <= thesis.cost + 1e-6
+
+
+def test_thesis_hand_tall_and_lying():
+    c, s = math.cos(0.3), math.sin(0.3)
+    tall = np.array([[0, 0, 0.1], [0.05 * c, 0.05 * s, 0], [-0.02 * s, 0.02 * c, 0]])
+    R, family = thesis_hand(tall)
+    assert family == "side"
+    assert abs(R[2, 2]) < 1e-12 and R[0, 2] > 0                # horizontal, away from the robot
+    assert abs(R[:3, 1] @ np.array([-s, c, 0])) == pytest.approx(1.0)   # closes on the minor axis
+    lying = np.array([[0.1 * c, 0.1 * s, 0], [-0.05 * s, 0.05 * c, 0], [0, 0, 0.01]])
+    R, family = thesis_hand(lying)
+    assert family == "top" and R[2, 2] == pytest.approx(-1.0)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+
+
+def test_bad_input_is_named(robot, make_object):
+    obj = make_object(JUICE)
+    with pytest.raises(InvalidInput, match=r"unknown grasp family 'pinch'"):
+        plan_grasp(robot, obj, settings=PlannerSettings(families=("pinch",)))
+    with pytest.raises(InvalidInput, match=r"GraspWeights.travel must be a finite number >= 0"):
+        GraspWeights(travel=-1.0)
+    with pytest.raises(InvalidInput, match=r"q_current must have shape \(7,\)"):
+        plan_grasp(robot, obj, q_current=[0.0, 0.0])
+    with pytest.raises(InvalidInput, match=r"q_current is outside the joint limits"):
+        plan_grasp(robot, obj, q_current=[3.0] * 7)
+    with pytest.raises(InvalidInput, match=r"robot must be a Robot"):
+        plan_grasp("justina", obj)
+    with pytest.raises(InvalidInput, match=r"gripper must be a Gripper"):
+        plan_grasp(robot, obj, gripper={"max_opening": 0.1})
+    with pytest.raises(InvalidInput, match=r"weights must be a GraspWeights"):
+        plan_grasp(robot, obj, weights={"travel": 1})
+    with pytest.raises(InvalidInput, match=r"PlannerSettings.max_iter must be an integer >= 1"):
+        PlannerSettings(max_iter=0)
+    with pytest.raises(InvalidInput, match=r"PlannerSettings.lift_height must be a finite"):
+        PlannerSettings(lift_height=-0.1)
