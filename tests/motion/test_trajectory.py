@@ -247,3 +247,26 @@ def test_configurations_at_the_limits_pass_and_just_beyond_fail(robot):
     q[0] += 1e-12
     with pytest.raises(InvalidInput, match="q_start: joint right_arm_j1 = 1.47 rad is outside"):
         plan_motion(robot, q, [robot.mid])
+
+
+def test_via_configurations_come_first_at_rest(robot, pick_plan):
+    ready = np.array([-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0])
+    tr = plan_motion(robot, np.zeros(7), pick_plan, via=[Waypoint(ready, "ready")])
+    assert tr.success, tr.message
+    names = [s.name for s in tr.segments]
+    assert names == ["ready", "approach", "grasp", "close", "lift", "retreat"]
+    np.testing.assert_allclose(tr.segment("ready").q_to, ready)
+    np.testing.assert_allclose(tr.segment("approach").q_from, ready)
+    _, _, qd = tr.states_at([tr.segment("ready").t_end])
+    np.testing.assert_allclose(qd, 0.0, atol=1e-9)
+    unnamed = plan_motion(robot, np.zeros(7), pick_plan, via=[ready, ready * 0.5])
+    assert [s.name for s in unnamed.segments[:2]] == ["via1", "via2"]
+
+
+def test_bad_via(robot, pick_plan):
+    beyond = np.zeros(7)
+    beyond[3] = 2.5
+    with pytest.raises(InvalidInput, match=r"via\[0\]: joint right_arm_j4 = 2.5 rad is outside"):
+        plan_motion(robot, np.zeros(7), pick_plan, via=[beyond])
+    with pytest.raises(InvalidInput, match="via must be a sequence of configurations, got str"):
+        plan_motion(robot, np.zeros(7), pick_plan, via="ready")

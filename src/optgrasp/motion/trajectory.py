@@ -68,7 +68,7 @@ def arm_geometry(robot: Robot) -> col.ArmGeometry:
 
 def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
                 qd_start: ArrayLike | None = None, table: Any = None, target: Any = None,
-                q_retreat: ArrayLike | None = None,
+                q_retreat: ArrayLike | None = None, via: Sequence[Any] = (),
                 settings: MotionSettings | None = None) -> Trajectory:
     """Plan the motion from ``q_start`` (rad, at rest unless ``qd_start`` rad/s) through
     a grasp ``plan`` or a sequence of configurations / :class:`Waypoint`.
@@ -77,7 +77,10 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
     (``.frame``/``.extents``); ``target``: the object's box (``.frame``/``.extents``
     or a tuple); both in the base frame, both optional (no check without them).
     ``q_retreat`` overrides the plan's retreat configuration (default: its
-    ``q_retreat``, else its pre-grasp). Bad input raises :class:`InvalidInput`;
+    ``q_retreat``, else its pre-grasp). ``via`` (configurations or
+    :class:`Waypoint`) are passed through, at rest, before the plan's first
+    configuration, e.g. a ready posture that lifts the hand over the table's
+    edge. Bad input raises :class:`InvalidInput`;
     limit violations and collisions are reported in the result's ``status``.
     """
     settings = MotionSettings() if settings is None else settings
@@ -85,7 +88,8 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
         raise InvalidInput(f"settings must be a MotionSettings, got {type(settings).__name__}")
     q0 = _check_config(robot, q_start, "q_start")
     qd0 = np.zeros(robot.nq) if qd_start is None else robot.check_q(qd_start, "qd_start")
-    steps = _steps_from_plan(robot, plan, q_retreat, settings)
+    steps = _waypoints(robot, via, "via", "via") + _steps_from_plan(robot, plan, q_retreat,
+                                                                    settings)
     scene_table = None if table is None else col.as_obstacle(table)
     scene_target = None if target is None else col.as_box(target, "target")
 
@@ -150,23 +154,32 @@ def _steps_from_plan(robot: Robot, plan: Any, q_retreat: ArrayLike | None,
     if q_retreat is not None:
         raise InvalidInput("q_retreat applies to a grasp plan, not to a sequence of "
                            "configurations")
-    if isinstance(plan, np.ndarray) and plan.ndim == 2:
-        plan = list(plan)
     if isinstance(plan, (str, bytes)) or not isinstance(plan, (Sequence, np.ndarray)):
         raise InvalidInput("plan must be a grasp plan (with q_pregrasp, q, q_lift) or a "
                            f"sequence of configurations, got {type(plan).__name__}")
     if len(plan) == 0:
         raise InvalidInput("plan is an empty sequence of configurations")
+    return _waypoints(robot, plan, "plan", "move")
+
+
+def _waypoints(robot: Robot, items: Any, label: str, prefix: str) -> list[Waypoint]:
+    """Checked waypoints from configurations or :class:`Waypoint` (``label[i]`` in errors;
+    unnamed ones become ``prefix1``, ``prefix2``, ...)."""
+    if isinstance(items, np.ndarray) and items.ndim == 2:
+        items = list(items)
+    if isinstance(items, (str, bytes)) or not isinstance(items, (Sequence, np.ndarray)):
+        raise InvalidInput(f"{label} must be a sequence of configurations, got "
+                           f"{type(items).__name__}")
     steps = []
-    for i, item in enumerate(plan):
+    for i, item in enumerate(items):
         wp = item if isinstance(item, Waypoint) else Waypoint(item)
-        q = _check_config(robot, wp.q, f"plan[{i}]")
+        q = _check_config(robot, wp.q, f"{label}[{i}]")
         if wp.object_shapes not in (OBJECT_ALL, OBJECT_ARM, OBJECT_NONE):
-            raise InvalidInput(f"plan[{i}].object_shapes must be 'all', 'arm' or 'none', "
+            raise InvalidInput(f"{label}[{i}].object_shapes must be 'all', 'arm' or 'none', "
                                f"got {wp.object_shapes!r}")
         if not (np.isfinite(wp.hold) and wp.hold >= 0):
-            raise InvalidInput(f"plan[{i}].hold must be a duration >= 0 (s), got {wp.hold!r}")
-        steps.append(Waypoint(q, wp.name or f"move{i + 1}", wp.near, float(wp.hold),
+            raise InvalidInput(f"{label}[{i}].hold must be a duration >= 0 (s), got {wp.hold!r}")
+        steps.append(Waypoint(q, wp.name or f"{prefix}{i + 1}", wp.near, float(wp.hold),
                               wp.gripper, wp.object_shapes, wp.carry))
     return steps
 
