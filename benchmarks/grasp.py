@@ -39,8 +39,7 @@ import numpy as np
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.checks import check_grasp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.planner import (GraspWeights, PlannerSettings, plan_for_target, plan_grasp,
-                                    plan_position_only, plan_thesis)
+from optgrasp.grasp.planner import PlannerSettings, plan_grasp, plan_position_only, plan_thesis
 from optgrasp.grasp.target import box_target
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.solve import get_solver
@@ -235,7 +234,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
+    ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()
+    if args.report:
+        data = json.loads(Path(args.report).read_text())
+        print_table(summarise(data["rows"]), data["mode"])
+        return
     if args.quick:
         args.per_object = min(args.per_object, 10)
     result = run(args)

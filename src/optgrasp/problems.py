@@ -34,7 +34,7 @@ import math
 import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -100,8 +100,8 @@ def _numbers(path: Path, key: str, v: Any, n: int | None = None) -> tuple[float,
     return out
 
 
-def _dataclass_from(path: Path, cls, table: Any, where: str, extra: Mapping[str, Any] = {}):
-    table = _keys(path, table, {f.name for f in fields(cls)} | set(extra), where)
+def _dataclass_from(path: Path, cls, table: Any, where: str):
+    table = _keys(path, table, {f.name for f in fields(cls)}, where)
     values = {}
     for f in fields(cls):
         if f.name not in table:
@@ -208,11 +208,11 @@ def load_problem(path: str | Path) -> Problem:
     if isinstance(index, bool) or not isinstance(index, int) or index < 0:
         raise _err(path, "object.index", f"must be an integer >= 0, got {index!r}")
     gripper, _ = _dataclass_from(path, Gripper, data.get("gripper", {}), "gripper")
-    wt = data.get("weights", {})
-    extra = {"joint_alpha": None}
-    weights, wt = _dataclass_from(path, GraspWeights, {k: v for k, v in _keys(
-        path, wt, {f.name for f in fields(GraspWeights)} | set(extra), "weights").items()
-        if k not in ("joint", "joint_alpha")}, "weights")
+    wt = _keys(path, data.get("weights", {}),
+               {f.name for f in fields(GraspWeights)} | {"joint_alpha"}, "weights")
+    weights, _ = _dataclass_from(path, GraspWeights, {k: v for k, v in wt.items()
+                                                      if k not in ("joint", "joint_alpha")},
+                                 "weights")
     if "joint_alpha" in wt or "joint" in wt:
         alpha = _number(path, "weights.joint_alpha", wt.get("joint_alpha", 0.5), 0.0)
         joint = _numbers(path, "weights.joint", wt["joint"], None) if "joint" in wt else None
@@ -292,31 +292,37 @@ def solve_problem(problem: Problem, robot=None) -> tuple[GraspPlan | None, Any, 
 
 def plan_report(problem: Problem, plan: GraspPlan | None, obj) -> Any:
     """A rich table of the plan (poses in the base frame, m and rad)."""
+    from rich.markup import escape
     from rich.table import Table
 
-    t = Table(title=f"{problem.path.name}: {problem.description or 'grasp plan'}")
+    t = Table(title=escape(f"{problem.path.name}: {problem.description or 'grasp plan'}"))
     t.add_column("item", justify="left")
     t.add_column("value", justify="left")
+    row = t.add_row
+
+    def add(item: str, value: str) -> None:
+        row(escape(item), escape(value))
+
     if plan is None:
-        t.add_row("result", "no object found on the table")
+        add("result", "no object found on the table")
         return t
-    t.add_row("object", f"{obj.shape}, extents {np.round(obj.extents, 3).tolist()} m at "
+    add("object", f"{obj.shape}, extents {np.round(obj.extents, 3).tolist()} m at "
                         f"{np.round(obj.box_centre, 3).tolist()}")
-    t.add_row("result", f"{'grasp found' if plan.success else 'no feasible grasp'} "
+    add("result", f"{'grasp found' if plan.success else 'no feasible grasp'} "
                         f"({plan.time_s * 1e3:.1f} ms)")
     if plan.success:
-        t.add_row("family", plan.label)
-        t.add_row("cost", f"{plan.cost:.3f} = " + " + ".join(
+        add("family", plan.label)
+        add("cost", f"{plan.cost:.3f} = " + " + ".join(
             f"{k} {v:.3f}" for k, v in plan.cost_terms.items()))
         for name, q, T in (("grasp", plan.q, plan.grasp_pose),
                            ("pre-grasp", plan.q_pregrasp, plan.pregrasp_pose),
                            ("lift", plan.q_lift, plan.lift_pose)):
-            t.add_row(f"{name} q [rad]", " ".join(f"{v:+.3f}" for v in q))
-            t.add_row(f"{name} position [m]", " ".join(f"{v:.3f}" for v in T[:3, 3]))
-        t.add_row("alternatives", ", ".join(f"{a.label} ({a.cost:.3f})"
+            add(f"{name} q (rad)", " ".join(f"{v:+.3f}" for v in q))
+            add(f"{name} position (m)", " ".join(f"{v:.3f}" for v in T[:3, 3]))
+        add("alternatives", ", ".join(f"{a.label} ({a.cost:.3f})"
                                             for a in plan.alternatives) or "none")
     for fam, why in plan.reasons.items():
-        t.add_row(f"{fam}: no grasp", why)
+        add(f"{fam}: no grasp", why)
     return t
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,7 +35,7 @@ from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
-from optgrasp.ik.result import IKStatus, pose_errors
+from optgrasp.ik.result import pose_errors
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
 

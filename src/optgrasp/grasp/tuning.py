@@ -3,7 +3,7 @@
 Each problem's scene is rendered (or loaded) and perceived once; every
 combination of the grid's values is then planned on every problem. The
 trade-off per combination: feasible rate, mean thesis cost of the grasp
-configuration, mean joint travel (sum |q - q_current| in rad, from the
+configuration, mean joint travel (|q - q_current|, Euclidean, rad, from the
 problem's ``q_current`` or the zero posture) and mean planning time.
 """
 
@@ -113,7 +113,7 @@ def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=Non
             if plan.success:
                 ok += 1
                 costs.append(plan.thesis_cost)
-                travel.append(float(np.abs(plan.q - ref).sum()))
+                travel.append(float(np.linalg.norm(plan.q - ref)))
         rows.append(TuneRow(combo, ok / len(prepared), float(np.mean(costs)) if costs else np.inf,
                             float(np.mean(travel)) if travel else np.inf,
                             float(np.mean(times)) if times else 0.0))
