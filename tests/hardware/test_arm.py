@@ -11,8 +11,9 @@ from optgrasp.errors import BusError, BusTimeout, InvalidInput
 from optgrasp.hardware.arm import ArmDriver, ServoConfigError
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import ServoMap
-from optgrasp.hardware.servos import RAD_PER_TICK, rad_to_ticks, ticks_to_rad
-from optgrasp.hardware.sim import Fault, ServoSpec, SimulatedChain, specs_from_map
+from optgrasp.hardware.servos import RAD_PER_TICK, rad_to_ticks
+from optgrasp.hardware.sim import (Fault, ServoSpec, SimulatedChain, goals_outside_limits,
+                                  specs_from_map)
 
 
 class Smooth:
@@ -57,14 +58,7 @@ def flush(arm: ArmDriver) -> None:
 
 def joint_goals_within_limits(chain: SimulatedChain, smap: ServoMap) -> bool:
     """Every goal ever written to a joint servo maps inside [LOWER, UPPER]."""
-    index = {j.id: (i, j) for i, j in enumerate(smap.joints)}
-    for g in chain.goal_log:
-        if g.servo_id in index:
-            i, j = index[g.servo_id]
-            q = float(ticks_to_rad(g.ticks, j.direction, j.zero_ticks))
-            if not LOWER[i] - RAD_PER_TICK <= q <= UPPER[i] + RAD_PER_TICK:
-                return False
-    return True
+    return not goals_outside_limits(chain.goal_log, smap, LOWER, UPPER)
 
 
 def arm_is_stopped(chain: SimulatedChain, smap: ServoMap, timeout: float = 3.0) -> bool:

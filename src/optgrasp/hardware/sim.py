@@ -23,7 +23,8 @@ from dataclasses import dataclass
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
 from optgrasp.hardware.servo_map import ServoMap, load_servo_map
-from optgrasp.hardware.servos import DRIVE_MODE_REVERSE, DRIVE_MODE_SLAVE, get_model
+from optgrasp.hardware.servos import (DRIVE_MODE_REVERSE, DRIVE_MODE_SLAVE, RAD_PER_TICK,
+                                     get_model, ticks_to_rad)
 from optgrasp.hardware.sim_servo import (
     ERR_INSTRUCTION,
     ERR_OVERHEATING,
@@ -359,6 +360,22 @@ class SimulatedChain:
             servo.factory_reset(keep_id=True)
             return 0, b""
         return ERR_INSTRUCTION, b""
+
+
+def goals_outside_limits(log: Sequence[GoalRecord], servo_map: ServoMap, lower: Sequence[float],
+                         upper: Sequence[float], tol: float = RAD_PER_TICK
+                         ) -> list[tuple[GoalRecord, str, float]]:
+    """The goals in ``log`` written to joint servos of ``servo_map`` that map outside
+    ``[lower - tol, upper + tol]`` (rad, in the map's joint order), with joint name and angle."""
+    index = {j.id: (i, j) for i, j in enumerate(servo_map.joints)}
+    bad = []
+    for g in log:
+        if g.servo_id in index:
+            i, j = index[g.servo_id]
+            q = float(ticks_to_rad(g.ticks, j.direction, j.zero_ticks))
+            if not lower[i] - tol <= q <= upper[i] + tol:
+                bad.append((g, j.name, q))
+    return bad
 
 
 def main_sim_bus(argv: Sequence[str] | None = None) -> int:
