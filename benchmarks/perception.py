@@ -3,7 +3,8 @@
 Reproduces the thesis' Table 6.1 (RANSAC, t = 0.02 m, 1000 iterations: time and
 relative error of the inlier count against a known table plane) and its
 iteration sweep, on the mOSD learn scenes (real Kinect clouds with labels) and
-on synthetic scenes. For every setting and both methods: median and p95 time
+on synthetic scenes (plus "wall" scenes where a wall and the floor fill
+most of the view, the case the table prior is for). For every setting and both methods: median and p95 time
 of the plane search and of the whole perception step (plane + objects +
 features), table IoU against the labels, normal-angle error, inlier-count
 relative error, and ground-truth objects matched by a detection (IoU >= 0.5).
@@ -85,6 +86,20 @@ def synthetic_cases(count: int) -> list[Case]:
         lab = scene.labels
         objs = [lab == 20 + 10 * k for k in range(len(scene.objects))]
         cases.append(Case(f"synthetic{i}", scene.cloud, lab == 1, objs))
+    return cases
+
+
+def hard_cases(count: int) -> list[Case]:
+    """The head tilted up (0.45 rad): a wall at x = 1.25 m and the floor fill three quarters of the view."""
+    from optgrasp.perception.synthetic import Table, head_camera_pose
+
+    cases = []
+    for i in range(count):
+        rng = np.random.default_rng(200 + i)
+        scene = make_scene(random_layout(rng, 3), Table(x_range=(0.3, 1.0)),
+                           camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=rng)
+        lab = scene.labels
+        cases.append(Case(f"wall{i}", scene.cloud, lab == 1, [lab == 20 + 10 * k for k in range(len(scene.objects))]))
     return cases
 
 
@@ -262,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(f"mOSD scenes not found in {MOSD}: real-data rows skipped", file=sys.stderr)
     datasets.append(("synthetic", synthetic_cases(3 if args.quick else 12)))
+    datasets.append(("wall", hard_cases(2 if args.quick else 6)))
 
     for _, cases in datasets:  # warm-up (imports, caches)
         perceive(cases[0].cloud)

@@ -84,9 +84,31 @@ def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane) -> Detecte
 
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
-                max_points: int) -> np.ndarray | None:
-    """Half-plane equations (F, 3) of the convex hull of the projected inliers, or None."""
-    idx = np.flatnonzero(plane.inliers.reshape(-1))
+                max_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers, or None.
+
+    On an organized cloud only the table's main regions in the image count
+    (connected components of the inlier mask, on a 4x coarser grid, of at
+    least a tenth of the largest), so that a strip of a wall or of furniture
+    at the table's height does not stretch the table's extent.
+    """
+    mask = plane.inliers
+    if mask.ndim == 2 and mask.shape[0] >= 8 and mask.shape[1] >= 8:
+        coarse = mask[::4, ::4]
+        comp, n = ndimage.label(coarse)
+        if n > 1:
+            sizes = np.bincount(comp.ravel())
+            sizes[0] = 0
+            keep = sizes >= 0.1 * sizes.max()
+            sub = np.flatnonzero(keep[comp.ravel()])
+            r, c = np.unravel_index(sub, coarse.shape)
+            idx = (4 * r) * mask.shape[1] + 4 * c
+        else:
+            idx = np.flatnonzero(coarse.ravel())
+            r, c = np.unravel_index(idx, coarse.shape)
+            idx = (4 * r) * mask.shape[1] + 4 * c
+    else:
+        idx = np.flatnonzero(mask.reshape(-1))
     if idx.size < 3:
         return None
     if idx.size > max_points:
@@ -94,9 +116,11 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     pts = flat[idx]
     uv = np.stack([pts @ e1.astype(np.float32), pts @ e2.astype(np.float32)], axis=1).astype(float)
     try:
-        return ConvexHull(uv).equations
+        hull = ConvexHull(uv)
     except QhullError:
         return None
+    corners = uv[hull.vertices]
+    return hull.equations, corners.min(axis=0), corners.max(axis=0)
 
 
 def segment_objects(
@@ -146,8 +170,11 @@ def segment_objects(
     e1, e2 = plane_basis(plane.normal)
     pts = flat[cand]
     uv = np.stack([pts @ e1.astype(np.float32), pts @ e2.astype(np.float32)], axis=1).astype(float)
-    eq = _table_hull(flat, plane, e1, e2, hull_points)
-    if eq is not None:
+    hull = _table_hull(flat, plane, e1, e2, hull_points)
+    if hull is not None:
+        eq, lo_box, hi_box = hull
+        in_box = np.all((uv >= lo_box - hull_margin) & (uv <= hi_box + hull_margin), axis=1)
+        cand, uv = cand[in_box], uv[in_box]
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
         cand, uv = cand[inside], uv[inside]
     if cand.size < min_points:
