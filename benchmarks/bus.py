@@ -119,8 +119,7 @@ def simulated_chain(wire_time: bool, in_process: bool) -> Iterator[str]:
         with SimulatedChain(load_servo_map(), wire_time=wire_time) as chain:
             yield chain.port
         return
-    code = "import sys; from optgrasp.hardware.sim import main_sim_bus; main_sim_bus(sys.argv[1:])"
-    cmd = [sys.executable, "-c", code] + (["--wire-time"] if wire_time else [])
+    cmd = [sys.executable, "-m", "optgrasp.cli", "sim-bus"] + (["--wire-time"] if wire_time else [])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
     try:

@@ -320,12 +320,12 @@
     </collision>
     <visual>
       <origin xyz="0 0 0.060000000000000005" rpy="0 0 0"/>
-      <geometry><box size="0.045 0.11 0.05"/></geometry>
+      <geometry><box size="0.0356 0.11 0.05"/></geometry>
       <material name="dynamixel"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.060000000000000005" rpy="0 0 0"/>
-      <geometry><box size="0.045 0.11 0.05"/></geometry>
+      <geometry><box size="0.0356 0.11 0.05"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0.045 0.065" rpy="0 0 0"/>
@@ -614,12 +614,12 @@
     </collision>
     <visual>
       <origin xyz="0 0 0.060000000000000005" rpy="0 0 0"/>
-      <geometry><box size="0.045 0.11 0.05"/></geometry>
+      <geometry><box size="0.0356 0.11 0.05"/></geometry>
       <material name="dynamixel"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.060000000000000005" rpy="0 0 0"/>
-      <geometry><box size="0.045 0.11 0.05"/></geometry>
+      <geometry><box size="0.0356 0.11 0.05"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 -0.045 0.065" rpy="0 0 0"/>

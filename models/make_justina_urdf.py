@@ -181,7 +181,7 @@ def write_arm(side: str) -> list[str]:
         mass = smass + structure
         if i == 6:  # wrist servo + palm carrying the two gripper servos
             gsize = SERVOS["MX-28"][3]
-            palm = (0.045, 2 * FINGER_PIVOT_Y + 0.02, 0.05)
+            palm = (gsize[0], 2 * FINGER_PIVOT_Y + 0.02, 0.05)  # as thick as the servos
             shapes.append((pose((0, 0, FINGER_PIVOT_Z - palm[2] / 2)), box(palm)))
             shapes.append((pose((0, FINGER_PIVOT_Y, FINGER_PIVOT_Z - 0.02)), box(gsize)))
             shapes.append((pose((0, -FINGER_PIVOT_Y, FINGER_PIVOT_Z - 0.02)), box(gsize)))

@@ -1,25 +1,75 @@
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from optgrasp.cli import main
+from optgrasp.commands.kinematics import rpy_pose
 from optgrasp.workspace import Workspace
 
-
-def test_demo_prints_the_kinematic_summary_and_workspace(capsys):
-    assert main(["demo", "--samples", "20000"]) == 0
-    out = capsys.readouterr().out
-    assert "right_arm_j7" in out
-    assert "URDF vs DH" in out
-    assert "prism covered" in out
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_workspace_writes_map_and_png(tmp_path, capsys):
-    out = tmp_path / "maps" / "ws"
+    out = tmp_path / "ws"
     assert main(["workspace", "--samples", "20000", "--out", str(out)]) == 0
     ws = Workspace.load(out.with_suffix(".npz"))
     assert ws.n_samples == 20000 and ws.maps["any"].any()
     png = out.with_suffix(".png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    assert "wrote" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "right_arm_j7" in text and "prism covered" in text and "wrote" in text
+
+
+def test_ik_solves_a_pose_and_reports_unreachable(capsys):
+    assert main(["ik", "0.4", "-0.25", "0.85", "0", "1.5708", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "solved" in out and "position error" in out
+    assert main(["ik", "2.0", "0", "1.0", "0", "0", "0"]) == 1
+    assert "unreachable" in capsys.readouterr().out
+
+
+def test_rpy_pose_matches_the_urdf_convention():
+    T = rpy_pose(0.1, 0.2, 0.3, 0.0, 1.5707963267948966, 0.0)
+    assert T[:3, 2] == pytest.approx([1.0, 0.0, 0.0], abs=1e-12)  # Ry(+90): z -> +x
+    R = rpy_pose(0, 0, 0, 0.3, 0.0, 0.0)[:3, :3]
+    assert R[2, 1] == pytest.approx(0.29552020666133955)  # Rx(roll): y -> (0, c, s)
+    assert T[:3, 3].tolist() == [0.1, 0.2, 0.3]
+
+
+def test_plan_prints_a_grasp(capsys):
+    assert main(["plan", str(REPO / "problems" / "juice_box.toml")]) == 0
+    assert "grasp found" in capsys.readouterr().out
+
+
+def test_sim_bus_prints_the_device(capsys):
+    assert main(["sim-bus", "--duration", "0.05"]) == 0
+    out = capsys.readouterr()
+    assert out.out.strip().startswith("/dev/pts/")
+    assert "IDs 1, 2, 3, 4, 5, 6, 7, 8, 9, 10" in out.err
+
+
+def test_servo_commands_against_the_simulated_chain(capsys):
+    from optgrasp.hardware.sim import SimulatedChain
+
+    with SimulatedChain() as chain:
+        assert main(["servo", "scan", "--port", chain.port, "--ids", "1-3,9,20"]) == 0
+        out = capsys.readouterr().out
+        assert "3 servos" not in out and "4 servos" in out and "MX-106" in out and "MX-28" in out
+        assert main(["servo", "torque", "on", "--port", chain.port, "--ids", "4"]) == 0
+        assert chain.servo(4).get("torque_enable") == 1
+        assert main(["servo", "read", "--port", chain.port, "--ids", "4,9"]) == 0
+        out = capsys.readouterr().out
+        assert "MX-64" in out and "MX-28" in out and " on " in out and "2048" in out
+        assert main(["servo", "read", "--port", chain.port, "--ids", "42"]) == 1
+        assert "no status packet from servo ID 42" in capsys.readouterr().err
+
+
+def test_bench_runs_a_benchmark_script(tmp_path, capsys):
+    out = tmp_path / "traj.json"
+    assert main(["bench", "trajectory", "--quick", "--out", str(out)]) == 0
+    assert out.is_file() and "ruckig" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -29,6 +79,15 @@ def test_workspace_writes_map_and_png(tmp_path, capsys):
         (["workspace", "--samples", "0"], "must be >= 1, got 0"),
         (["workspace", "--voxel", "-1"], "must be a positive number, got -1"),
         (["workspace", "--arm", "middle"], "invalid choice: 'middle'"),
+        (["ik", "0.4", "-0.2", "abc", "0", "0", "0"], "argument z: not a number: 'abc'"),
+        (["ik", "0.4", "-0.2", "nan", "0", "0", "0"], "argument z: must be finite, got nan"),
+        (["ik", "0.4", "-0.2"], "the following arguments are required: z, roll, pitch, yaw"),
+        (["ik", "0.4", "-0.2", "0.8", "0", "0", "0", "--method", "magic"], "invalid choice"),
+        (["servo", "scan"], "the following arguments are required: --port"),
+        (["servo", "read", "--port", "/dev/null", "--ids", "300"], "servo IDs must be 0-253"),
+        (["servo", "fly"], "invalid choice: 'fly'"),
+        (["bench", "speed"], "invalid choice: 'speed'"),
+        (["demo", "--rate", "fast"], "invalid float value: 'fast'"),
         (["fly"], "invalid choice: 'fly'"),
         ([], "the following arguments are required: COMMAND"),
     ],
@@ -42,14 +101,36 @@ def test_bad_arguments_give_one_line_and_exit_2(argv, match, capsys):
     assert match in err
 
 
-def test_errors_from_the_library_are_one_line(tmp_path, capsys, monkeypatch):
-    import optgrasp.workspace as ws_mod
-    from optgrasp.errors import InvalidInput
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["perceive", "missing.pcd"], "perceive: error: "),
+        (["plan", "missing.toml"], ""),
+        (["servo", "scan", "--port", "/dev/nonexistent-tty"], "cannot open serial port"),
+        (["workspace", "--samples", "10", "--out", "/nonexistent/dir/ws"],
+         "output directory '/nonexistent/dir' does not exist"),
+    ],
+)
+def test_bad_files_give_one_line_and_a_nonzero_exit(argv, match, capsys):
+    code = main(argv)
+    assert code == 2
+    captured = capsys.readouterr()
+    lines = (captured.err or captured.out).strip().splitlines()
+    assert len(lines) == 1
+    assert match in lines[0]
 
-    def boom(*a, **k):
-        raise InvalidInput("voxel must be a positive length in metres, got -1")
 
-    monkeypatch.setattr(ws_mod, "build_workspace", boom)
-    assert main(["workspace", "--samples", "10", "--out", str(tmp_path / "w")]) == 2
+def test_not_a_point_cloud(tmp_path, capsys):
+    bad = tmp_path / "scene.pcd"
+    bad.write_text("hello")
+    assert main(["perceive", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["optgrasp workspace: error: voxel must be a positive length in metres, got -1"]
+    assert len(err) == 1 and "scene.pcd" in err[0]
+
+
+def test_help_for_every_command():
+    for cmd in ("demo", "perceive", "ik", "plan", "workspace", "bench", "sim-bus", "servo"):
+        out = subprocess.run([sys.executable, "-m", "optgrasp.cli", cmd, "--help"],
+                             capture_output=True, text=True)
+        assert out.returncode == 0, cmd
+        assert "usage: optgrasp " + cmd in out.stdout

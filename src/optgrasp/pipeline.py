@@ -55,6 +55,11 @@ _FAILS = {
 
 SELECTIONS = ("nearest", "largest")
 
+#: Justina's ready posture (rad): the hand raised in front of the chest, above table
+#: height and behind the table's edge, approach forward. Moving there first from the
+#: hanging rest posture lifts the hand over the edge instead of through it.
+JUSTINA_READY = (-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0)
+
 
 @dataclass(frozen=True)
 class StageResult:
@@ -171,7 +176,7 @@ def table_box(plane, cloud, thickness: float = 0.04) -> tuple[NDArray[np.float64
 
 
 def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
-         select: str | int = "nearest", q_start=None, weights=None, gripper=None,
+         select: str | int = "nearest", q_start=None, q_ready=None, weights=None, gripper=None,
          planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
          verify_tolerance: float = 0.05, retreat: float = 0.10,
          perceive_options: dict | None = None) -> PickReport:
@@ -181,12 +186,14 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     tilt)``). ``driver`` is a connected :class:`~optgrasp.hardware.arm.ArmDriver`
     (real or simulated chain); without one the task stops after motion planning
     in state ``plan_motion`` (nothing to execute). ``q_start`` defaults to the
-    driver's measured position, else zero. After the lift the object is carried
+    driver's measured position, else zero. The arm passes through ``q_ready``
+    (default: :data:`JUSTINA_READY` on Justina, none elsewhere) on its way to the
+    pre-grasp. After the lift the object is carried
     ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
     tracking error.
     """
     from optgrasp.grasp.planner import plan_grasp
-    from optgrasp.motion.trajectory import plan_motion
+    from optgrasp.motion.trajectory import Waypoint, plan_motion
     from optgrasp.perception import PointCloud, perceive
 
     if not isinstance(cloud, PointCloud):
@@ -201,6 +208,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     if q_start is None:
         q_start = driver.read_state().q if driver is not None else np.zeros(robot.nq)
     q_start = robot.check_q(q_start, "q_start")
+    if q_ready is None and robot.arm is not None:
+        q_ready = JUSTINA_READY
+    via = () if q_ready is None else (Waypoint(robot.check_q(q_ready, "q_ready"), "ready"),)
     settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
                 "executed": driver is not None}
     run = _Run()
@@ -222,7 +232,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
 
     def do_plan_motion(scene, obj, plan):
         traj = plan_motion(robot, q_start, plan, table=table_box(scene.plane, cloud), target=obj,
-                           q_retreat=retreat_configuration(robot, plan, retreat),
+                           q_retreat=retreat_configuration(robot, plan, retreat), via=via,
                            settings=motion_settings)
         if not traj.success:
             raise _Fail(f"{traj.status}: {traj.message}", traj)

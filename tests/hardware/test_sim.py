@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
 from optgrasp.hardware.servos import MODELS, RPM_PER_SPEED_UNIT
-from optgrasp.hardware.sim import Fault, ServoSpec, SimulatedChain, main_sim_bus
+from optgrasp.hardware.sim import Fault, ServoSpec, SimulatedChain
 from optgrasp.hardware.sim_servo import SimServo
 
 
@@ -312,10 +312,3 @@ def test_bad_input() -> None:
         sim.inject(1, Fault.DROP, count=0)
     with pytest.raises(InvalidInput, match="no simulated servo with ID 9"):
         sim.inject(9, Fault.DROP)
-
-
-def test_main_sim_bus_prints_the_device(capsys) -> None:
-    assert main_sim_bus(["--duration", "0.05"]) == 0
-    out = capsys.readouterr()
-    assert out.out.strip().startswith("/dev/pts/")
-    assert "IDs 1, 2, 3, 4, 5, 6, 7, 8, 9, 10" in out.err

@@ -8,7 +8,6 @@ By default it holds the servos of Justina's servo map.
 
 from __future__ import annotations
 
-import argparse
 import enum
 import logging
 import os
@@ -376,29 +375,3 @@ def goals_outside_limits(log: Sequence[GoalRecord], servo_map: ServoMap, lower: 
             if not lower[i] - tol <= q <= upper[i] + tol:
                 bad.append((g, j.name, q))
     return bad
-
-
-def main_sim_bus(argv: Sequence[str] | None = None) -> int:
-    """CLI entry ``optgrasp sim-bus``: start the chain, print its device path, run until Ctrl-C."""
-    ap = argparse.ArgumentParser(prog="optgrasp sim-bus", description=main_sim_bus.__doc__)
-    ap.add_argument("--servo-map", default=None, help="servo map TOML (default: Justina's)")
-    ap.add_argument("--baudrate", type=int, default=None, help="baud rate for wire-time emulation")
-    ap.add_argument("--wire-time", action="store_true", help="delay replies by their wire time")
-    ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
-    args = ap.parse_args(argv)
-    chain = SimulatedChain(load_servo_map(args.servo_map), baudrate=args.baudrate,
-                           wire_time=args.wire_time)
-    with chain:
-        ids = ", ".join(str(s.id) for s in chain.servos)
-        print(chain.port, flush=True)
-        print(f"simulated Dynamixel chain (Protocol 1.0, {chain.baudrate} bps), IDs {ids}",
-              file=sys.stderr, flush=True)
-        try:
-            if args.duration is None:
-                while True:
-                    time.sleep(1.0)
-            else:
-                time.sleep(args.duration)
-        except KeyboardInterrupt:
-            pass
-    return 0

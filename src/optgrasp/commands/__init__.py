@@ -1,0 +1,1 @@
+"""Implementations of the ``optgrasp`` subcommands, one module per area."""
