@@ -136,3 +136,15 @@ def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
         assert np.degrees(min(d, np.pi - d)) < 3.0
         assert abs(obj.height - truth.size[2]) < 0.005
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.01
+
+
+def test_a_wall_behind_the_table_is_not_an_object():
+    from optgrasp.perception.synthetic import Table, head_camera_pose
+
+    scene = make_scene([place("cereal box", 0.85, 0.0, 0.4), place("chocolate bar", 0.75, 0.25, 1.0)],
+                       Table(x_range=(0.3, 1.0)), camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=0)
+    assert (scene.labels == 10).sum() > 2 * (scene.labels == 1).sum()
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    assert (best_ious(scene, objects) > 0.8).all()
+    assert max(o.extents[0] for o in objects) < 0.25

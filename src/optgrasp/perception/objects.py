@@ -1,8 +1,8 @@
 """Objects on the table: points above the plane, inside the table's extent, split into objects.
 
 Candidates are the points between ``margin`` and ``max_height`` above the
-plane whose projection falls inside the convex hull of the table inliers (a
-polygonal prism). They are clustered on an occupancy grid of the table plane
+plane; an object is kept when most of its points project inside the convex
+hull of the table inliers (a polygonal prism). They are clustered on an occupancy grid of the table plane
 (Euclidean clustering at the grid's resolution); a cluster whose footprint
 has a narrow neck (two objects touching at a corner or an edge) is split
 where an erosion of the footprint separates it into substantial parts.
@@ -22,7 +22,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.orientation import Features, describe, plane_basis
-from optgrasp.perception.plane import Plane
+from optgrasp.perception.plane import Plane, _main_regions
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,27 +88,10 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers, or None.
 
     On an organized cloud only the table's main regions in the image count
-    (connected components of the inlier mask, on a 4x coarser grid, of at
-    least a tenth of the largest), so that a strip of a wall or of furniture
-    at the table's height does not stretch the table's extent.
+    (:func:`optgrasp.perception.plane._main_regions`), so that a strip of a
+    wall or of furniture at the table's height does not stretch the table.
     """
-    mask = plane.inliers
-    if mask.ndim == 2 and mask.shape[0] >= 8 and mask.shape[1] >= 8:
-        coarse = mask[::4, ::4]
-        comp, n = ndimage.label(coarse)
-        if n > 1:
-            sizes = np.bincount(comp.ravel())
-            sizes[0] = 0
-            keep = sizes >= 0.1 * sizes.max()
-            sub = np.flatnonzero(keep[comp.ravel()])
-            r, c = np.unravel_index(sub, coarse.shape)
-            idx = (4 * r) * mask.shape[1] + 4 * c
-        else:
-            idx = np.flatnonzero(coarse.ravel())
-            r, c = np.unravel_index(idx, coarse.shape)
-            idx = (4 * r) * mask.shape[1] + 4 * c
-    else:
-        idx = np.flatnonzero(mask.reshape(-1))
+    idx = np.flatnonzero(_main_regions(plane.inliers.reshape(-1), plane.inliers.shape))
     if idx.size < 3:
         return None
     if idx.size > max_points:
@@ -137,6 +120,9 @@ def segment_objects(
     min_part_cells: int = 40,
     hull_points: int = 6000,
     hull_margin: float = 0.01,
+    hull_reach: float = 0.15,
+    min_inside: float = 0.5,
+    max_length: float = 0.8,
     height_step: float = 0.02,
     merge_occluded: bool = True,
 ) -> list[np.ndarray]:
@@ -149,8 +135,13 @@ def segment_objects(
     heights differ by less than ``height_step`` (so that a box standing on
     another is a separate object); a component is split when eroding it by ``neck_cells``
     cells leaves two or more parts of ``min_part_cells`` cells each.
-    Groups of fewer than ``min_points`` points or ``min_cells`` cells are
-    dropped; with ``merge_occluded`` the pieces of an object cut in two by a
+    Groups of fewer than ``min_points`` points or ``min_cells`` cells, or
+    longer than ``max_length`` (a wall, a shelf), are dropped, and so are
+    groups with less than ``min_inside`` of their points over the table
+    (inside its hull, ``hull_margin`` tolerance) unless their lowest points
+    touch the table (an object at the edge of the visible table stays whole);
+    only candidates within ``hull_reach`` of the hull's bounding box are
+    clustered at all; with ``merge_occluded`` the pieces of an object cut in two by a
     nearer one are re-joined (:mod:`optgrasp.perception.fragments`).
     """
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
@@ -171,12 +162,12 @@ def segment_objects(
     pts = flat[cand]
     uv = np.stack([pts @ e1.astype(np.float32), pts @ e2.astype(np.float32)], axis=1).astype(float)
     hull = _table_hull(flat, plane, e1, e2, hull_points)
+    inside = None
     if hull is not None:
         eq, lo_box, hi_box = hull
-        in_box = np.all((uv >= lo_box - hull_margin) & (uv <= hi_box + hull_margin), axis=1)
+        in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
         cand, uv = cand[in_box], uv[in_box]
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
-        cand, uv = cand[inside], uv[inside]
     if cand.size < min_points:
         return []
     lo = uv.min(axis=0) - 2 * cell
@@ -194,11 +185,15 @@ def segment_objects(
     order = np.argsort(point_label, kind="stable")
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
     cells = np.bincount(labels.ravel())
-    keep = [
-        (g, u) for g, u, lab in zip(np.split(cand[order], bounds), np.split(uv[order], bounds),
-                                    point_label[order][np.concatenate([[0], bounds])])
-        if g.size >= min_points and cells[lab] >= min_cells
-    ]
+    share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
+    keep = []
+    for g, u, lab, ins in zip(np.split(cand[order], bounds), np.split(uv[order], bounds),
+                              point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds)):
+        if g.size < min_points or cells[lab] < min_cells or np.ptp(u, axis=0).max() > max_length:
+            continue
+        # over the visible table, or standing on it just beyond the visible part
+        if ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02:
+            keep.append((g, u))
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
         heights = np.array([np.percentile(s[g], 98) for g in groups])

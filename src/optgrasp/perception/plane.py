@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception.cloud import PointCloud
@@ -108,6 +109,28 @@ def _refine(flat: np.ndarray, mask_flat: np.ndarray, up: np.ndarray, rng: np.ran
     if n @ up < 0:
         n = -n
     return n, float(-n @ c)
+
+
+def _main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0.25) -> np.ndarray:
+    """The inliers that belong to the mask's main regions in the image (organized clouds).
+
+    Connected components on a 4x coarser grid count if they have at least
+    ``share`` of the largest one's cells; a strip of a wall or of furniture at
+    the table's height is a small separate region and would tilt the fit.
+    """
+    if len(shape) != 2 or shape[0] < 8 or shape[1] < 8:
+        return mask_flat
+    mask = mask_flat.reshape(shape)
+    comp, n = ndimage.label(mask[::4, ::4])
+    if n < 2:
+        return mask_flat
+    sizes = np.bincount(comp.ravel())
+    sizes[0] = 0
+    keep = sizes >= share * sizes.max()
+    if keep.sum() == n:
+        return mask_flat
+    full = np.repeat(np.repeat(keep[comp], 4, axis=0), 4, axis=1)[: shape[0], : shape[1]]
+    return (mask & full).reshape(-1)
 
 
 def _distances(flat: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
@@ -213,7 +236,7 @@ def ransac_table(
         if best is None or count > best[0]:
             best = (count, n, d, s)
     _, n, d, s = best
-    n, d = _refine(flat, np.abs(s) < threshold, up, rng, refine_points)
+    n, d = _refine(flat, _main_regions(np.abs(s) < threshold, cloud.shape), up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
