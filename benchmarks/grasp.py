@@ -103,7 +103,7 @@ def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
     T = o.pose(TABLE_Z)
     target = box_target(T, o.size, o.shape, TABLE_Z)
     vs, _ = cand.variants(target, JUSTINA_GRIPPER, settings.families, settings.max_tilt,
-                          settings.yaw_tolerance, settings.cylinder_sectors)
+                          settings.yaw_tolerance, settings.cylinder_sectors)   # no margin
     geo = get_solver(robot, "geometric")
     near = CostWeights(seed_weight=10.0)
     for v in vs:
@@ -136,6 +136,9 @@ def run(args) -> dict:
     rng = np.random.default_rng(args.seed)
     settings = PlannerSettings()
     scenes = make_scenes(args.per_object, rng)
+    if args.only:
+        keep = {n.strip() for n in args.only.split(",")}
+        scenes = [s for s in scenes if s.name.split("|")[0] in keep]
     warm = truth_object(scenes[0])[0]
     plan_grasp(robot, warm, settings=settings)     # compile / load the NLP once
     rows = []
@@ -186,6 +189,11 @@ def summarise(rows: list[dict]) -> dict:
                 "time_median_ms": 1e3 * float(np.median(times)) if times else None,
                 "time_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else None,
             }
+        for s in STRATEGIES:
+            t_ex = [r[s]["time"] for r in ex if r[s]["time"] is not None]
+            entry[s]["time_median_ms_where_exists"] = 1e3 * float(np.median(t_ex)) if t_ex else None
+            entry[s]["time_p95_ms_where_exists"] = (1e3 * float(np.percentile(t_ex, 95))
+                                                    if t_ex else None)
         both = [r for r in rs if r["optimised"]["ok"] and r["thesis"]["ok"]]
         entry["vs_thesis"] = {
             "both_solved": len(both),
@@ -217,6 +225,10 @@ def print_table(summary: dict, mode: str) -> None:
                          f"{_f(d['mean_cost'], '5.2f')} {_f(d['time_median_ms'], '7.2f')} "
                          f"{_f(d['time_p95_ms'], '7.2f')}")
         print(f"{g:16s} {e['scenes']:4d} {e['grasp_exists']:5d} " + " ".join(cells))
+    e = summary["all"]
+    print("\nplanning time on the scenes that have a grasp (ms): " + ", ".join(
+        f"{s} median {_f(e[s]['time_median_ms_where_exists'], '.2f')} / p95 "
+        f"{_f(e[s]['time_p95_ms_where_exists'], '.2f')}" for s in STRATEGIES))
     print("\nthesis cost on the scenes both optimised and thesis solve:")
     print(f"{'object':16s} {'both':>5s} {'optimised':>10s} {'thesis':>8s} {'opt <= thesis':>14s}")
     for g, e in summary.items():
@@ -233,6 +245,7 @@ def main() -> None:
     ap.add_argument("--no-oracle", action="store_true", help="skip the exhaustive search")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--only", help="comma-separated object names to run")
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
     ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()

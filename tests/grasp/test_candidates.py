@@ -77,6 +77,17 @@ def test_symmetries_box_flips_and_cylinder_sectors(make_box_pose):
         assert hi == pytest.approx(lo)                                  # sectors tile the circle
 
 
+def test_object_margin_keeps_the_palm_further_from_the_object(make_box_pose):
+    _, bar = _target((0.16, 0.03, 0.10), make_box_pose=make_box_pose)
+    a = [v for v in cand.variants(bar, JUSTINA_GRIPPER, families=("side",))[0]
+         if v.label == "side@0"][0]
+    b = [v for v in cand.variants(bar, JUSTINA_GRIPPER, families=("side",),
+                                  object_margin=0.01)[0] if v.label == "side@0"][0]
+    # the grasp point goes 10 mm less deep (more at a tilt, where depth is along the approach)
+    assert a.upper[2] - 0.01 / math.cos(math.radians(30)) - 1e-9 <= b.upper[2]
+    assert b.upper[2] <= a.upper[2] - 0.01 + 1e-9
+
+
 def test_yaw_range_shrinks_to_keep_the_width(make_box_pose):
     _, box = _target((0.2, 0.09, 0.1), make_box_pose=make_box_pose)
     v = [v for v in cand.variants(box, JUSTINA_GRIPPER, families=("top",))[0]
@@ -92,6 +103,7 @@ def test_yaw_range_shrinks_to_keep_the_width(make_box_pose):
     ({"max_tilt": 2.0}, r"max_tilt must be in \[0, pi/2\) rad, got 2.0"),
     ({"yaw_tolerance": -0.1}, r"yaw_tolerance must be in \[0, pi/4\] rad, got -0.1"),
     ({"cylinder_sectors": 0}, r"cylinder_sectors must be an integer >= 1, got 0"),
+    ({"object_margin": -0.01}, r"object_margin must be a finite length >= 0 m, got -0.01"),
 ])
 def test_bad_variant_settings(kwargs, match, make_box_pose):
     _, box = _target((0.09, 0.06, 0.135), make_box_pose=make_box_pose)

@@ -39,7 +39,7 @@ def test_plan_poses_configurations_and_cost(robot, juice_plan, make_object):
     assert costs == sorted(costs)
     T = make_object(JUICE, 0.36, -0.22, 0.6).frame
     assert check_grasp(robot, plan, T, JUICE, JUSTINA_GRIPPER).ok
-    assert set(plan.timings) == {"variants", "warm_start", "nlp"}
+    assert set(plan.timings) == {"variants", "warm_start", "search"}
     assert plan.settings["gripper"]["max_opening"] == JUSTINA_GRIPPER.max_opening
 
 
@@ -156,3 +156,27 @@ def test_bad_input_is_named(robot, make_object):
         PlannerSettings(max_iter=0)
     with pytest.raises(InvalidInput, match=r"PlannerSettings.lift_height must be a finite"):
         PlannerSettings(lift_height=-0.1)
+
+
+def test_any_serial_arm_plans_with_its_own_gripper(make_object):
+    import glob
+    import site
+
+    from optgrasp.robot import load_robot
+
+    hits = [h for root in site.getsitepackages() for h in glob.glob(
+        f"{root}/cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf")]
+    if not hits:
+        pytest.skip("example-robot-data's Panda is not installed")
+    panda = load_robot(urdf=hits[0], tip="panda_hand_tcp",
+                       locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    hand = Gripper(max_opening=0.08, finger_length=0.05, tip_offset=0.005, palm_width=0.06,
+                   palm_height=0.2, palm_depth=0.06)
+    size = (0.1, 0.05, 0.12)
+    obj = make_object(size, 0.5, 0.0, 0.3)
+    obj.frame[2, 3] = size[2] / 2                      # the Panda's table is its base plane
+    obj.centroid = obj.frame[:3, 3].copy()
+    plan = plan_grasp(panda, obj, gripper=hand)
+    assert plan.success
+    np.testing.assert_allclose(panda.fk(plan.q), plan.grasp_pose, atol=1e-12)
+    assert check_grasp(panda, plan, obj.frame, size, hand, table_offset=0.0).ok

@@ -143,23 +143,28 @@ def _symmetries(target: GraspTarget, yaw_tolerance: float, sectors: int
 
 
 def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: float) -> float:
-    """Largest ``d <= half`` with the closing width within ``usable`` on all of psi0 +- d."""
+    """Largest ``d <= half`` such that on all of psi0 +- d the object fits between the
+    fingers: its width across them, plus twice the sideways shift ``|s| sin(e)`` of a grasp
+    point slid by up to half the object's depth along the turned axis."""
     if target.shape == "cylinder":
         return half
+    depth = _depth_extent(target, psi0)
     for d in np.linspace(half, 0.0, 16):
-        if all(_width(target, psi0 + e) <= usable for e in np.linspace(-d, d, 9)):
+        if all(_width(target, psi0 + e) + depth * abs(math.sin(e)) <= usable
+               for e in np.linspace(-d, d, 9)):
             return float(d)
     return 0.0
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-            tilt: tuple[float, float]) -> tuple[NDArray, NDArray] | str:
-    """Bounds of theta, or the reason there are none."""
+            tilt: tuple[float, float], margin: float = 0.0) -> tuple[NDArray, NDArray] | str:
+    """Bounds of theta, or the reason there are none; the palm keeps ``margin`` (m) more
+    clearance from the object."""
     H = float(target.extents[2])
     alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
     pts = gripper.hand_points()
-    reach = gripper.reach - gripper.palm_clearance
+    reach = gripper.reach - gripper.palm_clearance - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
     low = np.array([float(np.min(pts @ (Rf @ rot_y(a)).T[:, 2])) for a in alphas])
@@ -213,9 +218,12 @@ def _depth_extent(target: GraspTarget, psi: float) -> float:
 
 def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
              max_tilt: float = math.radians(30.0), yaw_tolerance: float = 0.15,
-             cylinder_sectors: int = 6) -> tuple[list[Variant], list[Rejection]]:
+             cylinder_sectors: int = 6, object_margin: float = 0.0
+             ) -> tuple[list[Variant], list[Rejection]]:
     """Every variant of ``families`` on ``target`` that ``gripper`` can hold, and the
-    rejected ones with their reasons. Angles in rad."""
+    rejected ones with their reasons. Angles in rad. ``object_margin`` (m) allows for an
+    uncertain box along the approach: the palm keeps it as extra clearance (the closing
+    width is not widened: an object as wide as the usable opening stays graspable)."""
     families = tuple(families)
     for f in families:
         if f not in FAMILIES:
@@ -228,6 +236,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
         raise InvalidInput(f"yaw_tolerance must be in [0, pi/4] rad, got {yaw_tolerance!r}")
     if int(cylinder_sectors) != cylinder_sectors or cylinder_sectors < 1:
         raise InvalidInput(f"cylinder_sectors must be an integer >= 1, got {cylinder_sectors!r}")
+    if not (math.isfinite(object_margin) and object_margin >= 0.0):
+        raise InvalidInput(f"object_margin must be a finite length >= 0 m, got {object_margin!r}")
     usable = gripper.usable_opening
     out: list[Variant] = []
     rejected: list[Rejection] = []
@@ -248,7 +258,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             if key not in memo:
                 # the bounds hold over the whole tilt range: narrow it until they exist
                 for k in (1.0, 0.5, 0.25, 0.0):
-                    b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]))
+                    b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]),
+                                object_margin)
                     if not isinstance(b, str):
                         break
                     first = b if k == 1.0 else first

@@ -70,7 +70,9 @@ class GraspWeights:
 class PlannerSettings:
     """Settings of :func:`plan_grasp` (metres and radians).
 
-    ``families`` to try; ``max_tilt`` of the approach; ``yaw_tolerance``
+    ``families`` to try; ``object_margin``: allowance (m) for an uncertain
+    object box along the approach, added to the palm's clearance (ASSUMED
+    0.02: Kinect boxes of long objects on edge come out up to 3 cm short); ``max_tilt`` of the approach; ``yaw_tolerance``
     about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
     backed off along the approach; ``lift_height`` along the table normal;
     ``max_posture_change``: largest joint change (rad) from the grasp to the
@@ -82,6 +84,7 @@ class PlannerSettings:
     """
 
     families: tuple[str, ...] = cand.FAMILIES
+    object_margin: float = 0.02
     max_tilt: float = math.radians(30.0)
     yaw_tolerance: float = 0.15
     cylinder_sectors: int = 6
@@ -103,6 +106,10 @@ class PlannerSettings:
         if not fam:
             raise InvalidInput("PlannerSettings.families must name at least one family")
         object.__setattr__(self, "families", fam)
+        if not (isinstance(self.object_margin, (int, float)) and
+                math.isfinite(self.object_margin) and self.object_margin >= 0):
+            raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
+                               f"got {self.object_margin!r}")
         for name in ("pregrasp_distance", "lift_height", "max_posture_change",
                      "position_tolerance", "orientation_tolerance"):
             v = getattr(self, name)
@@ -234,28 +241,44 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     t0 = time.perf_counter() if t0 is None else t0
     info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper)}
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
-                                       settings.yaw_tolerance, settings.cylinder_sectors)
+                                       settings.yaw_tolerance, settings.cylinder_sectors,
+                                       settings.object_margin)
     t_var = time.perf_counter()
     warm = WarmStarter(robot, settings, weights.joint)
-    starts = warm.search(target, variants, settings.families)
+    starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
     n = robot.nq
     found: list[GraspCandidate] = []
     failures: dict[str, str] = {}
-    for family in settings.families:
-        for st in starts[family][: settings.starts_per_family]:
+
+    def refine(family: str, family_starts: list[Start]) -> None:
+        for st in family_starts[: settings.starts_per_family]:
             c, why = _refine(robot, fn, target, st, weights, q_current, settings, n)
             if c is not None:
                 found.append(c)
                 if not settings.refine_all:
-                    break
+                    return
             else:
                 failures.setdefault(family, why)
+
+    for family in settings.families:
+        refine(family, starts[family])
+    # nothing from the nominal parameters: search each family's grid for a start
+    for family in settings.families:
+        if found and not settings.refine_all:
+            break
+        if any(c.family == family for c in found):
+            continue
+        more = warm.grid_search(target, variants, family, starts[family])
+        more.sort(key=lambda s: (not s.complete, s.cost))
+        if more:
+            failures.pop(family, None)
+            refine(family, more)
     t_nlp = time.perf_counter()
     found.sort(key=lambda c: c.cost)
     reasons = _reasons(settings.families, found, failures, rejected, variants)
-    timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "nlp": t_nlp - t_warm}
+    timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "search": t_nlp - t_warm}
     if not found:
         return _failed("optimised", reasons, t0, timings, info)
     return _from_candidate(found[0], found[1:], reasons, "optimised", t0, timings, info)

@@ -1,9 +1,10 @@
 """Warm starts for the grasp NLP: in-limit grasp, pre-grasp and lift configurations.
 
 For each variant the nominal grasp is tried first (closed-form IK of the
-grasp pose, then of the pre-grasp and lift poses seeded near it); a family
-with no complete start then searches a small grid of its parameters (tilts,
-grasp heights, offsets), a bounded number of IK calls per family. A complete
+grasp pose, then of the pre-grasp and lift poses seeded near it); when the
+NLP finds no grasp from those, a family searches a small grid of its
+parameters (tilts, yaw, grasp heights, offsets), a bounded number of IK
+calls per family. A complete
 start is itself a feasible grasp: the planner keeps it when the NLP does not
 improve on it. Poses are 4x4 in the base frame, joint values in rad.
 """
@@ -66,13 +67,14 @@ class WarmStarter:
         return self.solver.solve(T, seed, self.near if seed is not None else self.weights,
                                  validate=False)
 
-    def triple(self, target: GraspTarget, v: cand.Variant, theta) -> Start | None:
-        """The start at ``theta``; None when the grasp pose itself has no IK solution."""
+    def grasp(self, target: GraspTarget, v: cand.Variant, theta):
+        """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
+        return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped))
+
+    def complete(self, target: GraspTarget, v: cand.Variant, theta, res) -> Start:
+        """The start at ``theta`` from the solved grasp IK ``res``: pre-grasp and lift too."""
         s = self.settings
         G = cand.grasp_pose(target, v.family, theta, v.flipped)
-        res = self.ik(G)
-        if not res.success:
-            return None
         P, L = offset_poses(target, G, s.pregrasp_distance, s.lift_height)
         out = []
         for T in (P, L):
@@ -83,38 +85,50 @@ class WarmStarter:
         return Start(v, np.asarray(theta, float), res.q, out[0] if out[0] is not None else res.q,
                      out[1] if out[1] is not None else res.q, res.cost, complete)
 
+    def triple(self, target: GraspTarget, v: cand.Variant, theta) -> Start | None:
+        """The start at ``theta``; None when the grasp pose itself has no IK solution."""
+        res = self.grasp(target, v, theta)
+        return self.complete(target, v, theta, res) if res.success else None
+
     def search(self, target: GraspTarget, variants: list[cand.Variant], families,
-               budget: int = 120) -> dict[str, list[Start]]:
-        """Starts per family: nominal ones for every variant, then grid points for the
-        families that have no complete one (at most ``budget`` IK calls per family)."""
-        starts: dict[str, list[Start]] = {f: [] for f in families}
+               every: bool = False) -> dict[str, list[Start]]:
+        """Starts per family at the variants' nominal parameters, complete ones first,
+        cheapest first: every variant's grasp pose is solved, and the cheapest are completed
+        (pre-grasp and lift) until one is complete (``every``: all of them)."""
+        solved: dict[str, list] = {f: [] for f in families}
         for v in variants:
-            st = self.triple(target, v, v.nominal)
-            if st is not None:
-                starts[v.family].append(st)
+            res = self.grasp(target, v, v.nominal)
+            if res.success:
+                solved[v.family].append((res.cost, v, res))
+        starts: dict[str, list[Start]] = {f: [] for f in families}
         for family in families:
-            if any(s.complete for s in starts[family]):
-                continue
-            used = self.calls
-            mine = [v for v in variants if v.family == family]
-            # variants whose grasp pose was reachable first
-            mine.sort(key=lambda v: not any(s.variant is v for s in starts[family]))
-            for v in mine:
-                found = False
-                for theta in _grid(v):
-                    if self.calls - used >= budget:
-                        break
-                    st = self.triple(target, v, theta)
-                    if st is not None:
-                        starts[family].append(st)
-                        if st.complete:
-                            found = True
-                            break
-                if found or self.calls - used >= budget:
+            for _, v, res in sorted(solved[family], key=lambda t: t[0]):
+                st = self.complete(target, v, v.nominal, res)
+                starts[family].append(st)
+                if st.complete and not every:
                     break
-        for family in starts:
             starts[family].sort(key=lambda s: (not s.complete, s.cost))
         return starts
+
+    def grid_search(self, target: GraspTarget, variants: list[cand.Variant], family: str,
+                    tried: list[Start], budget: int = 120) -> list[Start]:
+        """Starts of ``family`` off the nominal parameters (the grid of :func:`_grid`), up
+        to the first complete one or ``budget`` IK calls; variants whose nominal grasp
+        pose was reachable are searched first."""
+        used = self.calls
+        mine = [v for v in variants if v.family == family]
+        mine.sort(key=lambda v: not any(s.variant is v for s in tried))
+        out: list[Start] = []
+        for v in mine:
+            for theta in _grid(v):
+                if self.calls - used >= budget:
+                    return out
+                st = self.triple(target, v, theta)
+                if st is not None:
+                    out.append(st)
+                    if st.complete:
+                        return out
+        return out
 
 
 def _grid(v: cand.Variant):
