@@ -170,3 +170,15 @@ def test_recovers_random_tilted_planes(tilt, azimuth, height, outliers, seed):
     assert angle_deg(p.normal, n) < 1.0
     assert abs(-p.offset - height) < 0.005
     assert p.inliers[k:].mean() > 0.99
+
+
+def test_main_regions_drop_small_separate_strips():
+    from optgrasp.perception.plane import main_regions
+
+    mask = np.zeros((64, 80), bool)
+    mask[20:60, 10:70] = True  # the table
+    mask[2:4, 0:80] = True  # a strip of wall at the table's height
+    kept = main_regions(mask.reshape(-1), mask.shape).reshape(mask.shape)
+    assert kept[20:60, 10:70].all() and not kept[2:4].any()
+    flat = np.ones(10, bool)
+    assert main_regions(flat, (10,)) is flat  # unorganized: unchanged

@@ -22,7 +22,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.orientation import Features, describe, plane_basis
-from optgrasp.perception.plane import Plane, _main_regions
+from optgrasp.perception.plane import Plane, main_regions
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,10 +88,10 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers, or None.
 
     On an organized cloud only the table's main regions in the image count
-    (:func:`optgrasp.perception.plane._main_regions`), so that a strip of a
+    (:func:`optgrasp.perception.plane.main_regions`), so that a strip of a
     wall or of furniture at the table's height does not stretch the table.
     """
-    idx = np.flatnonzero(_main_regions(plane.inliers.reshape(-1), plane.inliers.shape))
+    idx = np.flatnonzero(main_regions(plane.inliers.reshape(-1), plane.inliers.shape))
     if idx.size < 3:
         return None
     if idx.size > max_points:

@@ -111,7 +111,7 @@ def _refine(flat: np.ndarray, mask_flat: np.ndarray, up: np.ndarray, rng: np.ran
     return n, float(-n @ c)
 
 
-def _main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0.25) -> np.ndarray:
+def main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0.25) -> np.ndarray:
     """The inliers that belong to the mask's main regions in the image (organized clouds).
 
     Connected components on a 4x coarser grid count if they have at least
@@ -236,7 +236,7 @@ def ransac_table(
         if best is None or count > best[0]:
             best = (count, n, d, s)
     _, n, d, s = best
-    n, d = _refine(flat, _main_regions(np.abs(s) < threshold, cloud.shape), up, rng, refine_points)
+    n, d = _refine(flat, main_regions(np.abs(s) < threshold, cloud.shape), up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]

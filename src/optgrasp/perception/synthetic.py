@@ -7,7 +7,7 @@ object's index, as in the mOSD data), object poses and dimensions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -295,7 +295,3 @@ def make_scene(
         cloud = cloud.transform(T)
     return SyntheticScene(cloud, labels, objects, poses, table, T, intrinsics, noise)
 
-
-def with_yaw(obj: SceneObject, yaw: float) -> SceneObject:
-    """The same object rotated to ``yaw`` (rad)."""
-    return replace(obj, yaw=yaw)
