@@ -114,14 +114,17 @@ def _refine(flat: np.ndarray, mask_flat: np.ndarray, up: np.ndarray, rng: np.ran
 def main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0.25) -> np.ndarray:
     """The inliers that belong to the mask's main regions in the image (organized clouds).
 
-    Connected components on a 4x coarser grid count if they have at least
+    Connected components on a 4x coarser grid (a cell is set if any of its
+    pixels is) count if they have at least
     ``share`` of the largest one's cells; a strip of a wall or of furniture at
     the table's height is a small separate region and would tilt the fit.
     """
     if len(shape) != 2 or shape[0] < 8 or shape[1] < 8:
         return mask_flat
     mask = mask_flat.reshape(shape)
-    comp, n = ndimage.label(mask[::4, ::4])
+    h4, w4 = shape[0] // 4, shape[1] // 4
+    coarse = mask[: 4 * h4, : 4 * w4].reshape(h4, 4, w4, 4).any(axis=(1, 3))
+    comp, n = ndimage.label(coarse)
     if n < 2:
         return mask_flat
     sizes = np.bincount(comp.ravel())
@@ -129,7 +132,8 @@ def main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0
     keep = sizes >= share * sizes.max()
     if keep.sum() == n:
         return mask_flat
-    full = np.repeat(np.repeat(keep[comp], 4, axis=0), 4, axis=1)[: shape[0], : shape[1]]
+    full = np.ones(shape, dtype=bool)  # rows and columns beyond the coarse grid are kept
+    full[: 4 * h4, : 4 * w4] = np.repeat(np.repeat(keep[comp], 4, axis=0), 4, axis=1)
     return (mask & full).reshape(-1)
 
 
