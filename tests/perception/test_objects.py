@@ -148,3 +148,17 @@ def test_a_wall_behind_the_table_is_not_an_object():
     assert len(objects) == 2
     assert (best_ious(scene, objects) > 0.8).all()
     assert max(o.extents[0] for o in objects) < 0.25
+
+
+def test_an_object_cut_in_two_by_a_nearer_one_is_rejoined():
+    long_box = SceneObject("long box", "box", (0.3, 0.06, 0.04), 0.85, 0.0, np.pi / 2)
+    scene = make_scene([long_box, place("juice box", 0.77, 0.0, np.pi / 2)], rng=0)
+    gt = (scene.labels == object_label(0)).reshape(-1)
+    split = perceive(scene.cloud, object_options={"merge_occluded": False}).objects
+    assert sorted(int(gt[o.indices].sum()) > 0.3 * gt.sum() for o in split).count(True) == 2
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    whole = max(objects, key=lambda o: gt[o.indices].sum())
+    assert gt[whole.indices].sum() > 0.8 * gt.sum()
+    assert whole.extents[0] == pytest.approx(0.3, abs=0.01)
+    assert abs(whole.box_centre[1]) < 0.01
