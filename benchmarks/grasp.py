@@ -134,7 +134,8 @@ def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
 def run(args) -> dict:
     robot = load_robot()
     rng = np.random.default_rng(args.seed)
-    settings = PlannerSettings()
+    settings = PlannerSettings() if args.object_margin is None else \
+        PlannerSettings(object_margin=args.object_margin)
     scenes = make_scenes(args.per_object, rng)
     if args.only:
         keep = {n.strip() for n in args.only.split(",")}
@@ -154,7 +155,7 @@ def run(args) -> dict:
                 continue
             fn = {"optimised": plan_grasp, "thesis": plan_thesis,
                   "position_only": plan_position_only}[s]
-            plan = fn(robot, obj, scene)
+            plan = fn(robot, obj, scene, settings=settings)
             ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
             row[s] = {"ok": ck.ok, "failed": list(ck.failed), "time": plan.time_s,
                       "cost": plan.thesis_cost if plan.success else None,
@@ -246,6 +247,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--only", help="comma-separated object names to run")
+    ap.add_argument("--object-margin", type=float, help="planner's object margin (m)")
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
     ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()

@@ -148,7 +148,7 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
     point slid by up to half the object's depth along the turned axis."""
     if target.shape == "cylinder":
         return half
-    depth = _depth_extent(target, psi0)
+    depth = depth_extent(target, psi0)
     for d in np.linspace(half, 0.0, 16):
         if all(_width(target, psi0 + e) + depth * abs(math.sin(e)) <= usable
                for e in np.linspace(-d, d, 9)):
@@ -169,7 +169,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     # lowest hand point relative to the grasp point (object z), per tilt
     low = np.array([float(np.min(pts @ (Rf @ rot_y(a)).T[:, 2])) for a in alphas])
     h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
-    depth_along = _depth_extent(target, psi0)
+    depth_along = depth_extent(target, psi0)
     if family == "top":
         s_max = 0.0 if target.shape == "cylinder" else max(
             0.0, depth_along / 2 - gripper.finger_width / 2)
@@ -208,7 +208,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     return lower, upper
 
 
-def _depth_extent(target: GraspTarget, psi: float) -> float:
+def depth_extent(target: GraspTarget, psi: float) -> float:
     """Object extent (m) along the in-plane direction at angle ``psi``."""
     if target.shape == "cylinder":
         return 2.0 * target.radius

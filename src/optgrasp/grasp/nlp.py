@@ -237,8 +237,6 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
         if size > trust:
             dx *= trust / size
         x = _to_boundary(x, dx, lower, upper)
-        if _DEBUG:
-            print(it, float(np.max(np.abs(e))), size)
         if size < step_tol or (it >= give_up[0] and float(np.max(np.abs(e))) > give_up[1]):
             break
     # polish the constraints alone (minimum-norm Gauss-Newton steps)
@@ -251,9 +249,6 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
     e, _ = fn(x, p)
     res = float(np.max(np.abs(e)))
     return SqpResult(x, res, it, res < tol)
-
-
-_DEBUG = False
 
 
 def _to_boundary(x, dx, lower, upper):

@@ -2,8 +2,11 @@
 
 For every grasp family and discrete symmetry (:mod:`optgrasp.grasp.candidates`)
 the planner warm-starts from the closed-form IK of the nominal grasp (any arm:
-the NLP IK) and solves one NLP (:mod:`optgrasp.grasp.nlp`) over the grasp,
-pre-grasp and lift configurations and the grasp parameters. The objective is
+the NLP IK; :mod:`optgrasp.grasp.warmstart`) and solves one NLP
+(:mod:`optgrasp.grasp.nlp`) over the grasp, pre-grasp and lift configurations
+and the grasp parameters, keeping the warm start when the NLP does not improve
+on it; when no family has a start, a grid of each family's parameters is
+searched for one. The objective is
 
     joint    thesis cost alpha sum w_i |q_i - r_i| of the grasp configuration
     travel   |q - q_current|^2 (when q_current is given)
@@ -72,7 +75,8 @@ class PlannerSettings:
 
     ``families`` to try; ``object_margin``: allowance (m) for an uncertain
     object box along the approach, added to the palm's clearance (ASSUMED
-    0.02: Kinect boxes of long objects on edge come out up to 3 cm short); ``max_tilt`` of the approach; ``yaw_tolerance``
+    0.01; Kinect boxes of long thin objects on edge can come out 3 cm short,
+    but a larger margin loses more grasps than it saves on the benchmark); ``max_tilt`` of the approach; ``yaw_tolerance``
     about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
     backed off along the approach; ``lift_height`` along the table normal;
     ``max_posture_change``: largest joint change (rad) from the grasp to the
@@ -84,7 +88,7 @@ class PlannerSettings:
     """
 
     families: tuple[str, ...] = cand.FAMILIES
-    object_margin: float = 0.02
+    object_margin: float = 0.01
     max_tilt: float = math.radians(30.0)
     yaw_tolerance: float = 0.15
     cylinder_sectors: int = 6
@@ -294,7 +298,7 @@ def _reasons(families, found, failures, rejected, variants) -> dict[str, str]:
         if f in failures:
             msgs.append(failures[f])
         elif any(v.family == f for v in variants):
-            msgs.append("unreachable: no in-limit arm configuration for any nominal grasp")
+            msgs.append("unreachable: no in-limit arm configuration for any grasp tried")
         for r in rejected:
             if r.family == f and r.reason not in msgs:
                 msgs.append(r.reason)
@@ -312,7 +316,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     lower = np.concatenate([np.tile(lo_q, 3), v.lower * scale])
     upper = np.concatenate([np.tile(hi_q, 3), v.upper * scale])
     x0 = np.concatenate([st.q, st.q_pre, st.q_lift, st.theta * scale])
-    depth = cand._depth_extent(target, v.psi0)
+    depth = cand.depth_extent(target, v.psi0)
     cost = nlp.CostModel(
         joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
         q_current=q_current, travel=weights.travel, approach=weights.approach,
