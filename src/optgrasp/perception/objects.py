@@ -22,7 +22,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.orientation import Features, describe, plane_basis
-from optgrasp.perception.plane import Plane, main_regions
+from optgrasp.perception.plane import Plane, dot3, main_regions
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +97,7 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     if idx.size > max_points:
         idx = idx[:: idx.size // max_points + 1]
     pts = flat[idx]
-    uv = np.stack([pts @ e1.astype(np.float32), pts @ e2.astype(np.float32)], axis=1).astype(float)
+    uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     try:
         hull = ConvexHull(uv)
     except QhullError:
@@ -160,7 +160,7 @@ def segment_objects(
         return []
     e1, e2 = plane_basis(plane.normal)
     pts = flat[cand]
-    uv = np.stack([pts @ e1.astype(np.float32), pts @ e2.astype(np.float32)], axis=1).astype(float)
+    uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     hull = _table_hull(flat, plane, e1, e2, hull_points)
     inside = None
     if hull is not None:

@@ -41,7 +41,12 @@ class Plane:
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Height of ``points`` (..., 3) above the plane along its normal, metres."""
-        return np.asarray(points) @ self.normal.astype(np.float32) + np.float32(self.offset)
+        p = np.asarray(points)
+        if p.ndim == 2 and p.dtype == np.float32:
+            s = dot3(p, self.normal)
+            s += np.float32(self.offset)
+            return s
+        return p @ self.normal.astype(np.float32) + np.float32(self.offset)
 
     @property
     def point(self) -> np.ndarray:
@@ -137,9 +142,22 @@ def main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0
     return (mask & full).reshape(-1)
 
 
+def dot3(points: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``points @ v`` for (N, 3) float32 points, as three multiply-adds.
+
+    A matrix-vector product this thin gains nothing from BLAS threads and
+    loses a lot to them on a busy machine.
+    """
+    v = np.asarray(v, dtype=np.float32)
+    s = points[:, 0] * v[0]
+    s += points[:, 1] * v[1]
+    s += points[:, 2] * v[2]
+    return s
+
+
 def _distances(flat: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
     """Signed distances of all points (NaN for invalid ones), float32."""
-    s = flat @ n.astype(np.float32)
+    s = dot3(flat, n)
     s += np.float32(d)
     return s
 
