@@ -78,7 +78,9 @@ class PickReport:
 
     ``cloud`` (in the base frame), ``scene``, ``plan``, ``trajectory`` and
     ``executions`` are the stages' outputs (``None`` where the task stopped
-    earlier); poses in the base frame. ``state`` is ``done`` after a pick,
+    earlier); poses in the base frame. ``grasp_index`` says which grasp the
+    trajectory goes to: 0 the plan's best, k its ``alternatives[k - 1]`` (the next
+    is tried when the motion to one collides). ``state`` is ``done`` after a pick,
     ``planned`` after a dry run without a driver, else the failure state.
     """
 
@@ -89,6 +91,7 @@ class PickReport:
     scene: Any = None
     object_index: int | None = None
     plan: Any = None
+    grasp_index: int | None = None
     trajectory: Any = None
     executions: tuple[Any, ...] = ()
     settings: dict[str, Any] = field(default_factory=dict)
@@ -178,7 +181,7 @@ def table_box(plane, cloud, thickness: float = 0.04) -> tuple[NDArray[np.float64
 def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
          select: str | int = "nearest", q_start=None, q_ready=None, weights=None, gripper=None,
          planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
-         verify_tolerance: float = 0.05, retreat: float = 0.10,
+         verify_tolerance: float = 0.05, retreat: float = 0.10, above: float = 0.10,
          perceive_options: dict | None = None) -> PickReport:
     """Run the pick task on ``cloud`` with ``robot``.
 
@@ -188,8 +191,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     in state ``plan_motion`` (nothing to execute). ``q_start`` defaults to the
     driver's measured position, else zero. The arm passes through ``q_ready``
     (default: :data:`JUSTINA_READY` on Justina, none elsewhere) on its way to the
-    pre-grasp. After the lift the object is carried
-    ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
+    pre-grasp; when that straight route collides, the motion is tried again through
+    the pre-grasp pose raised by ``above`` m, and then with the plan's alternative
+    grasps. After the lift the object is carried ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
     tracking error.
     """
     from optgrasp.grasp.planner import plan_grasp
@@ -231,17 +235,26 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         return plan
 
     def do_plan_motion(scene, obj, plan):
-        traj = plan_motion(robot, q_start, plan, table=table_box(scene.plane, cloud), target=obj,
-                           q_retreat=retreat_configuration(robot, plan, retreat), via=via,
-                           settings=motion_settings)
-        if not traj.success:
-            raise _Fail(f"{traj.status}: {traj.message}", traj)
-        return traj
+        table = table_box(scene.plane, cloud)
+        failures = []
+        for k, grasp in enumerate((plan, *plan.alternatives)):
+            q_retreat = retreat_configuration(robot, grasp, retreat)
+            q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
+            routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
+            for route in routes:
+                traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
+                                   q_retreat=q_retreat, via=route, settings=motion_settings)
+                if traj.success:
+                    out["grasp_index"] = k
+                    return traj
+                failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}: "
+                                f"{traj.status}: {traj.message}")
+        raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
 
     def stream(names: tuple[str, ...]):
         reports = []
         for seg in out["trajectory"].segments:
-            if seg.name not in names or seg.is_hold:
+            if seg.name not in names or seg.is_hold or seg.duration <= 0.0:
                 continue
             t, q, qd = _sample_segment(seg, 1.0 / rate_hz)
             rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
@@ -281,29 +294,48 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         if driver is None:
             return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
                            settings)
-        execs = list(run(PickState.EXECUTE, stream, _before_close(out["trajectory"])))
+        out["executions"] = run(PickState.EXECUTE, stream, _before_close(out["trajectory"]))
         run(PickState.CLOSE_GRIPPER, do_close)
-        execs += run(PickState.LIFT, stream, _after_close(out["trajectory"]))
-        out["executions"] = tuple(execs)
+        out["executions"] += run(PickState.LIFT, stream, _after_close(out["trajectory"]))
         run(PickState.VERIFY, do_verify)
     except _Fail as exc:
         failed = run.stages[-1].stage
         if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
             out["executions"] = tuple(out.get("executions", ())) + tuple(exc.result)
+        elif failed is PickState.PLAN_GRASP:
+            out["plan"] = exc.result  # the infeasible plan, with its reasons
+        elif failed is PickState.PLAN_MOTION:
+            out["trajectory"] = exc.result  # the last route tried, with its collision
         return _report(_FAILS[failed], str(exc), run, out, settings)
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
 
 
-def retreat_configuration(robot, plan, distance: float = 0.10) -> NDArray[np.float64]:
-    """Where to carry the lifted object: the lift pose drawn ``distance`` (m) back toward
-    the robot's body (base -x, height kept), solved from ``plan.q_lift``; the lift
-    configuration itself when that pose has no solution."""
+def _shifted_configuration(robot, pose, q_seed, offset) -> NDArray[np.float64] | None:
+    """A configuration near ``q_seed`` for ``pose`` translated by ``offset`` (m, base
+    frame), or None when it has no solution."""
     from optgrasp.ik.solve import solve_ik
 
-    T = np.array(plan.lift_pose, dtype=float)
-    T[0, 3] -= distance
-    res = solve_ik(robot, T, method="qp", seed=plan.q_lift)
-    return res.q if res.success else np.array(plan.q_lift, dtype=float)
+    T = np.array(pose, dtype=float)
+    T[:3, 3] += offset
+    res = solve_ik(robot, T, method="qp", seed=q_seed)
+    return res.q if res.success else None
+
+
+def retreat_configuration(robot, grasp, distance: float = 0.10) -> NDArray[np.float64]:
+    """Where to carry the lifted object: the lift pose drawn ``distance`` (m) back toward
+    the robot's body (base -x, height kept), or half as far when that has no solution;
+    the lift configuration itself when neither has."""
+    for d in (distance, distance / 2):
+        q = _shifted_configuration(robot, grasp.lift_pose, grasp.q_lift, (-d, 0.0, 0.0))
+        if q is not None:
+            return q
+    return np.array(grasp.q_lift, dtype=float)
+
+
+def raised_configuration(robot, pose, q_seed, height: float = 0.10) -> NDArray[np.float64] | None:
+    """``pose`` raised by ``height`` (m, base z), solved near ``q_seed``: a via point that
+    brings the hand down onto the pre-grasp from above."""
+    return _shifted_configuration(robot, pose, q_seed, (0.0, 0.0, height))
 
 
 def _before_close(traj) -> tuple[str, ...]:
@@ -328,5 +360,6 @@ def _sample_segment(seg, dt: float):
 def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict) -> PickReport:
     return PickReport(state=state, reason=reason, stages=tuple(run.stages),
                       cloud=out.get("cloud"), scene=out.get("scene"), object_index=out.get("object_index"),
-                      plan=out.get("plan"), trajectory=out.get("trajectory"),
+                      plan=out.get("plan"), grasp_index=out.get("grasp_index"),
+                      trajectory=out.get("trajectory"),
                       executions=tuple(out.get("executions", ())), settings=settings)

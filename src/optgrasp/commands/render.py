@@ -99,6 +99,10 @@ def pick_report_tables(report) -> list:
         out.append(objects_table(report.scene, report.object_index))
     if report.plan is not None and report.plan.success:
         out.append(plan_table(report.plan))
+        if report.grasp_index:
+            alt = report.plan.alternatives[report.grasp_index - 1]
+            out.append(f"the motion to the best grasp collides: executing alternative "
+                       f"{report.grasp_index}, {alt.label} (cost {alt.cost:.3f})")
     if report.trajectory is not None:
         out.append(trajectory_table(report.trajectory))
     if report.executions:

@@ -1,0 +1,143 @@
+import threading
+
+import numpy as np
+import pytest
+
+from optgrasp.errors import InvalidInput
+from optgrasp.hardware.arm import ArmDriver
+from optgrasp.hardware.bus import DynamixelBus
+from optgrasp.hardware.servo_map import load_servo_map
+from optgrasp.hardware.sim import Fault, SimulatedChain, goals_outside_limits
+from optgrasp.perception import PointCloud
+from optgrasp.perception.synthetic import make_scene, place
+from optgrasp.pipeline import PickState, pick, select_object, table_box
+
+
+
+@pytest.fixture(scope="module")
+def table_scene(robot):
+    objs = [place("juice box", 0.40, -0.25, 0.3), place("milk drink", 0.36, -0.45, 0.0)]
+    return make_scene(objs, camera_pose=robot.camera_pose(-0.3, 0.85), rng=1)
+
+
+@pytest.fixture()
+def sim_arm(robot):
+    smap = load_servo_map()
+    with SimulatedChain(smap) as chain, DynamixelBus(chain.port) as bus:
+        arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
+                        velocity_limit=robot.velocity_limit)
+        arm.connect()
+        yield chain, arm
+
+
+def _goals_within_limits(chain, smap, robot):
+    assert goals_outside_limits(chain.goal_log, smap, robot.lower, robot.upper) == []
+    assert chain.goal_log  # something was written
+
+
+def test_dry_run_plans_without_a_driver(robot, table_scene):
+    rep = pick(robot, table_scene.cloud)
+    assert rep.state is PickState.PLANNED, rep.reason
+    assert [s.stage for s in rep.stages] == [PickState.PERCEIVE, PickState.SELECT_OBJECT,
+                                             PickState.PLAN_GRASP, PickState.PLAN_MOTION]
+    assert rep.plan.success and rep.trajectory.success
+    np.testing.assert_allclose(robot.fk(rep.plan.q), rep.plan.grasp_pose, atol=1e-6)
+    assert len(rep.scene.objects) == 2
+    assert not rep.success
+
+
+def test_pick_runs_end_to_end_on_the_simulated_chain(robot, table_scene, sim_arm):
+    chain, arm = sim_arm
+    rep = pick(robot, table_scene.cloud, driver=arm)
+    assert rep.state is PickState.DONE, rep.reason
+    assert rep.success
+    assert [s.stage.value for s in rep.stages] == [
+        "perceive", "select_object", "plan_grasp", "plan_motion", "execute", "close_gripper",
+        "lift", "verify"]
+    assert all(s.ok and s.time_s >= 0 for s in rep.stages)
+    assert all(e.ok for e in rep.executions)
+    final = arm.read_state().q
+    np.testing.assert_allclose(final, rep.trajectory.segments[-1].q_to, atol=0.05)
+    _goals_within_limits(chain, load_servo_map(), robot)
+
+
+def test_bus_fault_during_execution_stops_the_arm(robot, table_scene, sim_arm):
+    chain, arm = sim_arm
+    smap = load_servo_map()
+    timer = threading.Timer(0.8, chain.inject, args=(smap.joints[3].id, Fault.DROP, 10_000))
+    timer.start()
+    try:
+        rep = pick(robot, table_scene.cloud, driver=arm)
+    finally:
+        timer.cancel()
+    chain.clear_faults()
+    assert rep.state is PickState.BUS_ERROR
+    assert "bus_error" in rep.reason
+    assert rep.stages[-1].stage is PickState.EXECUTE and not rep.stages[-1].ok
+    assert rep.executions and rep.executions[-1].stop_action in ("hold", "torque_off", "failed")
+    _goals_within_limits(chain, smap, robot)
+
+
+def test_no_table_is_a_named_failure(robot):
+    pts = np.full((48, 64, 3), np.nan, np.float32)
+    rep = pick(robot, PointCloud(pts, frame="base"))
+    assert rep.state is PickState.NO_TABLE
+    assert rep.reason
+    assert rep.stages[-1].stage is PickState.PERCEIVE
+
+
+def test_bare_table_has_no_object(robot):
+    sc = make_scene([], camera_pose=robot.camera_pose(0.0, 0.85), rng=2)
+    rep = pick(robot, sc.cloud)
+    assert rep.state is PickState.NO_OBJECT
+    assert rep.reason == "the table holds no object"
+
+
+def test_object_out_of_reach_is_unreachable(robot):
+    sc = make_scene([place("juice box", 1.05, 0.30, 0.0)], camera_pose=robot.camera_pose(0.0, 0.6),
+                    rng=3)
+    rep = pick(robot, sc.cloud)
+    assert rep.state is PickState.UNREACHABLE, rep.reason
+    assert rep.reason.startswith("no feasible grasp")
+    assert rep.plan is not None and not rep.plan.success
+
+
+def test_selection(robot, table_scene):
+    from optgrasp.perception import perceive
+
+    scene = perceive(table_scene.cloud)
+    shoulder = robot.dh_base_pose[:3, 3]
+    k = select_object(scene, "nearest", shoulder)
+    d = [np.hypot(*(o.box_centre[:2] - shoulder[:2])) for o in scene.objects]
+    assert k == int(np.argmin(d))
+    assert select_object(scene, 1) == 1
+    with pytest.raises(InvalidInput, match="object selection must be an index or one of"):
+        select_object(scene, "heaviest")
+    rep = pick(robot, table_scene.cloud, select=7)
+    assert rep.state is PickState.NO_OBJECT
+    assert "object index 7 out of range: the scene has 2 objects" in rep.reason
+
+
+def test_table_box_spans_the_table_inliers(robot, table_scene):
+    from optgrasp.perception import perceive
+
+    scene = perceive(table_scene.cloud)
+    T, ext = table_box(scene.plane, table_scene.cloud)
+    assert T[:3, 2] @ [0, 0, 1] > 0.99
+    assert T[2, 3] + ext[2] / 2 == pytest.approx(0.75, abs=0.01)  # top face on the table
+    inl = table_scene.cloud.flat[scene.plane.inliers.reshape(-1)]
+    local = (inl - T[:3, 3]) @ T[:3, :3]
+    inside = np.all(np.abs(local[:, :2]) <= ext[:2] / 2 + 1e-6, axis=1)
+    assert inside.mean() > 0.98
+
+
+def test_bad_input_raises_before_anything_moves(robot, table_scene):
+    with pytest.raises(InvalidInput, match="cloud must be a PointCloud, got ndarray"):
+        pick(robot, np.zeros((10, 3)))
+    cam = table_scene.cloud.transform(np.linalg.inv(robot.camera_pose(-0.3, 0.85)), frame="camera")
+    with pytest.raises(InvalidInput, match="is in the 'camera' frame: pass T_base_camera"):
+        pick(robot, cam)
+    with pytest.raises(InvalidInput, match="rate_hz must be a positive number, got 0"):
+        pick(robot, table_scene.cloud, rate_hz=0)
+    with pytest.raises(InvalidInput, match=r"q_start must have shape \(7,\)"):
+        pick(robot, table_scene.cloud, q_start=np.zeros(3))
