@@ -54,17 +54,18 @@ def test_compiled_and_virtual_machine_agree(robot, vm, target):
     np.testing.assert_allclose(J1, J2, atol=1e-12)
 
 
-def _cost(robot, q_current=None):
+def _cost(robot, q_current=None, upright=False):
     n = robot.nq
     lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
     return nlp.CostModel(np.full(n, 0.5), np.zeros(n), q_current, 0.3, 0.4, 0.2, 0.1, 0.2,
-                         0.5 * (lo + hi), 0.5 * (hi - lo), 0.05, 0.06)
+                         0.5 * (lo + hi), 0.5 * (hi - lo), 0.05, 0.06, upright=upright)
 
 
-def test_cost_gradient_matches_finite_differences(robot):
+@pytest.mark.parametrize("upright", [False, True])
+def test_cost_gradient_matches_finite_differences(robot, upright):
     rng = np.random.default_rng(4)
     n = robot.nq
-    cm = _cost(robot, q_current=rng.uniform(robot.lower, robot.upper))
+    cm = _cost(robot, q_current=rng.uniform(robot.lower, robot.upper), upright=upright)
     x = np.concatenate([rng.uniform(robot.lower, robot.upper) for _ in range(3)]
                        + [[0.2, 0.3, 0.4, -0.2]])
     x[:n] += np.sign(x[:n]) * 0.2           # keep |q| away from the smoothing region

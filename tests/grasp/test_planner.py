@@ -180,3 +180,16 @@ def test_any_serial_arm_plans_with_its_own_gripper(make_object):
     assert plan.success
     np.testing.assert_allclose(panda.fk(plan.q), plan.grasp_pose, atol=1e-12)
     assert check_grasp(panda, plan, obj.frame, size, hand, table_offset=0.0).ok
+
+
+def test_tall_objects_pay_for_a_top_grasp(robot, make_object):
+    plan = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6),
+                      settings=PlannerSettings(refine_all=True))
+    w = GraspWeights().gravity
+    cands = [plan] + list(plan.alternatives)
+    assert {c.family for c in cands} == {"top", "side"}
+    for c in cands:
+        if c.family == "top":       # approach along gravity: (a . up)^2 = cos^2(tilt)
+            assert c.cost_terms["gravity"] >= w * math.cos(math.radians(30)) ** 2 - 1e-12
+        else:
+            assert c.cost_terms["gravity"] <= w * math.sin(math.radians(30)) ** 2 + 1e-12

@@ -128,6 +128,8 @@ class CostModel:
     ``joint_w``/``joint_ref``: the thesis' per-joint weights (alpha included)
     and reference posture; ``q_current`` (or None) with ``travel``; the rest
     are plain weights; ``s_norm``/``h_norm`` (m) normalise the centring term.
+    The gravity term is ``sin^2(alpha)``, or ``cos^2(alpha)`` when ``upright`` (a top
+    grasp of a tall object, whose approach is then along gravity).
     """
 
     joint_w: NDArray[np.float64]
@@ -143,6 +145,7 @@ class CostModel:
     s_norm: float
     h_norm: float
     mu: float = 1e-2
+    upright: bool = False
 
     def terms(self, x: NDArray[np.float64], n: int) -> dict[str, float]:
         """Each weighted term of the objective at ``x`` (smooth |.| replaced by the exact one)."""
@@ -156,7 +159,8 @@ class CostModel:
             "limits": self.limits * float(np.sum(u ** 4)) / (3 * n),
             "centring": self.centring * float((LENGTH_SCALE * th[2] / self.s_norm) ** 2
                                               + (LENGTH_SCALE * th[3] / self.h_norm) ** 2),
-            "gravity": self.gravity * math.sin(float(th[1])) ** 2,
+            "gravity": self.gravity * (math.cos(float(th[1])) ** 2 if self.upright
+                                       else math.sin(float(th[1])) ** 2),
         }
         return out
 
@@ -200,8 +204,9 @@ class CostModel:
         g[t + 3] += 2 * self.centring * kh * kh * x[t + 3]
         H[t + 2, t + 2] += 2 * self.centring * ks * ks
         H[t + 3, t + 3] += 2 * self.centring * kh * kh
-        g[t + 1] += self.gravity * math.sin(2 * x[t + 1])
-        H[t + 1, t + 1] += 2 * self.gravity * max(math.cos(2 * x[t + 1]), 0.0)
+        sign = -1.0 if self.upright else 1.0
+        g[t + 1] += sign * self.gravity * math.sin(2 * x[t + 1])
+        H[t + 1, t + 1] += 2 * self.gravity * max(sign * math.cos(2 * x[t + 1]), 0.0)
         return g, H
 
 

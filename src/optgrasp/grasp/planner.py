@@ -13,7 +13,8 @@ searched for one. The objective is
     approach |q_pre - q|^2 + |q_lift - q|^2
     limits   mean of ((q - mid) / half range)^4 over the three configurations
     centring (s / half depth)^2 + (h / half height)^2 (grasp point off the centre)
-    gravity  sin^2(alpha), the approach's deviation from vertical (top) or horizontal (side)
+    gravity  (approach . up)^2 for a tall object (taken from the side rather than from
+             above), else sin^2(alpha), the approach's tilt off its family's direction
 
 each times its weight in :class:`GraspWeights`. The baselines for comparison,
 :func:`plan_position_only` (the old Justina strategy) and :func:`plan_thesis`
@@ -322,7 +323,8 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         q_current=q_current, travel=weights.travel, approach=weights.approach,
         limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
-        s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01))
+        s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01),
+        upright=v.family == "top" and target.tall)
     p = nlp.pack_params(target.frame, v.rotation, v.post, settings.pregrasp_distance,
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
