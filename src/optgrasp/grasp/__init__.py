@@ -20,6 +20,8 @@ _LAZY = {
     "plan_thesis": "optgrasp.grasp.planner",
     "plan_position_only": "optgrasp.grasp.planner",
     "check_grasp": "optgrasp.grasp.checks",
+    "tune": "optgrasp.grasp.tuning",
+    "run_tune": "optgrasp.grasp.tuning",
 }
 
 __all__ = sorted(_LAZY)
