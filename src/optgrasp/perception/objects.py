@@ -91,7 +91,9 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     (:func:`optgrasp.perception.plane.main_regions`), so that a strip of a
     wall or of furniture at the table's height does not stretch the table.
     """
-    idx = np.flatnonzero(main_regions(plane.inliers.reshape(-1), plane.inliers.shape))
+    support = plane.support if plane.support is not None else main_regions(
+        plane.inliers.reshape(-1), plane.inliers.shape)
+    idx = np.flatnonzero(support.reshape(-1))
     if idx.size < 3:
         return None
     if idx.size > max_points:

@@ -26,7 +26,11 @@ BASE_UP = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True, eq=False)
 class Plane:
-    """A table plane in the cloud's frame; ``inliers`` is shaped like the cloud's grid."""
+    """A table plane in the cloud's frame; ``inliers`` is shaped like the cloud's grid.
+
+    ``support`` (same shape, or None) marks the inliers in the table's main
+    image regions (:func:`main_regions`), the ones that give its extent.
+    """
 
     normal: np.ndarray
     offset: float
@@ -38,6 +42,7 @@ class Plane:
     threshold: float
     frame: str
     settings: dict[str, Any] = field(default_factory=dict)
+    support: np.ndarray | None = None
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Height of ``points`` (..., 3) above the plane along its normal, metres."""
@@ -258,7 +263,8 @@ def ransac_table(
         if best is None or count > best[0]:
             best = (count, n, d, s)
     _, n, d, s = best
-    n, d = _refine(flat, main_regions(np.abs(s) < threshold, cloud.shape), up, rng, refine_points)
+    support = main_regions(np.abs(s) < threshold, cloud.shape)
+    n, d = _refine(flat, support, up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
@@ -269,6 +275,7 @@ def ransac_table(
         offset=d,
         inliers=inliers.reshape(cloud.shape),
         inlier_count=int(np.count_nonzero(inliers)),
+        support=(support & inliers).reshape(cloud.shape),
         iterations=drawn,
         time_s=time.perf_counter() - t0,
         method="ransac",
