@@ -44,13 +44,13 @@ def reference_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(-n @ c)
 
 
-def random_layout(rng: np.random.Generator, count: int) -> list:
+def random_layout(rng: np.random.Generator, count: int, x_range: tuple[float, float] = (0.45, 0.95)) -> list:
     """``count`` catalogue objects at random non-overlapping places and yaws on the table."""
     names = list(CATALOGUE)
     placed: list = []
     while len(placed) < count:
         name = names[int(rng.integers(len(names)))]
-        x, y = rng.uniform(0.45, 0.95), rng.uniform(-0.4, 0.4)
+        x, y = rng.uniform(*x_range), rng.uniform(-0.4, 0.4)
         r = 0.5 * np.hypot(*CATALOGUE[name].size[:2])
         if all(np.hypot(x - o.x, y - o.y) > r + 0.5 * np.hypot(*o.size[:2]) + 0.02 for o in placed):
             placed.append(place(name, x, y, rng.uniform(0, np.pi)))
@@ -96,7 +96,8 @@ def hard_cases(count: int) -> list[Case]:
     cases = []
     for i in range(count):
         rng = np.random.default_rng(200 + i)
-        scene = make_scene(random_layout(rng, 3), Table(x_range=(0.3, 1.0)),
+        # the head looks far: the table is in view from x = 0.68 m on
+        scene = make_scene(random_layout(rng, 3, (0.78, 0.92)), Table(x_range=(0.3, 1.0)),
                            camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=rng)
         lab = scene.labels
         cases.append(Case(f"wall{i}", scene.cloud, lab == 1, [lab == 20 + 10 * k for k in range(len(scene.objects))]))
