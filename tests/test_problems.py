@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
-from optgrasp.problems import (EXIT_FAILED, EXIT_OK, EXIT_USAGE, ProblemError, build_scene,
-                               load_problem, plan_report, run_plan, solve_problem)
+from optgrasp.cli import main
+from optgrasp.problems import ProblemError, build_scene, load_problem, plan_report, solve_problem
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((REPO / "problems").glob("*.toml"))
@@ -33,17 +33,25 @@ def test_every_thesis_object_has_a_problem_and_all_load():
     assert multi.settings.families == ("top", "side")
 
 
-def test_run_plan_finds_a_grasp_and_reports_it(robot):
-    out, code = run_plan(REPO / "problems" / "juice_box.toml", robot)
-    assert code == EXIT_OK
-    text = _text(out)
+def _plan_text(path, robot):
+    problem = load_problem(path)
+    plan, _, obj = solve_problem(problem, robot)
+    return plan, _text(plan_report(problem, plan, obj))
+
+
+def test_a_plan_is_found_and_reported(robot, capsys):
+    plan, text = _plan_text(REPO / "problems" / "juice_box.toml", robot)
+    assert plan.success
     assert "grasp found" in text and "pre-grasp q (rad)" in text and "cost" in text
+    assert main(["plan", str(REPO / "problems" / "juice_box.toml")]) == 0
+    assert "grasp found" in capsys.readouterr().out
 
 
-def test_run_plan_explains_an_impossible_grasp(robot):
-    out, code = run_plan(REPO / "problems" / "book.toml", robot)
-    assert code == EXIT_FAILED
-    assert "no feasible grasp" in _text(out) and "too wide" in _text(out)
+def test_an_impossible_grasp_is_explained(robot, capsys):
+    plan, text = _plan_text(REPO / "problems" / "book.toml", robot)
+    assert not plan.success
+    assert "no feasible grasp" in text and "too wide" in text
+    assert main(["plan", str(REPO / "problems" / "book.toml")]) == 1
 
 
 def test_largest_object_is_selected(robot):
@@ -93,12 +101,13 @@ GOOD_SCENE = '[scene]\nobjects = [{ name = "juice box", x = 0.36, y = -0.22 }]\n
     ("q_current = [0, 'a']\n" + GOOD_SCENE, r"p.toml: q_current\[1\]: must be a finite number"),
     ("[scene\n", r"p.toml: not valid TOML"),
 ])
-def test_bad_problem_files_name_the_key_and_the_file(tmp_path, text, match):
+def test_bad_problem_files_name_the_key_and_the_file(tmp_path, text, match, capsys):
     f = _write(tmp_path, text)
     with pytest.raises(ProblemError, match=match):
         load_problem(f)
-    out, code = run_plan(f)
-    assert code == EXIT_USAGE and str(f) in out
+    assert main(["plan", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("optgrasp plan: error: ") and str(f) in err[0]
 
 
 def test_missing_file_and_impossible_selection(tmp_path, robot):

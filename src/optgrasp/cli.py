@@ -42,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     kinematics.cmd_ik.__doc__))
     grasp.add_plan_arguments(add("plan", "plan the grasp of a problem file (TOML)",
                                  grasp.cmd_plan.__doc__))
+    grasp.add_tune_arguments(add("tune", "compare grasp-cost weights over problem files",
+                                 grasp.cmd_tune.__doc__))
     kinematics.add_workspace_arguments(add("workspace", "characterise the arm's workspace "
                                            "(.npz map and PNG)", kinematics.cmd_workspace.__doc__))
     bench.add_arguments(add("bench", "run a benchmark (ik, perception, grasp, bus, trajectory)",

@@ -24,8 +24,8 @@
 
 Every table and key is optional except ``[scene]``; unknown keys, wrong
 types and impossible values raise :class:`ProblemError` naming the key and
-the file. :func:`run_plan` is the ``optgrasp plan`` job (tuning over problems:
-:mod:`optgrasp.grasp.tuning`).
+the file. ``optgrasp plan`` is :func:`load_problem`, :func:`solve_problem` and
+:func:`plan_report` (tuning over problems: :mod:`optgrasp.grasp.tuning`).
 """
 
 from __future__ import annotations
@@ -43,7 +43,6 @@ from optgrasp.grasp.gripper import Gripper
 from optgrasp.grasp.planner import GraspPlan, GraspWeights, PlannerSettings, plan_grasp
 from optgrasp.ik.cost import CostWeights
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 SELECT = ("nearest", "largest", "index")
 _TOP = {"description", "q_current", "scene", "object", "gripper", "weights", "solver"}
 _SCENE = {"kind", "objects", "head", "camera_pose", "noise", "seed", "path"}
@@ -324,14 +323,3 @@ def plan_report(problem: Problem, plan: GraspPlan | None, obj) -> Any:
     for fam, why in plan.reasons.items():
         add(f"{fam}: no grasp", why)
     return t
-
-
-def run_plan(path: str | Path, robot=None) -> tuple[Any, int]:
-    """``optgrasp plan PROBLEM.toml``: (rich renderable, exit code 0 found / 1 none / 2 bad input)."""
-    try:
-        problem = load_problem(path)
-        plan, _, obj = solve_problem(problem, robot)
-    except InvalidInput as exc:
-        return f"error: {exc}", EXIT_USAGE
-    return plan_report(problem, plan, obj), EXIT_OK if plan is not None and plan.success \
-        else EXIT_FAILED

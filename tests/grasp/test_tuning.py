@@ -3,8 +3,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from optgrasp.cli import main
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.tuning import parse_grid, run_tune, tune, tune_table
+from optgrasp.grasp.tuning import parse_grid, tune, tune_table
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 
@@ -31,8 +32,18 @@ def test_tune_trades_travel_against_cost(robot):
     assert len(tune_table(res).rows) == 2
 
 
-def test_run_tune_reports_bad_input():
-    out, code = run_tune([PROBLEMS / "milk_drink.toml"], "speed=1")
-    assert code == 2 and "unknown weight 'speed'" in out
-    out, code = run_tune([], "travel=1")
-    assert code == 2 and "at least one problem" in out
+def test_tune_reports_bad_input(capsys):
+    with pytest.raises(InvalidInput, match="unknown weight 'speed'"):
+        tune([PROBLEMS / "milk_drink.toml"], parse_grid("speed=1"))
+    with pytest.raises(InvalidInput, match="at least one problem"):
+        tune([], parse_grid("travel=1"))
+    assert main(["tune", str(PROBLEMS / "milk_drink.toml"), "--grid", "speed=1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown weight 'speed'" in err[0]
+
+
+def test_tune_command_prints_the_trade_off(capsys):
+    grid = "travel=0,1"
+    assert main(["tune", str(PROBLEMS / "milk_drink.toml"), "--grid", grid]) == 0
+    out = capsys.readouterr().out
+    assert "travel" in out and "feasible" in out

@@ -55,17 +55,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
     for table in pick_report_tables(report):
         con.print(table)
     con.print(f"simulated chain: {len(goals):,} goal positions written, {len(outside)} outside "
-              "the joint limits")
+              "the joint limits", soft_wrap=True)
     if args.html:
         from optgrasp.viz.export import export_html
 
         out = export_html(args.html, robot=robot, scene=report.scene, cloud=report.cloud,
                           plan=report.plan, trajectory=report.trajectory)
         con.print(f"wrote {out.path} ({out.size_bytes / 1e6:.2f} MB, {out.n_points:,} points, "
-                  f"{out.duration:.1f} s of motion): open it in a browser")
+                  f"{out.duration:.1f} s of motion): open it in a browser", soft_wrap=True)
     style = "green" if report.success else "red"
     con.print(f"[{style}]final state: {report.state.value}[/] ({report.reason}); "
-              f"{time.perf_counter() - t0:.1f} s in all")
+              f"{time.perf_counter() - t0:.1f} s in all", soft_wrap=True)
     return 0 if report.success else 1
 
 

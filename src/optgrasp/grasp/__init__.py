@@ -21,7 +21,6 @@ _LAZY = {
     "plan_position_only": "optgrasp.grasp.planner",
     "check_grasp": "optgrasp.grasp.checks",
     "tune": "optgrasp.grasp.tuning",
-    "run_tune": "optgrasp.grasp.tuning",
 }
 
 __all__ = sorted(_LAZY)

@@ -135,15 +135,3 @@ def tune_table(result: TuneResult) -> Any:
                   f"{r.mean_thesis_cost:.3f}", f"{r.mean_travel:.3f}",
                   f"{r.mean_time_s * 1e3:.1f}")
     return t
-
-
-def run_tune(paths: Sequence[str | Path], grid: str | Mapping[str, Sequence[float]],
-             robot=None) -> tuple[Any, int]:
-    """``optgrasp tune PROBLEM.toml... --grid "travel=0,0.1;approach=0.3"``:
-    (rich renderable, exit code 0, or 2 for bad input)."""
-    try:
-        g = parse_grid(grid) if isinstance(grid, str) else check_grid(grid)
-        result = tune(list(paths), g, robot)
-    except InvalidInput as exc:
-        return f"error: {exc}", 2
-    return tune_table(result), 0
