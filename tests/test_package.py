@@ -1,3 +1,4 @@
+import importlib
 import subprocess
 import sys
 
@@ -9,7 +10,8 @@ import optgrasp
 @pytest.mark.parametrize("name", sorted(optgrasp._EXPORTS))
 def test_every_public_name_resolves(name):
     obj = getattr(optgrasp, name)
-    assert obj.__name__ == name
+    assert obj is getattr(importlib.import_module(optgrasp._EXPORTS[name]), name)
+    assert getattr(obj, "__name__", name) == name
     assert name in dir(optgrasp)
 
 
