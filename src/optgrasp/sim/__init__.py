@@ -1,0 +1,1 @@
+"""Physics simulation of the pick experiment (MuJoCo): scene, simulated Kinect, trials."""
