@@ -180,6 +180,8 @@ def test_any_serial_arm_plans_with_its_own_gripper(make_object):
     assert plan.success
     np.testing.assert_allclose(panda.fk(plan.q), plan.grasp_pose, atol=1e-12)
     assert check_grasp(panda, plan, obj.frame, size, hand, table_offset=0.0).ok
+    # its collision geometry is meshes: the arm-table check says it was not run, and why
+    assert plan.settings["arm_table_check"].startswith("skipped: ")
 
 
 def test_tall_objects_pay_for_a_top_grasp(robot, make_object):
@@ -193,3 +195,31 @@ def test_tall_objects_pay_for_a_top_grasp(robot, make_object):
             assert c.cost_terms["gravity"] >= w * math.cos(math.radians(30)) ** 2 - 1e-12
         else:
             assert c.cost_terms["gravity"] <= w * math.sin(math.radians(30)) ** 2 + 1e-12
+
+
+def test_every_planned_configuration_keeps_the_arm_above_the_table(robot, juice_plan):
+    from optgrasp.motion.collision import HalfSpace, plane_clearance
+    from optgrasp.motion.trajectory import arm_geometry
+
+    geom = arm_geometry(robot)
+    table = HalfSpace(np.array([0.0, 0.0, 1.0]), -0.75)
+    assert juice_plan.settings["arm_table_check"] == "on"
+    for c in (juice_plan, *juice_plan.alternatives):
+        clear = plane_clearance(geom.shapes, geom.poses([c.q, c.q_pregrasp, c.q_lift]), table)
+        assert clear.min() >= PlannerSettings().arm_table_margin
+
+
+def test_an_arm_margin_nothing_can_keep_is_a_table_collision(robot, make_object):
+    plan = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6),
+                      settings=PlannerSettings(arm_table_margin=0.5))
+    assert not plan.success
+    assert any("collides with the table" in why and "margin 500.0 mm" in why
+               for why in plan.reasons.values())
+
+
+def test_planner_and_trajectory_margins_are_consistent():
+    from optgrasp.motion.settings import MotionSettings
+
+    # a grasp at the hand's clearance must pass the trajectory's table check
+    assert JUSTINA_GRIPPER.table_clearance > MotionSettings().table_margin
+    assert PlannerSettings().arm_table_margin == MotionSettings().table_margin

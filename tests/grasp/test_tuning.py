@@ -20,14 +20,23 @@ def test_parse_grid():
 
 
 def test_tune_trades_travel_against_cost(robot):
-    probs = [PROBLEMS / "milk_drink.toml", PROBLEMS / "juice_box.toml"]
+    from dataclasses import replace
+
+    from optgrasp.pipeline import JUSTINA_READY
+    from optgrasp.problems import load_problem
+
+    paths = [PROBLEMS / "milk_drink.toml", PROBLEMS / "juice_box.toml"]
+    # the arm starts at the ready posture (the zero posture hangs below the table, where
+    # a strong pull would only find grasps that the arm-table check rejects)
+    probs = [replace(load_problem(p), q_current=np.array(JUSTINA_READY)) for p in paths]
     res = tune(probs, {"travel": [0.0, 20.0]}, robot)
-    assert len(res.rows) == 2 and res.problems == tuple(str(p) for p in probs)
+    assert len(res.rows) == 2 and res.problems == tuple(str(p) for p in paths)
     lazy, tight = res.rows
     assert lazy.weights == {"travel": 0.0} and tight.weights == {"travel": 20.0}
     assert lazy.feasible_rate == tight.feasible_rate == 1.0
-    # both problems start at the zero posture: pulling toward it shortens the travel
-    assert tight.mean_travel <= lazy.mean_travel + 1e-9
+    # pulling toward the current posture shortens the travel and costs joint magnitude
+    assert tight.mean_travel < lazy.mean_travel
+    assert tight.mean_thesis_cost >= lazy.mean_thesis_cost - 1e-9
     assert np.isfinite(lazy.mean_thesis_cost) and lazy.mean_time_s > 0
     assert len(tune_table(res).rows) == 2
 

@@ -62,7 +62,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         out = export_html(args.html, robot=robot, scene=report.scene, cloud=report.cloud,
                           plan=report.plan, trajectory=report.trajectory)
         con.print(f"wrote {out.path} ({out.size_bytes / 1e6:.2f} MB, {out.n_points:,} points, "
-                  f"{out.duration:.1f} s of motion): open it in a browser", soft_wrap=True)
+                  f"{out.duration:.2f} s of motion): open it in a browser", soft_wrap=True)
     style = "green" if report.success else "red"
     con.print(f"[{style}]final state: {report.state.value}[/] ({report.reason}); "
               f"{time.perf_counter() - t0:.1f} s in all", soft_wrap=True)

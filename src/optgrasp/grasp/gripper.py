@@ -31,7 +31,8 @@ class Gripper:
     ``palm_width`` (x), ``palm_height`` (y), ``palm_depth`` (z): the box
     behind the fingers; ``opening_margin``: the closing width must be this
     much below ``max_opening`` (ASSUMED); ``table_clearance``: every part of
-    the hand stays this high above the table (ASSUMED); ``palm_clearance``:
+    the hand stays this high above the table (ASSUMED; above the margin that the
+    trajectory check keeps for every link, so that a grasp at it passes); ``palm_clearance``:
     the gap kept between the palm and the object (ASSUMED); ``min_contact``: the
     fingers overlap the object by at least this much along the approach
     (ASSUMED).

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -40,6 +41,7 @@ from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.ik.result import pose_errors
+from optgrasp.motion.settings import MotionSettings
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
 
@@ -81,7 +83,10 @@ class PlannerSettings:
     about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
     backed off along the approach; ``lift_height`` along the table normal;
     ``max_posture_change``: largest joint change (rad) from the grasp to the
-    pre-grasp or lift configuration; ``starts_per_family``: most variants
+    pre-grasp or lift configuration; ``arm_table_margin``: every collision shape
+    of the arm (wrist servos, forearm, hand) keeps this height (m) above the
+    table at the grasp, pre-grasp and lift, the margin the trajectory check
+    applies (:class:`~optgrasp.motion.settings.MotionSettings`); ``starts_per_family``: most variants
     refined per family, cheapest warm start first, stopping at the first
     feasible one unless ``refine_all`` (then every one is refined and
     becomes an alternative); ``max_iter`` of the SQP;
@@ -96,6 +101,7 @@ class PlannerSettings:
     pregrasp_distance: float = 0.08
     lift_height: float = 0.10
     max_posture_change: float = 1.2
+    arm_table_margin: float = MotionSettings.table_margin
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
@@ -115,7 +121,7 @@ class PlannerSettings:
                 math.isfinite(self.object_margin) and self.object_margin >= 0):
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
-        for name in ("pregrasp_distance", "lift_height", "max_posture_change",
+        for name in ("pregrasp_distance", "lift_height", "max_posture_change", "arm_table_margin",
                      "position_tolerance", "orientation_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -244,7 +250,8 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
                     q_current, settings: PlannerSettings, t0: float | None = None) -> GraspPlan:
     """:func:`plan_grasp` on an already checked :class:`GraspTarget` (base frame)."""
     t0 = time.perf_counter() if t0 is None else t0
-    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper)}
+    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
+            "arm_table_check": arm_table_check(robot) or "on"}
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors,
                                        settings.object_margin)
@@ -353,10 +360,51 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
+    why = _arm_below_table(robot, target, (q, q_pre, q_lift), settings.arm_table_margin)
+    if why:
+        return None, why
     terms = cost.terms(x, n)
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q.copy(),
                           q_pre.copy(), q_lift.copy(), float(sum(terms.values())), terms,
                           theta, iterations), ""
+
+
+#: robots whose collision geometry the arm-table check cannot use, with the reason
+_NO_ARM_GEOMETRY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def arm_table_check(robot) -> str:
+    """"" when :func:`plan_grasp` checks the arm's collision shapes against the table for
+    ``robot``, else why not (e.g. mesh-only collision geometry)."""
+    from optgrasp.motion.trajectory import arm_geometry
+
+    if robot not in _NO_ARM_GEOMETRY:
+        try:
+            arm_geometry(robot)
+            return ""
+        except (InvalidInput, ValueError, RuntimeError) as exc:
+            _NO_ARM_GEOMETRY[robot] = f"skipped: {' '.join(str(exc).split())}"
+    return _NO_ARM_GEOMETRY[robot]
+
+
+def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) -> str:
+    """Why the arm's collision shapes come closer than ``margin`` (m) to the table plane at
+    one of ``configurations`` (grasp, pre-grasp, lift), or "" when they do not (or when
+    the robot's geometry cannot be checked, see :func:`arm_table_check`)."""
+    from optgrasp.motion.collision import HalfSpace, plane_clearance
+    from optgrasp.motion.trajectory import arm_geometry
+
+    if arm_table_check(robot):
+        return ""
+    geom = arm_geometry(robot)
+    clear = plane_clearance(geom.shapes, geom.poses(np.array(configurations)),
+                            HalfSpace(target.table_normal, target.table_offset))
+    k, j = np.unravel_index(int(np.argmin(clear)), clear.shape)
+    if clear[k, j] >= margin:
+        return ""
+    pose = ("grasp", "pre-grasp", "lift")[k]
+    return (f"collides with the table: {geom.shapes[j].name} is {clear[k, j] * 1e3:.1f} mm "
+            f"from it at the {pose} (margin {margin * 1e3:.1f} mm)")
 
 
 # -- baselines -------------------------------------------------------------------------------

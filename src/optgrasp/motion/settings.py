@@ -108,8 +108,10 @@ class MotionSettings:
 
     ``check_step`` (rad) is the largest joint motion between two configurations
     checked for collisions; ``table_margin`` and ``object_margin`` (m) the
-    smallest clearance accepted to the table (every link, fingers included)
-    and to the object (arm links; fingers too before the final approach);
+    smallest clearance accepted to the table (every link, fingers included;
+    3 mm, below the 4 mm that the grasp planner keeps between the hand and the
+    table, so that a grasp it plans passes) and to the object (arm links;
+    fingers too before the final approach);
     ``gripper_time`` (s) the duration of the close-gripper segment;
     ``open_width`` and ``close_width`` (m, between the fingertips) the gripper
     commands of the approach and the close segments (0.10 m is the assumed
@@ -118,7 +120,7 @@ class MotionSettings:
 
     limits: MotionLimits = field(default_factory=MotionLimits)
     check_step: float = 0.02
-    table_margin: float = 0.005
+    table_margin: float = 0.003
     object_margin: float = 0.01
     gripper_time: float = 1.0
     open_width: float = 0.10
