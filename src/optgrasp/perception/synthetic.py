@@ -7,6 +7,7 @@ object's index, as in the mOSD data), object poses and dimensions.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,22 +41,17 @@ def _tf(xyz: tuple[float, float, float], R: np.ndarray) -> np.ndarray:
     return T
 
 
-def _rpy(r: float, p: float, y: float) -> np.ndarray:
-    return _rot("z", y) @ _rot("y", p) @ _rot("x", r)
-
-
 def head_camera_pose(pan: float = 0.0, tilt: float = 0.85) -> np.ndarray:
-    """4x4 pose of Justina's Kinect optical frame in the base frame (thesis-facts section 2).
+    """4x4 pose of Justina's Kinect optical frame in the base frame for the head angles
+    (rad; positive tilt looks down), from the robot model's head kinematics."""
+    return _justina().camera_pose(pan, tilt)
 
-    base_link -> torso (0, 0, 0.80); torso -> pan (0, 0, 0.60) about z;
-    pan -> tilt (0, 0, 0.055) rpy(-1.57, 0, 0) about z; tilt -> kinect
-    (0, -0.08, 0) rpy(0, 1.5708, 0), already an optical frame. Positive tilt
-    looks down. Radians.
-    """
-    T = _tf((0, 0, 0.80), np.eye(3))
-    T = T @ _tf((0, 0, 0.60), _rot("z", pan))
-    T = T @ _tf((0, 0, 0.055), _rpy(-1.57, 0, 0)) @ _tf((0, 0, 0), _rot("z", tilt))
-    return T @ _tf((0, -0.08, 0), _rpy(0, 1.5708, 0))
+
+@functools.lru_cache(maxsize=1)
+def _justina():
+    from optgrasp.robot import load_robot
+
+    return load_robot()
 
 
 @dataclass(frozen=True)
