@@ -25,12 +25,8 @@ def object_label(k: int) -> int:
     return 20 + 10 * k
 
 
-def _rot(axis: str, a: float) -> np.ndarray:
+def _rot_z(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
-    if axis == "x":
-        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-    if axis == "y":
-        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
@@ -107,7 +103,7 @@ class SceneObject:
     def pose(self, table_height: float) -> np.ndarray:
         """4x4 pose of the object's centre (z up, x along its length) in the base frame."""
         bottom = table_height if self.z is None else self.z
-        return _tf((self.x, self.y, bottom + self.size[2] / 2), _rot("z", self.yaw))
+        return _tf((self.x, self.y, bottom + self.size[2] / 2), _rot_z(self.yaw))
 
 
 def place(name: str, x: float, y: float, yaw: float = 0.0) -> SceneObject:
