@@ -25,6 +25,9 @@ FINGER_JOINTS = ("right_finger_a_joint", "right_finger_b_joint")
 TOOL_SITE = "right_tool_site"
 OBJECT_BODY = "object"
 TIMESTEP = 0.002
+#: the head's own links sit around the camera; their geoms go in a group the camera skips
+HEAD_BODIES = ("head_pan_link", "head_tilt_link", "camera_optical")
+HEAD_GROUP = 3
 
 # contact groups: the robot touches the world, never itself
 _ROBOT_TYPE, _ROBOT_AFFINITY = 2, 0
@@ -153,6 +156,9 @@ def build_scene(robot, object_name: str, table: Table = Table(),
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     for g in spec.geoms:
         g.contype, g.conaffinity = _ROBOT_TYPE, _ROBOT_AFFINITY
+    for name in HEAD_BODIES:
+        for g in spec.body(name).geoms:
+            g.group = HEAD_GROUP
     tool = spec.body(f"{robot.arm or 'right'}_tool")
     tool.add_site(name=TOOL_SITE, size=[0.005, 0.005, 0.005])
 
