@@ -256,7 +256,9 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             dpsi = _fitting_half_range(target, psi0, half, usable)
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
-                # the bounds hold over the whole tilt range: narrow it until they exist
+                # the bounds hold over the whole tilt range: narrow it until they exist;
+                # without any, the reason is the one for the whole range
+                first = None
                 for k in (1.0, 0.5, 0.25, 0.0):
                     b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]),
                                 object_margin)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, fields, replace
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np

@@ -12,7 +12,6 @@ import enum
 import logging
 import os
 import select
-import sys
 import threading
 import time
 import tty

@@ -32,7 +32,7 @@ from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.justina_branches import A as _A, L1 as _L1, L2 as _L2, L3 as _L3
 from optgrasp.ik.justina_branches import all_branches_np
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                check_target, pose_errors)
+                                ResultBuilder, check_target)
 
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)
@@ -90,7 +90,7 @@ def reach_intervals(wrist: NDArray[np.float64]) -> list[tuple[float, float]]:
     return merged
 
 
-class GeometricIK:
+class GeometricIK(ResultBuilder):
     """Closed-form IK for Justina's arm (right or left), searched over ``q1``.
 
     ``n_samples`` values of ``q1`` are spread over the interval where the wrist
@@ -105,6 +105,8 @@ class GeometricIK:
     """
 
     method = "geometric"
+
+    lost_precision = "closed form lost precision"
 
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
                  refine_levels: int = 0,
@@ -265,19 +267,6 @@ class GeometricIK:
                                 f"no in-limit branch found (least limit violation {best:.3g} rad)")
         return self._result(IKStatus.SOLVED, np.clip(best_q, self._lo, self._hi), target,
                             weights, evals, t0, "")
-
-    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
-        if q is None:
-            pe = oe = cost = math.inf
-        else:
-            pe, oe = pose_errors(self.robot.fk(q), target)
-            cost = float(np.abs(q - weights.reference_posture(7)) @ weights.joint_weights(7))
-            if status is IKStatus.SOLVED and (pe > self.position_tolerance
-                                              or oe > self.orientation_tolerance):
-                status, detail = IKStatus.NO_CONVERGENCE, "closed form lost precision"
-        return IKResult(status, q, pe, oe, cost, iterations, time.perf_counter() - t0,
-                        self.method, detail, self.settings)
-
 
 def _spread(intervals: list[tuple[float, float]], n: int) -> NDArray[np.float64]:
     """``n`` samples over the union of ``intervals``, proportional to length, ends included."""

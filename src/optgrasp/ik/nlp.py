@@ -38,7 +38,7 @@ from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.reach import ReachSphere
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                check_target, pose_errors)
+                                ResultBuilder, check_target, pose_errors)
 from optgrasp.ik.symbolic import fk_sx
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")
@@ -52,7 +52,7 @@ def _pose_error_sx(T, Rt, pt):
     return ep, eo
 
 
-class NlpIK:
+class NlpIK(ResultBuilder):
     """CasADi IK for ``robot`` (any arm from ``load_robot``); targets are 4x4 base-frame poses.
 
     ``inner`` iterations (plus one pure pose correction) per compiled call, at most
@@ -85,6 +85,7 @@ class NlpIK:
                                f"max_step={max_step!r}")
         self.robot, self.backend = robot, backend
         self.inner, self.max_calls, self.restarts = int(inner), int(max_calls), int(restarts)
+        self.iteration_unit = self.inner  # each call runs ``inner`` iterations
         self.polish_calls, self.mu, self.null_gain = int(polish_calls), float(mu), null_gain
         self.damping, self.max_step = float(damping), float(max_step)
         self.position_tolerance = position_tolerance
@@ -286,16 +287,3 @@ class NlpIK:
                 and self._cost(qn, *cost_args) < cost):
             return qn
         return q
-
-    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
-        if q is None:
-            pe = oe = cost = math.inf
-        else:
-            pe, oe = pose_errors(self.robot.fk(q), target)
-            cost = float(np.abs(q - weights.reference_posture(self.n))
-                         @ weights.joint_weights(self.n))
-            if status is IKStatus.SOLVED and (pe > self.position_tolerance
-                                              or oe > self.orientation_tolerance):
-                status, detail = IKStatus.NO_CONVERGENCE, "pose check failed after the solve"
-        return IKResult(status, q, pe, oe, cost, iterations * self.inner,
-                        time.perf_counter() - t0, self.method, detail, self.settings)

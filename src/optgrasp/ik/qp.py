@@ -25,10 +25,10 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.reach import ReachSphere
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                check_target, pose_errors)
+                                ResultBuilder, check_target)
 
 
-class QpIK:
+class QpIK(ResultBuilder):
     """QP differential IK for ``robot``; targets are 4x4 tool poses in the base frame.
 
     ``damping`` (dimensionless, on |dq|^2), ``gain`` (0-1, fraction of the pose
@@ -133,16 +133,3 @@ class QpIK:
                 return self._result(IKStatus.SOLVED, q, target, weights, it, t0, "")
         return self._result(IKStatus.NO_CONVERGENCE, q, target, weights, self.max_iterations,
                             t0, f"pose not met in {self.max_iterations} steps")
-
-    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
-        if q is None:
-            pe = oe = cost = math.inf
-        else:
-            pe, oe = pose_errors(self.robot.fk(q), target)
-            cost = float(np.abs(q - weights.reference_posture(self.n))
-                         @ weights.joint_weights(self.n))
-            if status is IKStatus.SOLVED and (pe > self.position_tolerance
-                                              or oe > self.orientation_tolerance):
-                status, detail = IKStatus.NO_CONVERGENCE, "pose check failed after the solve"
-        return IKResult(status, q, pe, oe, cost, iterations, time.perf_counter() - t0,
-                        self.method, detail, self.settings)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -86,3 +87,27 @@ def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[fl
     """(position error in m, orientation error in rad) between two poses."""
     d = T[:3, 3] - target[:3, 3]
     return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])
+
+
+class ResultBuilder:
+    """Mixin of the solvers: the :class:`IKResult` of a solve, with the errors measured by
+    the robot's FK and the thesis cost. Needs ``robot``, ``method``, ``settings``,
+    ``position_tolerance`` and ``orientation_tolerance``; ``iteration_unit`` scales the
+    reported iterations, ``lost_precision`` explains a solution that fails the final check."""
+
+    iteration_unit = 1
+    lost_precision = "pose check failed after the solve"
+
+    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
+        from optgrasp.ik.cost import thesis_cost
+
+        if q is None:
+            pe = oe = cost = math.inf
+        else:
+            pe, oe = pose_errors(self.robot.fk(q), target)
+            cost = float(thesis_cost(q, weights))
+            if status is IKStatus.SOLVED and (pe > self.position_tolerance
+                                              or oe > self.orientation_tolerance):
+                status, detail = IKStatus.NO_CONVERGENCE, self.lost_precision
+        return IKResult(status, q, pe, oe, cost, iterations * self.iteration_unit,
+                        time.perf_counter() - t0, self.method, detail, self.settings)
