@@ -15,7 +15,7 @@ import argparse
 import json
 import time
 from collections import Counter
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,11 +24,14 @@ from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.robot import load_robot
 from optgrasp.sim.experiment import (REGION, THESIS_SUCCESSES, mean_rate, paired_test,
                                      run_experiment, success_table)
-from optgrasp.sim.plan import STRATEGIES
+from optgrasp.sim.plan import STRATEGIES, tuned_options
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LABELS = {"position_only": "position only", "thesis": "thesis orientation",
-          "optimised": "optimised planner"}
+          "optimised": "optimised planner", "tuned": "optimised, tuned"}
+#: the three strategies of the experiment, then the optimised planner with tuned_options()
+COLUMNS = STRATEGIES + ("tuned",)
+COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:olive")
 
 
 def _pct(a: np.ndarray, q: float) -> float:
@@ -44,16 +47,16 @@ def chart(table, path: Path, trials: int) -> None:
     objects = list(CATALOGUE)
     x = np.arange(len(objects))
     fig, ax = plt.subplots(figsize=(11, 4.5))
-    w = 0.16
+    w = 0.14
     for i, (s, lab) in enumerate((("position_only", "thesis robot: without orientation"),
                                   ("thesis", "thesis robot: with orientation"))):
         ax.bar(x + (i - 2) * w, [THESIS_SUCCESSES[s][o] * 10 for o in objects], w,
                label=lab, fill=False, hatch="//" if i == 0 else "xx",
                edgecolor=("tab:red", "tab:blue")[i])
-    for i, s in enumerate(STRATEGIES):
+    for i, s in enumerate(COLUMNS):
         ax.bar(x + i * w, [100 * table[s][o][0] / table[s][o][1] for o in objects], w,
-               label=f"simulation: {LABELS[s]}", color=("tab:red", "tab:blue", "tab:green")[i])
-    ax.set_xticks(x + 0.5 * w, objects, rotation=15)
+               label=f"simulation: {LABELS[s]}", color=COLOURS[i])
+    ax.set_xticks(x + w, objects, rotation=15)
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
     ax.set_title(f"Grasp success per object ({trials} trials each; simulation vs the thesis' robot)")
@@ -79,44 +82,49 @@ def main() -> None:
     robot = load_robot()
     t0 = time.perf_counter()
     results = run_experiment(robot, trials=trials, seed=args.seed)
+    results += tuple(replace(r, strategy="tuned") for r in run_experiment(
+        robot, trials=trials, seed=args.seed, strategies=("optimised",),
+        pick_options=tuned_options()))
     wall = time.perf_counter() - t0
     table = success_table(results)
 
     print(f"\nGrasp trials in MuJoCo: {len(CATALOGUE)} objects x {trials} placements "
           f"(x in {REGION[0]} m, y in {REGION[1]} m, yaw uniform), same placements for "
-          f"every strategy; {wall:.0f} s wall clock\n")
+          f"every strategy; {wall:.0f} s wall clock; 'optimised, tuned' = pick(weights=GraspWeights("
+          f"centring=1.0), gripper=Gripper(opening_margin=0.02))\n")
     head = (f"{'object':<16}| {'thesis w/o':>10} {'thesis with':>11} |"
-            + "".join(f" {LABELS[s]:>18}" for s in STRATEGIES))
+            + "".join(f" {LABELS[s]:>18}" for s in COLUMNS))
     print(head)
     print("-" * len(head))
     for o in CATALOGUE:
-        row = "".join(f" {table[s][o][0]:>8d} / {table[s][o][1]:<7d}" for s in STRATEGIES)
+        row = "".join(f" {table[s][o][0]:>8d} / {table[s][o][1]:<7d}" for s in COLUMNS)
         print(f"{o:<16}| {THESIS_SUCCESSES['position_only'][o]:>7d}/10 "
               f"{THESIS_SUCCESSES['thesis'][o]:>8d}/10 |{row}")
     thesis_rows = {s: {o: (k, 10) for o, k in r.items()} for s, r in THESIS_SUCCESSES.items()}
-    means = {s: mean_rate(table[s]) for s in STRATEGIES}
+    means = {s: mean_rate(table[s]) for s in COLUMNS}
     print(f"{'mean success':<16}| {100 * mean_rate(thesis_rows['position_only']):>9.1f}% "
           f"{100 * mean_rate(thesis_rows['thesis']):>10.1f}% |"
-          + "".join(f" {100 * means[s]:>17.1f}%" for s in STRATEGIES))
+          + "".join(f" {100 * means[s]:>17.1f}%" for s in COLUMNS))
 
     print("\nPaired t-tests across objects (per-object success rates):")
     tests = [paired_test(thesis_rows, "position_only", "thesis")]
     tests += [paired_test(table, a, b) for a, b in (("position_only", "thesis"),
                                                     ("thesis", "optimised"),
-                                                    ("position_only", "optimised"))]
+                                                    ("position_only", "optimised"),
+                                                    ("thesis", "tuned"))]
     for i, t in enumerate(tests):
         where = "thesis robot" if i == 0 else "simulation  "
         print(f"  {where} {LABELS[t.a]:>18} vs {LABELS[t.b]:<18} t = {t.t:8.4f}  p = {t.p:.3g}")
 
     print("\nOutcomes per strategy:")
-    for s in STRATEGIES:
+    for s in COLUMNS:
         c = Counter(r.status for r in results if r.strategy == s)
         print(f"  {LABELS[s]:<18} " + ", ".join(f"{k} {v}" for k, v in sorted(c.items())))
 
     print(f"\n{'strategy':<18} {'plan med':>9} {'plan p95':>9} {'physics med':>12} "
           f"{'physics p95':>12} {'sim s med':>10}  (wall-clock s per trial; sim s = simulated)")
     timing = {}
-    for s in STRATEGIES:
+    for s in COLUMNS:
         rs = [r for r in results if r.strategy == s]
         plan = np.array([r.plan_time_s for r in rs])
         phys = np.array([r.physics_time_s for r in rs if r.sim_time_s > 0])

@@ -6,7 +6,7 @@ pytest.importorskip("mujoco")
 from optgrasp.errors import InvalidInput  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.camera import Kinect  # noqa: E402
-from optgrasp.sim.plan import plan_pick  # noqa: E402
+from optgrasp.sim.plan import plan_pick, tuned_options  # noqa: E402
 from optgrasp.sim.scene import build_scene, place_object, reset  # noqa: E402
 from optgrasp.sim.trial import (Q_REST, TrialSettings, _Executor, fingers_touching,  # noqa: E402
                                 run_trial)
@@ -46,6 +46,20 @@ def test_execution_tracks_the_trajectory_to_its_last_configuration():
     assert ex.track_error < 0.2
 
 
+def test_tuned_options_grasp_nearer_the_centre():
+    place_object(SIM, 0.435, -0.174, 0.36)
+    reset(SIM, Q_REST)
+    CAM.look(0.0, 0.85)
+    cap = CAM.capture(rng=1)
+    centre = SIM.object_pose()[:3, 3]
+    off = []
+    for options in (None, tuned_options()):
+        p = plan_pick(ROBOT, cap.cloud, cap.T_base_camera, "optimised", Q_REST, options)
+        assert p.ok, p.reason
+        off.append(np.linalg.norm(p.plan.grasp_pose[:3, 3] - centre))
+    assert off[1] < off[0]
+
+
 def test_an_untouched_object_stays_on_the_table():
     place_object(SIM, *POSE)
     reset(SIM, Q_REST)
@@ -60,6 +74,9 @@ def test_bad_inputs_name_the_value():
         run_trial(ROBOT, SIM, CAM, "magic", *POSE)
     with pytest.raises(InvalidInput, match="strategy must be one of .* got 'magic'"):
         plan_pick(ROBOT, None, np.eye(4), "magic", Q_REST)
+    with pytest.raises(InvalidInput, match="pick_options apply to the optimised strategy only, "
+                                           "not 'thesis'"):
+        plan_pick(ROBOT, None, np.eye(4), "thesis", Q_REST, pick_options={"weights": None})
     other = Kinect(build_scene(ROBOT, "book"))
     with pytest.raises(InvalidInput, match="camera belongs to another scene"):
         run_trial(ROBOT, SIM, other, "thesis", *POSE)

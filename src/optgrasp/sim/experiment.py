@@ -58,9 +58,12 @@ def draw_poses(n: int, rng: np.random.Generator) -> tuple[Pose, ...]:
 
 def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 10,
                    strategies: tuple[str, ...] = STRATEGIES, seed: int = 0,
-                   settings: TrialSettings = TrialSettings()) -> tuple[TrialResult, ...]:
+                   settings: TrialSettings = TrialSettings(),
+                   pick_options: dict | None = None) -> tuple[TrialResult, ...]:
     """Run ``trials`` placements of each of ``objects`` (default the whole catalogue) with
-    each of ``strategies``; the placements of an object are shared by the strategies."""
+    each of ``strategies``; the placements of an object are shared by the strategies and
+    depend only on ``seed``, ``objects`` and ``trials``. ``pick_options`` go to the
+    optimised strategy's :func:`~optgrasp.pipeline.pick`."""
     objects = tuple(CATALOGUE) if objects is None else tuple(objects)
     for o in objects:
         if o not in CATALOGUE:
@@ -76,7 +79,8 @@ def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 
         cam = Kinect(sim)
         for strategy in strategies:
             for p in poses:
-                out.append(run_trial(robot, sim, cam, strategy, p.x, p.y, p.yaw, p.seed, settings))
+                out.append(run_trial(robot, sim, cam, strategy, p.x, p.y, p.yaw, p.seed, settings,
+                                     pick_options if strategy == "optimised" else None))
     return tuple(out)
 
 

@@ -23,6 +23,17 @@ from optgrasp.errors import InvalidInput, NoTableFound
 STRATEGIES = ("position_only", "thesis", "optimised")
 
 
+def tuned_options() -> dict[str, Any]:
+    """:func:`~optgrasp.pipeline.pick` options that the physics trials favour over the
+    planner's defaults: the grasp point pulled to the object's centre (``centring``
+    1.0 instead of 0.02, so the fingers do not pinch an edge) and 20 mm of opening kept
+    free instead of 5 mm (so the open fingers do not push the object on the approach)."""
+    from optgrasp.grasp.gripper import Gripper
+    from optgrasp.grasp.planner import GraspWeights
+
+    return {"weights": GraspWeights(centring=1.0), "gripper": Gripper(opening_margin=0.02)}
+
+
 @dataclass(frozen=True, eq=False)
 class PickPlan:
     """A planned pick: ``status`` "planned" or the stage that failed ("no_table",
@@ -44,17 +55,21 @@ class PickPlan:
 
 
 def plan_pick(robot, cloud, T_base_camera: NDArray[np.float64], strategy: str,
-              q_start: NDArray[np.float64]) -> PickPlan:
+              q_start: NDArray[np.float64], pick_options: dict[str, Any] | None = None) -> PickPlan:
     """Plan the pick of the nearest object in ``cloud`` (camera frame, camera pose
     ``T_base_camera``) from ``q_start`` (rad) with ``strategy`` (one of
-    :data:`STRATEGIES`)."""
+    :data:`STRATEGIES`); ``pick_options`` (e.g. ``weights``, ``gripper``) go to
+    :func:`~optgrasp.pipeline.pick` for the optimised strategy."""
     if strategy not in STRATEGIES:
         raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+    if pick_options and strategy != "optimised":
+        raise InvalidInput(f"pick_options apply to the optimised strategy only, not {strategy!r}")
     t0 = time.perf_counter()
     if strategy == "optimised":
         from optgrasp.pipeline import pick
 
-        rep = pick(robot, cloud, T_base_camera=T_base_camera, q_start=q_start)
+        rep = pick(robot, cloud, T_base_camera=T_base_camera, q_start=q_start,
+                   **(pick_options or {}))
         return PickPlan(strategy, rep.state.value, rep.reason,
                         rep.trajectory if rep.state.value == "planned" else None,
                         rep.plan, rep.scene, time.perf_counter() - t0)

@@ -132,9 +132,11 @@ def fingers_touching(sim: SimScene) -> int:
 
 
 def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: float,
-              yaw: float, seed: int = 0, settings: TrialSettings = TrialSettings()) -> TrialResult:
+              yaw: float, seed: int = 0, settings: TrialSettings = TrialSettings(),
+              pick_options: dict | None = None) -> TrialResult:
     """One trial of ``strategy`` on the scene's object placed at (x, y) (m, base frame) with
-    ``yaw`` (rad); ``seed`` draws the depth noise."""
+    ``yaw`` (rad); ``seed`` draws the depth noise; ``pick_options`` go to
+    :func:`~optgrasp.sim.plan.plan_pick`."""
     if strategy not in STRATEGIES:
         raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     if camera.sim is not sim:
@@ -146,7 +148,8 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
     ex.wait(settings.settle_s)
     z0 = sim.object_pose()[2, 3]
     cap = camera.capture(rng=seed)
-    planned: PickPlan = plan_pick(robot, cap.cloud, cap.T_base_camera, strategy, sim.arm_q())
+    planned: PickPlan = plan_pick(robot, cap.cloud, cap.T_base_camera, strategy, sim.arm_q(),
+                                  pick_options)
 
     def result(success, status, reason, sim_time, wall):
         return TrialResult(sim.object_name, strategy, float(x), float(y), float(yaw), success,
@@ -160,7 +163,7 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
     ex.wait(settings.hold_s)
     sim_time, wall = sim.data.time - t0, time.perf_counter() - w0
     lift, touching = sim.object_pose()[2, 3] - z0, fingers_touching(sim)
-    ok = lift >= settings.min_lift and touching == 2
+    ok = bool(lift >= settings.min_lift and touching == 2)
     reason = "" if ok else (f"object {lift:.3f} m above its start, "
                             f"{touching} finger(s) touching it")
     return result(ok, "lifted" if ok else "dropped", reason, sim_time, wall)
