@@ -106,6 +106,15 @@ def main() -> None:
           f"{100 * mean_rate(thesis_rows['thesis']):>10.1f}% |"
           + "".join(f" {100 * means[s]:>17.1f}%" for s in COLUMNS))
 
+    from optgrasp.grasp.gripper import Gripper
+
+    g = Gripper()
+    usable = g.max_opening - g.opening_margin
+    wide = [o for o, m in CATALOGUE.items() if min(m.size[:2]) > usable]
+    print(f"\nno parallel grasp exists for (narrowest side on the table > the usable opening "
+          f"{1000 * usable:.0f} mm of the assumed gripper): {', '.join(wide) or 'none'}; "
+          f"best possible mean {100 * (1 - len(wide) / len(CATALOGUE)):.1f}%")
+
     print("\nPaired t-tests across objects (per-object success rates):")
     tests = [paired_test(thesis_rows, "position_only", "thesis")]
     tests += [paired_test(table, a, b) for a, b in (("position_only", "thesis"),
@@ -144,7 +153,7 @@ def main() -> None:
         "mean_success": means, "thesis_successes": THESIS_SUCCESSES,
         "t_tests": [asdict(t) | {"data": "thesis robot" if i == 0 else "simulation"}
                     for i, t in enumerate(tests)],
-        "timing": timing, "results": [asdict(r) for r in results],
+        "ungraspable_by_size": wide, "timing": timing, "results": [asdict(r) for r in results],
     }, indent=1))
     print(f"\nwrote {out} and {png}")
 
