@@ -65,7 +65,7 @@ def test_bad_objects_are_named(robot, scenes):
         plan_grasp(robot, _like(obj, frame=bad), scene)
     skew = obj.frame.copy()
     skew[:3, :3] *= 2.0
-    with pytest.raises(InvalidInput, match=r"object frame rotation block is not a proper rotation"):
+    with pytest.raises(InvalidInput, match=r"object frame rotation is not orthonormal"):
         plan_grasp(robot, _like(obj, frame=skew), scene)
     with pytest.raises(InvalidInput, match=r"object shape must be 'box' or 'cylinder', got 'cone'"):
         plan_grasp(robot, _like(obj, shape="cone"), scene)

@@ -44,7 +44,7 @@ def test_valid_target_passes():
     ("pose", "not a numeric 4x4 pose"),
     (np.diag([2.0, 1.0, 1.0, 1.0]), "not orthonormal"),
     (np.diag([1.0, 1.0, -1.0, 1.0]), "reflection"),
-    (np.vstack([np.eye(4)[:3], [0.0, 0.0, 1.0, 1.0]]), "bottom row"),
+    (np.vstack([np.eye(4)[:3], [0.0, 0.0, 1.0, 1.0]]), "last row must be"),
 ])
 def test_bad_targets_are_rejected(target, match):
     with pytest.raises(InvalidInput, match=match):

@@ -105,9 +105,9 @@ def test_transform_then_inverse_restores_points(rotvec, t):
     "T, match",
     [
         (np.eye(3), r"4x4 homogeneous transform, got shape \(3, 3\)"),
-        (np.diag([2.0, 1, 1, 1]), "not a proper rotation"),
+        (np.diag([2.0, 1, 1, 1]), "rotation is not orthonormal"),
         (np.diag([1.0, 1, 1, 2]), "last row must be"),
-        (np.full((4, 4), np.nan), "non-finite"),
+        (np.full((4, 4), np.nan), "contains NaN or inf"),
     ],
 )
 def test_transform_rejects_bad_poses(T, match):

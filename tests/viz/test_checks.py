@@ -43,16 +43,16 @@ def test_mirrors_and_scaling_are_not_poses(q, p):
     T = pose(q, p)
     M = T.copy()
     M[:3, 0] *= -1
-    with pytest.raises(InvalidInput, match="not a rotation matrix"):
+    with pytest.raises(InvalidInput, match=r"T rotation is a reflection \(det < 0\)"):
         checks.pose(M, "T")
     S = T.copy()
     S[:3, :3] *= 1.1
-    with pytest.raises(InvalidInput, match="not a rotation matrix"):
+    with pytest.raises(InvalidInput, match="T rotation is not orthonormal"):
         checks.pose(S, "T")
 
 
 def test_other_pose_errors():
-    with pytest.raises(InvalidInput, match=r"T must be a 4x4 pose, got shape \(3, 4\)"):
+    with pytest.raises(InvalidInput, match=r"T must be a 4x4 homogeneous transform, got shape \(3, 4\)"):
         checks.pose(np.zeros((3, 4)), "T")
     T = np.eye(4)
     T[3, 0] = 1

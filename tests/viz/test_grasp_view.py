@@ -137,7 +137,7 @@ def test_nan_candidate_pose_is_named(robot, standins):
 
 def test_bad_plan_fields_are_named(robot, standins):
     base = standins.make_plan(robot, n_alternatives=0)
-    with pytest.raises(InvalidInput, match=r"plan\.grasp_pose must be a 4x4 pose, got shape \(3, 3\)"):
+    with pytest.raises(InvalidInput, match=r"plan\.grasp_pose must be a 4x4 homogeneous transform, got shape \(3, 3\)"):
         SceneView().add_plan(replace(base, grasp_pose=np.eye(3)))
     P = base.pregrasp_pose.copy()
     P[2, 2] = np.inf

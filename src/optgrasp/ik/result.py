@@ -10,7 +10,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.errors import InvalidInput
+from optgrasp.poses import check_pose
 
 #: Default tolerances: tool position (m) and orientation (rad).
 POSITION_TOLERANCE = 1e-4
@@ -53,25 +53,9 @@ class IKResult:
 
 
 def check_target(target: ArrayLike, name: str = "target", tol: float = 1e-6) -> NDArray[np.float64]:
-    """``target`` as a 4x4 rigid transform; raises :class:`InvalidInput` naming the problem."""
-    try:
-        T = np.asarray(target, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInput(f"{name} is not a numeric 4x4 pose: {target!r}") from exc
-    if T.shape != (4, 4):
-        raise InvalidInput(f"{name} must be a 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise InvalidInput(f"{name} contains NaN or inf: {T.tolist()}")
-    if np.max(np.abs(T[3] - (0.0, 0.0, 0.0, 1.0))) > tol:
-        raise InvalidInput(f"{name} bottom row must be [0, 0, 0, 1], got {T[3].tolist()}")
-    R = T[:3, :3]
-    ortho = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if ortho > tol:
-        raise InvalidInput(f"{name} rotation is not orthonormal (max |R^T R - I| = {ortho:.3g}): "
-                           f"{R.tolist()}")
-    if np.linalg.det(R) < 0:
-        raise InvalidInput(f"{name} rotation is a reflection (det < 0): {R.tolist()}")
-    return T
+    """``target`` as a 4x4 rigid transform, orthonormal to ``tol`` (an IK target is held
+    to a tighter tolerance than :func:`~optgrasp.poses.check_pose`'s default)."""
+    return check_pose(target, name, tol)
 
 
 def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:

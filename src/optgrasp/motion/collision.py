@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.chain import joint_motion
 from optgrasp.errors import InvalidInput
+from optgrasp.poses import check_pose
 from optgrasp.robot import Robot
 
 
@@ -81,14 +82,8 @@ def as_box(box: Any, name: str = "object") -> BoxObstacle:
     else:
         raise InvalidInput(f"{name} must have .frame and .extents or be a (frame, extents) "
                            f"tuple, got {type(box).__name__}")
-    T = np.asarray(frame, dtype=float)
+    T = check_pose(frame, f"{name} frame", tol=1e-6)
     e = np.asarray(extents, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise InvalidInput(f"{name} frame must be a finite 4x4 pose, got {frame!r}")
-    R = T[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or \
-            not np.allclose(T[3], (0, 0, 0, 1)):
-        raise InvalidInput(f"{name} frame is not a rigid transform: {T.tolist()}")
     if e.shape != (3,) or not np.all(np.isfinite(e)) or not np.all(e > 0):
         raise InvalidInput(f"{name} extents must be three sizes > 0 (m), got {extents!r}")
     return BoxObstacle(T.copy(), e.copy())

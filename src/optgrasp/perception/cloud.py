@@ -17,6 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from optgrasp.errors import InvalidInput
+from optgrasp.poses import check_pose
 
 FRAMES = ("camera", "base")
 
@@ -45,21 +46,6 @@ class Intrinsics:
 
 #: Kinect (v1) depth camera, 640x480 (the values the thesis' sensor uses).
 KINECT = Intrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480)
-
-
-def check_pose(T: object, name: str = "T") -> np.ndarray:
-    """Return ``T`` as a float64 4x4 rigid transform or raise InvalidInput naming it."""
-    arr = np.asarray(T, dtype=float) if not isinstance(T, np.ndarray) else T.astype(float, copy=False)
-    if arr.shape != (4, 4):
-        raise InvalidInput(f"{name} must be a 4x4 homogeneous transform, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{name} contains non-finite values")
-    R = arr[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
-        raise InvalidInput(f"{name} rotation block is not a proper rotation matrix")
-    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
-        raise InvalidInput(f"{name} last row must be [0, 0, 0, 1], got {arr[3].tolist()}")
-    return arr
 
 
 @dataclass(frozen=True, eq=False)

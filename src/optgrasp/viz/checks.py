@@ -8,29 +8,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
+from optgrasp.poses import check_pose as pose  # noqa: F401  (checks.pose, as the viewer calls it)
 
 
 def _fmt(arr: np.ndarray) -> str:
     return np.array2string(np.asarray(arr, dtype=float), precision=4, separator=", ",
                            max_line_width=200, threshold=40)
-
-
-def pose(value: Any, name: str) -> NDArray[np.float64]:
-    """``value`` as a finite 4x4 rigid transform (rotation orthonormal, last row 0 0 0 1)."""
-    try:
-        T = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInput(f"{name} is not a numeric 4x4 pose: {value!r}") from exc
-    if T.shape != (4, 4):
-        raise InvalidInput(f"{name} must be a 4x4 pose, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise InvalidInput(f"{name} contains NaN or inf: {_fmt(T)}")
-    R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) <= 0:
-        raise InvalidInput(f"{name} has a rotation block that is not a rotation matrix: {_fmt(R)}")
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
-        raise InvalidInput(f"{name} last row must be [0, 0, 0, 1], got {_fmt(T[3])}")
-    return T
 
 
 def vector(value: Any, name: str, size: int | None = None) -> NDArray[np.float64]:
