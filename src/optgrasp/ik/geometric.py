@@ -28,11 +28,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp import dh
 from optgrasp.errors import InvalidInput
-from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
+from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_branches import A as _A, L1 as _L1, L2 as _L2, L3 as _L3
 from optgrasp.ik.justina_branches import all_branches_np
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                ResultBuilder, check_target)
+                                SolverBase)
 
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)
@@ -90,7 +90,7 @@ def reach_intervals(wrist: NDArray[np.float64]) -> list[tuple[float, float]]:
     return merged
 
 
-class GeometricIK(ResultBuilder):
+class GeometricIK(SolverBase):
     """Closed-form IK for Justina's arm (right or left), searched over ``q1``.
 
     ``n_samples`` values of ``q1`` are spread over the interval where the wrist
@@ -212,11 +212,7 @@ class GeometricIK(ResultBuilder):
         ``seed`` (rad) only enters through ``weights.seed_weight``.
         """
         t0 = time.perf_counter()
-        if validate:
-            target = check_target(target)
-            if seed is not None:
-                seed = self.robot.check_q(seed, "seed")
-        weights = weights or DEFAULT_WEIGHTS
+        target, seed, weights = self._inputs(target, seed, weights, validate)
         w, r = weights.joint_weights(7), weights.reference_posture(7)
         seed_w = weights.seed_weight if seed is not None else 0.0
         T_dh = self.to_dh(target)

@@ -35,10 +35,10 @@ from numpy.typing import ArrayLike
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.compiled import compiled
-from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
+from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.reach import ReachSphere
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                ResultBuilder, check_target, pose_errors)
+                                SolverBase, pose_errors)
 from optgrasp.ik.symbolic import fk_sx
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")
@@ -52,7 +52,7 @@ def _pose_error_sx(T, Rt, pt):
     return ep, eo
 
 
-class NlpIK(ResultBuilder):
+class NlpIK(SolverBase):
     """CasADi IK for ``robot`` (any arm from ``load_robot``); targets are 4x4 base-frame poses.
 
     ``inner`` iterations (plus one pure pose correction) per compiled call, at most
@@ -228,11 +228,7 @@ class NlpIK(ResultBuilder):
               weights: CostWeights | None = None, *, validate: bool = True) -> IKResult:
         """Low-cost in-limit solution for ``target`` (4x4 tool pose, base frame)."""
         t0 = time.perf_counter()
-        if validate:
-            target = check_target(target)
-            if seed is not None:
-                seed = self.robot.check_q(seed, "seed")
-        weights = weights or DEFAULT_WEIGHTS
+        target, seed, weights = self._inputs(target, seed, weights, validate)
         w, r = weights.joint_weights(self.n), weights.reference_posture(self.n)
         beta = weights.seed_weight if seed is not None else 0.0
         if not self.reach.contains(target[:3, 3]):

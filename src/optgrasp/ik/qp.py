@@ -25,10 +25,10 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.reach import ReachSphere
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                ResultBuilder, check_target)
+                                SolverBase, check_target)
 
 
-class QpIK(ResultBuilder):
+class QpIK(SolverBase):
     """QP differential IK for ``robot``; targets are 4x4 tool poses in the base frame.
 
     ``damping`` (dimensionless, on |dq|^2), ``gain`` (0-1, fraction of the pose
@@ -115,11 +115,7 @@ class QpIK(ResultBuilder):
               weights: CostWeights | None = None, *, validate: bool = True) -> IKResult:
         """Iterate steps from ``seed`` (default mid-limits) until the pose tolerances are met."""
         t0 = time.perf_counter()
-        if validate:
-            target = check_target(target)
-            if seed is not None:
-                seed = self.robot.check_q(seed, "seed")
-        weights = weights or DEFAULT_WEIGHTS
+        target, seed, weights = self._inputs(target, seed, weights, validate)
         if not self.reach.contains(target[:3, 3]):
             return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
                                 "target position outside the reach sphere")

@@ -73,14 +73,25 @@ def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[fl
     return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])
 
 
-class ResultBuilder:
-    """Mixin of the solvers: the :class:`IKResult` of a solve, with the errors measured by
-    the robot's FK and the thesis cost. Needs ``robot``, ``method``, ``settings``,
-    ``position_tolerance`` and ``orientation_tolerance``; ``iteration_unit`` scales the
-    reported iterations, ``lost_precision`` explains a solution that fails the final check."""
+class SolverBase:
+    """Mixin of the solvers: their inputs checked once and the :class:`IKResult` of a solve,
+    with the errors measured by the robot's FK and the thesis cost. Needs ``robot``,
+    ``method``, ``settings``, ``position_tolerance`` and ``orientation_tolerance``;
+    ``iteration_unit`` scales the reported iterations, ``lost_precision`` explains a
+    solution that fails the final check."""
 
     iteration_unit = 1
     lost_precision = "pose check failed after the solve"
+
+    def _inputs(self, target, seed, weights, validate: bool):
+        """(target, seed, weights): checked unless ``validate`` is False, default weights."""
+        from optgrasp.ik.cost import DEFAULT_WEIGHTS
+
+        if validate:
+            target = check_target(target)
+            if seed is not None:
+                seed = self.robot.check_q(seed, "seed")
+        return target, seed, weights or DEFAULT_WEIGHTS
 
     def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
         from optgrasp.ik.cost import thesis_cost
