@@ -3,8 +3,8 @@
 Control cycle = sync write of 8 goal positions + bulk read of position, speed
 and load of 8 servos (Justina's 7 joints and the joint-1 slave), compared side
 by side with ROBOTIS's dynamixel-sdk doing the same cycle on the same chain,
-and with the wire-time bound at 1 Mbps. Then a smooth synthetic joint
-trajectory is streamed with ArmDriver.execute at 100 and 200 Hz.
+and with the wire-time bound at 1 Mbps. Then the demo's whole pick trajectory
+is streamed with ArmDriver.execute at 100 and 200 Hz.
 
 The chain runs in its own process (``optgrasp sim-bus``), as real servos sit
 outside the client; ``--in-process`` runs it in a thread of this process.
@@ -36,23 +36,21 @@ from optgrasp.hardware.servo_map import load_servo_map
 from optgrasp.hardware.sim import SimulatedChain
 
 BAUD = 1_000_000
-LOWER = np.array([-1.47, -0.21, -1.5707, -1.15, -1.5707, -1.35, -1.5707])
-UPPER = np.array([1.47, 1.25, 1.5707, 2.15, 1.5707, 1.50, 1.5707])
 BUDGET_S = 0.005
 
 
-class Sweep:
-    """Smooth synthetic joint trajectory: each joint swings out and back inside its limits."""
+def pick_trajectory():
+    """The demo's whole pick (ready -> pre-grasp -> grasp -> close -> lift -> retreat),
+    planned by the pipeline from the rest posture, and the robot it is for."""
+    from optgrasp.commands.demo import demo_scene
+    from optgrasp.pipeline import pick
+    from optgrasp.robot import load_robot
 
-    def __init__(self, duration: float) -> None:
-        self.duration = duration
-        self.amp = 0.8 * np.minimum(UPPER, 1.0)
-
-    def sample(self, dt: float):
-        t = np.arange(0.0, self.duration + 1e-9, dt)
-        s = np.sin(np.pi * t / self.duration) ** 2  # 0 -> 1 -> 0, zero speed at both ends
-        sd = np.pi / self.duration * np.sin(2 * np.pi * t / self.duration)
-        return t, np.outer(s, self.amp), np.outer(sd, self.amp)
+    robot = load_robot()
+    report = pick(robot, demo_scene(0, robot).cloud)
+    if report.trajectory is None or not report.trajectory.success:
+        raise RuntimeError(f"the demo pick did not plan: {report.reason}")
+    return robot, report.trajectory
 
 
 def stats(samples: list[float], errors: int, retries: int) -> dict[str, float]:
@@ -138,11 +136,12 @@ def zero_return_delay(port: str) -> None:
         bus.write(p.BROADCAST_ID, 5, [0])
 
 
-def bench_stream(port: str, smap, duration: float, rate: float) -> dict[str, float]:
+def bench_stream(port: str, smap, robot, trajectory, rate: float) -> dict[str, float]:
     with DynamixelBus(port, BAUD, latency_s=0.02) as bus:
-        arm = ArmDriver(bus, smap, LOWER, UPPER)
+        arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
+                        velocity_limit=robot.velocity_limit)
         arm.connect()
-        rep = arm.execute(Sweep(duration), rate_hz=rate)
+        rep = arm.execute(trajectory, rate_hz=rate)
         if not rep.ok:
             raise RuntimeError(f"streaming failed: {rep.error}")
         return {"rate_hz": rate, "samples": rep.n_samples, "achieved_rate_hz": rep.achieved_rate_hz,
@@ -158,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="benchmarks/results/bus.json")
     args = ap.parse_args(argv)
     n = 200 if args.quick else 2000
-    duration = 1.0 if args.quick else 3.0
+    robot, trajectory = pick_trajectory()
     smap = load_servo_map()
     ids = [j.id for j in smap.joints] + [j.slave.id for j in smap.joints if j.slave]
     tx, rx = cycle_bytes(ids)
@@ -175,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     streams = []
     with simulated_chain(True, args.in_process) as port:
         for rate in (100.0, 200.0):
-            streams.append(bench_stream(port, smap, duration, rate))
+            streams.append(bench_stream(port, smap, robot, trajectory, rate))
 
     print(f"machine load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     where = "a thread of this process" if args.in_process else "its own process"
@@ -189,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
         ok = "yes" if r["p95_s"] <= BUDGET_S else "NO"
         print(f"{name:<42}{r['median_s'] * 1e3:>10.3f}{r['p95_s'] * 1e3:>10.3f}"
               f"{r['median_s'] / bound:>9.2f}{ok:>9}{r['errors']:>8}{r['retries']:>8}")
-    print(f"\nstreaming a {duration:.0f} s joint sweep with ArmDriver.execute (wire-time sim)")
+    print(f"\nstreaming the demo's whole pick ({trajectory.duration:.2f} s, "
+          f"{len(trajectory.segments)} segments) with ArmDriver.execute (wire-time sim)")
     print(f"{'rate Hz':>8}{'samples':>9}{'achieved Hz':>13}{'misses':>8}{'max late ms':>13}"
           f"{'cycle med ms':>14}{'cycle p95 ms':>14}")
     for s in streams:

@@ -80,3 +80,16 @@ def test_check_grasp_needs_a_plan_and_consistent_kinematics(robot, make_box_pose
                             q_lift=q + 5.0)
     res = check_grasp(robot, wrong, T, (0.06, 0.06, 0.1), JUSTINA_GRIPPER)
     assert not res.ok and "fk" in res.failed and "limits" in res.failed
+
+
+def test_check_grasp_flags_an_arm_below_the_table(robot, make_box_pose):
+    T = make_box_pose(0.4, -0.2, 0.0, 0.1)
+    q = np.zeros(robot.nq)  # hanging: the hand 0.47 m above the floor, the table at 0.75 m
+    G = robot.fk(q)
+    hanging = SimpleNamespace(success=True, grasp_pose=G, pregrasp_pose=G, q=q, q_pregrasp=q,
+                              q_lift=q)
+    assert "arm_above_table" in check_grasp(robot, hanging, T, (0.06, 0.06, 0.1),
+                                            JUSTINA_GRIPPER).failed
+    low_table = check_grasp(robot, hanging, T, (0.06, 0.06, 0.1), JUSTINA_GRIPPER,
+                            table_offset=-0.2)
+    assert "arm_above_table" not in low_table.failed

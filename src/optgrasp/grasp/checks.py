@@ -66,7 +66,7 @@ class GraspCheck:
 
 
 CHECKS = ("planned", "fk", "limits", "fingers_clear", "palm_clear", "pregrasp_clear",
-          "above_table", "contact")
+          "above_table", "contact", "arm_above_table")
 
 
 def check_hand(G: NDArray, P: NDArray, box_pose: NDArray, box_size, gripper: Gripper,
@@ -117,7 +117,8 @@ def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
     Checks: the open fingers and the palm do not intersect the box at the grasp and the
     hand does not at the pre-grasp; every hand corner is above the table; the fingers'
     closing segment through the grasp point meets the box; all configurations are within
-    the joint limits and ``fk(q)`` is the grasp pose. An upright cylinder (``shape``
+    the joint limits and ``fk(q)`` is the grasp pose; no collision shape of the arm (the
+    URDF's wrist servos, forearm...) dips below the table at the grasp, pre-grasp or lift. An upright cylinder (``shape``
     "cylinder", ``box_size`` = (diameter, diameter, height)) is checked as its bounding box
     turned to face the approach, which holds the cylinder whatever its yaw.
     """
@@ -132,4 +133,22 @@ def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
         failed.append("limits")
     failed += check_hand(G, plan.pregrasp_pose, box_pose, box_size, gripper, table_normal,
                          table_offset, shape)
+    if _arm_penetrates(robot, (plan.q, plan.q_pregrasp, plan.q_lift), table_normal,
+                       table_offset):
+        failed.append("arm_above_table")
     return GraspCheck(not failed, tuple(failed))
+
+
+def _arm_penetrates(robot, configurations, table_normal, table_offset) -> bool:
+    """Whether a collision shape of the arm (from its URDF) dips below the table plane at one
+    of ``configurations``; False for robots without primitive collision geometry."""
+    from optgrasp.grasp.planner import arm_table_check
+    from optgrasp.motion.collision import HalfSpace, plane_clearance
+    from optgrasp.motion.trajectory import arm_geometry
+
+    if arm_table_check(robot):
+        return False
+    geom = arm_geometry(robot)
+    plane = HalfSpace(np.asarray(table_normal, float), float(table_offset))
+    return bool(plane_clearance(geom.shapes, geom.poses(np.array(configurations)), plane).min()
+                < 0.0)

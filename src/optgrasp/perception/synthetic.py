@@ -195,7 +195,11 @@ def _hit_horizontal(o: np.ndarray, D: np.ndarray, z: float, xr=None, yr=None) ->
     return np.where(ok, t, np.inf)
 
 
-def _apply_noise(z: np.ndarray, noise: DepthNoise, fx: float, rng: np.random.Generator) -> np.ndarray:
+def apply_noise(z: np.ndarray, noise: DepthNoise, fx: float, rng: np.random.Generator) -> np.ndarray:
+    """The Kinect noise model on an ``(H, W)`` depth image ``z`` (m, NaN = no return):
+    distance-dependent Gaussian depth noise, disparity quantisation, and pixels lost at
+    depth edges (and at random, ``noise.dropout``) set to inf; ``fx`` (px) is the focal
+    length. Returns a new image."""
     finite = np.isfinite(z)
     zn = z.copy()
     zf = z[finite]
@@ -277,7 +281,7 @@ def make_scene(
         merge(hit(o, D, pose, np.asarray(obj.size)), object_label(k))
     z = t.reshape(H, W)
     if noise is not None:
-        z = _apply_noise(z, noise, intrinsics.fx, rng)
+        z = apply_noise(z, noise, intrinsics.fx, rng)
     z = np.where(np.isfinite(z), z, np.nan)
     labels = labels.reshape(H, W)
     labels[np.isnan(z)] = LABEL_INVALID

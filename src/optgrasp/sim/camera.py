@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import KINECT, Intrinsics, PointCloud
 from optgrasp.perception.synthetic import (LABEL_BACKGROUND, LABEL_INVALID, LABEL_TABLE,
-                                           DepthNoise, _apply_noise, object_label)
+                                           DepthNoise, apply_noise, object_label)
 from optgrasp.sim.scene import HEAD_GROUP, SimScene
 
 CAMERA_BODY = "camera_optical"
@@ -108,7 +108,7 @@ class Kinect:
         hit = self._geom >= 0
         z = np.where(hit, self._dist, np.inf).reshape(H, W)
         if self.noise is not None:
-            z = _apply_noise(z, self.noise, self.intrinsics.fx, np.random.default_rng(rng))
+            z = apply_noise(z, self.noise, self.intrinsics.fx, np.random.default_rng(rng))
         z = np.where(np.isfinite(z), z, np.nan)
         labels = self._label_of[np.where(hit, self._geom, -1)].reshape(H, W)
         labels[np.isnan(z)] = LABEL_INVALID
