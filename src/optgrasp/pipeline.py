@@ -311,14 +311,18 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
 
 
 def _shifted_configuration(robot, pose, q_seed, offset) -> NDArray[np.float64] | None:
-    """A configuration near ``q_seed`` for ``pose`` translated by ``offset`` (m, base
-    frame), or None when it has no solution."""
+    """A configuration for ``pose`` translated by ``offset`` (m, base frame): followed
+    from ``q_seed`` by the differential solver, else the lowest-cost one; None when the
+    pose has no solution."""
     from optgrasp.ik.solve import solve_ik
 
     T = np.array(pose, dtype=float)
     T[:3, 3] += offset
-    res = solve_ik(robot, T, method="qp", seed=q_seed)
-    return res.q if res.success else None
+    for method in ("qp", "auto"):
+        res = solve_ik(robot, T, method=method, seed=q_seed)
+        if res.success:
+            return res.q
+    return None
 
 
 def retreat_configuration(robot, grasp, distance: float = 0.10) -> NDArray[np.float64]:
@@ -333,9 +337,14 @@ def retreat_configuration(robot, grasp, distance: float = 0.10) -> NDArray[np.fl
 
 
 def raised_configuration(robot, pose, q_seed, height: float = 0.10) -> NDArray[np.float64] | None:
-    """``pose`` raised by ``height`` (m, base z), solved near ``q_seed``: a via point that
-    brings the hand down onto the pre-grasp from above."""
-    return _shifted_configuration(robot, pose, q_seed, (0.0, 0.0, height))
+    """``pose`` raised by ``height`` (m, base z), or half as much when that is out of
+    reach, solved near ``q_seed``: a via point that brings the hand down onto the
+    pre-grasp from above; None when neither has a solution."""
+    for h in (height, height / 2):
+        q = _shifted_configuration(robot, pose, q_seed, (0.0, 0.0, h))
+        if q is not None:
+            return q
+    return None
 
 
 def _before_close(traj) -> tuple[str, ...]:
