@@ -172,8 +172,8 @@ def main(argv: list[str] | None = None) -> int:
             if sdk_row is not None:
                 rows[f"dynamixel-sdk, {tag}"] = sdk_row
     streams = []
-    with simulated_chain(True, args.in_process) as port:
-        for rate in (100.0, 200.0):
+    for rate in (100.0, 200.0):  # a fresh chain each: the pick starts from the rest posture
+        with simulated_chain(True, args.in_process) as port:
             streams.append(bench_stream(port, smap, robot, trajectory, rate))
 
     print(f"machine load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
