@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.viz.colors import CHOSEN, COST_MAP, NO_COST, hex_color
-from optgrasp.viz.grasp import GripperShape
+from optgrasp.viz.grasp import JUSTINA_SHAPE, GripperShape
 from optgrasp.viz.scene import SceneView
 
 ROOT = "/meshcat/optgrasp/grasps"
@@ -26,7 +26,8 @@ def transform(view, path):
 
 
 def test_gripper_geometry_in_the_tool_frame():
-    g = GripperShape(finger_length=0.1, opening=0.08, finger_thickness=0.01, tip_offset=0.02)
+    g = replace(JUSTINA_SHAPE, finger_length=0.1, opening=0.08, finger_thickness=0.01,
+                tip_offset=0.02)
     parts = {name: (np.array(size), c) for name, size, c in g.parts()}
     for name, sign in (("finger_a", 1), ("finger_b", -1)):
         size, c = parts[name]
@@ -37,7 +38,7 @@ def test_gripper_geometry_in_the_tool_frame():
     assert palm[2] + palm_size[2] / 2 == pytest.approx(0.02 - 0.1)
     assert parts["stem"][1][2] < palm[2]
     with pytest.raises(InvalidInput, match="GripperShape.opening must be a positive number"):
-        GripperShape(opening=0.0)
+        replace(JUSTINA_SHAPE, opening=0.0)
 
 
 def test_the_planners_gripper_is_drawn_as_it_is_modelled():

@@ -25,18 +25,19 @@ MAX_CANDIDATES = 30
 
 @dataclass(frozen=True)
 class GripperShape:
-    """Gripper dimensions (m), named as in :class:`optgrasp.grasp.gripper.Gripper`; the
-    defaults are Justina's. ``opening`` is the distance between the open fingers' inner
-    faces, ``tip_offset`` how far the fingertips reach past the grasp point."""
+    """Gripper dimensions (m), named as in :class:`optgrasp.grasp.gripper.Gripper`
+    (:data:`JUSTINA_SHAPE` is Justina's, from the planner's model). ``opening`` is the
+    distance between the open fingers' inner faces, ``tip_offset`` how far the
+    fingertips reach past the grasp point, ``stem_length`` the wrist drawn behind the palm."""
 
-    finger_length: float = 0.09
-    finger_width: float = 0.02
-    finger_thickness: float = 0.012
-    opening: float = 0.10
-    tip_offset: float = 0.01
-    palm_width: float = 0.036
-    palm_height: float = 0.14
-    palm_depth: float = 0.036
+    finger_length: float
+    finger_width: float
+    finger_thickness: float
+    opening: float
+    tip_offset: float
+    palm_width: float
+    palm_height: float
+    palm_depth: float
     stem_length: float = 0.06
 
     def __post_init__(self) -> None:
@@ -75,8 +76,18 @@ class GripperShape:
         ]
 
 
+def _justina_shape() -> GripperShape:
+    from optgrasp.grasp.gripper import JUSTINA_GRIPPER
+
+    return GripperShape.from_gripper(JUSTINA_GRIPPER)
+
+
+#: Justina's gripper as the planner models it.
+JUSTINA_SHAPE = _justina_shape()
+
+
 def draw_gripper(vis: Any, pose: NDArray[np.float64], rgb: Sequence[float], opacity: float,
-                 gripper: GripperShape = GripperShape()) -> NDArray[np.float64]:
+                 gripper: GripperShape = JUSTINA_SHAPE) -> NDArray[np.float64]:
     """A gripper at tool ``pose``; returns its box centres in the base frame."""
     centres = []
     for name, size, c in gripper.parts():
@@ -114,7 +125,7 @@ def _chosen_cost(plan: Any) -> float:
         raise InvalidInput(f"plan.cost is not a number: {plan.cost!r}") from exc
 
 
-def draw_plan(vis: Any, plan: Any, gripper: Any = GripperShape(),
+def draw_plan(vis: Any, plan: Any, gripper: Any = JUSTINA_SHAPE,
               max_candidates: int = MAX_CANDIDATES) -> NDArray[np.float64]:
     """The plan's alternatives as ghosts coloured by cost (green for the cheapest grasp,
     the chosen one included, red for the dearest, grey without a finite cost), the

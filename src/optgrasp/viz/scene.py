@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from optgrasp.errors import InvalidInput
 from optgrasp.viz import camera, checks, shapes
 from optgrasp.viz.animation import DEFAULT_FPS, robot_animation, sample_trajectory
-from optgrasp.viz.grasp import MAX_CANDIDATES, GripperShape, draw_plan
+from optgrasp.viz.grasp import JUSTINA_SHAPE, MAX_CANDIDATES, draw_plan
 from optgrasp.viz.perception import MAX_POINTS, draw_cloud, draw_object, draw_table
 from optgrasp.viz.recorder import SceneRecorder
 from optgrasp.viz.robot import RobotView, check_robot
@@ -123,7 +123,7 @@ class SceneView:
                 self._focus.append(table)
         self._focus.extend(corners)
 
-    def add_plan(self, plan: Any, gripper: Any = GripperShape(),
+    def add_plan(self, plan: Any, gripper: Any = JUSTINA_SHAPE,
                  max_candidates: int = MAX_CANDIDATES) -> None:
         """Grasp candidates as ghosts coloured by cost, and the chosen grasp (base frame);
         ``gripper`` a :class:`GripperShape` or a planner's ``Gripper``."""
@@ -197,7 +197,7 @@ def build_view(robot: Any = None, scene: Any = None, cloud: Any = None, plan: An
     elif q is not None:
         raise InvalidInput("q= needs a robot: pass robot=")
     if plan is not None:
-        view.add_plan(plan, GripperShape() if gripper is None else gripper)
+        view.add_plan(plan, JUSTINA_SHAPE if gripper is None else gripper)
     if cloud is not None:
         view.add_cloud(cloud, T_base_camera, max_points)
     if scene is not None:
