@@ -141,3 +141,14 @@ def test_bad_input_raises_before_anything_moves(robot, table_scene):
         pick(robot, table_scene.cloud, rate_hz=0)
     with pytest.raises(InvalidInput, match=r"q_start must have shape \(7,\)"):
         pick(robot, table_scene.cloud, q_start=np.zeros(3))
+
+
+def test_a_baseline_planner_runs_through_the_same_pipeline(robot, table_scene):
+    from optgrasp.grasp.planner import plan_position_only, plan_thesis
+
+    for planner, strategy in ((plan_thesis, "thesis"), (plan_position_only, "position_only")):
+        rep = pick(robot, table_scene.cloud, planner=planner)
+        assert rep.stages[2].stage is PickState.PLAN_GRASP
+        assert rep.plan is not None and rep.plan.strategy == strategy
+        assert rep.state in (PickState.PLANNED, PickState.UNREACHABLE,
+                             PickState.TRAJECTORY_INVALID), rep.reason

@@ -179,8 +179,8 @@ def table_box(plane, cloud, thickness: float = 0.04) -> tuple[NDArray[np.float64
 
 
 def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
-         select: str | int = "nearest", q_start=None, q_ready=None, weights=None, gripper=None,
-         planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
+         select: str | int = "nearest", q_start=None, q_ready=None, planner=None, weights=None,
+         gripper=None, planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
          verify_tolerance: float = 0.05, retreat: float = 0.10, above: float = 0.10,
          perceive_options: dict | None = None) -> PickReport:
     """Run the pick task on ``cloud`` with ``robot``.
@@ -189,7 +189,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     tilt)``). ``driver`` is a connected :class:`~optgrasp.hardware.arm.ArmDriver`
     (real or simulated chain); without one the task stops after motion planning
     in state ``plan_motion`` (nothing to execute). ``q_start`` defaults to the
-    driver's measured position, else zero. The arm passes through ``q_ready``
+    driver's measured position, else zero. ``planner`` chooses the grasp (default
+    :func:`~optgrasp.grasp.planner.plan_grasp`; the baselines ``plan_thesis`` and
+    ``plan_position_only`` take the same arguments). The arm passes through ``q_ready``
     (default: :data:`JUSTINA_READY` on Justina, none elsewhere) on its way to the
     pre-grasp; when that straight route collides, the motion is tried again through
     the pre-grasp pose raised by ``above`` m, and then with the plan's alternative
@@ -227,8 +229,8 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             raise _Fail(str(exc)) from None
 
     def do_plan_grasp(scene, obj):
-        plan = plan_grasp(robot, obj, scene, weights=weights, gripper=gripper,
-                          q_current=q_start, settings=planner_settings)
+        plan = (planner or plan_grasp)(robot, obj, scene, weights=weights, gripper=gripper,
+                                       q_current=q_start, settings=planner_settings)
         if not plan.success:
             why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items()) or "no feasible grasp"
             raise _Fail(f"no feasible grasp ({why})", plan)

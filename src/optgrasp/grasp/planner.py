@@ -469,9 +469,10 @@ def _fixed_plan(robot, target: GraspTarget, R, family, strategy, gripper, settin
 
 def plan_position_only(robot, obj, scene=None, gripper: Gripper | None = None, *,
                        settings: PlannerSettings | None = None, camera_pose=None,
-                       weights: CostWeights | None = None) -> GraspPlan:
+                       weights: CostWeights | None = None, q_current=None) -> GraspPlan:
     """The old Justina strategy: the object's centroid with a fixed hand orientation
-    (:data:`FIXED_HAND`: approach along base +x) and the closed-form IK (any arm: NLP)."""
+    (:data:`FIXED_HAND`: approach along base +x) and the closed-form IK (any arm: NLP).
+    ``q_current`` is accepted, as :func:`plan_grasp` takes it, and not used."""
     t0 = time.perf_counter()
     gripper, _, settings, _ = _check_inputs(robot, gripper, None, settings, None)
     target = grasp_target(obj, scene, camera_pose)
@@ -481,9 +482,10 @@ def plan_position_only(robot, obj, scene=None, gripper: Gripper | None = None, *
 
 def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
                 settings: PlannerSettings | None = None, camera_pose=None,
-                weights: CostWeights | None = None) -> GraspPlan:
+                weights: CostWeights | None = None, q_current=None) -> GraspPlan:
     """The thesis' strategy: Algorithm 4 angles of the object's PCA axes
-    (:func:`thesis_hand`) at its centroid, and the closed-form IK (any arm: NLP)."""
+    (:func:`thesis_hand`) at its centroid, and the closed-form IK (any arm: NLP).
+    ``q_current`` is accepted, as :func:`plan_grasp` takes it, and not used."""
     t0 = time.perf_counter()
     gripper, _, settings, _ = _check_inputs(robot, gripper, None, settings, None)
     target = grasp_target(obj, scene, camera_pose)

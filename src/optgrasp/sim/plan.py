@@ -1,12 +1,11 @@
 """Plan a pick from a simulated capture with one of the three strategies of the experiment.
 
-``optimised`` is :func:`optgrasp.pipeline.pick` as it is (dry run: perceive,
-select, :func:`~optgrasp.grasp.planner.plan_grasp`, motion with its routes and
-alternatives). The two baselines, ``position_only`` and ``thesis``
-(:func:`~optgrasp.grasp.planner.plan_position_only`,
-:func:`~optgrasp.grasp.planner.plan_thesis`), go through the same perception,
-object choice and motion routes (ready posture, then from above), with the
-baseline's single grasp. Poses in the base frame.
+Each strategy is :func:`optgrasp.pipeline.pick` as a dry run (perceive, select,
+plan the grasp, motion with its routes and alternatives) with its own grasp
+planner: :func:`~optgrasp.grasp.planner.plan_grasp` (``optimised``),
+:func:`~optgrasp.grasp.planner.plan_position_only` and
+:func:`~optgrasp.grasp.planner.plan_thesis` (their single grasp). Poses in the
+base frame.
 """
 
 from __future__ import annotations
@@ -18,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.errors import InvalidInput, NoTableFound
+from optgrasp.errors import InvalidInput
 
 STRATEGIES = ("position_only", "thesis", "optimised")
 
@@ -58,57 +57,21 @@ def plan_pick(robot, cloud, T_base_camera: NDArray[np.float64], strategy: str,
               q_start: NDArray[np.float64], pick_options: dict[str, Any] | None = None) -> PickPlan:
     """Plan the pick of the nearest object in ``cloud`` (camera frame, camera pose
     ``T_base_camera``) from ``q_start`` (rad) with ``strategy`` (one of
-    :data:`STRATEGIES`); ``pick_options`` (e.g. ``weights``, ``gripper``) go to
-    :func:`~optgrasp.pipeline.pick` for the optimised strategy."""
+    :data:`STRATEGIES`), through :func:`~optgrasp.pipeline.pick` with the strategy's
+    grasp planner; ``pick_options`` (e.g. ``weights``, ``gripper``) go to ``pick`` for
+    the optimised strategy."""
+    from optgrasp.grasp.planner import plan_grasp, plan_position_only, plan_thesis
+    from optgrasp.pipeline import pick
+
     if strategy not in STRATEGIES:
         raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     if pick_options and strategy != "optimised":
         raise InvalidInput(f"pick_options apply to the optimised strategy only, not {strategy!r}")
+    planner = {"position_only": plan_position_only, "thesis": plan_thesis,
+               "optimised": plan_grasp}[strategy]
     t0 = time.perf_counter()
-    if strategy == "optimised":
-        from optgrasp.pipeline import pick
-
-        rep = pick(robot, cloud, T_base_camera=T_base_camera, q_start=q_start,
-                   **(pick_options or {}))
-        return PickPlan(strategy, rep.state.value, rep.reason,
-                        rep.trajectory if rep.state.value == "planned" else None,
-                        rep.plan, rep.scene, time.perf_counter() - t0)
-    return _plan_baseline(robot, cloud.transform(T_base_camera), T_base_camera, strategy,
-                          q_start, t0)
-
-
-def _plan_baseline(robot, cloud, T_base_camera, strategy, q_start, t0) -> PickPlan:
-    from optgrasp.grasp.planner import plan_position_only, plan_thesis
-    from optgrasp.motion.trajectory import Waypoint, plan_motion
-    from optgrasp.perception import perceive
-    from optgrasp.pipeline import (JUSTINA_READY, raised_configuration, retreat_configuration,
-                                   select_object, table_box)
-
-    def done(status, reason, **kw):
-        return PickPlan(strategy, status, reason, time_s=time.perf_counter() - t0, **kw)
-
-    try:
-        scene = perceive(cloud)
-    except NoTableFound as exc:
-        return done("no_table", str(exc))
-    if not scene.objects:
-        return done("no_object", "the table holds no object", scene=scene)
-    obj = scene.objects[select_object(scene, "nearest", robot.dh_base_pose[:3, 3])]
-    planner = plan_position_only if strategy == "position_only" else plan_thesis
-    plan = planner(robot, obj, scene)
-    if not plan.success:
-        why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items())
-        return done("unreachable", f"no feasible grasp ({why})", plan=plan, scene=scene)
-    table = table_box(scene.plane, cloud)
-    via = (Waypoint(np.asarray(JUSTINA_READY, float), "ready"),)
-    q_above = raised_configuration(robot, plan.pregrasp_pose, plan.q_pregrasp)
-    routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
-    failures = []
-    for route in routes:
-        traj = plan_motion(robot, q_start, plan, table=table, target=obj,
-                           q_retreat=retreat_configuration(robot, plan), via=route)
-        if traj.success:
-            return done("planned", "", trajectory=traj, plan=plan, scene=scene)
-        failures.append(f"via {'+'.join(w.name for w in route)}: {traj.status}: {traj.message}")
-    return done("trajectory_invalid", "no collision-free motion (" + "; ".join(failures) + ")",
-                plan=plan, scene=scene)
+    rep = pick(robot, cloud, T_base_camera=T_base_camera, q_start=q_start, planner=planner,
+               **(pick_options or {}))
+    planned = rep.state.value == "planned"
+    return PickPlan(strategy, rep.state.value, rep.reason, rep.trajectory if planned else None,
+                    rep.plan, rep.scene, time.perf_counter() - t0)
