@@ -152,3 +152,17 @@ def test_a_baseline_planner_runs_through_the_same_pipeline(robot, table_scene):
         assert rep.plan is not None and rep.plan.strategy == strategy
         assert rep.state in (PickState.PLANNED, PickState.UNREACHABLE,
                              PickState.TRAJECTORY_INVALID), rep.reason
+
+
+def test_a_blocked_approach_is_rerouted_around_the_table(robot):
+    # a flat bar: the straight move from the ready posture to its top-down pre-grasp,
+    # and the one through the raised pre-grasp, both sweep the hand under the table top
+    scene = make_scene([place("chocolate bar", 0.40, -0.25, 0.3)],
+                       camera_pose=robot.camera_pose(0.0, 0.85), rng=1)
+    rep = pick(robot, scene.cloud)
+    assert rep.state is PickState.PLANNED, rep.reason
+    names = [s.name for s in rep.trajectory.segments]
+    assert names[0] == "ready" and names[1] == "route1"
+    assert names[names.index("approach"):] == ["approach", "grasp", "close", "lift", "retreat"]
+    assert rep.trajectory.success
+    assert min(s.clearance.table for s in rep.trajectory.segments) >= 0.003

@@ -194,8 +194,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     ``plan_position_only`` take the same arguments). The arm passes through ``q_ready``
     (default: :data:`JUSTINA_READY` on Justina, none elsewhere) on its way to the
     pre-grasp; when that straight route collides, the motion is tried again through
-    the pre-grasp pose raised by ``above`` m, and then with the plan's alternative
-    grasps. After the lift the object is carried ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
+    the pre-grasp pose raised by ``above`` m, then along a searched collision-free
+    route (:func:`~optgrasp.motion.route.find_route`), and then with the plan's
+    alternative grasps. After the lift the object is carried ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
     tracking error.
     """
     from optgrasp.grasp.planner import plan_grasp
@@ -243,7 +244,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             q_retreat = retreat_configuration(robot, grasp, retreat)
             q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
             routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
-            for route in routes:
+            transit_blocked = False
+            while routes:
+                route = routes.pop(0)
                 traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
                                    q_retreat=q_retreat, via=route, settings=motion_settings)
                 if traj.success:
@@ -251,6 +254,15 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
                     return traj
                 failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}: "
                                 f"{traj.status}: {traj.message}")
+                transit_blocked |= _blocked_in_transit(traj, route)
+                if not routes and transit_blocked:
+                    searched = _searched_route(robot, q_start, via, grasp, table, obj,
+                                               motion_settings)
+                    if isinstance(searched, str):
+                        failures.append(f"{grasp.label} via a searched route: {searched}")
+                    else:
+                        routes.append(searched)
+                        transit_blocked = False
         raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
 
     def stream(names: tuple[str, ...]):
@@ -310,6 +322,28 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             out["trajectory"] = exc.result  # the last route tried, with its collision
         return _report(_FAILS[failed], str(exc), run, out, settings)
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+
+
+def _blocked_in_transit(traj, route) -> bool:
+    """Whether ``traj`` collides on its way to the pre-grasp (a via segment or the approach)."""
+    names = {w.name for w in route} | {"approach"}
+    return any(seg.status in ("table_collision", "object_collision") and seg.name in names
+               for seg in traj.segments)
+
+
+def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
+    """``via`` followed by the via points of a collision-free route (RRT-Connect) from its
+    last configuration (or ``q_start``) to the grasp's pre-grasp; the reason as a string
+    when there is none."""
+    from optgrasp.motion.route import find_route
+    from optgrasp.motion.trajectory import Waypoint
+
+    q_from = via[-1].q if via else q_start
+    found = find_route(robot, q_from, grasp.q_pregrasp, table=table, target=obj,
+                       motion=motion_settings)
+    if not found.success:
+        return found.message
+    return tuple(via) + tuple(Waypoint(q, f"route{i + 1}") for i, q in enumerate(found.vias))
 
 
 def _shifted_configuration(robot, pose, q_seed, offset) -> NDArray[np.float64] | None:

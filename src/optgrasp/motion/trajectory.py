@@ -6,6 +6,8 @@ rad) into the segments approach -> grasp -> close -> lift -> retreat;
 ``plan_motion(robot, q_start, [q1, q2, ...])`` moves through configurations.
 Every segment runs from rest to rest (the first from ``qd_start``) with one
 offline ``Ruckig(dofs)`` calculation; no waypoints are ever given to ruckig.
+Phase synchronisation makes a segment from rest follow the straight line in
+joint space, the path that :mod:`optgrasp.motion.route` checks.
 Each segment is checked against the joint limits (ruckig's position extrema)
 and, sampled, against the table and the object (``motion.collision``). Scene
 inputs are in the robot's base frame.
@@ -20,7 +22,7 @@ from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from ruckig import InputParameter, Result, Ruckig, RuckigError
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
 from optgrasp.errors import InvalidInput
@@ -193,6 +195,7 @@ def _plan_segments(robot: Robot, q0: NDArray[np.float64], qd0: NDArray[np.float6
     inp.current_acceleration = zeros
     inp.target_velocity = zeros
     inp.target_acceleration = zeros
+    inp.synchronization = Synchronization.Phase  # rest to rest: a straight joint-space line
     segments: list[Segment] = []
     q_prev, qd_prev, t = q0, qd0, 0.0
     for step in steps:
