@@ -196,8 +196,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     pre-grasp; when that straight route collides, the motion is tried again through
     the pre-grasp pose raised by ``above`` m, then along a searched collision-free
     route (:func:`~optgrasp.motion.route.find_route`), and then with the plan's
-    alternative grasps. After the lift the object is carried ``retreat`` m back toward the body. ``verify_tolerance`` (rad) bounds the final
-    tracking error.
+    alternative grasps. After the lift the object is carried ``retreat`` m back toward
+    the body (or stays at the lift pose when that move collides). ``verify_tolerance``
+    (rad) bounds the final tracking error.
     """
     from optgrasp.grasp.planner import plan_grasp
     from optgrasp.motion.trajectory import Waypoint, plan_motion
@@ -247,13 +248,17 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             transit_blocked = False
             while routes:
                 route = routes.pop(0)
-                traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
-                                   q_retreat=q_retreat, via=route, settings=motion_settings)
-                if traj.success:
-                    out["grasp_index"] = k
-                    return traj
-                failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}: "
-                                f"{traj.status}: {traj.message}")
+                for q_ret in (q_retreat, grasp.q_lift):
+                    traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
+                                       q_retreat=q_ret, via=route, settings=motion_settings)
+                    if traj.success:
+                        out["grasp_index"] = k
+                        return traj
+                    failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}"
+                                    f"{'' if q_ret is q_retreat else ' without the retreat'}: "
+                                    f"{traj.status}: {traj.message}")
+                    if _failed_segment(traj) != "retreat":
+                        break  # staying at the lift pose cannot help
                 transit_blocked |= _blocked_in_transit(traj, route)
                 if not routes and transit_blocked:
                     searched = _searched_route(robot, q_start, via, grasp, table, obj,
@@ -324,6 +329,11 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
 
 
+def _failed_segment(traj) -> str | None:
+    """Name of the first segment of ``traj`` that failed its checks, if any."""
+    return next((seg.name for seg in traj.segments if seg.status != "ok"), None)
+
+
 def _blocked_in_transit(traj, route) -> bool:
     """Whether ``traj`` collides on its way to the pre-grasp (a via segment or the approach)."""
     names = {w.name for w in route} | {"approach"}
@@ -343,6 +353,8 @@ def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
                        motion=motion_settings)
     if not found.success:
         return found.message
+    if len(found.vias) == 0:
+        return "the straight move to the pre-grasp is clear; the collision is in a later segment"
     return tuple(via) + tuple(Waypoint(q, f"route{i + 1}") for i, q in enumerate(found.vias))
 
 

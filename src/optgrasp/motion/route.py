@@ -107,7 +107,8 @@ class _Checker:
                 continue
             d, _, k = col.clearance(obstacle, shapes, poses)
             if d < margin:
-                return f"{shapes[k].name} is {d * 1e3:.1f} mm from the {what} (margin {margin * 1e3:.1f} mm)"
+                return (f"{shapes[k].name} is {d * 1e3:.1f} mm from the {what} "
+                        f"(margin {margin * 1e3:.1f} mm)")
         return ""
 
 
