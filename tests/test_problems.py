@@ -48,10 +48,10 @@ def test_a_plan_is_found_and_reported(robot, capsys):
 
 
 def test_an_impossible_grasp_is_explained(robot, capsys):
-    plan, text = _plan_text(REPO / "problems" / "book.toml", robot)
+    plan, text = _plan_text(REPO / "problems" / "large_book.toml", robot)
     assert not plan.success
     assert "no feasible grasp" in text and "too wide" in text
-    assert main(["plan", str(REPO / "problems" / "book.toml")]) == 1
+    assert main(["plan", str(REPO / "problems" / "large_book.toml")]) == 1
 
 
 def test_largest_object_is_selected(robot):

@@ -59,7 +59,7 @@ def test_flat_bar_only_from_above_and_wide_book_not_at_all(make_box_pose):
     top = [v for v in vs if v.label == "top@0"][0]
     # the grasp point sits low enough to hold the bar and high enough for the fingertips
     assert top.lower[3] >= JUSTINA_GRIPPER.table_clearance + JUSTINA_GRIPPER.tip_offset - 0.0105
-    _, book = _target(CATALOGUE["book"].size, make_box_pose=make_box_pose)
+    _, book = _target((0.23, 0.16, 0.03), make_box_pose=make_box_pose)  # a large book
     vs, rej = cand.variants(book, JUSTINA_GRIPPER)
     assert vs == [] and all(r.reason.startswith("too wide") for r in rej)
 

@@ -62,8 +62,8 @@ def test_flat_bar_is_taken_from_above_with_the_fingertips_off_the_table(robot, m
     assert tips[:, 2].min() >= 0.75 + JUSTINA_GRIPPER.table_clearance - 1e-3
 
 
-def test_nothing_can_hold_a_lying_book(robot, make_object):
-    plan = plan_grasp(robot, make_object(CATALOGUE["book"].size, 0.4, -0.2, 0.5))
+def test_nothing_can_hold_a_large_lying_book(robot, make_object):
+    plan = plan_grasp(robot, make_object((0.23, 0.16, 0.03), 0.4, -0.2, 0.5))
     assert not plan.success and plan.grasp_pose is None and plan.q is None
     assert math.isinf(plan.cost) and plan.alternatives == ()
     assert set(plan.reasons) == set(FAMILIES)
@@ -76,13 +76,14 @@ def test_out_of_reach_object_gives_reasons(robot, make_object):
     assert all("unreachable" in r for r in plan.reasons.values())
 
 
-def test_wider_gripper_holds_the_paper_bag(robot, make_object):
-    bag = make_object(CATALOGUE["paper bag"].size, 0.38, -0.22, 0.2)
+def test_wider_gripper_holds_a_wide_bag(robot, make_object):
+    size = (0.18, 0.10, 0.22)
+    bag = make_object(size, 0.38, -0.22, 0.2)
     assert not plan_grasp(robot, bag).success
     wide = Gripper(max_opening=0.14, palm_height=0.18)
     plan = plan_grasp(robot, bag, gripper=wide)
     assert plan.success
-    assert check_grasp(robot, plan, bag.frame, CATALOGUE["paper bag"].size, wide).ok
+    assert check_grasp(robot, plan, bag.frame, size, wide).ok
 
 
 def test_travel_weight_pulls_towards_the_current_configuration(robot, make_object):

@@ -60,17 +60,21 @@ class ObjectModel:
 
 
 #: The thesis' seven test objects. Dimensions are ASSUMED (the thesis gives only
-#: estimated heights); shapes are the primitive each is approximated by.
+#: estimated heights); shapes are the primitive each is approximated by. Every
+#: narrow side is under the assumed 0.10 m opening of the gripper, because the
+#: thesis' robot grasped each object with it (7-8 times in 10 with orientation
+#: information): the controller's 75 mm is its grip between the handles, the
+#: book is a narrow one and the bag's is its folded top.
 CATALOGUE: dict[str, ObjectModel] = {
     m.name: m
     for m in (
         ObjectModel("cereal box", "box", (0.19, 0.07, 0.24)),
         ObjectModel("juice box", "box", (0.095, 0.06, 0.135)),
         ObjectModel("milk drink", "cylinder", (0.065, 0.065, 0.09)),
-        ObjectModel("game controller", "box", (0.15, 0.10, 0.045)),
+        ObjectModel("game controller", "box", (0.15, 0.075, 0.045)),
         ObjectModel("chocolate bar", "box", (0.16, 0.06, 0.021)),
-        ObjectModel("book", "box", (0.23, 0.16, 0.03)),
-        ObjectModel("paper bag", "box", (0.18, 0.10, 0.22)),
+        ObjectModel("book", "box", (0.20, 0.075, 0.03)),
+        ObjectModel("paper bag", "box", (0.18, 0.075, 0.22)),
     )
 }
 
