@@ -64,6 +64,27 @@ def test_arm_holds_a_posture_against_gravity():
     assert SIM.object_pose()[2, 3] == pytest.approx(0.75 + 0.135 / 2, abs=2e-3)
 
 
+def test_friction_holds_an_object_pushed_below_its_slide_limit():
+    # half the sideways force that would slide the object: dry friction holds it still,
+    # MuJoCo's soft friction at impratio 1 lets it creep 1.3 mm in this second
+    m = SIM.model
+    geom = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("table", "object_geom")]
+    mu = float(m.geom_friction[geom, 0].max())  # MuJoCo takes the larger of the pair
+    weight = float(m.body_subtreemass[SIM.object_body]) * 9.81
+    place_object(SIM, 0.40, -0.20, 0.3)
+    reset(SIM, np.zeros(7))
+    for _ in range(50):
+        mujoco.mj_step(m, SIM.data)
+    start = SIM.object_pose()[:2, 3].copy()
+    SIM.data.xfrc_applied[SIM.object_body, 0] = 0.5 * mu * weight
+    try:
+        for _ in range(int(round(1.0 / m.opt.timestep))):
+            mujoco.mj_step(m, SIM.data)
+    finally:
+        SIM.data.xfrc_applied[SIM.object_body] = 0.0
+    assert np.linalg.norm(SIM.object_pose()[:2, 3] - start) < 0.6e-3
+
+
 def test_finger_angle_is_zero_width_at_the_pivots_and_opens_outward():
     assert finger_angle(0.09) == pytest.approx(0.0)
     assert finger_angle(0.10) < 0 < finger_angle(0.05)

@@ -25,6 +25,14 @@ FINGER_JOINTS = ("right_finger_a_joint", "right_finger_b_joint")
 TOOL_SITE = "right_tool_site"
 OBJECT_BODY = "object"
 TIMESTEP = 0.002
+#: ratio of the friction constraints' impedance to the normal ones' (MuJoCo ``impratio``,
+#: elliptic cones). At MuJoCo's default of 1 the soft friction lets a contact creep well
+#: inside its friction cone: a box pushed sideways with half the force that would slide
+#: it moves 1.3 mm in 1 s, and a cereal box gripped 33 mm from its centre of mass, with
+#: about twice the friction torque its weight needs, turns 43 deg in the fingers during
+#: the lift. Dry friction holds still below its limit; 10 cuts that creep about fivefold
+#: and leaves the slide limit itself (the friction coefficients) unchanged.
+IMPRATIO = 10.0
 #: the head's own links sit around the camera; their geoms go in a group the camera skips
 HEAD_BODIES = ("head_pan_link", "head_tilt_link", "camera_optical")
 HEAD_GROUP = 3
@@ -154,6 +162,7 @@ def build_scene(robot, object_name: str, table: Table = Table(),
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = IMPRATIO
     for g in spec.geoms:
         g.contype, g.conaffinity = _ROBOT_TYPE, _ROBOT_AFFINITY
     for name in HEAD_BODIES:
