@@ -5,8 +5,9 @@ Synthetic scenes of the thesis' seven objects (assumed sizes of
 design's tabletop region (x 0.30-0.45 m, y -0.35 to -0.10 m, table top at
 0.75 m) and random yaw; boxes alternate between two resting poses (standing
 and lying for the upright ones, flat and on edge for the flat ones; the
-cylinder stands). Each scene is rendered as a Kinect cloud and perceived
-(``--truth``: the ground-truth box instead), then planned by
+cylinder stands). Each scene is rendered as a Kinect cloud from the head
+tilted to see the whole region and perceived (``--truth``: the ground-truth
+box instead), then planned by
 
 * ``optimised``: ``plan_grasp`` (families, symmetries, one NLP per variant);
 * ``thesis``: Algorithm 4 angles at the centroid + geometric IK;
@@ -44,11 +45,14 @@ from optgrasp.grasp.target import box_target
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.solve import get_solver
 from optgrasp.perception import perceive
-from optgrasp.perception.synthetic import CATALOGUE, SceneObject, make_scene
+from optgrasp.perception.synthetic import CATALOGUE, SceneObject, head_camera_pose, make_scene
 from optgrasp.robot import load_robot
 
 TABLE_Z = 0.75
 REGION = ((0.30, 0.45), (-0.35, -0.10))
+#: head tilt (rad) at which the Kinect sees the whole region, long objects included (at
+#: the default 0.85 the image's bottom edge cuts objects nearer than x = 0.23 m)
+HEAD_TILT = 1.0
 STRATEGIES = ("optimised", "thesis", "position_only")
 
 
@@ -89,7 +93,7 @@ def truth_object(o: SceneObject):
 
 
 def perceived_object(o: SceneObject, seed: int):
-    syn = make_scene([o], rng=seed)
+    syn = make_scene([o], camera_pose=head_camera_pose(0.0, HEAD_TILT), rng=seed)
     scene = perceive(syn.cloud)
     if not scene.objects:
         return None, scene

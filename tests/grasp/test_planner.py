@@ -159,6 +159,18 @@ def test_bad_input_is_named(robot, make_object):
         PlannerSettings(lift_height=-0.1)
 
 
+def test_pregrasp_and_lift_have_their_own_tolerance(robot, make_object):
+    obj = make_object(JUICE, 0.36, -0.22, 0.6)
+    plan = plan_grasp(robot, obj, settings=PlannerSettings(offset_position_tolerance=1e-4,
+                                                           offset_orientation_tolerance=1e-3))
+    assert plan.success
+    back = plan.grasp_pose[:3, 3] - plan.pregrasp_pose[:3, 3]
+    np.testing.assert_allclose(back, 0.08 * plan.grasp_pose[:3, 2], atol=1e-4)
+    with pytest.raises(InvalidInput, match=r"PlannerSettings.offset_position_tolerance must be "
+                                           r"a finite number > 0, got 0"):
+        PlannerSettings(offset_position_tolerance=0)
+
+
 def test_any_serial_arm_plans_with_its_own_gripper(make_object):
     import glob
     import site

@@ -90,7 +90,11 @@ class PlannerSettings:
     refined per family, cheapest warm start first, stopping at the first
     feasible one unless ``refine_all`` (then every one is refined and
     becomes an alternative); ``max_iter`` of the SQP;
-    tolerances of the final poses; ``compile`` the NLP to C.
+    ``position_tolerance`` and ``orientation_tolerance`` of the grasp pose;
+    ``offset_position_tolerance`` and ``offset_orientation_tolerance`` of the
+    pre-grasp and lift poses, which only route the hand (their plan poses are
+    where the configurations put the hand, and are checked there); ``compile``
+    the NLP to C.
     """
 
     families: tuple[str, ...] = cand.FAMILIES
@@ -107,6 +111,8 @@ class PlannerSettings:
     max_iter: int = 30
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
+    offset_position_tolerance: float = 0.01
+    offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
 
     def __post_init__(self) -> None:
@@ -122,7 +128,8 @@ class PlannerSettings:
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
         for name in ("pregrasp_distance", "lift_height", "max_posture_change", "arm_table_margin",
-                     "position_tolerance", "orientation_tolerance"):
+                     "position_tolerance", "orientation_tolerance", "offset_position_tolerance",
+                     "offset_orientation_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInput(f"PlannerSettings.{name} must be a finite number > 0, "
@@ -349,10 +356,13 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
     poses = []
-    for name, qk, Tk in (("grasp", q, G), ("pre-grasp", q_pre, P), ("lift", q_lift, L)):
+    tight = (settings.position_tolerance, settings.orientation_tolerance)
+    loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)
+    for name, qk, Tk, (p_tol, o_tol) in (("grasp", q, G, tight), ("pre-grasp", q_pre, P, loose),
+                                         ("lift", q_lift, L, loose)):
         F = robot.fk(qk)
         pe, oe = pose_errors(F, Tk)
-        if pe > settings.position_tolerance or oe > settings.orientation_tolerance:
+        if pe > p_tol or oe > o_tol:
             return None, (f"unreachable: the {name} pose is missed by {pe * 1e3:.1f} mm / "
                           f"{math.degrees(oe):.1f} deg after {iterations} iterations")
         poses.append(F)
