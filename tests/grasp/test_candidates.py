@@ -109,3 +109,27 @@ def test_bad_variant_settings(kwargs, match, make_box_pose):
     _, box = _target((0.09, 0.06, 0.135), make_box_pose=make_box_pose)
     with pytest.raises(InvalidInput, match=match):
         cand.variants(box, JUSTINA_GRIPPER, **kwargs)
+
+
+def test_side_grasp_of_a_tall_long_box_is_not_held_at_its_very_end():
+    # tilting the approach of a 24 cm high box brings the palm to its top edge: over the
+    # full tilt range the grasp point could only go 4 mm past the box's end
+    T = np.eye(4)
+    T[:3, 3] = (0.4, -0.2, 0.87)
+    target = box_target(T, (0.19, 0.07, 0.24), "box", 0.75)
+    level = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, 0.0), 0.01)
+    tilted = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, math.radians(15)),
+                          0.01)
+    assert tilted[1][2] < level[1][2] - 0.04
+    vs, _ = cand.variants(target, JUSTINA_GRIPPER, families=("side",), object_margin=0.01)
+    assert vs
+    for v in vs:
+        assert v.upper[2] >= level[1][2] - 0.01
+        # that deep, the fingertips go 70 mm past the end face: the pre-grasp backs off more
+        depth = v.upper[2] + 0.095 + JUSTINA_GRIPPER.tip_offset
+        assert v.finger_depth == pytest.approx(depth, abs=1e-6)
+        assert v.backoff(0.08, 0.02) == pytest.approx(depth + 0.02) and depth + 0.02 > 0.08
+    # a low box keeps its tilt: tilting costs it no depth
+    T[:3, 3] = (0.4, -0.2, 0.80)
+    low = box_target(T, (0.09, 0.06, 0.10), "box", 0.75)
+    assert any(v.upper[1] > 0.1 for v in cand.variants(low, JUSTINA_GRIPPER, families=("side",))[0])

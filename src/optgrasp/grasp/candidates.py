@@ -21,7 +21,10 @@ psi + pi). ``F`` leaves the approach and the hand's extent unchanged, so the
 bounds hold for both. Every constraint of a variant
 (closing width, fingertips and palm above the table, palm clear of the object,
 fingers overlapping it) is turned into bounds on ``theta``, conservatively
-over the tilt range, so the optimiser only needs box bounds.
+over the tilt range, so the optimiser only needs box bounds. Tilting a side
+grasp brings the palm to the object's top edge sooner, so the tilt range is
+narrowed until the grasp can go (nearly) as deep as a level one: a long box
+held by its very end turns in the fingers under its own weight.
 """
 
 from __future__ import annotations
@@ -45,6 +48,10 @@ R_FAMILY = {
 
 #: Samples of the tilt range over which the bounds are made conservative.
 _TILT_SAMPLES = 9
+#: Fractions of the tilt range tried, widest first, and how much shallower (m) than the
+#: deepest of them a grasp may be held to keep a wider range.
+_TILT_FRACTIONS = (1.0, 0.5, 0.25, 0.0)
+_DEPTH_SLACK = 0.01
 
 
 #: The hand turned by pi about its approach axis (a parallel gripper's own symmetry).
@@ -55,7 +62,9 @@ FLIP = np.diag([-1.0, -1.0, 1.0])
 class Variant:
     """One family at one discrete symmetry: bounds and nominal value of ``theta``
     (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers;
-    ``flipped``: the hand turned by pi about the approach (side grasps: palm up)."""
+    ``flipped``: the hand turned by pi about the approach (side grasps: palm up);
+    ``finger_depth`` (m): how far past the object's near face, along the approach, the
+    fingertips reach at the deepest grasp the bounds allow."""
 
     family: str
     label: str
@@ -65,6 +74,12 @@ class Variant:
     nominal: NDArray[np.float64]
     closing_width: float
     flipped: bool = False
+    finger_depth: float = 0.0
+
+    def backoff(self, distance: float, clearance: float) -> float:
+        """The pre-grasp distance (m) along the approach: ``distance``, or more so that the
+        fingertips stay ``clearance`` m short of the object at the pre-grasp."""
+        return max(distance, self.finger_depth + clearance)
 
     @property
     def rotation(self) -> NDArray[np.float64]:
@@ -208,6 +223,35 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     return lower, upper
 
 
+def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
+                 tilt: tuple[float, float], margin: float) -> tuple[NDArray, NDArray] | str:
+    """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
+    lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
+    (or reach the object's centre); without any bounds, the reason for the whole range."""
+    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin)
+             for k in _TILT_FRACTIONS]
+    ok = [b for b in tried if not isinstance(b, str)]
+    if not ok:
+        return tried[0]
+    if family != "side":
+        return ok[0]
+    deepest = min(0.0, max(float(b[1][2]) for b in ok))
+    return next(b for b in ok if float(b[1][2]) >= deepest - _DEPTH_SLACK)
+
+
+def _finger_depth(target: GraspTarget, gripper: Gripper, family: str, psi0: float,
+                  lower: NDArray, upper: NDArray) -> float:
+    """How far (m) the fingertips go past the object's near face along the approach at the
+    deepest grasp of the bounds (top: below the top face; side: past the end face), over
+    the tilt range."""
+    if family == "top":
+        inside = float(target.extents[2]) / 2 - float(lower[3])
+    else:
+        inside = float(upper[2]) + depth_extent(target, psi0) / 2
+    tilt = max(abs(float(lower[1])), abs(float(upper[1])))
+    return max(0.0, inside + gripper.tip_offset) / math.cos(tilt)
+
+
 def depth_extent(target: GraspTarget, psi: float) -> float:
     """Object extent (m) along the in-plane direction at angle ``psi``."""
     if target.shape == "cylinder":
@@ -256,16 +300,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             dpsi = _fitting_half_range(target, psi0, half, usable)
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
-                # the bounds hold over the whole tilt range: narrow it until they exist;
-                # without any, the reason is the one for the whole range
-                first = None
-                for k in (1.0, 0.5, 0.25, 0.0):
-                    b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]),
-                                object_margin)
-                    if not isinstance(b, str):
-                        break
-                    first = b if k == 1.0 else first
-                memo[key] = b if not isinstance(b, str) else first
+                memo[key] = _tilt_bounds(target, gripper, family, psi0, dpsi, tilt,
+                                         object_margin)
             b = memo[key]
             if isinstance(b, str):
                 rejected.append(Rejection(family, name, b))
@@ -273,7 +309,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             lo, hi = b[0].copy(), b[1].copy()
             lo[0], hi[0] = psi0 - dpsi, psi0 + dpsi
             nominal = np.clip(np.array([psi0, 0.0, 0.0, 0.0]), lo, hi)
+            depth = _finger_depth(target, gripper, family, psi0, lo, hi)
             for flipped in ((False, True) if family == "side" else (False,)):
                 out.append(Variant(family, name + ("/up" if flipped else ""), psi0, lo, hi,
-                                   nominal, width, flipped))
+                                   nominal, width, flipped, depth))
     return out, rejected

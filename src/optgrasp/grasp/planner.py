@@ -79,17 +79,19 @@ class PlannerSettings:
     ``families`` to try; ``object_margin``: allowance (m) for an uncertain
     object box along the approach, added to the palm's clearance (ASSUMED
     0.01; Kinect boxes of long thin objects on edge can come out 3 cm short,
-    but a larger margin loses more grasps than it saves on the benchmark); ``max_tilt`` of the approach; ``yaw_tolerance``
-    about a box's symmetry; ``cylinder_sectors``; ``pregrasp_distance``
-    backed off along the approach; ``lift_height`` along the table normal;
-    ``max_posture_change``: largest joint change (rad) from the grasp to the
-    pre-grasp or lift configuration; ``arm_table_margin``: every collision shape
-    of the arm (wrist servos, forearm, hand) keeps this height (m) above the
-    table at the grasp, pre-grasp and lift, the margin the trajectory check
-    applies (:class:`~optgrasp.motion.settings.MotionSettings`); ``starts_per_family``: most variants
-    refined per family, cheapest warm start first, stopping at the first
-    feasible one unless ``refine_all`` (then every one is refined and
-    becomes an alternative); ``max_iter`` of the SQP;
+    but a larger margin loses more grasps than it saves on the benchmark);
+    ``max_tilt`` of the approach; ``yaw_tolerance`` about a box's symmetry;
+    ``cylinder_sectors``; ``pregrasp_distance`` backed off along the approach,
+    lengthened for deep grasps so that the fingertips stay ``pregrasp_clearance``
+    short of the object (the trajectory check keeps 10 mm); ``lift_height`` along
+    the table normal; ``max_posture_change``: largest joint change (rad) from the
+    grasp to the pre-grasp or lift configuration; ``arm_table_margin``: every
+    collision shape of the arm (wrist servos, forearm, hand) keeps this height (m)
+    above the table at the grasp, pre-grasp and lift, the margin the trajectory
+    check applies (:class:`~optgrasp.motion.settings.MotionSettings`);
+    ``starts_per_family``: most variants refined per family, cheapest warm start
+    first, stopping at the first feasible one unless ``refine_all`` (then every
+    one is refined and becomes an alternative); ``max_iter`` of the SQP;
     ``position_tolerance`` and ``orientation_tolerance`` of the grasp pose;
     ``offset_position_tolerance`` and ``offset_orientation_tolerance`` of the
     pre-grasp and lift poses, which only route the hand (their plan poses are
@@ -103,6 +105,7 @@ class PlannerSettings:
     yaw_tolerance: float = 0.15
     cylinder_sectors: int = 6
     pregrasp_distance: float = 0.08
+    pregrasp_clearance: float = 0.02
     lift_height: float = 0.10
     max_posture_change: float = 1.2
     arm_table_margin: float = MotionSettings.table_margin
@@ -127,7 +130,7 @@ class PlannerSettings:
                 math.isfinite(self.object_margin) and self.object_margin >= 0):
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
-        for name in ("pregrasp_distance", "lift_height", "max_posture_change", "arm_table_margin",
+        for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height", "max_posture_change", "arm_table_margin",
                      "position_tolerance", "orientation_tolerance", "offset_position_tolerance",
                      "offset_orientation_tolerance"):
             v = getattr(self, name)
@@ -339,7 +342,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
         s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01),
         upright=v.family == "top" and target.tall)
-    p = nlp.pack_params(target.frame, v.rotation, v.post, settings.pregrasp_distance,
+    p = nlp.pack_params(target.frame, v.rotation, v.post, _backoff(v, settings),
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
     c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
@@ -350,11 +353,17 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     return c, why
 
 
+def _backoff(v: cand.Variant, settings: PlannerSettings) -> float:
+    """Pre-grasp distance (m) of variant ``v``: ``settings.pregrasp_distance``, or longer when
+    the fingertips would otherwise stop within ``pregrasp_clearance`` of the object."""
+    return v.backoff(settings.pregrasp_distance, settings.pregrasp_clearance)
+
+
 def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
     """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
     q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
-    P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
+    P, L = offset_poses(target, G, _backoff(v, settings), settings.lift_height)
     poses = []
     tight = (settings.position_tolerance, settings.orientation_tolerance)
     loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)

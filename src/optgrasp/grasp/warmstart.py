@@ -75,7 +75,8 @@ class WarmStarter:
         """The start at ``theta`` from the solved grasp IK ``res``: pre-grasp and lift too."""
         s = self.settings
         G = cand.grasp_pose(target, v.family, theta, v.flipped)
-        P, L = offset_poses(target, G, s.pregrasp_distance, s.lift_height)
+        P, L = offset_poses(target, G, v.backoff(s.pregrasp_distance, s.pregrasp_clearance),
+                            s.lift_height)
         out = []
         for T in (P, L):
             r = self.ik(T, res.q)
