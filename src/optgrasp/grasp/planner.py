@@ -130,7 +130,8 @@ class PlannerSettings:
                 math.isfinite(self.object_margin) and self.object_margin >= 0):
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
-        for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height", "max_posture_change", "arm_table_margin",
+        for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height",
+                     "max_posture_change", "arm_table_margin",
                      "position_tolerance", "orientation_tolerance", "offset_position_tolerance",
                      "offset_orientation_tolerance"):
             v = getattr(self, name)
