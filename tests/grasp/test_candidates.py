@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -120,6 +121,10 @@ def test_side_grasp_of_a_tall_long_box_is_not_held_at_its_very_end():
     level = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, 0.0), 0.01)
     tilted = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, math.radians(15)),
                           0.01)
+    assert tilted == "held too far from its centre: the palm stops the fingers 88 mm from it " \
+                     "along the approach (max_lever 40 mm)"
+    loose = dataclasses.replace(JUSTINA_GRIPPER, max_lever=0.2)
+    tilted = cand._bounds(target, loose, "side", 0.0, 0.06, (0.0, math.radians(15)), 0.01)
     assert tilted[1][2] < level[1][2] - 0.04
     vs, _ = cand.variants(target, JUSTINA_GRIPPER, families=("side",), object_margin=0.01)
     assert vs
@@ -133,3 +138,13 @@ def test_side_grasp_of_a_tall_long_box_is_not_held_at_its_very_end():
     T[:3, 3] = (0.4, -0.2, 0.80)
     low = box_target(T, (0.09, 0.06, 0.10), "box", 0.75)
     assert any(v.upper[1] > 0.1 for v in cand.variants(low, JUSTINA_GRIPPER, families=("side",))[0])
+
+
+def test_top_grasp_stays_within_the_lever_of_the_centre(make_box_pose):
+    _, book = _target((0.20, 0.075, 0.03), make_box_pose=make_box_pose)
+    for v in cand.variants(book, JUSTINA_GRIPPER, families=("top",))[0]:
+        assert v.lower[2] == pytest.approx(-JUSTINA_GRIPPER.max_lever)
+        assert v.upper[2] == pytest.approx(JUSTINA_GRIPPER.max_lever)
+    loose = dataclasses.replace(JUSTINA_GRIPPER, max_lever=0.5)
+    v = [v for v in cand.variants(book, loose, families=("top",))[0] if v.label == "top@0"][0]
+    assert v.upper[2] == pytest.approx(0.10 - JUSTINA_GRIPPER.finger_width / 2)

@@ -42,6 +42,7 @@ def test_finger_boxes_open_to_the_opening(opening, length, tip):
 @pytest.mark.parametrize("kwargs, match", [
     ({"finger_length": -0.09}, r"Gripper.finger_length must be >= 0 m, got -0.09"),
     ({"max_opening": 0.0}, r"Gripper.max_opening must be > 0 m"),
+    ({"max_lever": 0.0}, r"Gripper.max_lever must be > 0 m, got 0.0"),
     ({"palm_depth": math.nan}, r"Gripper.palm_depth must be a finite number"),
     ({"table_clearance": True}, r"Gripper.table_clearance must be a finite number"),
     ({"opening_margin": 0.2}, r"opening_margin 0.2 m leaves no opening"),

@@ -255,6 +255,8 @@ def test_via_configurations_come_first_at_rest(robot, pick_plan):
     assert tr.success, tr.message
     names = [s.name for s in tr.segments]
     assert names == ["ready", "approach", "grasp", "close", "lift", "retreat"]
+    # everything next to the object or carrying it runs at the slow limits
+    assert [s.name for s in tr.segments if s.near] == ["grasp", "lift", "retreat"]
     np.testing.assert_allclose(tr.segment("ready").q_to, ready)
     np.testing.assert_allclose(tr.segment("approach").q_from, ready)
     _, _, qd = tr.states_at([tr.segment("ready").t_end])

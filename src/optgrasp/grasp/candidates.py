@@ -187,7 +187,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     depth_along = depth_extent(target, psi0)
     if family == "top":
         s_max = 0.0 if target.shape == "cylinder" else max(
-            0.0, depth_along / 2 - gripper.finger_width / 2)
+            0.0, min(depth_along / 2 - gripper.finger_width / 2, gripper.max_lever))
         h_palm = -math.inf
         for a in alphas:
             for p in psis:
@@ -218,6 +218,11 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
         if s_lo > s_hi:
             return (f"too deep along the approach: {depth_along * 1e3:.0f} mm, the palm would "
                     "hit the object")
+        if s_hi < -gripper.max_lever:
+            return (f"held too far from its centre: the palm stops the fingers "
+                    f"{-s_hi * 1e3:.0f} mm from it along the approach (max_lever "
+                    f"{gripper.max_lever * 1e3:.0f} mm)")
+        s_lo, s_hi = max(s_lo, -gripper.max_lever), min(s_hi, gripper.max_lever)
     lower = np.array([psi0 - dpsi, tilt[0], s_lo, h_lo])
     upper = np.array([psi0 + dpsi, tilt[1], s_hi, h_hi])
     return lower, upper

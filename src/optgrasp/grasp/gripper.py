@@ -35,7 +35,10 @@ class Gripper:
     trajectory check keeps for every link, so that a grasp at it passes); ``palm_clearance``:
     the gap kept between the palm and the object (ASSUMED); ``min_contact``: the
     fingers overlap the object by at least this much along the approach
-    (ASSUMED).
+    (ASSUMED); ``max_lever``: the fingers' closing axis passes at most this far
+    from the object's centre, horizontally (ASSUMED 0.04: two MX-28 fingers at a
+    lowered torque squeeze ~9 N, and in MuJoCo a 0.35-0.40 kg box held 8 cm
+    from its centre turns out of the grip under its own weight).
     """
 
     max_opening: float = 0.10
@@ -50,6 +53,7 @@ class Gripper:
     table_clearance: float = 0.004
     palm_clearance: float = 0.005
     min_contact: float = 0.004
+    max_lever: float = 0.04
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -60,7 +64,7 @@ class Gripper:
             if v < 0:
                 raise InvalidInput(f"Gripper.{f.name} must be >= 0 m, got {v!r}")
         for name in ("max_opening", "finger_length", "finger_width", "finger_thickness",
-                     "palm_width", "palm_height", "palm_depth"):
+                     "palm_width", "palm_height", "palm_depth", "max_lever"):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"Gripper.{name} must be > 0 m, got {getattr(self, name)!r}")
         if self.opening_margin >= self.max_opening:

@@ -151,7 +151,7 @@ def _steps_from_plan(robot: Robot, plan: Any, q_retreat: ArrayLike | None,
             Waypoint(q_grasp, "close", hold=settings.gripper_time, object_shapes=OBJECT_ARM,
                      gripper=GripperCommand("close", settings.close_width)),
             Waypoint(q_lift, "lift", near=True, object_shapes=OBJECT_NONE),
-            Waypoint(q_ret, "retreat", object_shapes=OBJECT_NONE, carry=True),
+            Waypoint(q_ret, "retreat", near=True, object_shapes=OBJECT_NONE, carry=True),
         ]
     if q_retreat is not None:
         raise InvalidInput("q_retreat applies to a grasp plan, not to a sequence of "
