@@ -169,15 +169,11 @@ def test_a_blocked_approach_is_rerouted_around_the_table(robot):
 
 
 def test_the_object_stays_at_the_lift_pose_when_carrying_it_back_collides(robot):
-    from optgrasp.grasp.gripper import Gripper
-    from optgrasp.grasp.planner import GraspWeights
-
-    scene = make_scene([place("juice box", 0.416, -0.163, -0.30)],
+    scene = make_scene([place("juice box", 0.424, -0.146, -0.82)],
                        camera_pose=robot.camera_pose(0.0, 0.85), rng=1)
-    rep = pick(robot, scene.cloud, weights=GraspWeights(centring=1.0),
-               gripper=Gripper(opening_margin=0.02))
+    rep = pick(robot, scene.cloud)
     assert rep.state is PickState.PLANNED, rep.reason
     last = rep.trajectory.segments[-1]
     assert last.name == "retreat" and last.duration == 0.0
-    np.testing.assert_array_equal(last.q_to, rep.plan.alternatives[rep.grasp_index - 1].q_lift
-                                  if rep.grasp_index else rep.plan.q_lift)
+    grasp = rep.plan if rep.grasp_index == 0 else rep.plan.alternatives[rep.grasp_index - 1]
+    np.testing.assert_array_equal(last.q_to, grasp.q_lift)

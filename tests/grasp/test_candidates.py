@@ -66,7 +66,7 @@ def test_flat_bar_only_from_above_and_wide_book_not_at_all(make_box_pose):
 
 
 def test_symmetries_box_flips_and_cylinder_sectors(make_box_pose):
-    _, juice = _target((0.09, 0.06, 0.135), make_box_pose=make_box_pose)
+    _, juice = _target((0.075, 0.06, 0.135), make_box_pose=make_box_pose)
     labels = {v.label for v in cand.variants(juice, JUSTINA_GRIPPER)[0]}
     assert {"top@0", "top@pi", "top@+pi/2", "top@-pi/2", "side@0", "side@0/up"} <= labels
     _, milk = _target((0.065, 0.065, 0.09), shape="cylinder", make_box_pose=make_box_pose)
@@ -90,12 +90,12 @@ def test_object_margin_keeps_the_palm_further_from_the_object(make_box_pose):
 
 
 def test_yaw_range_shrinks_to_keep_the_width(make_box_pose):
-    _, box = _target((0.2, 0.09, 0.1), make_box_pose=make_box_pose)
+    _, box = _target((0.2, 0.075, 0.1), make_box_pose=make_box_pose)
     v = [v for v in cand.variants(box, JUSTINA_GRIPPER, families=("top",))[0]
          if v.label == "top@0"][0]
     d = v.upper[0]
     assert 0.0 <= d < 0.15
-    assert 0.2 * math.sin(d) + 0.09 * math.cos(d) <= JUSTINA_GRIPPER.usable_opening + 1e-12
+    assert 0.2 * math.sin(d) + 0.075 * math.cos(d) <= JUSTINA_GRIPPER.usable_opening + 1e-12
 
 
 @pytest.mark.parametrize("kwargs, match", [

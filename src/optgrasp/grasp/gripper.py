@@ -30,7 +30,8 @@ class Gripper:
     the fingertips reach past the grasp point along the approach;
     ``palm_width`` (x), ``palm_height`` (y), ``palm_depth`` (z): the box
     behind the fingers; ``opening_margin``: the closing width must be this
-    much below ``max_opening`` (ASSUMED); ``table_clearance``: every part of
+    much below ``max_opening`` (ASSUMED 0.02: in MuJoCo, open fingers 5 mm wider
+    than a box push it away on the approach); ``table_clearance``: every part of
     the hand stays this high above the table (ASSUMED; above the margin that the
     trajectory check keeps for every link, so that a grasp at it passes); ``palm_clearance``:
     the gap kept between the palm and the object (ASSUMED); ``min_contact``: the
@@ -49,7 +50,7 @@ class Gripper:
     palm_width: float = 0.036
     palm_height: float = 0.14
     palm_depth: float = 0.036
-    opening_margin: float = 0.005
+    opening_margin: float = 0.02
     table_clearance: float = 0.004
     palm_clearance: float = 0.005
     min_contact: float = 0.004
