@@ -71,17 +71,31 @@ class WarmStarter:
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
         return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped))
 
+    def _near(self, poses, q) -> list:
+        """IK of each pose near ``q``, None where it fails or needs a posture change."""
+        out = []
+        for T in poses:
+            r = self.ik(T, q)
+            ok = r.success and float(np.max(np.abs(r.q - q))) <= self.settings.max_posture_change
+            out.append(r.q if ok else None)
+        return out
+
     def complete(self, target: GraspTarget, v: cand.Variant, theta, res) -> Start:
-        """The start at ``theta`` from the solved grasp IK ``res``: pre-grasp and lift too."""
+        """The start at ``theta`` from the solved grasp IK ``res``: pre-grasp and lift too.
+        When they are not near the grasp configuration, the grasp is solved again near the
+        pre-grasp's own best configuration (another IK branch)."""
         s = self.settings
         G = cand.grasp_pose(target, v.family, theta, v.flipped)
         P, L = offset_poses(target, G, v.backoff(s.pregrasp_distance, s.pregrasp_clearance),
                             s.lift_height)
-        out = []
-        for T in (P, L):
-            r = self.ik(T, res.q)
-            ok = r.success and float(np.max(np.abs(r.q - res.q))) <= s.max_posture_change
-            out.append(r.q if ok else None)
+        out = self._near((P, L), res.q)
+        if any(q is None for q in out):
+            pre = self.ik(P)
+            again = self.ik(G, pre.q) if pre.success else None
+            if again is not None and again.success:
+                other = self._near((P, L), again.q)
+                if all(q is not None for q in other):
+                    res, out = again, other
         complete = all(q is not None for q in out)
         return Start(v, np.asarray(theta, float), res.q, out[0] if out[0] is not None else res.q,
                      out[1] if out[1] is not None else res.q, res.cost, complete)
