@@ -236,3 +236,17 @@ def test_planner_and_trajectory_margins_are_consistent():
     # a grasp at the hand's clearance must pass the trajectory's table check
     assert JUSTINA_GRIPPER.table_clearance > MotionSettings().table_margin
     assert PlannerSettings().arm_table_margin == MotionSettings().table_margin
+
+
+def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, monkeypatch):
+    import optgrasp.grasp.planner as planner
+
+    size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
+    obj = make_object(size, 0.301, -0.259, 0.25)
+    plan = plan_grasp(robot, obj)
+    assert plan.success and plan.family == "side"
+    assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    monkeypatch.setattr(planner, "_RAISES", 0)
+    low = plan_grasp(robot, obj)
+    assert not low.success
+    assert low.reasons["side"].startswith("collides with the table: right_arm_link6_0 is")

@@ -325,6 +325,10 @@ def _reasons(families, found, failures, rejected, variants) -> dict[str, str]:
     return out
 
 
+#: times a grasp whose arm dips to the table is raised by _RAISE_STEP (m) and solved again
+_RAISES, _RAISE_STEP = 3, 0.02
+
+
 def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
             settings: PlannerSettings, n: int) -> tuple[GraspCandidate | None, str]:
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
@@ -347,6 +351,17 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
     c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
+    k = 3 * n + 3  # the grasp height h: the NLP does not see the arm's links, so when one
+    for _ in range(_RAISES):  # dips to the table, the grasp is raised and solved again
+        if c is not None or not why.startswith("collides with the table"):
+            break
+        lower = lower.copy()
+        lower[k] = min(upper[k], sol.x[k] + _RAISE_STEP / nlp.LENGTH_SCALE)
+        if lower[k] <= sol.x[k]:
+            break
+        sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
+                        max_iter=settings.max_iter)
+        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
     if st.complete:
         c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0)
         if c0 is not None and (c is None or c0.cost < c.cost):
