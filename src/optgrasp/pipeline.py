@@ -273,7 +273,18 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     def stream(names: tuple[str, ...]):
         reports = []
         for seg in out["trajectory"].segments:
-            if seg.name not in names or seg.is_hold or seg.duration <= 0.0:
+            if seg.name not in names:
+                continue
+            if seg.gripper is not None and seg.gripper.action == "open":
+                try:  # issued at the segment's start, before it moves
+                    driver.open_gripper()
+                except BusError as exc:
+                    try:
+                        driver.stop(torque_off=False)
+                    except BusError:
+                        pass  # the bus is dead: the gripper error is the reason
+                    raise _Fail(f"{seg.name}: gripper: {exc}", tuple(reports)) from None
+            if seg.is_hold or seg.duration <= 0.0:
                 continue
             t, q, qd = _sample_segment(seg, 1.0 / rate_hz)
             rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
@@ -285,7 +296,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     def do_close():
         try:
             driver.close_gripper()
-            time.sleep(out["trajectory"].settings.gripper_time)
+            driver.wait(out["trajectory"].settings.gripper_time)
         except BusError as exc:
             driver.stop(torque_off=False)
             raise _Fail(f"gripper: {exc}") from None

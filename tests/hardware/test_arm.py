@@ -442,3 +442,17 @@ def test_no_gripper_in_the_map(chain, servo_map) -> None:
     with pytest.raises(InvalidInput, match="has no gripper"):
         driver.close_gripper()
     bus.close()
+
+
+def test_wait_lets_time_pass_and_checks_its_input(chain, servo_map) -> None:
+    driver, bus = make_driver(chain, servo_map)
+    t0 = time.monotonic()
+    driver.wait(0.05)
+    driver.wait(0)
+    assert time.monotonic() - t0 >= 0.05
+    for bad in (-0.1, float("nan"), float("inf"), "1", True, None):
+        with pytest.raises(InvalidInput, match=r"wait needs a finite duration >= 0 \(s\), got "):
+            driver.wait(bad)
+    with pytest.raises(InvalidInput, match=r"got -0.1$"):
+        driver.wait(-0.1)
+    bus.close()

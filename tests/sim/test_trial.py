@@ -6,10 +6,11 @@ pytest.importorskip("mujoco")
 from optgrasp.errors import InvalidInput  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.camera import Kinect  # noqa: E402
-from optgrasp.sim.plan import plan_pick, tuned_options  # noqa: E402
+from optgrasp.pipeline import PickState, pick  # noqa: E402
+from optgrasp.sim.driver import SimArm  # noqa: E402
+from optgrasp.sim.plan import plan_pick, strategy_planner, tuned_options  # noqa: E402
 from optgrasp.sim.scene import build_scene, place_object, reset  # noqa: E402
-from optgrasp.sim.trial import (Q_REST, TrialSettings, _Executor, fingers_touching,  # noqa: E402
-                                run_trial)
+from optgrasp.sim.trial import Q_REST, TrialSettings, fingers_touching, run_trial  # noqa: E402
 
 ROBOT = load_robot()
 SIM = build_scene(ROBOT, "juice box")
@@ -32,18 +33,27 @@ def test_the_criterion_is_applied_to_the_final_state():
     assert "m above its start, 2 finger(s) touching it" in r.reason
 
 
-def test_execution_tracks_the_trajectory_to_its_last_configuration():
+def test_pick_executes_the_trajectory_on_the_simulated_arm():
     place_object(SIM, *POSE)
     reset(SIM, Q_REST)
     CAM.look(0.0, 0.85)
+    arm = SimArm(SIM)
     cap = CAM.capture(rng=2)
-    planned = plan_pick(ROBOT, cap.cloud, cap.T_base_camera, "optimised", SIM.arm_q())
-    assert planned.ok, planned.reason
-    ex = _Executor(SIM, 100.0)
-    ex.run(planned.trajectory)
-    ex.wait(0.5)
-    np.testing.assert_allclose(SIM.arm_q(), planned.trajectory.segments[-1].q_to, atol=0.01)
-    assert ex.track_error < 0.2
+    t0, z0 = SIM.data.time, SIM.object_pose()[2, 3]
+    rep = pick(ROBOT, cap.cloud, T_base_camera=cap.T_base_camera, q_start=SIM.arm_q(),
+               planner=strategy_planner("optimised"), driver=arm)
+    assert rep.state is PickState.DONE, rep.reason
+    assert [s.stage.value for s in rep.stages][-4:] == ["execute", "close_gripper", "lift",
+                                                        "verify"]
+    assert all(e.ok and e.deadline_misses == 0 for e in rep.executions)
+    moving = [s for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
+    assert len(rep.executions) == len(moving)
+    # the physics ran the whole trajectory in simulated time, the gripper's close included
+    assert SIM.data.time - t0 == pytest.approx(rep.trajectory.duration, abs=0.01)
+    np.testing.assert_allclose(rep.stage("verify").result.q, rep.trajectory.segments[-1].q_to,
+                               atol=0.01)
+    assert arm.track_error < 0.2
+    assert fingers_touching(SIM) == 2 and SIM.object_pose()[2, 3] - z0 > 0.05
 
 
 def test_tuned_options_grasp_nearer_the_centre():
@@ -63,9 +73,9 @@ def test_tuned_options_grasp_nearer_the_centre():
 def test_an_untouched_object_stays_on_the_table():
     place_object(SIM, *POSE)
     reset(SIM, Q_REST)
-    ex = _Executor(SIM, 100.0)
+    arm = SimArm(SIM)
     z0 = SIM.object_pose()[2, 3]
-    ex.wait(1.0)
+    arm.wait(1.0)
     assert abs(SIM.object_pose()[2, 3] - z0) < 1e-3 and fingers_touching(SIM) == 0
 
 
@@ -86,3 +96,28 @@ def test_bad_inputs_name_the_value():
         TrialSettings(hold_s=float("nan"))
     with pytest.raises(InvalidInput, match=r"TrialSettings.min_lift must be >= 0, got -1"):
         TrialSettings(min_lift=-1)
+
+
+def test_a_verify_failure_is_kept_in_the_reason_of_a_lifted_object():
+    # the arm ends a few mrad off its plan: a tolerance of 1e-6 rad fails pick's verify
+    r = run_trial(ROBOT, SIM, CAM, "optimised", *POSE, seed=1,
+                  pick_options={"verify_tolerance": 1e-6})
+    assert r.success and r.status == "lifted"
+    assert r.reason.startswith("verify failed: arm at ") and "rad from the planned" in r.reason
+
+
+def test_an_arm_left_behind_its_trajectory_is_a_tracking_failure(monkeypatch):
+    import optgrasp.sim.trial as trial
+
+    class Strict(SimArm):
+        # a start tolerance below the lag at the end of every move: the second segment
+        # is refused as a real driver refuses an arm pushed off its trajectory
+        def execute_samples(self, t, q, qd=None, **kw):
+            return super().execute_samples(t, q, qd, start_tolerance=1e-6, **kw)
+
+    monkeypatch.setattr(trial, "SimArm", Strict)
+    r = run_trial(ROBOT, SIM, CAM, "thesis", *POSE, seed=1)
+    assert not r.success and r.status == "tracking_failed"
+    assert r.reason.startswith("the arm did not follow the trajectory (largest tracking error ")
+    assert "the driver refused the next segment: trajectory starts " in r.reason
+    assert r.sim_time_s > 1.0 and r.physics_time_s > 0.0

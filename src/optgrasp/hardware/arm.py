@@ -9,6 +9,8 @@ sync-write packet and the state comes back in one bulk read.
 from __future__ import annotations
 
 import logging
+import math
+import numbers
 import time
 from collections.abc import Sequence
 
@@ -350,6 +352,14 @@ class ArmDriver:
             self._torque_off(list(self.servo_map.models()))
         elif self._safe_stop("hold") == "failed":
             raise BusError(f"could not stop the arm: the bus on {self.bus.port} is not responding")
+
+    def wait(self, seconds: float) -> None:
+        """Let ``seconds`` (s, wall clock) pass with every goal held, e.g. while the
+        gripper closes."""
+        number = isinstance(seconds, numbers.Real) and not isinstance(seconds, bool)
+        if not number or not math.isfinite(seconds) or seconds < 0:
+            raise InvalidInput(f"wait needs a finite duration >= 0 (s), got {seconds!r}")
+        time.sleep(float(seconds))
 
     # --- gripper ----------------------------------------------------------------------------
     def _gripper(self, angle: float, torque_limit: float | None) -> None:

@@ -1,8 +1,9 @@
-"""Plan a pick from a simulated capture with one of the three strategies of the experiment.
+"""The three grasp strategies of the experiment, and dry-run pick plans with them.
 
-Each strategy is :func:`optgrasp.pipeline.pick` as a dry run (perceive, select,
-plan the grasp, motion with its routes and alternatives) with its own grasp
-planner: :func:`~optgrasp.grasp.planner.plan_grasp` (``optimised``),
+Each strategy is :func:`optgrasp.pipeline.pick` (perceive, select, plan the
+grasp, motion with its routes and alternatives; then, given a driver such as
+:class:`~optgrasp.sim.driver.SimArm`, execute) with its own grasp planner
+(:func:`strategy_planner`): :func:`~optgrasp.grasp.planner.plan_grasp` (``optimised``),
 :func:`~optgrasp.grasp.planner.plan_position_only` and
 :func:`~optgrasp.grasp.planner.plan_thesis` (their single grasp). Poses in the
 base frame.
@@ -53,22 +54,30 @@ class PickPlan:
         return self.status == "planned"
 
 
-def plan_pick(robot, cloud, T_base_camera: NDArray[np.float64], strategy: str,
-              q_start: NDArray[np.float64], pick_options: dict[str, Any] | None = None) -> PickPlan:
-    """Plan the pick of the nearest object in ``cloud`` (camera frame, camera pose
-    ``T_base_camera``) from ``q_start`` (rad) with ``strategy`` (one of
-    :data:`STRATEGIES`), through :func:`~optgrasp.pipeline.pick` with the strategy's
-    grasp planner; ``pick_options`` (e.g. ``weights``, ``gripper``) go to ``pick`` for
-    the optimised strategy."""
+def strategy_planner(strategy: str, pick_options: dict[str, Any] | None = None):
+    """The grasp planner of ``strategy`` (one of :data:`STRATEGIES`) for
+    :func:`~optgrasp.pipeline.pick`; InvalidInput for an unknown strategy or for
+    ``pick_options`` given to another strategy than the optimised one."""
     from optgrasp.grasp.planner import plan_grasp, plan_position_only, plan_thesis
-    from optgrasp.pipeline import pick
 
     if strategy not in STRATEGIES:
         raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     if pick_options and strategy != "optimised":
         raise InvalidInput(f"pick_options apply to the optimised strategy only, not {strategy!r}")
-    planner = {"position_only": plan_position_only, "thesis": plan_thesis,
-               "optimised": plan_grasp}[strategy]
+    return {"position_only": plan_position_only, "thesis": plan_thesis,
+            "optimised": plan_grasp}[strategy]
+
+
+def plan_pick(robot, cloud, T_base_camera: NDArray[np.float64], strategy: str,
+              q_start: NDArray[np.float64], pick_options: dict[str, Any] | None = None) -> PickPlan:
+    """Plan the pick of the nearest object in ``cloud`` (camera frame, camera pose
+    ``T_base_camera``) from ``q_start`` (rad) with ``strategy`` (one of
+    :data:`STRATEGIES`), through :func:`~optgrasp.pipeline.pick` as a dry run with the
+    strategy's grasp planner; ``pick_options`` (e.g. ``weights``, ``gripper``) go to
+    ``pick`` for the optimised strategy."""
+    from optgrasp.pipeline import pick
+
+    planner = strategy_planner(strategy, pick_options)
     t0 = time.perf_counter()
     rep = pick(robot, cloud, T_base_camera=T_base_camera, q_start=q_start, planner=planner,
                **(pick_options or {}))

@@ -1,11 +1,13 @@
-"""One grasp trial in physics: place, capture, plan, execute, close, lift, hold, judge.
+"""One grasp trial in physics: place, capture, pick, hold, judge.
 
-The trajectory's samples (100 Hz by default) are the position actuators' set
-points, held between samples as a servo bus would; the physics steps at the
-scene's timestep in between. The gripper commands of the trajectory's
-segments drive the finger actuators. Success (the experiment's criterion): at
-the end of the hold the object's bottom is at least ``min_lift`` m above the
-table top and both fingers touch it.
+The pick is :func:`optgrasp.pipeline.pick` (perceive -> plan -> trajectory ->
+execute, close, lift, verify) with a :class:`~optgrasp.sim.driver.SimArm` as its
+driver: the trajectory's samples (100 Hz by default) are the position actuators'
+set points, held between samples as a servo bus would, the physics stepping at
+the scene's timestep in simulated time; the gripper commands drive the finger
+actuators. Success (the experiment's criterion): at the end of the hold the
+object's bottom is at least ``min_lift`` m above the table top and both fingers
+touch it.
 """
 
 from __future__ import annotations
@@ -16,12 +18,14 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.errors import InvalidInput
+from optgrasp.motion.settings import MotionSettings
+from optgrasp.pipeline import PickState, pick
 from optgrasp.sim.camera import DEFAULT_TILT, Kinect
-from optgrasp.sim.plan import STRATEGIES, PickPlan, plan_pick
-from optgrasp.sim.scene import SimScene, finger_angle, place_object, reset
+from optgrasp.sim.driver import SimArm
+from optgrasp.sim.plan import strategy_planner
+from optgrasp.sim.scene import SimScene, place_object, reset
 
 #: the arm's starting posture: hanging at rest (rad)
 Q_REST = np.zeros(7)
@@ -31,10 +35,12 @@ Q_REST = np.zeros(7)
 class TrialResult:
     """Outcome of one trial. ``status``: "lifted" (success), "dropped" (executed, object
     not held at the end), or the planning failure ("no_table", "no_object",
-    "unreachable", "trajectory_invalid"). ``lift`` (m) is the object's final rise
-    above where it stood, ``fingers_touching`` how many fingers touch it, ``track_error``
-    the largest joint tracking error (rad) during the moves; times in s (planning,
-    simulated, wall clock of the physics)."""
+    "unreachable", "trajectory_invalid"), or "tracking_failed" (the arm fell too far behind
+    its trajectory for the driver to go on); ``reason`` says why, and also records a failed
+    verify (final arm position off the plan) of a lifted object. ``lift`` (m) is the
+    object's final rise above where it stood, ``fingers_touching`` how many fingers touch
+    it, ``track_error`` the largest joint tracking error (rad, measured - commanded) over
+    the streamed samples; times in s (planning, simulated, wall clock of the physics)."""
 
     object_name: str
     strategy: str
@@ -76,46 +82,6 @@ class TrialSettings:
                 raise InvalidInput(f"TrialSettings.{name} must be >= 0, got {getattr(self, name)!r}")
 
 
-class _Executor:
-    """Feeds set points to the actuators and steps the physics."""
-
-    def __init__(self, sim: SimScene, rate_hz: float):
-        self.sim = sim
-        self.substeps = max(1, round(1.0 / (rate_hz * sim.model.opt.timestep)))
-        self.dt = self.substeps * sim.model.opt.timestep
-        self.lo = sim.model.jnt_range[sim.model.actuator_trnid[sim.finger_act, 0], 0]
-        self.hi = sim.model.jnt_range[sim.model.actuator_trnid[sim.finger_act, 0], 1]
-        self.track_error = 0.0
-
-    def step(self, q: ArrayLike | None = None) -> None:
-        if q is not None:
-            self.sim.data.ctrl[self.sim.arm_act] = q
-            self.track_error = max(self.track_error,
-                                   float(np.abs(self.sim.arm_q() - np.asarray(q)).max()))
-        for _ in range(self.substeps):
-            mujoco.mj_step(self.sim.model, self.sim.data)
-
-    def wait(self, seconds: float) -> None:
-        for _ in range(int(math.ceil(seconds / self.dt))):
-            self.step()
-
-    def gripper(self, width: float) -> None:
-        a = finger_angle(min(max(width, 0.0), 0.10))
-        self.sim.data.ctrl[self.sim.finger_act] = np.clip(a, self.lo, self.hi)
-
-    def run(self, trajectory) -> None:
-        for seg in trajectory.segments:
-            if seg.gripper is not None:
-                self.gripper(seg.gripper.width)
-            if seg.is_hold or seg.duration <= 0.0:
-                self.wait(seg.duration)
-                continue
-            n = max(int(math.ceil(seg.duration / self.dt)), 1)
-            q = seg.states(np.linspace(0.0, seg.duration, n + 1))[0]
-            for qi in q[1:]:
-                self.step(qi)
-
-
 def fingers_touching(sim: SimScene) -> int:
     """How many finger bodies are in contact with the object now."""
     m, d = sim.model, sim.data
@@ -136,34 +102,63 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
               pick_options: dict | None = None) -> TrialResult:
     """One trial of ``strategy`` on the scene's object placed at (x, y) (m, base frame) with
     ``yaw`` (rad); ``seed`` draws the depth noise; ``pick_options`` go to
-    :func:`~optgrasp.sim.plan.plan_pick`."""
-    if strategy not in STRATEGIES:
-        raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+    :func:`~optgrasp.pipeline.pick` (optimised strategy only), which runs the whole task
+    on a :class:`~optgrasp.sim.driver.SimArm` of the scene.
+
+    A pick that ends ``done`` or ``verify_failed`` (the arm further than pick's
+    ``verify_tolerance`` from the plan's last configuration) is held for
+    ``settings.hold_s`` and judged: "lifted" or "dropped"; a verify failure is kept in
+    ``reason`` even when the object was lifted. Any other final state of the pick is the
+    status, with pick's reason; a pick stopped because the arm fell more than the
+    driver's start tolerance behind the trajectory (the driver refuses the next segment,
+    see :class:`~optgrasp.sim.driver.SimArm`) is "tracking_failed".
+
+    ``plan_time_s`` is the wall-clock time of the pick outside the physics (planning,
+    mostly), ``physics_time_s`` that of the physics steps (execution and hold)."""
+    planner = strategy_planner(strategy, pick_options)
     if camera.sim is not sim:
         raise InvalidInput("camera belongs to another scene")
+    options = dict(pick_options or {})
+    motion = options.get("motion_settings") or MotionSettings()
     place_object(sim, x, y, yaw)
     reset(sim, Q_REST)
     camera.look(settings.pan, settings.tilt)
-    ex = _Executor(sim, settings.rate_hz)
-    ex.wait(settings.settle_s)
+    arm = SimArm(sim, open_width=motion.open_width, close_width=motion.close_width)
+    arm.wait(settings.settle_s)
     z0 = sim.object_pose()[2, 3]
     cap = camera.capture(rng=seed)
-    planned: PickPlan = plan_pick(robot, cap.cloud, cap.T_base_camera, strategy, sim.arm_q(),
-                                  pick_options)
+    t0, w0, p0 = sim.data.time, time.perf_counter(), arm.physics_wall_s
+    refused = None
+    try:
+        rep = pick(robot, cap.cloud, T_base_camera=cap.T_base_camera, q_start=sim.arm_q(),
+                   planner=planner, driver=arm, rate_hz=settings.rate_hz, **options)
+    except InvalidInput as exc:
+        if arm.refused is None or str(exc) != arm.refused:
+            raise
+        refused = exc  # the driver would not stream the next segment: see below
+    physics = arm.physics_wall_s - p0
+    plan_time = time.perf_counter() - w0 - physics
 
-    def result(success, status, reason, sim_time, wall):
+    def result(success: bool, status: str, reason: str) -> TrialResult:
         return TrialResult(sim.object_name, strategy, float(x), float(y), float(yaw), success,
                            status, reason, float(sim.object_pose()[2, 3] - z0),
-                           fingers_touching(sim), ex.track_error, planned.time_s, sim_time, wall)
+                           fingers_touching(sim), arm.track_error, plan_time,
+                           float(sim.data.time - t0), arm.physics_wall_s - p0)
 
-    if not planned.ok:
-        return result(False, planned.status, planned.reason, 0.0, 0.0)
-    t0, w0 = sim.data.time, time.perf_counter()
-    ex.run(planned.trajectory)
-    ex.wait(settings.hold_s)
-    sim_time, wall = sim.data.time - t0, time.perf_counter() - w0
+    if refused is not None:
+        # like ArmDriver, SimArm refuses a segment that starts more than its start tolerance
+        # from the measured position: the arm fell that far behind on the previous segment
+        # (pushed against the table or the object); pick lets that InvalidInput through
+        return result(False, "tracking_failed",
+                      f"the arm did not follow the trajectory (largest tracking error "
+                      f"{arm.track_error:.3f} rad); the driver refused the next segment: "
+                      f"{refused}")
+    if rep.state not in (PickState.DONE, PickState.VERIFY_FAILED):
+        return result(False, rep.state.value, rep.reason)
+    arm.wait(settings.hold_s)
     lift, touching = sim.object_pose()[2, 3] - z0, fingers_touching(sim)
     ok = bool(lift >= settings.min_lift and touching == 2)
-    reason = "" if ok else (f"object {lift:.3f} m above its start, "
-                            f"{touching} finger(s) touching it")
-    return result(ok, "lifted" if ok else "dropped", reason, sim_time, wall)
+    why = [] if rep.state is PickState.DONE else [f"verify failed: {rep.reason}"]
+    if not ok:
+        why.append(f"object {lift:.3f} m above its start, {touching} finger(s) touching it")
+    return result(ok, "lifted" if ok else "dropped", "; ".join(why))

@@ -1,0 +1,169 @@
+import math
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.robot import load_robot  # noqa: E402
+from optgrasp.sim.driver import SimArm  # noqa: E402
+from optgrasp.sim.scene import build_scene, finger_angle, place_object, reset  # noqa: E402
+from optgrasp.sim.trial import Q_REST  # noqa: E402
+
+ROBOT = load_robot()
+SIM = build_scene(ROBOT, "milk drink")
+Q_GOAL = np.array([-0.6, 0.2, 0.2, 1.2, 0.0, 0.4, 0.0])
+
+
+@pytest.fixture()
+def arm():
+    place_object(SIM, 0.45, -0.30, 0.0)
+    reset(SIM, Q_REST)
+    return SimArm(SIM)
+
+
+def smooth(q0, q1, duration: float, rate: float = 100.0):
+    """A cosine blend from q0 to q1 (rad) sampled at ``rate`` Hz: t, q, qd."""
+    t = np.linspace(0.0, duration, int(round(duration * rate)) + 1)
+    s = 0.5 - 0.5 * np.cos(np.pi * t / duration)
+    sd = 0.5 * np.pi / duration * np.sin(np.pi * t / duration)
+    d = np.asarray(q1) - np.asarray(q0)
+    return t, np.asarray(q0) + np.outer(s, d), np.outer(sd, d)
+
+
+def test_a_short_trajectory_is_tracked_in_simulated_time(arm):
+    t, q, qd = smooth(SIM.arm_q(), Q_GOAL, 2.0)
+    t0 = SIM.data.time
+    rep = arm.execute_samples(t, q, qd, rate_hz=100.0)
+    assert rep.ok and rep.status == "completed" and rep.error is None and rep.stop_action is None
+    assert rep.n_samples == rep.n_sent == len(t)
+    # simulated timing: the samples span 2 s of physics, at the commanded rate, never late
+    assert SIM.data.time - t0 == pytest.approx(2.0, abs=1e-9)
+    assert rep.duration_s == pytest.approx(2.0)
+    assert rep.achieved_rate_hz == 100.0 and rep.deadline_misses == 0
+    assert rep.cycle_median_s == pytest.approx(0.01) and rep.max_lateness_s < SIM.model.opt.timestep
+    assert rep.following_error_max.shape == (7,)
+    assert rep.following_error_max.max() < 0.05
+    assert np.all(rep.following_error_rms <= rep.following_error_max)
+    assert arm.track_error == pytest.approx(rep.following_error_max.max())
+    arm.wait(0.5)
+    state = arm.read_state()
+    np.testing.assert_allclose(state.q, Q_GOAL, atol=0.01)
+    assert state.time_s == pytest.approx(SIM.data.time)
+    assert np.all(np.abs(state.load) <= 1.0) and np.abs(state.qd).max() < 0.05
+
+
+def test_the_set_point_is_held_between_samples(arm):
+    # two samples 0.5 s apart: the first set point is held until the second is sent
+    q0 = SIM.arm_q()
+    q1 = q0 + np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.0, 0.0])
+    rep = arm.execute_samples([0.0, 0.5], [q1, q1])
+    assert rep.rate_hz == pytest.approx(2.0)  # from the sample times, as ArmDriver does
+    assert abs(SIM.arm_q()[3] - q1[3]) < 0.005  # reached during the 0.5 s hold
+    np.testing.assert_array_equal(SIM.data.ctrl[SIM.arm_act], q1)
+
+
+def test_gripper_open_and_close_move_the_fingers(arm):
+    closed, opened = finger_angle(0.0), finger_angle(0.10)
+    arm.close_gripper()
+    arm.wait(0.5)
+    np.testing.assert_allclose(SIM.data.qpos[SIM.finger_qpos], closed, atol=0.02)
+    arm.open_gripper()
+    arm.wait(0.5)
+    np.testing.assert_allclose(SIM.data.qpos[SIM.finger_qpos], opened, atol=0.02)
+
+
+def test_stop_holds_the_measured_position_or_drops_the_torque(arm):
+    t, q, qd = smooth(SIM.arm_q(), Q_GOAL, 1.0)
+    arm.execute_samples(t[:60], q[:60], qd[:60])  # stopped mid-move
+    arm.stop(torque_off=False)
+    held = SIM.arm_q()
+    np.testing.assert_allclose(SIM.data.ctrl[SIM.arm_act], held)
+    arm.wait(0.5)
+    np.testing.assert_allclose(SIM.arm_q(), held, atol=0.02)
+    arm.stop()
+    assert not arm.torque_enabled
+    arm.wait(0.05)
+    assert np.all(SIM.data.actuator_force == 0.0)
+    arm.wait(0.5)
+    assert np.abs(SIM.arm_q() - held).max() > 0.05  # nothing holds the arm up
+    assert SimArm(SIM).torque_enabled  # a new driver is a new connect(): actuation on again
+
+
+def test_wait_advances_simulated_time_only(arm):
+    t0 = SIM.data.time
+    arm.wait(0.25)
+    assert SIM.data.time - t0 == pytest.approx(0.25, abs=1e-9)
+    arm.wait(0)
+    assert SIM.data.time - t0 == pytest.approx(0.25, abs=1e-9)
+    arm.wait(0.003)  # rounded up to whole 2 ms timesteps
+    assert SIM.data.time - t0 == pytest.approx(0.254, abs=1e-9)
+
+
+def test_bad_inputs_raise_with_a_clear_message(arm):
+    q0 = SIM.arm_q()
+    for bad in (-1.0, math.nan, math.inf, "1", None):
+        with pytest.raises(InvalidInput, match=r"wait needs a finite duration >= 0 \(s\), got "):
+            arm.wait(bad)
+    far = q0 + np.array([0.3, 0, 0, 0, 0, 0, 0])
+    with pytest.raises(InvalidInput, match=r"trajectory starts 0.3000 rad away from the measured "
+                                           r"position of joint right_arm_j1 \(tolerance 0.1 rad\)"):
+        arm.execute_samples([0.0, 0.01], [far, far])
+    out = q0.copy()
+    out[1] = -1.0
+    with pytest.raises(InvalidInput, match=r"sample 1: joint right_arm_j2 = -1 rad is outside "
+                                           r"its limits"):
+        arm.execute_samples([0.0, 0.01], [q0, out])
+    with pytest.raises(InvalidInput, match=r"time step t\[1\] - t\[0\] = 0 s must be > 0"):
+        arm.execute_samples([0.0, 0.0], [q0, q0])
+    with pytest.raises(InvalidInput, match=r"q must have shape \(2, 7\), got \(2, 3\)"):
+        arm.execute_samples([0.0, 0.01], np.zeros((2, 3)))
+    with pytest.raises(InvalidInput, match="rate_hz must be a finite positive number, got 0"):
+        arm.execute_samples([0.0, 0.01], [q0, q0], rate_hz=0)
+    with pytest.raises(InvalidInput, match="on_error must be one of .* got 'explode'"):
+        arm.execute_samples([0.0, 0.01], [q0, q0], on_error="explode")
+    slow = SimArm(SIM, velocity_limit=np.full(7, 0.1))
+    step = q0 + np.array([0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0])
+    with pytest.raises(InvalidInput, match=r"sample 0: joint right_arm_j4 moves at 1 rad/s "
+                                           r"\(between samples\), above its velocity limit 0.1"):
+        slow.execute_samples([0.0, 0.01], [q0, step])
+    with pytest.raises(InvalidInput, match="sim must be a SimScene, got NoneType"):
+        SimArm(None)
+    with pytest.raises(InvalidInput, match=r"open_width must be a gripper width in \[0, 0.1\] m, "
+                                           r"got 0.2"):
+        SimArm(SIM, open_width=0.2)
+    with pytest.raises(InvalidInput, match="close_width 0.08 m is wider than open_width 0.05 m"):
+        SimArm(SIM, open_width=0.05, close_width=0.08)
+    with pytest.raises(InvalidInput, match=r"velocity_limit must be 7 positive values"):
+        SimArm(SIM, velocity_limit=[1.0, 2.0])
+    with pytest.raises(InvalidInput, match=r"q: joint right_arm_j2 = -1 rad is outside its limits"):
+        arm.send(out)
+    np.testing.assert_array_equal(SIM.data.ctrl[SIM.arm_act], q0)  # nothing was sent
+
+
+def test_a_sample_a_rounding_error_beyond_a_limit_is_the_limit(arm):
+    # a segment ending exactly at a limit can sample its end 2e-16 rad beyond it
+    q0 = SIM.arm_q()
+    lo = arm.lower[1]
+    edge = q0.copy()
+    edge[1] = lo - 2e-16
+    assert edge[1] < lo
+    rep = arm.execute_samples([0.0, 0.5], [q0, edge])
+    assert rep.ok and SIM.data.ctrl[SIM.arm_act[1]] == lo
+    edge[1] = lo - 1e-6
+    with pytest.raises(InvalidInput, match=r"sample 1: joint right_arm_j2 = -0.210001 rad is "
+                                           r"outside its limits \[-0.21, 1.25\]"):
+        arm.execute_samples([0.0, 0.5], [SIM.arm_q(), edge])
+    with pytest.raises(InvalidInput, match=r"q: joint right_arm_j2 = -0.210001 rad is outside"):
+        arm.send(edge)
+
+
+def test_a_refused_start_is_remembered(arm):
+    far = SIM.arm_q() + np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0])
+    with pytest.raises(InvalidInput) as err:
+        arm.execute_samples([0.0, 0.01], [far, far])
+    assert arm.refused == str(err.value)
+    assert arm.refused.startswith("trajectory starts 0.2000 rad away")
+    q0 = SIM.arm_q()
+    assert arm.execute_samples([0.0, 0.01], [q0, q0]).ok and arm.refused is None
