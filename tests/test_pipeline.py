@@ -177,3 +177,88 @@ def test_the_object_stays_at_the_lift_pose_when_carrying_it_back_collides(robot)
     assert last.name == "retreat" and last.duration == 0.0
     grasp = rep.plan if rep.grasp_index == 0 else rep.plan.alternatives[rep.grasp_index - 1]
     np.testing.assert_array_equal(last.q_to, grasp.q_lift)
+
+
+def test_the_gripper_is_opened_before_the_approach(robot, table_scene, sim_arm):
+    from optgrasp.hardware.servos import rad_to_ticks
+
+    chain, arm = sim_arm
+    smap = load_servo_map()
+    rep = pick(robot, table_scene.cloud, driver=arm)
+    assert rep.state is PickState.DONE, rep.reason
+    g = smap.gripper
+    fingers = {f.id: int(rad_to_ticks(g.open_rad, f.direction, f.zero_ticks)) for f in g.servos}
+    log = chain.goal_log
+    first_open = next(i for i, r in enumerate(log)
+                      if r.servo_id in fingers and r.ticks == fingers[r.servo_id])
+    assert {r.servo_id for r in log[first_open:first_open + len(fingers)]} == set(fingers)
+    # joint goals before it: the hold goal of connect(), then the segments before the approach
+    moving = [s.name for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
+    before = sum(e.n_sent for n, e in zip(moving, rep.executions)
+                 if n in moving[:moving.index("approach")])
+    j1 = smap.joints[0].id
+    assert sum(r.servo_id == j1 for r in log[:first_open]) == 1 + before
+
+
+class _RecordingDriver:
+    """A driver that records the calls pick makes, and follows every goal exactly."""
+
+    def __init__(self, nq: int) -> None:
+        self.q, self.calls = np.zeros(nq), []
+
+    def read_state(self):
+        from optgrasp.hardware.samples import ArmState
+
+        return ArmState(0.0, self.q.copy(), np.zeros_like(self.q), np.zeros_like(self.q), {})
+
+    def execute_samples(self, t, q, qd, rate_hz=None):
+        from optgrasp.hardware.samples import ExecutionReport
+
+        self.calls.append(("execute", len(t)))
+        self.q = np.asarray(q[-1], float)
+        z = np.zeros_like(self.q)
+        return ExecutionReport("completed", None, None, rate_hz, len(t), len(t), 0.0, rate_hz,
+                               0, 0.0, 0.0, 0.0, z, z)
+
+    def open_gripper(self):
+        self.calls.append(("open",))
+
+    def close_gripper(self):
+        self.calls.append(("close",))
+
+    def wait(self, seconds):
+        self.calls.append(("wait", seconds))
+
+    def stop(self, *, torque_off=True):
+        self.calls.append(("stop", torque_off))
+
+
+def test_pick_opens_before_the_approach_and_waits_through_the_driver(robot, table_scene):
+    drv = _RecordingDriver(robot.nq)
+    rep = pick(robot, table_scene.cloud, driver=drv)
+    assert rep.state is PickState.DONE, rep.reason
+    moving = [s.name for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
+    kinds = [c[0] for c in drv.calls]
+    assert kinds.count("open") == 1 and kinds.count("close") == 1
+    # open right before the approach is streamed; the close is followed by the driver's
+    # wait of the trajectory's gripper time (not a sleep of the caller's)
+    assert kinds.index("open") == moving.index("approach")
+    k = kinds.index("close")
+    assert drv.calls[k + 1] == ("wait", rep.trajectory.settings.gripper_time)
+    assert kinds[k + 2:] == ["execute"] * (len(moving) - moving.index("grasp") - 1)
+    assert ("stop", False) not in drv.calls
+
+
+def test_a_gripper_bus_error_before_the_approach_stops_the_arm(robot, table_scene):
+    from optgrasp.errors import BusError
+
+    class Failing(_RecordingDriver):
+        def open_gripper(self):
+            raise BusError("no reply from the gripper servos")
+
+    drv = Failing(robot.nq)
+    rep = pick(robot, table_scene.cloud, driver=drv)
+    assert rep.state is PickState.BUS_ERROR
+    assert rep.reason == "approach: gripper: no reply from the gripper servos"
+    assert drv.calls[-1] == ("stop", False)
+    assert len(rep.executions) == [c[0] for c in drv.calls].count("execute")
