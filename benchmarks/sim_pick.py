@@ -90,8 +90,8 @@ def main() -> None:
 
     print(f"\nGrasp trials in MuJoCo: {len(CATALOGUE)} objects x {trials} placements "
           f"(x in {REGION[0]} m, y in {REGION[1]} m, yaw uniform), same placements for "
-          f"every strategy; {wall:.0f} s wall clock; 'optimised, tuned' = pick(weights=GraspWeights("
-          f"centring=1.0), gripper=Gripper(opening_margin=0.02))\n")
+          f"every strategy; {wall:.0f} s wall clock; 'optimised, tuned' = "
+          f"pick(weights=GraspWeights(centring=1.0))\n")
     head = (f"{'object':<16}| {'thesis w/o':>10} {'thesis with':>11} |"
             + "".join(f" {LABELS[s]:>18}" for s in COLUMNS))
     print(head)

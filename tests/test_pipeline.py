@@ -155,9 +155,9 @@ def test_a_baseline_planner_runs_through_the_same_pipeline(robot, table_scene):
 
 
 def test_a_blocked_approach_is_rerouted_around_the_table(robot):
-    # a flat bar: the straight move from the ready posture to its top-down pre-grasp,
-    # and the one through the raised pre-grasp, both sweep the hand under the table top
-    scene = make_scene([place("chocolate bar", 0.40, -0.25, 0.3)],
+    # the straight move from the ready posture to this box's pre-grasp, and the one
+    # through the raised pre-grasp, both sweep the hand through the table or the box
+    scene = make_scene([place("juice box", 0.423, -0.208, -1.05)],
                        camera_pose=robot.camera_pose(0.0, 0.85), rng=1)
     rep = pick(robot, scene.cloud)
     assert rep.state is PickState.PLANNED, rep.reason
@@ -262,3 +262,22 @@ def test_a_gripper_bus_error_before_the_approach_stops_the_arm(robot, table_scen
     assert rep.reason == "approach: gripper: no reply from the gripper servos"
     assert drv.calls[-1] == ("stop", False)
     assert len(rep.executions) == [c[0] for c in drv.calls].count("execute")
+
+
+def test_an_arm_held_back_ends_the_pick_as_a_tracking_failure(robot, table_scene):
+    class Blocked(_RecordingDriver):
+        """Stops 0.3 rad short on joint 4 in the approach, as if the hand hit something."""
+
+        def execute_samples(self, t, q, qd, rate_hz=None):
+            rep = super().execute_samples(t, q, qd, rate_hz)
+            if len([c for c in self.calls if c[0] == "execute"]) == 2:
+                self.q[3] -= 0.3
+            return rep
+
+    drv = Blocked(robot.nq)
+    rep = pick(robot, table_scene.cloud, driver=drv)
+    assert rep.state is PickState.TRACKING_FAILED
+    assert rep.reason.startswith(f"{rep.trajectory.segments[2].name}: the arm is 0.300 rad "
+                                 "behind the trajectory on right_arm_j4 (tolerance 0.1 rad)")
+    assert drv.calls[-1] == ("stop", False)
+    assert [c[0] for c in drv.calls].count("execute") == 2

@@ -38,6 +38,7 @@ class PickState(StrEnum):
     UNREACHABLE = "unreachable"
     TRAJECTORY_INVALID = "trajectory_invalid"
     BUS_ERROR = "bus_error"
+    TRACKING_FAILED = "tracking_failed"
     VERIFY_FAILED = "verify_failed"
 
 
@@ -115,9 +116,15 @@ class PickReport:
 
 
 class _Fail(Exception):
-    def __init__(self, reason: str, result: Any = None) -> None:
+    def __init__(self, reason: str, result: Any = None, state: PickState | None = None) -> None:
         super().__init__(reason)
         self.result = result
+        self.state = state  # overrides the stage's failure state of _FAILS
+
+
+#: largest gap (rad) between the measured arm and the start of the next segment: further
+#: behind, the arm was stopped by something (the table, the object) and the pick ends
+START_TOLERANCE = 0.1
 
 
 class _Run:
@@ -286,7 +293,22 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
                     raise _Fail(f"{seg.name}: gripper: {exc}", tuple(reports)) from None
             if seg.is_hold or seg.duration <= 0.0:
                 continue
-            t, q, qd = _sample_segment(seg, 1.0 / rate_hz)
+            t, q, qd = _sample_segment(seg, 1.0 / rate_hz, robot.lower, robot.upper)
+            try:
+                measured = driver.read_state().q
+            except BusError as exc:
+                raise _Fail(f"{seg.name}: state read: {exc}", tuple(reports)) from None
+            gap = np.abs(measured - q[0])
+            if gap.max() > START_TOLERANCE:
+                j = int(np.argmax(gap))
+                try:
+                    driver.stop(torque_off=False)
+                except BusError:
+                    pass  # the tracking failure is the reason
+                raise _Fail(f"{seg.name}: the arm is {gap[j]:.3f} rad behind the trajectory on "
+                            f"{robot.joint_names[j]} (tolerance {START_TOLERANCE} rad): it was "
+                            "held back, by the table or the object?", tuple(reports),
+                            PickState.TRACKING_FAILED)
             rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
             reports.append(rep)
             if not rep.ok:
@@ -336,7 +358,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             out["plan"] = exc.result  # the infeasible plan, with its reasons
         elif failed is PickState.PLAN_MOTION:
             out["trajectory"] = exc.result  # the last route tried, with its collision
-        return _report(_FAILS[failed], str(exc), run, out, settings)
+        return _report(exc.state or _FAILS[failed], str(exc), run, out, settings)
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
 
 
@@ -418,11 +440,13 @@ def _after_close(traj) -> tuple[str, ...]:
     return tuple(names[len(_before_close(traj)) + 1:])
 
 
-def _sample_segment(seg, dt: float):
+def _sample_segment(seg, dt: float, lower, upper):
+    """Samples of ``seg`` every ``dt`` s; positions clipped to the joint limits, which
+    ruckig's end states can pass by a rounding step."""
     n = max(int(np.ceil(seg.duration / dt)), 1)
     t = np.linspace(0.0, seg.duration, n + 1)
     q, qd = seg.states(t)[:2]
-    return t, q, qd
+    return t, np.clip(q, lower, upper), qd
 
 
 def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict) -> PickReport:

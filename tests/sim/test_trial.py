@@ -107,17 +107,13 @@ def test_a_verify_failure_is_kept_in_the_reason_of_a_lifted_object():
 
 
 def test_an_arm_left_behind_its_trajectory_is_a_tracking_failure(monkeypatch):
-    import optgrasp.sim.trial as trial
+    import optgrasp.pipeline as pipeline
 
-    class Strict(SimArm):
-        # a start tolerance below the lag at the end of every move: the second segment
-        # is refused as a real driver refuses an arm pushed off its trajectory
-        def execute_samples(self, t, q, qd=None, **kw):
-            return super().execute_samples(t, q, qd, start_tolerance=1e-6, **kw)
-
-    monkeypatch.setattr(trial, "SimArm", Strict)
+    # a start tolerance below the lag at the end of every move: pick stops before the
+    # second segment, as it stops an arm pushed off its trajectory
+    monkeypatch.setattr(pipeline, "START_TOLERANCE", 1e-6)
     r = run_trial(ROBOT, SIM, CAM, "thesis", *POSE, seed=1)
     assert not r.success and r.status == "tracking_failed"
-    assert r.reason.startswith("the arm did not follow the trajectory (largest tracking error ")
-    assert "the driver refused the next segment: trajectory starts " in r.reason
+    assert " rad behind the trajectory on right_arm_j" in r.reason
+    assert r.reason.endswith(f"(largest tracking error {r.track_error:.3f} rad)")
     assert r.sim_time_s > 1.0 and r.physics_time_s > 0.0

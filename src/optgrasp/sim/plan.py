@@ -24,14 +24,12 @@ STRATEGIES = ("position_only", "thesis", "optimised")
 
 
 def tuned_options() -> dict[str, Any]:
-    """:func:`~optgrasp.pipeline.pick` options that the physics trials favour over the
-    planner's defaults: the grasp point pulled to the object's centre (``centring``
-    1.0 instead of 0.02, so the fingers do not pinch an edge) and 20 mm of opening kept
-    free instead of 5 mm (so the open fingers do not push the object on the approach)."""
-    from optgrasp.grasp.gripper import Gripper
+    """:func:`~optgrasp.pipeline.pick` options of the experiment's "tuned" column: the
+    grasp point pulled harder to the object's centre (``centring`` 1.0 instead of 0.02),
+    an example of weights tuned for a task."""
     from optgrasp.grasp.planner import GraspWeights
 
-    return {"weights": GraspWeights(centring=1.0), "gripper": Gripper(opening_margin=0.02)}
+    return {"weights": GraspWeights(centring=1.0)}
 
 
 @dataclass(frozen=True, eq=False)

@@ -36,7 +36,7 @@ class TrialResult:
     """Outcome of one trial. ``status``: "lifted" (success), "dropped" (executed, object
     not held at the end), or the planning failure ("no_table", "no_object",
     "unreachable", "trajectory_invalid"), or "tracking_failed" (the arm fell too far behind
-    its trajectory for the driver to go on); ``reason`` says why, and also records a failed
+    its trajectory for pick to go on); ``reason`` says why, and also records a failed
     verify (final arm position off the plan) of a lifted object. ``lift`` (m) is the
     object's final rise above where it stood, ``fingers_touching`` how many fingers touch
     it, ``track_error`` the largest joint tracking error (rad, measured - commanded) over
@@ -109,9 +109,8 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
     ``verify_tolerance`` from the plan's last configuration) is held for
     ``settings.hold_s`` and judged: "lifted" or "dropped"; a verify failure is kept in
     ``reason`` even when the object was lifted. Any other final state of the pick is the
-    status, with pick's reason; a pick stopped because the arm fell more than the
-    driver's start tolerance behind the trajectory (the driver refuses the next segment,
-    see :class:`~optgrasp.sim.driver.SimArm`) is "tracking_failed".
+    status, with pick's reason ("tracking_failed" when the arm fell more than
+    :data:`~optgrasp.pipeline.START_TOLERANCE` behind the trajectory).
 
     ``plan_time_s`` is the wall-clock time of the pick outside the physics (planning,
     mostly), ``physics_time_s`` that of the physics steps (execution and hold)."""
@@ -128,14 +127,8 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
     z0 = sim.object_pose()[2, 3]
     cap = camera.capture(rng=seed)
     t0, w0, p0 = sim.data.time, time.perf_counter(), arm.physics_wall_s
-    refused = None
-    try:
-        rep = pick(robot, cap.cloud, T_base_camera=cap.T_base_camera, q_start=sim.arm_q(),
-                   planner=planner, driver=arm, rate_hz=settings.rate_hz, **options)
-    except InvalidInput as exc:
-        if arm.refused is None or str(exc) != arm.refused:
-            raise
-        refused = exc  # the driver would not stream the next segment: see below
+    rep = pick(robot, cap.cloud, T_base_camera=cap.T_base_camera, q_start=sim.arm_q(),
+               planner=planner, driver=arm, rate_hz=settings.rate_hz, **options)
     physics = arm.physics_wall_s - p0
     plan_time = time.perf_counter() - w0 - physics
 
@@ -145,14 +138,9 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
                            fingers_touching(sim), arm.track_error, plan_time,
                            float(sim.data.time - t0), arm.physics_wall_s - p0)
 
-    if refused is not None:
-        # like ArmDriver, SimArm refuses a segment that starts more than its start tolerance
-        # from the measured position: the arm fell that far behind on the previous segment
-        # (pushed against the table or the object); pick lets that InvalidInput through
-        return result(False, "tracking_failed",
-                      f"the arm did not follow the trajectory (largest tracking error "
-                      f"{arm.track_error:.3f} rad); the driver refused the next segment: "
-                      f"{refused}")
+    if rep.state is PickState.TRACKING_FAILED:
+        return result(False, rep.state.value, f"{rep.reason} (largest tracking error "
+                                              f"{arm.track_error:.3f} rad)")
     if rep.state not in (PickState.DONE, PickState.VERIFY_FAILED):
         return result(False, rep.state.value, rep.reason)
     arm.wait(settings.hold_s)
