@@ -235,7 +235,7 @@ def test_planner_and_trajectory_margins_are_consistent():
 
     # a grasp at the hand's clearance must pass the trajectory's table check
     assert JUSTINA_GRIPPER.table_clearance > MotionSettings().table_margin
-    assert PlannerSettings().arm_table_margin == MotionSettings().table_margin
+    assert PlannerSettings().arm_table_margin == MotionSettings().arm_table_margin
 
 
 def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, monkeypatch):

@@ -28,8 +28,9 @@ def test_branches_contain_the_configuration(q):
     T = dh.JUSTINA_ARM.fk(q)
     Q, ok = all_branches_np(T, q[:1])
     assert ok.any()
-    # acos near +-1 (stretched elbow, q3 ~ 0) turns rounding into ~1e-8 rad
-    assert np.min(np.abs(Q[:, 0] - q).max(axis=1)) < 1e-6
+    # acos near +-1 (stretched elbow, q3 ~ 0) turns rounding into ~1e-8 rad, and next to
+    # the wrist singularity (q5 ~ 0) into ~1e-6 rad
+    assert np.min(np.abs(Q[:, 0] - q).max(axis=1)) < 1e-5
 
 
 @settings(max_examples=60, deadline=None)

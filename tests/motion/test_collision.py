@@ -173,3 +173,19 @@ def test_reach_bounds_the_motion_of_every_corner(robot, seed):
         moved = max(moved, float(np.max(np.linalg.norm(a - b, axis=1))))
     assert moved <= np.abs(dq) @ geom.reach()
     assert np.all(np.diff(geom.reach()) <= 1e-12)  # joints nearer the base move more
+
+
+def test_worst_clearance_is_relative_to_each_shapes_margin(robot):
+    geom = arm_geometry(robot)
+    q = np.array([-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0])
+    poses = geom.poses(q[None])
+    plane = col.HalfSpace(np.array([0.0, 0.0, 1.0]), -0.75)
+    d = col.plane_clearance(geom.shapes, poses, plane)[0]
+    margins = np.where(geom.is_finger, 0.0, 10.0)  # the arm links need 10 m: they lose
+    slack, dist, i, k = col.worst_clearance(plane, geom.shapes, poses, margins)
+    arm = np.flatnonzero(~geom.is_finger)
+    assert k == arm[np.argmin(d[arm])] and i == 0
+    assert dist == pytest.approx(d[k]) and slack == pytest.approx(d[k] - 10.0)
+    slack, dist, _, k = col.worst_clearance(plane, geom.shapes, poses, np.zeros(len(d)))
+    assert k == int(np.argmin(d)) and slack == pytest.approx(d.min())
+    assert col.worst_clearance(plane, (), poses[:, :0], np.zeros(0))[3] == -1

@@ -64,7 +64,7 @@ def test_an_end_in_collision_is_reported(robot):
     r = find_route(robot, Q_READY, Q_TOP, table=low)
     assert not r.success
     assert r.message.startswith("the goal configuration is in collision: ")
-    assert "from the table (margin 3.0 mm)" in r.message
+    assert "from the table (margin 10.0 mm)" in r.message
 
 
 def test_a_search_out_of_nodes_fails_with_the_reason(robot):

@@ -272,3 +272,13 @@ def test_bad_via(robot, pick_plan):
         plan_motion(robot, np.zeros(7), pick_plan, via=[beyond])
     with pytest.raises(InvalidInput, match="via must be a sequence of configurations, got str"):
         plan_motion(robot, np.zeros(7), pick_plan, via="ready")
+
+
+def test_arm_links_keep_their_own_table_margin(robot, scene_q, pick_plan, table_plane):
+    assert plan_motion(robot, scene_q["home"], pick_plan, table=table_plane).success
+    far = plan_motion(robot, scene_q["home"], pick_plan, table=table_plane,
+                      settings=MotionSettings(arm_table_margin=0.5))
+    assert far.status == "table_collision"
+    assert "right_arm_link" in far.message and far.message.endswith("(margin 500.0 mm)")
+    with pytest.raises(InvalidInput, match="arm_table_margin"):
+        MotionSettings(arm_table_margin=-0.01)

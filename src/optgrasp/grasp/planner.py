@@ -86,9 +86,10 @@ class PlannerSettings:
     short of the object (the trajectory check keeps 10 mm); ``lift_height`` along
     the table normal; ``max_posture_change``: largest joint change (rad) from the
     grasp to the pre-grasp or lift configuration; ``arm_table_margin``: every
-    collision shape of the arm (wrist servos, forearm, hand) keeps this height (m)
-    above the table at the grasp, pre-grasp and lift, the margin the trajectory
-    check applies (:class:`~optgrasp.motion.settings.MotionSettings`);
+    collision shape of the arm but the fingers (wrist servos, forearm) keeps this
+    height (m) above the table at the grasp, pre-grasp and lift, the margin the
+    trajectory check applies (:class:`~optgrasp.motion.settings.MotionSettings`;
+    the fingers keep its ``table_margin``);
     ``starts_per_family``: most variants refined per family, cheapest warm start
     first, stopping at the first feasible one unless ``refine_all`` (then every
     one is refined and becomes an alternative); ``max_iter`` of the SQP;
@@ -108,7 +109,7 @@ class PlannerSettings:
     pregrasp_clearance: float = 0.02
     lift_height: float = 0.10
     max_posture_change: float = 1.2
-    arm_table_margin: float = MotionSettings.table_margin
+    arm_table_margin: float = MotionSettings.arm_table_margin
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
@@ -423,9 +424,10 @@ def arm_table_check(robot) -> str:
 
 
 def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) -> str:
-    """Why the arm's collision shapes come closer than ``margin`` (m) to the table plane at
-    one of ``configurations`` (grasp, pre-grasp, lift), or "" when they do not (or when
-    the robot's geometry cannot be checked, see :func:`arm_table_check`)."""
+    """Why an arm link comes closer than ``margin`` (m; the fingers: the trajectory check's
+    ``table_margin``) to the table plane at one of ``configurations`` (grasp, pre-grasp,
+    lift), or "" when none does (or when the robot's geometry cannot be checked, see
+    :func:`arm_table_check`)."""
     from optgrasp.motion.collision import HalfSpace, plane_clearance
     from optgrasp.motion.trajectory import arm_geometry
 
@@ -434,12 +436,13 @@ def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) 
     geom = arm_geometry(robot)
     clear = plane_clearance(geom.shapes, geom.poses(np.array(configurations)),
                             HalfSpace(target.table_normal, target.table_offset))
-    k, j = np.unravel_index(int(np.argmin(clear)), clear.shape)
-    if clear[k, j] >= margin:
+    margins = np.where(geom.is_finger, MotionSettings.table_margin, margin)
+    k, j = np.unravel_index(int(np.argmin(clear - margins)), clear.shape)
+    if clear[k, j] >= margins[j]:
         return ""
     pose = ("grasp", "pre-grasp", "lift")[k]
     return (f"collides with the table: {geom.shapes[j].name} is {clear[k, j] * 1e3:.1f} mm "
-            f"from it at the {pose} (margin {margin * 1e3:.1f} mm)")
+            f"from it at the {pose} (margin {margins[j] * 1e3:.1f} mm)")
 
 
 # -- baselines -------------------------------------------------------------------------------

@@ -294,3 +294,17 @@ def clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.f
     d = plane_clearance(tuple(shapes[k] for k in sel), poses[:, sel], obstacle)
     i, j = np.unravel_index(int(np.argmin(d)), d.shape)
     return float(d[i, j]), int(i), int(sel[j])
+
+
+def worst_clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.float64],
+                    margins: NDArray[np.float64]) -> tuple[float, float, int, int]:
+    """The shape that comes nearest to its own margin (m, one per shape) over the poses
+    (N, S, 4, 4): ``(clearance - margin, clearance, pose index, shape index)``;
+    ``(inf, inf, -1, -1)`` if there are no shapes."""
+    margins = np.asarray(margins, dtype=float)
+    best = (float("inf"), float("inf"), -1, -1)
+    for m in np.unique(margins):
+        d, i, k = clearance(obstacle, shapes, poses, margins == m)
+        if k >= 0 and d - m < best[0]:
+            best = (d - float(m), d, i, k)
+    return best

@@ -76,7 +76,10 @@ class _Checker:
     def __init__(self, geometry: col.ArmGeometry, table: col.Obstacle | None,
                  target: col.BoxObstacle | None, motion: MotionSettings, resolution: float):
         self.geometry, self.table, self.target = geometry, table, target
-        self.table_margin, self.object_margin = motion.table_margin, motion.object_margin
+        from optgrasp.motion.trajectory import table_margins
+
+        self.table_margins = table_margins(geometry, motion)
+        self.object_margin = motion.object_margin
         self.reach = geometry.reach()
         self.resolution = resolution
         self.lines = 0
@@ -84,8 +87,8 @@ class _Checker:
     def clear(self, Q: NDArray[np.float64]) -> bool:
         poses = self.geometry.poses(Q)
         shapes = self.geometry.shapes
-        if self.table is not None and col.clearance(self.table, shapes, poses)[0] \
-                < self.table_margin:
+        if self.table is not None and col.worst_clearance(self.table, shapes, poses,
+                                                          self.table_margins)[0] < 0.0:
             return False
         if self.target is not None and col.clearance(self.target, shapes, poses)[0] \
                 < self.object_margin:
@@ -101,14 +104,15 @@ class _Checker:
     def why(self, q: NDArray[np.float64]) -> str:
         poses = self.geometry.poses(q[None])
         shapes = self.geometry.shapes
-        for obstacle, margin, what in ((self.table, self.table_margin, "table"),
-                                       (self.target, self.object_margin, "object")):
+        for obstacle, margins, what in (
+                (self.table, self.table_margins, "table"),
+                (self.target, np.full(len(shapes), self.object_margin), "object")):
             if obstacle is None:
                 continue
-            d, _, k = col.clearance(obstacle, shapes, poses)
-            if d < margin:
+            slack, d, _, k = col.worst_clearance(obstacle, shapes, poses, margins)
+            if slack < 0.0:
                 return (f"{shapes[k].name} is {d * 1e3:.1f} mm from the {what} "
-                        f"(margin {margin * 1e3:.1f} mm)")
+                        f"(margin {margins[k] * 1e3:.1f} mm)")
         return ""
 
 

@@ -107,10 +107,12 @@ class MotionSettings:
     """Everything that shapes a pick trajectory.
 
     ``check_step`` (rad) is the largest joint motion between two configurations
-    checked for collisions; ``table_margin`` and ``object_margin`` (m) the
-    smallest clearance accepted to the table (every link, fingers included;
-    3 mm, below the 4 mm that the grasp planner keeps between the hand and the
-    table, so that a grasp it plans passes) and to the object (arm links;
+    checked for collisions; ``table_margin``, ``arm_table_margin`` and
+    ``object_margin`` (m) the smallest clearance accepted to the table for the
+    fingers (and a carried object; 3 mm, below the 4 mm that the grasp planner
+    keeps between the hand and the table, so that a grasp it plans passes), to
+    the table for the other links (10 mm: position servos trail their set points
+    by about 0.01 rad, 5-10 mm at the wrist) and to the object (arm links;
     fingers too before the final approach);
     ``gripper_time`` (s) the duration of the close-gripper segment;
     ``open_width`` and ``close_width`` (m, between the fingertips) the gripper
@@ -121,6 +123,7 @@ class MotionSettings:
     limits: MotionLimits = field(default_factory=MotionLimits)
     check_step: float = 0.02
     table_margin: float = 0.003
+    arm_table_margin: float = 0.01
     object_margin: float = 0.01
     gripper_time: float = 1.0
     open_width: float = 0.10
@@ -132,7 +135,7 @@ class MotionSettings:
         step = self.check_step
         if not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
             raise InvalidInput(f"check_step must be a finite angle > 0 (rad), got {step!r}")
-        for name in ("table_margin", "object_margin", "gripper_time", "open_width",
+        for name in ("table_margin", "arm_table_margin", "object_margin", "gripper_time", "open_width",
                      "close_width"):
             object.__setattr__(self, name, _non_negative(name, getattr(self, name)))
         if self.close_width > self.open_width:

@@ -246,6 +246,16 @@ def _check_extrema(robot: Robot, traj: RuckigTrajectory, name: str) -> tuple[str
     return OK, ""
 
 
+def table_margins(geometry: col.ArmGeometry, settings: MotionSettings,
+                  n_shapes: int | None = None) -> NDArray[np.float64]:
+    """Table margin (m) of each shape: ``table_margin`` for the fingers and for shapes
+    past the arm's own (a carried object), ``arm_table_margin`` for the other links."""
+    n = len(geometry.shapes) if n_shapes is None else n_shapes
+    out = np.full(n, settings.table_margin)
+    out[:len(geometry.shapes)][~geometry.is_finger] = settings.arm_table_margin
+    return out
+
+
 def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoint],
                       table: col.Obstacle | None, target: col.BoxObstacle | None,
                       settings: MotionSettings) -> list[Segment]:
@@ -279,11 +289,13 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
         if table is not None:
             d, i, k = col.clearance(table, seg_shapes, poses)
             c.update(table=d, table_shape=seg_shapes[k].name, table_time=float(t[i]))
-            if d < settings.table_margin and status == OK:
+            margins = table_margins(geom, settings, len(seg_shapes))
+            slack, d, i, k = col.worst_clearance(table, seg_shapes, poses, margins)
+            if slack < 0.0 and status == OK:
                 status = "table_collision"
                 message = (f"segment {seg.name!r}: {seg_shapes[k].name} is {d * 1e3:.1f} mm "
                            f"from the table at t = {t[i]:.3f} s (margin "
-                           f"{settings.table_margin * 1e3:.1f} mm)")
+                           f"{margins[k] * 1e3:.1f} mm)")
         if target is not None and step.object_shapes != OBJECT_NONE:
             mask = ~geom.is_finger if step.object_shapes == OBJECT_ARM else None
             d, i, k = col.clearance(target, shapes, poses[:, :len(shapes)], mask)

@@ -93,6 +93,11 @@ class SimArm:
         fid = m.actuator_trnid[sim.finger_act, 0]
         self._finger_lo, self._finger_hi = m.jnt_range[fid, 0], m.jnt_range[fid, 1]
         self._effort = m.actuator_forcerange[sim.arm_act, 1].astype(float)
+        # MuJoCo's position actuator damps the joint's absolute velocity (force = kp (ctrl - q)
+        # - kv qd), a servo's derivative term damps the error's rate: the set point led by
+        # (kv / kp) times the sample's velocity gives the servo's kp e + kv de/dt, without
+        # the lag of kv / kp seconds that MuJoCo's damping alone adds to every move
+        self._lead = -m.actuator_biasprm[sim.arm_act, 2] / m.actuator_gainprm[sim.arm_act, 0]
         self.timestep = float(m.opt.timestep)
         #: largest |measured - commanded| (rad) over every sample streamed so far
         self.track_error = 0.0
@@ -201,8 +206,9 @@ class SimArm:
         lateness = np.maximum(at * self.timestep - (t - t[0]), 0.0)
         ferr = np.zeros((n, nq))
         d, act = self.sim.data, self.sim.arm_act
+        lead = np.zeros_like(q) if qd is None else qd * self._lead
         for k in range(n):
-            d.ctrl[act] = q[k]
+            d.ctrl[act] = q[k] + lead[k]
             ferr[k] = self.sim.arm_q() - q[k]
             if k + 1 < n:
                 self._advance(int(at[k + 1] - at[k]))
