@@ -167,3 +167,15 @@ def test_a_refused_start_is_remembered(arm):
     assert arm.refused.startswith("trajectory starts 0.2000 rad away")
     q0 = SIM.arm_q()
     assert arm.execute_samples([0.0, 0.01], [q0, q0]).ok and arm.refused is None
+
+
+def test_the_servo_damping_acts_on_the_error_so_moves_do_not_lag(arm):
+    # without the velocity lead, MuJoCo's damping on the joint velocity makes the arm trail
+    # a move by kv / kp seconds of it (0.04 s); with it, only the dynamics are left
+    start = SIM.arm_q()
+    t, q, qd = smooth(start, Q_GOAL, 1.0)
+    led = arm.execute_samples(t, q, qd, rate_hz=100.0).following_error_max.max()
+    arm.wait(0.5)
+    t, q, _ = smooth(SIM.arm_q(), start, 1.0)
+    unled = arm.execute_samples(t, q, None, rate_hz=100.0).following_error_max.max()
+    assert led < 0.02 < unled
