@@ -93,7 +93,9 @@ class PlannerSettings:
     ``starts_per_family``: most variants refined per family, cheapest warm start
     first, stopping at the first feasible one unless ``refine_all`` (then every
     one is refined and becomes an alternative); ``max_iter`` of the SQP;
-    ``position_tolerance`` and ``orientation_tolerance`` of the grasp pose;
+    ``position_tolerance`` and ``orientation_tolerance`` of the grasp pose (1 mm
+    and 0.3 deg, well inside the error of a Kinect-perceived box; the plan's pose
+    is where its configuration puts the hand);
     ``offset_position_tolerance`` and ``offset_orientation_tolerance`` of the
     pre-grasp and lift poses, which only route the hand (their plan poses are
     where the configurations put the hand, and are checked there); ``compile``
@@ -113,8 +115,8 @@ class PlannerSettings:
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
-    position_tolerance: float = 1e-4
-    orientation_tolerance: float = 1e-3
+    position_tolerance: float = 1e-3
+    orientation_tolerance: float = 5e-3
     offset_position_tolerance: float = 0.01
     offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
