@@ -392,7 +392,7 @@
     <parent link="right_arm_link7"/>
     <child link="right_finger_a"/>
     <axis xyz="1.0 0 0"/>
-    <limit lower="-0.055584173280917526" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
+    <limit lower="-0.12252858428286378" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
   </joint>
   <link name="right_finger_b">
     <inertial>
@@ -416,7 +416,7 @@
     <parent link="right_arm_link7"/>
     <child link="right_finger_b"/>
     <axis xyz="-1.0 0 0"/>
-    <limit lower="-0.055584173280917526" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
+    <limit lower="-0.12252858428286378" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
   </joint>
   <link name="left_arm_base">
   </link>
@@ -686,7 +686,7 @@
     <parent link="left_arm_link7"/>
     <child link="left_finger_a"/>
     <axis xyz="-1.0 0 0"/>
-    <limit lower="-0.055584173280917526" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
+    <limit lower="-0.12252858428286378" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
   </joint>
   <link name="left_finger_b">
     <inertial>
@@ -710,6 +710,6 @@
     <parent link="left_arm_link7"/>
     <child link="left_finger_b"/>
     <axis xyz="1.0 0 0"/>
-    <limit lower="-0.055584173280917526" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
+    <limit lower="-0.12252858428286378" upper="0.5235987755982989" effort="2.5" velocity="5.759586531581287"/>
   </joint>
 </robot>

@@ -35,7 +35,8 @@ SERVOS = {
 ARM_SERVOS = ["MX-106", "MX-106", "MX-64", "MX-106", "MX-106", "MX-64", "MX-28"]
 ARM_MASS = 1.8
 FINGER_LENGTH = 0.09  # ASSUMED (facts: until measured)
-MAX_OPENING = 0.10  # ASSUMED, between fingertips
+MAX_OPENING = 0.10  # ASSUMED, between the fingertips' inner faces
+FINGER_THICKNESS = 0.012
 FINGER_PIVOT_Y = 0.045
 FINGER_PIVOT_Z = 0.085
 GRIP_CENTER_Z = 0.130
@@ -201,12 +202,12 @@ def write_arm(side: str) -> list[str]:
     w.link(f"{side}_grip_center")
     w.joint(f"{side}_grip_center_joint", "fixed", parent, f"{side}_grip_center",
             pose((0, 0, GRIP_CENTER_Z)), comment="grip centre of the robot description")
-    opening = math.asin((MAX_OPENING / 2 - FINGER_PIVOT_Y) / FINGER_LENGTH)
+    opening = math.asin((MAX_OPENING / 2 + FINGER_THICKNESS / 2 - FINGER_PIVOT_Y) / FINGER_LENGTH)
     closed = math.asin(FINGER_PIVOT_Y / FINGER_LENGTH)
     speed, torque, _, _ = SERVOS["MX-28"]
     for name, sign in (("a", 1.0), ("b", -1.0)):
         link = f"{side}_finger_{name}"
-        finger = (0.02, 0.012, FINGER_LENGTH)
+        finger = (0.02, FINGER_THICKNESS, FINGER_LENGTH)
         w.link(link, [(pose((0, 0, FINGER_LENGTH / 2)), box(finger))], mass=FINGER_MASS,
                com=(0, 0, FINGER_LENGTH / 2), inertia_box=finger, material="finger")
         w.joint(f"{side}_finger_{name}_joint", "revolute", parent, link,

@@ -101,7 +101,7 @@ def test_gripper_opening_range_is_the_assumed_010_m():
     j = model.getJointId("right_finger_a_joint")
     lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
     tip_y = lambda a: 0.045 - 0.09 * math.sin(a)  # noqa: E731
-    assert 2 * tip_y(lo) == pytest.approx(0.10)
+    assert 2 * tip_y(lo) - 0.012 == pytest.approx(0.10)  # between the inner faces
     assert 2 * tip_y(hi) == pytest.approx(0.0, abs=1e-12)
 
 

@@ -32,8 +32,8 @@ def test_hand_points_are_the_corners_of_fingers_and_palm():
 @settings(max_examples=40, deadline=None)
 @given(st.floats(0.03, 0.2), st.floats(0.03, 0.15), st.floats(0.0, 0.02))
 def test_finger_boxes_open_to_the_opening(opening, length, tip):
-    g = Gripper(max_opening=opening, finger_length=length, tip_offset=min(tip, length / 2),
-                opening_margin=0.0)
+    g = Gripper(max_opening=opening, base_opening=min(opening, 0.078), finger_length=length,
+                tip_offset=min(tip, length / 2), opening_margin=0.0)
     for (c, h), sign in zip(g.finger_boxes(), (1, -1)):
         assert sign * (c[1] - sign * h[1]) == pytest.approx(opening / 2)
         assert c[2] + h[2] == pytest.approx(g.tip_offset)
@@ -57,3 +57,17 @@ def test_from_dict_rejects_unknown_keys():
     assert Gripper.from_dict({"max_opening": 0.12}).max_opening == 0.12
     with pytest.raises(InvalidInput, match=r"problem.toml \[gripper\]: unknown key\(s\) \['fingers'\]"):
         Gripper.from_dict({"fingers": 2}, where="problem.toml [gripper]")
+
+
+def test_the_fingers_narrow_toward_their_pivots():
+    g = Gripper()
+    assert g.depth_limit(0.05) == pytest.approx(g.reach - g.palm_clearance)  # palm-limited
+    # a 75 mm box needs 85 mm of gap: 7/22 of the way from the pivots to the tips
+    assert g.depth_limit(0.075) == pytest.approx(g.reach - g.finger_length * 7 / 22)
+    assert g.depth_limit(0.095) < 0 < g.depth_limit(0.085)
+    parallel = Gripper(base_opening=0.10)
+    assert parallel.depth_limit(0.089) == pytest.approx(parallel.reach - parallel.palm_clearance)
+    assert parallel.depth_limit(0.095) == -math.inf
+    with pytest.raises(InvalidInput, match="Gripper.base_opening 0.12 m is wider than "
+                                           "max_opening 0.1 m"):
+        Gripper(base_opening=0.12)

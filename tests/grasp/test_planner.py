@@ -80,7 +80,7 @@ def test_wider_gripper_holds_a_wide_bag(robot, make_object):
     size = (0.18, 0.10, 0.22)
     bag = make_object(size, 0.38, -0.22, 0.2)
     assert not plan_grasp(robot, bag).success
-    wide = Gripper(max_opening=0.14, palm_height=0.18)
+    wide = Gripper(max_opening=0.14, base_opening=0.12, palm_height=0.18)
     plan = plan_grasp(robot, bag, gripper=wide)
     assert plan.success
     assert check_grasp(robot, plan, bag.frame, size, wide).ok
@@ -242,7 +242,7 @@ def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, mon
     import optgrasp.grasp.planner as planner
 
     size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
-    obj = make_object(size, 0.301, -0.259, 0.25)
+    obj = make_object(size, 0.342, -0.31, 3.047)
     plan = plan_grasp(robot, obj)
     assert plan.success and plan.family == "side"
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok

@@ -86,7 +86,7 @@ def test_friction_holds_an_object_pushed_below_its_slide_limit():
 
 
 def test_finger_angle_is_zero_width_at_the_pivots_and_opens_outward():
-    assert finger_angle(0.09) == pytest.approx(0.0)
+    assert finger_angle(0.078) == pytest.approx(0.0)  # inner faces: pivots 90 mm - 12 mm
     assert finger_angle(0.10) < 0 < finger_angle(0.05)
     assert finger_angle(0.10) == pytest.approx(ROBOT.full_model.lowerPositionLimit[
         ROBOT.full_model.joints[ROBOT.full_model.getJointId("right_finger_a_joint")].idx_q])

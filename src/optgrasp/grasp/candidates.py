@@ -179,7 +179,9 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
     pts = gripper.hand_points()
-    reach = gripper.reach - gripper.palm_clearance - margin
+    # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
+    # how far it may enter them
+    reach = gripper.depth_limit(_width(target, psi0)) - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
     low = np.array([float(np.min(pts @ (Rf @ rot_y(a)).T[:, 2])) for a in alphas])

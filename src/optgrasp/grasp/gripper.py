@@ -24,7 +24,11 @@ from optgrasp.errors import InvalidInput
 class Gripper:
     """A two-finger parallel gripper (metres).
 
-    ``max_opening``: distance between the open fingertips (ASSUMED 0.10);
+    ``max_opening``: gap between the open fingertips' inner faces (ASSUMED 0.10);
+    ``base_opening``: the gap at the finger pivots, which open by turning, so the
+    gap narrows from the tips to the pivots (0.078: pivots 90 mm apart, minus a
+    finger's thickness); ``finger_clearance``: the gap kept on each side of the
+    object where it enters the open fingers (ASSUMED);
     ``finger_length``: pivot to fingertip (ASSUMED 0.09); ``finger_width``
     (along tool x) and ``finger_thickness`` (along y); ``tip_offset``: how far
     the fingertips reach past the grasp point along the approach;
@@ -43,6 +47,8 @@ class Gripper:
     """
 
     max_opening: float = 0.10
+    base_opening: float = 0.078
+    finger_clearance: float = 0.005
     finger_length: float = 0.09
     finger_width: float = 0.02
     finger_thickness: float = 0.012
@@ -71,6 +77,9 @@ class Gripper:
         if self.opening_margin >= self.max_opening:
             raise InvalidInput(f"Gripper.opening_margin {self.opening_margin} m leaves no opening "
                                f"of max_opening {self.max_opening} m")
+        if self.base_opening > self.max_opening:
+            raise InvalidInput(f"Gripper.base_opening {self.base_opening} m is wider than "
+                               f"max_opening {self.max_opening} m")
         if self.tip_offset >= self.finger_length:
             raise InvalidInput(f"Gripper.tip_offset {self.tip_offset} m must be below "
                                f"finger_length {self.finger_length} m")
@@ -94,6 +103,20 @@ class Gripper:
     def reach(self) -> float:
         """Distance (m) from the grasp point back to the finger roots (the palm's face)."""
         return self.finger_length - self.tip_offset
+
+    def depth_limit(self, width: float) -> float:
+        """How far (m) behind the grasp point, along the approach, the near face of an
+        object ``width`` m across may reach: the palm keeps ``palm_clearance``, and the
+        fingers, narrowing toward their pivots, keep ``finger_clearance`` on each side."""
+        need = float(width) + 2.0 * self.finger_clearance - self.base_opening
+        span = self.max_opening - self.base_opening
+        if need <= 0.0:
+            taper = 0.0
+        elif span <= 0.0 or need > span:
+            taper = math.inf
+        else:
+            taper = self.finger_length * need / span
+        return self.reach - max(self.palm_clearance, taper)
 
     def palm_box(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(centre, half sizes) of the palm box in the tool frame."""

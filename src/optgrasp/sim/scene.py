@@ -127,10 +127,12 @@ class SimScene:
         return T
 
 
-def finger_angle(width: float, pivot: float = 0.045, length: float = 0.09) -> float:
-    """Finger joint angle (rad, positive closes) for a fingertip gap ``width`` (m), with
-    the pivots ``pivot`` m either side of the tool axis and ``length`` m fingers."""
-    s = (pivot - 0.5 * width) / length
+def finger_angle(width: float, pivot: float = 0.045, length: float = 0.09,
+                 thickness: float = 0.012) -> float:
+    """Finger joint angle (rad, positive closes) for a gap ``width`` (m) between the
+    fingertips' inner faces, with the pivots ``pivot`` m either side of the tool axis and
+    ``length`` m fingers ``thickness`` m thick."""
+    s = (pivot - 0.5 * thickness - 0.5 * width) / length
     if not (math.isfinite(width) and -1.0 <= s <= 1.0):
         raise InvalidInput(f"gripper width {width!r} m is outside what fingers of {length} m "
                            f"pivoting at +/-{pivot} m can reach")
