@@ -121,7 +121,8 @@ def test_side_grasp_of_a_tall_long_box_is_not_held_at_its_very_end():
     level = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, 0.0), 0.01)
     tilted = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, math.radians(15)),
                           0.01)
-    assert tilted == "too deep along the approach: 190 mm, the palm would hit the object"
+    assert tilted == "held too far from its centre: the palm stops the fingers 88 mm from it " \
+                     "along the approach (max_lever 40 mm)"
     loose = dataclasses.replace(JUSTINA_GRIPPER, max_lever=0.2)
     tilted = cand._bounds(target, loose, "side", 0.0, 0.06, (0.0, math.radians(10)), 0.01)
     assert tilted[1][2] < level[1][2] - 0.03

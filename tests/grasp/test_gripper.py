@@ -62,9 +62,9 @@ def test_from_dict_rejects_unknown_keys():
 def test_the_fingers_narrow_toward_their_pivots():
     g = Gripper()
     assert g.depth_limit(0.05) == pytest.approx(g.reach - g.palm_clearance)  # palm-limited
-    # a 75 mm box needs 85 mm of gap: 7/22 of the way from the pivots to the tips
-    assert g.depth_limit(0.075) == pytest.approx(g.reach - g.finger_length * 7 / 22)
-    assert g.depth_limit(0.095) < 0 < g.depth_limit(0.085)
+    # a 75 mm box needs 81 mm of gap: 3/22 of the way from the pivots to the tips
+    assert g.depth_limit(0.075) == pytest.approx(g.reach - g.finger_length * 3 / 22)
+    assert g.depth_limit(0.095) == -math.inf < 0 < g.depth_limit(0.09)  # 101 mm > 100 mm
     parallel = Gripper(base_opening=0.10)
     assert parallel.depth_limit(0.089) == pytest.approx(parallel.reach - parallel.palm_clearance)
     assert parallel.depth_limit(0.095) == -math.inf

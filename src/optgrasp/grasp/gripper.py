@@ -28,7 +28,9 @@ class Gripper:
     ``base_opening``: the gap at the finger pivots, which open by turning, so the
     gap narrows from the tips to the pivots (0.078: pivots 90 mm apart, minus a
     finger's thickness); ``finger_clearance``: the gap kept on each side of the
-    object where it enters the open fingers (ASSUMED);
+    object where it sits deepest in the open fingers (ASSUMED 0.003: the hand gets
+    there straight along its approach, so only tracking and perception errors of a
+    few mm count);
     ``finger_length``: pivot to fingertip (ASSUMED 0.09); ``finger_width``
     (along tool x) and ``finger_thickness`` (along y); ``tip_offset``: how far
     the fingertips reach past the grasp point along the approach;
@@ -48,7 +50,7 @@ class Gripper:
 
     max_opening: float = 0.10
     base_opening: float = 0.078
-    finger_clearance: float = 0.005
+    finger_clearance: float = 0.003
     finger_length: float = 0.09
     finger_width: float = 0.02
     finger_thickness: float = 0.012
