@@ -243,10 +243,24 @@ def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, mon
 
     size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
     obj = make_object(size, 0.342, -0.31, 3.047)
-    plan = plan_grasp(robot, obj)
+    full_lift = PlannerSettings(min_lift_height=0.10)
+    plan = plan_grasp(robot, obj, settings=full_lift)
     assert plan.success and plan.family == "side"
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
     monkeypatch.setattr(planner, "_RAISES", 0)
-    low = plan_grasp(robot, obj)
+    low = plan_grasp(robot, obj, settings=full_lift)
     assert not low.success
     assert low.reasons["side"].startswith("collides with the table: right_arm_link6_0 is")
+
+
+def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_object):
+    size = (0.19, 0.07, 0.24)  # a standing cereal box: only a top grasp, 1 m up
+    obj = make_object(size, 0.428, -0.212, 1.51)
+    plan = plan_grasp(robot, obj)
+    assert plan.success and plan.family == "top"
+    rise = plan.lift_pose[2, 3] - plan.grasp_pose[2, 3]
+    assert rise == pytest.approx(PlannerSettings().min_lift_height, abs=1e-3)
+    assert plan.settings["planner"]["lift_height"] == PlannerSettings().min_lift_height
+    assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    full = plan_grasp(robot, obj, settings=PlannerSettings(min_lift_height=0.10))
+    assert not full.success and "unreachable" in full.reasons["top"]

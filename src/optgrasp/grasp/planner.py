@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 import weakref
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,10 +84,11 @@ class PlannerSettings:
     ``cylinder_sectors``; ``pregrasp_distance`` backed off along the approach,
     lengthened for deep grasps so that the fingertips stay ``pregrasp_clearance``
     short of the object (the trajectory check keeps 10 mm); ``lift_height`` along
-    the table normal; ``max_posture_change``: largest joint change (rad) from the
-    grasp to the pre-grasp or lift configuration; ``arm_table_margin``: every
-    collision shape of the arm but the fingers (wrist servos, forearm) keeps this
-    height (m) above the table at the grasp, pre-grasp and lift, the margin the
+    the table normal, or ``min_lift_height`` when no grasp can lift that high (a tall
+    object near the top of the workspace); ``max_posture_change``: largest joint
+    change (rad) from the grasp to the pre-grasp or lift configuration;
+    ``arm_table_margin``: every collision shape of the arm but the fingers (wrist
+    servos, forearm) keeps this height (m) above the table at the grasp, pre-grasp and lift, the margin the
     trajectory check applies (:class:`~optgrasp.motion.settings.MotionSettings`;
     the fingers keep its ``table_margin``);
     ``starts_per_family``: most variants refined per family, cheapest warm start
@@ -110,6 +111,7 @@ class PlannerSettings:
     pregrasp_distance: float = 0.08
     pregrasp_clearance: float = 0.02
     lift_height: float = 0.10
+    min_lift_height: float = 0.08
     max_posture_change: float = 1.2
     arm_table_margin: float = MotionSettings.arm_table_margin
     starts_per_family: int = 3
@@ -133,7 +135,7 @@ class PlannerSettings:
                 math.isfinite(self.object_margin) and self.object_margin >= 0):
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
-        for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height",
+        for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height", "min_lift_height",
                      "max_posture_change", "arm_table_margin",
                      "position_tolerance", "orientation_tolerance", "offset_position_tolerance",
                      "offset_orientation_tolerance"):
@@ -305,6 +307,11 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     found.sort(key=lambda c: c.cost)
     reasons = _reasons(settings.families, found, failures, rejected, variants)
     timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "search": t_nlp - t_warm}
+    if not found and variants and settings.min_lift_height < settings.lift_height:
+        lower = replace(settings, lift_height=settings.min_lift_height)
+        plan = plan_for_target(robot, target, weights, gripper, q_current, lower, t0)
+        if plan.success:
+            return plan
     if not found:
         return _failed("optimised", reasons, t0, timings, info)
     return _from_candidate(found[0], found[1:], reasons, "optimised", t0, timings, info)
