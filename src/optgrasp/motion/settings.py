@@ -115,7 +115,7 @@ class MotionSettings:
     by about 0.01 rad, 5-10 mm at the wrist) and to the object (arm links;
     fingers too before the final approach);
     ``gripper_time`` (s) the duration of the close-gripper segment;
-    ``open_width`` and ``close_width`` (m, between the fingertips) the gripper
+    ``open_width`` and ``close_width`` (m, between the fingertips' inner faces) the gripper
     commands of the approach and the close segments (0.10 m is the assumed
     maximum opening of Justina's gripper).
     """

@@ -30,7 +30,7 @@ from optgrasp.hardware.samples import (
 )
 from optgrasp.sim.scene import SimScene, finger_angle
 
-#: widest fingertip gap (m) the scene's fingers are commanded to
+#: widest gap (m) between the fingertips' inner faces the scene's fingers are commanded to
 MAX_WIDTH = 0.10
 #: how far (rad) a sample may lie outside a joint limit and be taken as the limit itself:
 #: floating-point rounding only (a segment that ends exactly at a limit can sample its end
@@ -51,7 +51,7 @@ class SimArm:
     Joint limits are the MuJoCo model's (equal to the URDF's); ``velocity_limit``
     (rad/s, optional) bounds streamed samples as the real driver does. The gripper
     opens to ``open_width`` and closes toward ``close_width`` (m between the
-    fingertips); the grip force is the scene's finger torque limit
+    fingertips' inner faces); the grip force is the scene's finger torque limit
     (:class:`~optgrasp.sim.scene.ServoGains`), so the gripper calls take no torque
     limit. Creating the driver is its ``connect()``: actuation on, the arm's set
     points at its measured position.
