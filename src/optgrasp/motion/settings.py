@@ -135,8 +135,8 @@ class MotionSettings:
         step = self.check_step
         if not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
             raise InvalidInput(f"check_step must be a finite angle > 0 (rad), got {step!r}")
-        for name in ("table_margin", "arm_table_margin", "object_margin", "gripper_time", "open_width",
-                     "close_width"):
+        for name in ("table_margin", "arm_table_margin", "object_margin", "gripper_time",
+                     "open_width", "close_width"):
             object.__setattr__(self, name, _non_negative(name, getattr(self, name)))
         if self.close_width > self.open_width:
             raise InvalidInput(f"close_width {self.close_width} m is wider than open_width "
