@@ -118,8 +118,7 @@ def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
             if not res.success:
                 continue
             P, L = G.copy(), G.copy()
-            backoff = v.backoff(settings.pregrasp_distance, settings.pregrasp_clearance)
-            P[:3, 3] -= backoff * G[:3, 2]
+            P[:3, 3] -= settings.backoff(v) * G[:3, 2]
             L[:3, 3] += settings.lift_height * T[:3, 2]
             rp, rl = geo.solve(P, res.q, near, validate=False), geo.solve(L, res.q, near,
                                                                            validate=False)

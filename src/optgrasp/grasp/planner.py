@@ -88,9 +88,10 @@ class PlannerSettings:
     object near the top of the workspace); ``max_posture_change``: largest joint
     change (rad) from the grasp to the pre-grasp or lift configuration;
     ``arm_table_margin``: every collision shape of the arm but the fingers (wrist
-    servos, forearm) keeps this height (m) above the table at the grasp, pre-grasp and lift, the margin the
-    trajectory check applies (:class:`~optgrasp.motion.settings.MotionSettings`;
-    the fingers keep its ``table_margin``);
+    servos, forearm) keeps this height (m) above the table at the grasp, pre-grasp
+    and lift, the margin the trajectory check applies
+    (:class:`~optgrasp.motion.settings.MotionSettings`; the fingers keep its
+    ``table_margin``);
     ``starts_per_family``: most variants refined per family, cheapest warm start
     first, stopping at the first feasible one unless ``refine_all`` (then every
     one is refined and becomes an alternative); ``max_iter`` of the SQP;
@@ -122,6 +123,11 @@ class PlannerSettings:
     offset_position_tolerance: float = 0.01
     offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
+
+    def backoff(self, variant: cand.Variant) -> float:
+        """Pre-grasp distance (m) of ``variant``: ``pregrasp_distance``, or longer when its
+        fingertips would otherwise stop within ``pregrasp_clearance`` of the object."""
+        return variant.backoff(self.pregrasp_distance, self.pregrasp_clearance)
 
     def __post_init__(self) -> None:
         fam = tuple(self.families) if not isinstance(self.families, str) else (self.families,)
@@ -357,7 +363,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
         s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01),
         upright=v.family == "top" and target.tall)
-    p = nlp.pack_params(target.frame, v.rotation, v.post, _backoff(v, settings),
+    p = nlp.pack_params(target.frame, v.rotation, v.post, settings.backoff(v),
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
     c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
@@ -379,17 +385,11 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     return c, why
 
 
-def _backoff(v: cand.Variant, settings: PlannerSettings) -> float:
-    """Pre-grasp distance (m) of variant ``v``: ``settings.pregrasp_distance``, or longer when
-    the fingertips would otherwise stop within ``pregrasp_clearance`` of the object."""
-    return v.backoff(settings.pregrasp_distance, settings.pregrasp_clearance)
-
-
 def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
     """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
     q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
-    P, L = offset_poses(target, G, _backoff(v, settings), settings.lift_height)
+    P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
     poses = []
     tight = (settings.position_tolerance, settings.orientation_tolerance)
     loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)
@@ -437,20 +437,19 @@ def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) 
     ``table_margin``) to the table plane at one of ``configurations`` (grasp, pre-grasp,
     lift), or "" when none does (or when the robot's geometry cannot be checked, see
     :func:`arm_table_check`)."""
-    from optgrasp.motion.collision import HalfSpace, plane_clearance
-    from optgrasp.motion.trajectory import arm_geometry
+    from optgrasp.motion.collision import HalfSpace, worst_clearance
+    from optgrasp.motion.trajectory import arm_geometry, table_margins
 
     if arm_table_check(robot):
         return ""
     geom = arm_geometry(robot)
-    clear = plane_clearance(geom.shapes, geom.poses(np.array(configurations)),
-                            HalfSpace(target.table_normal, target.table_offset))
-    margins = np.where(geom.is_finger, MotionSettings.table_margin, margin)
-    k, j = np.unravel_index(int(np.argmin(clear - margins)), clear.shape)
-    if clear[k, j] >= margins[j]:
+    margins = table_margins(geom, MotionSettings(arm_table_margin=margin))
+    slack, d, k, j = worst_clearance(HalfSpace(target.table_normal, target.table_offset),
+                                     geom.shapes, geom.poses(np.array(configurations)), margins)
+    if slack >= 0.0:
         return ""
     pose = ("grasp", "pre-grasp", "lift")[k]
-    return (f"collides with the table: {geom.shapes[j].name} is {clear[k, j] * 1e3:.1f} mm "
+    return (f"collides with the table: {geom.shapes[j].name} is {d * 1e3:.1f} mm "
             f"from it at the {pose} (margin {margins[j] * 1e3:.1f} mm)")
 
 

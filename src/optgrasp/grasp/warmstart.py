@@ -86,8 +86,7 @@ class WarmStarter:
         pre-grasp's own best configuration (another IK branch)."""
         s = self.settings
         G = cand.grasp_pose(target, v.family, theta, v.flipped)
-        P, L = offset_poses(target, G, v.backoff(s.pregrasp_distance, s.pregrasp_clearance),
-                            s.lift_height)
+        P, L = offset_poses(target, G, s.backoff(v), s.lift_height)
         out = self._near((P, L), res.q)
         if any(q is None for q in out):
             pre = self.ik(P)

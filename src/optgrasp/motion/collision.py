@@ -296,15 +296,27 @@ def clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.f
     return float(d[i, j]), int(i), int(sel[j])
 
 
+def clearance_by_margin(obstacle: Obstacle, shapes: tuple[Shape, ...],
+                        poses: NDArray[np.float64], margins: NDArray[np.float64]
+                        ) -> list[tuple[float, float, int, int]]:
+    """:func:`clearance` of each group of shapes that share a margin (m, one per shape):
+    ``(margin, clearance, pose index, shape index)`` per group that has shapes."""
+    margins = np.asarray(margins, dtype=float)
+    out = []
+    for m in np.unique(margins):
+        d, i, k = clearance(obstacle, shapes, poses, margins == m)
+        if k >= 0:
+            out.append((float(m), d, i, k))
+    return out
+
+
 def worst_clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.float64],
                     margins: NDArray[np.float64]) -> tuple[float, float, int, int]:
     """The shape that comes nearest to its own margin (m, one per shape) over the poses
     (N, S, 4, 4): ``(clearance - margin, clearance, pose index, shape index)``;
     ``(inf, inf, -1, -1)`` if there are no shapes."""
-    margins = np.asarray(margins, dtype=float)
-    best = (float("inf"), float("inf"), -1, -1)
-    for m in np.unique(margins):
-        d, i, k = clearance(obstacle, shapes, poses, margins == m)
-        if k >= 0 and d - m < best[0]:
-            best = (d - float(m), d, i, k)
-    return best
+    groups = clearance_by_margin(obstacle, shapes, poses, margins)
+    if not groups:
+        return float("inf"), float("inf"), -1, -1
+    m, d, i, k = min(groups, key=lambda g: g[1] - g[0])
+    return d - m, d, i, k

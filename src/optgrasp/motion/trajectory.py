@@ -287,15 +287,15 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             c["resolution"] = 0.5 * float(np.max(motion))
         status, message = seg.status, seg.message
         if table is not None:
-            d, i, k = col.clearance(table, seg_shapes, poses)
+            groups = col.clearance_by_margin(table, seg_shapes, poses,
+                                             table_margins(geom, settings, len(seg_shapes)))
+            _, d, i, k = min(groups, key=lambda g: g[1])  # the closest shape, for the record
             c.update(table=d, table_shape=seg_shapes[k].name, table_time=float(t[i]))
-            margins = table_margins(geom, settings, len(seg_shapes))
-            slack, d, i, k = col.worst_clearance(table, seg_shapes, poses, margins)
-            if slack < 0.0 and status == OK:
+            m, d, i, k = min(groups, key=lambda g: g[1] - g[0])  # the nearest to its margin
+            if d < m and status == OK:
                 status = "table_collision"
                 message = (f"segment {seg.name!r}: {seg_shapes[k].name} is {d * 1e3:.1f} mm "
-                           f"from the table at t = {t[i]:.3f} s (margin "
-                           f"{margins[k] * 1e3:.1f} mm)")
+                           f"from the table at t = {t[i]:.3f} s (margin {m * 1e3:.1f} mm)")
         if target is not None and step.object_shapes != OBJECT_NONE:
             mask = ~geom.is_finger if step.object_shapes == OBJECT_ARM else None
             d, i, k = col.clearance(target, shapes, poses[:, :len(shapes)], mask)
