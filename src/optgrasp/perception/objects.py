@@ -10,7 +10,7 @@ where an erosion of the footprint separates it into substantial parts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy import ndimage
@@ -26,8 +26,9 @@ from optgrasp.perception.plane import Plane, dot3, main_regions
 
 
 @dataclass(frozen=True, eq=False)
-class DetectedObject:
-    """One object on the table, in the cloud's frame (metres).
+class DetectedObject(Features):
+    """One object on the table, in the cloud's frame (metres): its :class:`Features`
+    and where its points are.
 
     ``indices`` are flat indices of its points in the cloud (``points`` is a
     copy of them); ``frame`` is the 4x4 object frame (z = table normal, x =
@@ -41,16 +42,6 @@ class DetectedObject:
 
     indices: np.ndarray
     points: np.ndarray
-    centroid: np.ndarray
-    box_centre: np.ndarray
-    height: float
-    extents: np.ndarray
-    frame: np.ndarray
-    axes: np.ndarray
-    eigenvalues: np.ndarray
-    shape: str
-    radius: float
-    footprint: np.ndarray
 
     @property
     def size(self) -> int:
@@ -76,11 +67,8 @@ def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane) -> Detecte
     """Measure the object made of the cloud points at flat ``indices``."""
     pts = cloud.flat[indices]
     f: Features = describe(pts, plane.normal, plane.offset)
-    return DetectedObject(
-        indices=indices, points=pts, centroid=f.centroid, box_centre=f.box_centre,
-        height=f.height, extents=f.extents, frame=f.frame, axes=f.axes,
-        eigenvalues=f.eigenvalues, shape=f.shape, radius=f.radius, footprint=f.footprint,
-    )
+    return DetectedObject(**{k.name: getattr(f, k.name) for k in fields(Features)},
+                          indices=indices, points=pts)
 
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
