@@ -1,15 +1,25 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("mujoco")
 
-from optgrasp.errors import InvalidInput  # noqa: E402
-from optgrasp.robot import load_robot  # noqa: E402
-from optgrasp.sim.experiment import (REGION, THESIS_SUCCESSES, draw_poses, mean_rate,  # noqa: E402
-                                     paired_test, run_experiment, success_table)
+from optgrasp.errors import InvalidInput
+from optgrasp.robot import load_robot
+from optgrasp.sim.experiment import (
+    REGION,
+    THESIS_SUCCESSES,
+    draw_poses,
+    mean_rate,
+    paired_test,
+    plan_trials,
+    run_experiment,
+    success_table,
+)
 
 ROBOT = load_robot()
 
@@ -69,3 +79,19 @@ def test_bad_inputs_name_the_value():
         paired_test({"x": {"a": (1, 2)}, "y": {"a": (0, 2)}}, "x", "y")
     with pytest.raises(InvalidInput, match="no objects to average"):
         mean_rate({})
+
+
+def _outcome(r):
+    """A trial's result without its measured wall-clock times."""
+    return replace(r, plan_time_s=0.0, physics_time_s=0.0)
+
+
+def test_two_worker_processes_give_the_serial_results_in_trial_order():
+    kw = {"objects": ("juice box", "milk drink"), "trials": 1,
+          "strategies": ("thesis", "optimised"), "seed": 5}
+    serial = run_experiment(ROBOT, **kw)
+    parallel = run_experiment(ROBOT, **kw, workers=2)
+    assert [_outcome(r) for r in parallel] == [_outcome(r) for r in serial]
+    assert [t.index for t in plan_trials(**kw)] == list(range(4))
+    with pytest.raises(InvalidInput, match="workers must be a positive integer, got 0"):
+        run_experiment(ROBOT, **kw, workers=0)

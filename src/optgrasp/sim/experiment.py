@@ -17,6 +17,7 @@ import numpy as np
 from scipy import stats
 
 from optgrasp.errors import InvalidInput
+from optgrasp.parallel import check_workers, run_trials
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.sim.camera import Kinect
 from optgrasp.sim.plan import STRATEGIES
@@ -56,14 +57,22 @@ def draw_poses(n: int, rng: np.random.Generator) -> tuple[Pose, ...]:
     return tuple(Pose(float(a), float(b), float(c), int(s)) for a, b, c, s in zip(xs, ys, yaws, seeds))
 
 
-def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 10,
-                   strategies: tuple[str, ...] = STRATEGIES, seed: int = 0,
-                   settings: TrialSettings = TrialSettings(),
-                   pick_options: dict | None = None) -> tuple[TrialResult, ...]:
-    """Run ``trials`` placements of each of ``objects`` (default the whole catalogue) with
-    each of ``strategies``; the placements of an object are shared by the strategies and
-    depend only on ``seed``, ``objects`` and ``trials``. ``pick_options`` go to the
-    optimised strategy's :func:`~optgrasp.pipeline.pick`."""
+@dataclass(frozen=True)
+class Trial:
+    """One trial of an experiment: ``strategy`` on catalogue object ``object_name`` at
+    ``pose`` (its ``seed`` draws the depth noise); ``index`` is its place in the run."""
+
+    index: int
+    object_name: str
+    strategy: str
+    pose: Pose
+
+
+def plan_trials(objects: tuple[str, ...] | None = None, trials: int = 10,
+                strategies: tuple[str, ...] = STRATEGIES, seed: int = 0) -> tuple[Trial, ...]:
+    """The trials of :func:`run_experiment`, in its order (object, strategy, placement); the
+    placements of an object are shared by the strategies and depend only on ``seed``,
+    ``objects`` and ``trials``."""
     objects = tuple(CATALOGUE) if objects is None else tuple(objects)
     for o in objects:
         if o not in CATALOGUE:
@@ -72,16 +81,68 @@ def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 
         if s not in STRATEGIES:
             raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {s!r}")
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[Trial] = []
     for name in objects:
         poses = draw_poses(trials, rng)
-        sim = build_scene(robot, name)
-        cam = Kinect(sim)
-        for strategy in strategies:
-            for p in poses:
-                out.append(run_trial(robot, sim, cam, strategy, p.x, p.y, p.yaw, p.seed, settings,
-                                     pick_options if strategy == "optimised" else None))
+        out += [Trial(len(out) + k, name, s, p)
+                for k, (s, p) in enumerate((s, p) for s in strategies for p in poses)]
     return tuple(out)
+
+
+class TrialRunner:
+    """What every trial of a run shares (robot, settings, the optimised strategy's pick
+    options) and, per process, one MuJoCo scene and camera per object, built on first use
+    and reset by every trial."""
+
+    def __init__(self, robot, settings: TrialSettings | None = None,
+                 pick_options: dict | None = None) -> None:
+        self.robot, self.pick_options = robot, pick_options
+        self.settings = TrialSettings() if settings is None else settings
+        self._scenes: dict[str, tuple] = {}
+
+    def __getstate__(self) -> dict:
+        return {"robot": self.robot, "settings": self.settings, "pick_options": self.pick_options}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state)
+
+    def scene(self, name: str) -> tuple:
+        """The (SimScene, Kinect) of catalogue object ``name`` in this process."""
+        if name not in self._scenes:
+            sim = build_scene(self.robot, name)
+            self._scenes[name] = (sim, Kinect(sim))
+        return self._scenes[name]
+
+    def __call__(self, trial: Trial) -> TrialResult:
+        sim, cam = self.scene(trial.object_name)
+        p = trial.pose
+        return run_trial(self.robot, sim, cam, trial.strategy, p.x, p.y, p.yaw, p.seed,
+                         self.settings,
+                         self.pick_options if trial.strategy == "optimised" else None)
+
+
+def run_one(runner: TrialRunner, trial: Trial) -> TrialResult:
+    """``runner(trial)``: the function :func:`~optgrasp.parallel.run_trials` calls."""
+    return runner(trial)
+
+
+def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 10,
+                   strategies: tuple[str, ...] = STRATEGIES, seed: int = 0,
+                   settings: TrialSettings | None = None,
+                   pick_options: dict | None = None, *, workers: int | None = None,
+                   ray_address: str | None = None,
+                   progress: bool = False) -> tuple[TrialResult, ...]:
+    """Run ``trials`` placements of each of ``objects`` (default the whole catalogue) with
+    each of ``strategies`` (the trials of :func:`plan_trials`, in that order).
+    ``pick_options`` go to the optimised strategy's :func:`~optgrasp.pipeline.pick`.
+    ``workers`` local processes or a Ray cluster at ``ray_address`` run the trials (see
+    :func:`~optgrasp.parallel.run_trials`); the results do not depend on either, apart
+    from the measured times. ``progress`` shows a bar of finished trials."""
+    check_workers(workers, ray_address)
+    plan = plan_trials(objects, trials, strategies, seed)
+    runner = TrialRunner(robot, settings, pick_options)
+    return tuple(run_trials(run_one, plan, runner, workers=workers, ray_address=ray_address,
+                            progress=progress, description="MuJoCo trials"))
 
 
 def success_table(results: tuple[TrialResult, ...]) -> dict[str, dict[str, tuple[int, int]]]:
