@@ -138,6 +138,34 @@ def _support(target: GraspTarget, d: NDArray[np.float64]) -> float:
     return float(half @ np.abs(d))
 
 
+def _rot_y_stack(alphas: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`rot_y` of every angle (rad): (A, 3, 3)."""
+    c, s = np.cos(alphas), np.sin(alphas)
+    R = np.zeros((alphas.size, 3, 3))
+    R[:, 0, 0], R[:, 0, 2], R[:, 1, 1], R[:, 2, 0], R[:, 2, 2] = c, s, 1.0, -s, c
+    return R
+
+
+def _approaches(Rf: NDArray, Ry: NDArray, psis) -> tuple[NDArray, NDArray]:
+    """Approach directions z (A, P, 3; object frame) of the family rotation ``Rf`` tilted
+    by each of ``Ry`` (A, 3, 3) and turned by each yaw of ``psis``, and their components
+    along each yaw's in-plane axis (A, P)."""
+    c, s = np.cos(psis), np.sin(psis)
+    Rz = np.zeros((len(psis), 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    z0 = (Rf @ Ry)[:, :, 2]                                       # (A, 3)
+    z = np.einsum("pij,aj->api", Rz, z0)
+    return z, np.einsum("api,pi->ap", z, Rz[:, :, 0])
+
+
+def _support_many(target: GraspTarget, d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`_support` along each direction of ``d`` (..., 3)."""
+    half = target.extents / 2
+    if target.shape == "cylinder":
+        return target.radius * np.hypot(d[..., 0], d[..., 1]) + half[2] * np.abs(d[..., 2])
+    return np.abs(d) @ half
+
+
 def _width(target: GraspTarget, phi: float) -> float:
     """Object extent (m) along the in-plane direction at angle ``phi + pi/2`` (closing)."""
     if target.shape == "cylinder":
@@ -184,18 +212,16 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     reach = gripper.depth_limit(_width(target, psi0)) - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
-    low = np.array([float(np.min(pts @ (Rf @ rot_y(a)).T[:, 2])) for a in alphas])
+    Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
+    low = np.min(pts @ (Rf @ Ry)[:, 2, :].T, axis=0)               # (A,)
     h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
     depth_along = depth_extent(target, psi0)
     if family == "top":
         s_max = 0.0 if target.shape == "cylinder" else max(
             0.0, min(depth_along / 2 - gripper.finger_width / 2, gripper.max_lever))
-        h_palm = -math.inf
-        for a in alphas:
-            for p in psis:
-                z = rot_z(p) @ Rf @ rot_y(a)[:, 2]
-                a_s = abs(float(rot_z(p)[:, 0] @ z))
-                h_palm = max(h_palm, (_support(target, z) + a_s * s_max - reach) / math.cos(a))
+        z, a_s = _approaches(Rf, Ry, psis)
+        h_palm = float(np.max((_support_many(target, z) + np.abs(a_s) * s_max - reach)
+                              / np.cos(alphas)[:, None]))
         h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
         if h_lo > h_hi:
             if h_table >= h_palm:
@@ -211,12 +237,9 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
                     "the table")
         s_lo = -depth_along / 2 + gripper.min_contact
         s_hi = depth_along / 2 - gripper.min_contact
-        for a in alphas:
-            for p in psis:
-                z = rot_z(p) @ Rf @ rot_y(a)[:, 2]
-                a_s = float(rot_z(p)[:, 0] @ z)
-                a_h = float(z[2])
-                s_hi = min(s_hi, (reach - _support(target, z) - a_h * h_lo) / a_s)
+        z, a_s = _approaches(Rf, Ry, psis)
+        s_hi = min(s_hi, float(np.min((reach - _support_many(target, z) - z[..., 2] * h_lo)
+                                      / a_s)))
         if s_lo > s_hi:
             return (f"too deep along the approach: {depth_along * 1e3:.0f} mm, the palm would "
                     "hit the object")
