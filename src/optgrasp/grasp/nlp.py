@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
@@ -33,7 +34,7 @@ from optgrasp.ik.symbolic import fk_sx
 LENGTH_SCALE = 0.1
 N_THETA = 4
 N_PARAMS = 9 + 3 + 9 + 9 + 2
-_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _rot_z_sx(a):
@@ -266,26 +267,34 @@ def _to_boundary(x, dx, lower, upper):
 
 
 def _kkt_step(H, g, J, e, x, lower, upper, damping) -> NDArray[np.float64]:
-    m = x.size
+    """The equality-constrained Newton step over the free variables; a variable at a bound
+    whose step leaves the box is fixed there and the step solved again. The KKT matrix of
+    all variables is assembled once; each pass takes the rows of the free ones."""
+    m, ne = x.size, e.size
+    K = np.empty((m + ne, m + ne))
+    K[:m, :m] = H
+    K[:m, :m].flat[::m + 1] += damping
+    K[:m, m:] = J.T
+    K[m:, :m] = J
+    K[m:, m:] = 0.0
+    K[m:, m:].flat[::ne + 1] = -1e-10
+    rhs_all = np.concatenate([-g, -e])
+    at_lo, at_hi = x <= lower + 1e-12, x >= upper - 1e-12
     free = np.ones(m, dtype=bool)
     dx = np.zeros(m)
     for _ in range(m):
         F = np.flatnonzero(free)
         k = F.size
-        A = np.zeros((k + e.size, k + e.size))
-        A[:k, :k] = H[np.ix_(F, F)] + damping * np.eye(k)
-        JF = J[:, F]
-        A[:k, k:] = JF.T
-        A[k:, :k] = JF
-        A[k:, k:] = -1e-10 * np.eye(e.size)
-        rhs = np.concatenate([-g[F], -e])
+        rows = np.concatenate([F, np.arange(m, m + ne)])
+        A = K[np.ix_(rows, rows)]
+        rhs = rhs_all[rows]
         try:
             sol = np.linalg.solve(A, rhs)
         except np.linalg.LinAlgError:
             sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
         dx = np.zeros(m)
         dx[F] = sol[:k]
-        blocked = ((x <= lower + 1e-12) & (dx < 0)) | ((x >= upper - 1e-12) & (dx > 0))
+        blocked = (at_lo & (dx < 0)) | (at_hi & (dx > 0))
         if not np.any(blocked & free):
             break
         free &= ~blocked
