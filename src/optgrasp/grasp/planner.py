@@ -272,13 +272,21 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
                     q_current, settings: PlannerSettings, t0: float | None = None) -> GraspPlan:
     """:func:`plan_grasp` on an already checked :class:`GraspTarget` (base frame)."""
     t0 = time.perf_counter() if t0 is None else t0
-    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
-            "arm_table_check": arm_table_check(robot) or "on"}
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors,
                                        settings.object_margin)
-    t_var = time.perf_counter()
     warm = WarmStarter(robot, settings, weights.joint)
+    return _plan(robot, target, weights, gripper, q_current, settings, t0, variants, rejected,
+                 warm, time.perf_counter())
+
+
+def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q_current,
+          settings: PlannerSettings, t0: float, variants, rejected, warm: WarmStarter,
+          t_var: float) -> GraspPlan:
+    """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
+    the retry with a lower lift)."""
+    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
+            "arm_table_check": arm_table_check(robot) or "on"}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
@@ -315,7 +323,8 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "search": t_nlp - t_warm}
     if not found and variants and settings.min_lift_height < settings.lift_height:
         lower = replace(settings, lift_height=settings.min_lift_height)
-        plan = plan_for_target(robot, target, weights, gripper, q_current, lower, t0)
+        plan = _plan(robot, target, weights, gripper, q_current, lower, t0, variants, rejected,
+                     warm.with_settings(lower), time.perf_counter())
         if plan.success:
             return plan
     if not found:
@@ -415,7 +424,7 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
 
 
 #: robots whose collision geometry the arm-table check cannot use, with the reason
-_NO_ARM_GEOMETRY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_NO_ARM_GEOMETRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def arm_table_check(robot) -> str:

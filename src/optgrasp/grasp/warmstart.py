@@ -51,8 +51,8 @@ class WarmStarter:
     """Closed-form IK (Justina) or a few NLP IK starts (other arms) for grasp triples."""
 
     def __init__(self, robot, settings, weights: CostWeights) -> None:
-        tol = dict(position_tolerance=settings.position_tolerance,
-                   orientation_tolerance=settings.orientation_tolerance)
+        tol = {"position_tolerance": settings.position_tolerance,
+               "orientation_tolerance": settings.orientation_tolerance}
         if has_geometric(robot):
             self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=4, **tol)
         else:
@@ -61,11 +61,27 @@ class WarmStarter:
         self.weights = weights
         self.near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
         self.calls = 0
+        self._memo: dict[tuple, object] = {}
+
+    def with_settings(self, settings) -> WarmStarter:
+        """A starter for other ``settings`` (same tolerances) sharing this one's solver and
+        its solved poses: the same grasp pose is not solved twice for one object."""
+        other = object.__new__(WarmStarter)
+        other.__dict__.update(self.__dict__)
+        other.settings, other.calls = settings, 0
+        return other
 
     def ik(self, T, seed=None):
+        """The solver's result for ``T`` (near ``seed``), solved once per pose and seed.
+        ``calls`` counts every request, repeated or not, so budgets do not change."""
         self.calls += 1
-        return self.solver.solve(T, seed, self.near if seed is not None else self.weights,
-                                 validate=False)
+        key = (np.asarray(T, float).tobytes(),
+               None if seed is None else np.asarray(seed, float).tobytes())
+        res = self._memo.get(key)
+        if res is None:
+            res = self._memo[key] = self.solver.solve(
+                T, seed, self.near if seed is not None else self.weights, validate=False)
+        return res
 
     def grasp(self, target: GraspTarget, v: cand.Variant, theta):
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
