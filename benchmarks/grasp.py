@@ -21,7 +21,13 @@ fails. Reported per object and overall: pass rate, pass rate on scenes with a
 grasp, mean thesis cost of passing plans, planning time (median, p95), and
 the thesis cost of ``optimised`` vs ``thesis`` on the scenes both solve.
 
-    PYTHONPATH=src python benchmarks/grasp.py [--quick] [--truth] [--out PATH]
+The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
+objects, same run) is printed under the table. ``--workers N`` plans the scenes
+on N local processes, ``--ray ADDRESS`` on a Ray cluster; the rows (but the
+measured times) do not depend on either. Times measured while the workers
+share the machine's cores are longer than a serial run's.
+
+    PYTHONPATH=src python benchmarks/grasp.py [--quick] [--truth] [--workers N] [--out PATH]
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from optgrasp.grasp.planner import PlannerSettings, plan_grasp, plan_position_on
 from optgrasp.grasp.target import box_target
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.solve import get_solver
+from optgrasp.parallel import run_trials
 from optgrasp.perception import perceive
 from optgrasp.perception.synthetic import CATALOGUE, SceneObject, head_camera_pose, make_scene
 from optgrasp.robot import load_robot
@@ -135,8 +142,56 @@ def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
     return False
 
 
+class SceneRunner:
+    """What every scene of a run shares: the robot, the planner's settings and the options;
+    the first scene a process plans compiles (or loads) the NLP outside the timings."""
+
+    def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int):
+        self.settings, self.truth, self.oracle, self.seed = settings, truth, oracle, seed
+        self.robot = None
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "robot"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state, robot=None)
+
+    def ready(self):
+        if self.robot is None:
+            self.robot = load_robot()
+            warm = truth_object(make_scenes(1, np.random.default_rng(0))[0])[0]
+            plan_grasp(self.robot, warm, settings=self.settings)
+        return self.robot
+
+
+def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
+    """Scene ``i``'s row: perception (seed + i), each strategy's plan and its checks, and
+    whether a grasp exists."""
+    i, o = item
+    robot, settings = runner.ready(), runner.settings
+    obj, scene = truth_object(o) if runner.truth else perceived_object(o, runner.seed + i)
+    row = {"object": o.name.split("|")[0], "pose": o.name.split("|")[1], "x": o.x, "y": o.y,
+           "yaw": o.yaw, "perceived": obj is not None}
+    T = o.pose(TABLE_Z)
+    for s in STRATEGIES:
+        if obj is None:
+            row[s] = {"ok": False, "failed": ["perception"], "cost": None, "time": None}
+            continue
+        fn = {"optimised": plan_grasp, "thesis": plan_thesis,
+              "position_only": plan_position_only}[s]
+        plan = fn(robot, obj, scene, settings=settings)
+        ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
+        row[s] = {"ok": ck.ok, "failed": list(ck.failed), "time": plan.time_s,
+                  "cost": plan.thesis_cost if plan.success else None,
+                  "family": plan.family, "reasons": plan.reasons}
+    exists = any(row[s]["ok"] for s in STRATEGIES)
+    if not exists and runner.oracle:
+        exists = oracle(robot, o, settings)
+    row["grasp_exists"] = exists
+    return row
+
+
 def run(args) -> dict:
-    robot = load_robot()
     rng = np.random.default_rng(args.seed)
     settings = PlannerSettings() if args.object_margin is None else \
         PlannerSettings(object_margin=args.object_margin)
@@ -144,33 +199,15 @@ def run(args) -> dict:
     if args.only:
         keep = {n.strip() for n in args.only.split(",")}
         scenes = [s for s in scenes if s.name.split("|")[0] in keep]
-    warm = truth_object(scenes[0])[0]
-    plan_grasp(robot, warm, settings=settings)     # compile / load the NLP once
-    rows = []
+    runner = SceneRunner(settings, args.truth, not args.no_oracle, args.seed)
+    if args.workers in (None, 1) and args.ray is None:
+        runner.ready()                # compile / load the NLP before the clock starts
     t_start = time.perf_counter()
-    for i, o in enumerate(scenes):
-        obj, scene = truth_object(o) if args.truth else perceived_object(o, args.seed + i)
-        row = {"object": o.name.split("|")[0], "pose": o.name.split("|")[1], "x": o.x, "y": o.y,
-               "yaw": o.yaw, "perceived": obj is not None}
-        T = o.pose(TABLE_Z)
-        for s in STRATEGIES:
-            if obj is None:
-                row[s] = {"ok": False, "failed": ["perception"], "cost": None, "time": None}
-                continue
-            fn = {"optimised": plan_grasp, "thesis": plan_thesis,
-                  "position_only": plan_position_only}[s]
-            plan = fn(robot, obj, scene, settings=settings)
-            ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
-            row[s] = {"ok": ck.ok, "failed": list(ck.failed), "time": plan.time_s,
-                      "cost": plan.thesis_cost if plan.success else None,
-                      "family": plan.family, "reasons": plan.reasons}
-        exists = any(row[s]["ok"] for s in STRATEGIES)
-        if not exists and not args.no_oracle:
-            exists = oracle(robot, o, settings)
-        row["grasp_exists"] = exists
-        rows.append(row)
-        if args.verbose:
-            print(i, o.name, {s: row[s]["ok"] for s in STRATEGIES}, exists)
+    rows = run_trials(scene_row, list(enumerate(scenes)), runner, workers=args.workers,
+                      ray_address=args.ray, progress=not args.verbose, description="scenes")
+    if args.verbose:
+        for i, (o, row) in enumerate(zip(scenes, rows)):
+            print(i, o.name, {s: row[s]["ok"] for s in STRATEGIES}, row["grasp_exists"])
     return {"rows": rows, "wall_s": time.perf_counter() - t_start}
 
 
@@ -199,6 +236,12 @@ def summarise(rows: list[dict]) -> dict:
             entry[s]["time_median_ms_where_exists"] = 1e3 * float(np.median(t_ex)) if t_ex else None
             entry[s]["time_p95_ms_where_exists"] = (1e3 * float(np.percentile(t_ex, 95))
                                                     if t_ex else None)
+        o_ms, t_ms = entry["optimised"], entry["thesis"]
+        entry["time_ratio_to_thesis"] = {
+            "median": (o_ms["time_median_ms"] / t_ms["time_median_ms"]
+                       if o_ms["time_median_ms"] and t_ms["time_median_ms"] else None),
+            "p95": (o_ms["time_p95_ms"] / t_ms["time_p95_ms"]
+                    if o_ms["time_p95_ms"] and t_ms["time_p95_ms"] else None)}
         both = [r for r in rs if r["optimised"]["ok"] and r["thesis"]["ok"]]
         entry["vs_thesis"] = {
             "both_solved": len(both),
@@ -231,6 +274,9 @@ def print_table(summary: dict, mode: str) -> None:
                          f"{_f(d['time_p95_ms'], '7.2f')}")
         print(f"{g:16s} {e['scenes']:4d} {e['grasp_exists']:5d} " + " ".join(cells))
     e = summary["all"]
+    r = e["time_ratio_to_thesis"]
+    print(f"\nplanning time of optimised / thesis on the same objects: median "
+          f"{_f(r['median'], '.2f')}x, p95 {_f(r['p95'], '.2f')}x (target <= 2x / <= 5x)")
     print("\nplanning time on the scenes that have a grasp (ms): " + ", ".join(
         f"{s} median {_f(e[s]['time_median_ms_where_exists'], '.2f')} / p95 "
         f"{_f(e[s]['time_p95_ms_where_exists'], '.2f')}" for s in STRATEGIES))
@@ -252,6 +298,10 @@ def main() -> None:
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--only", help="comma-separated object names to run")
     ap.add_argument("--object-margin", type=float, help="planner's object margin (m)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="local worker processes (planning times are measured in each)")
+    ap.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help='run on a Ray cluster ("local" starts one on this machine)')
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
     ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()
@@ -271,7 +321,8 @@ def main() -> None:
         "benchmark": "grasp", "mode": mode, "per_object": args.per_object, "seed": args.seed,
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
                     "node_cores": __import__("os").cpu_count()},
-        "wall_s": result["wall_s"], "summary": summary, "rows": result["rows"],
+        "wall_s": result["wall_s"], "workers": args.workers, "ray": args.ray,
+        "summary": summary, "rows": result["rows"],
     }, indent=1, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
     print(f"\nwrote {out}")
 
