@@ -47,7 +47,7 @@ def run_trials(fn: Callable[[C, T], R], items: Sequence[T], context: C = None, *
     """``[fn(context, item) for item in items]``, on ``workers`` local processes (None or 1:
     in this process) or, with ``ray_address``, on a Ray cluster (``"local"`` starts a Ray
     instance on this machine; ``workers`` then counts Ray actors, default one per CPU of
-    the cluster; when Ray is already initialised in this process, that instance is used). ``progress`` shows a bar counting finished trials. The first exception
+    the cluster; when Ray is already initialised in this process, that instance is used). ``progress`` shows a bar counting finished trials (on stderr). The first exception
     a trial raises is raised here after the other workers stop."""
     check_workers(workers, ray_address)
     items = list(items)
@@ -68,6 +68,7 @@ def _progress(show: bool, description: str, total: int) -> Iterator[Callable[[],
     if not show:
         yield lambda: None
         return
+    from rich.console import Console
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -78,7 +79,8 @@ def _progress(show: bool, description: str, total: int) -> Iterator[Callable[[],
     )
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), TimeRemainingColumn(), transient=False) as bar:
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=Console(stderr=True),
+                  transient=False) as bar:
         task = bar.add_task(description, total=total)
         yield lambda: bar.advance(task)
 
