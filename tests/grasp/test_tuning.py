@@ -56,3 +56,27 @@ def test_tune_command_prints_the_trade_off(capsys):
     assert main(["tune", str(PROBLEMS / "milk_drink.toml"), "--grid", grid]) == 0
     out = capsys.readouterr().out
     assert "travel" in out and "feasible" in out
+
+
+def _untimed(result):
+    return [(r.weights, r.feasible_rate, r.mean_thesis_cost, r.mean_travel) for r in result.rows]
+
+
+def test_tune_on_two_worker_processes_gives_the_serial_rows_in_grid_order(robot):
+    probs = [PROBLEMS / "milk_drink.toml"]
+    grid = {"travel": [0.0, 5.0], "approach": [0.3, 3.0]}
+    serial = tune(probs, grid, robot)
+    parallel = tune(probs, grid, robot, workers=2)
+    assert _untimed(parallel) == _untimed(serial)
+    assert [r.weights for r in parallel.rows] == [
+        {"travel": t, "approach": a} for t in (0.0, 5.0) for a in (0.3, 3.0)]
+    with pytest.raises(InvalidInput, match="workers must be a positive integer, got -1"):
+        tune(probs, grid, robot, workers=-1)
+
+
+def test_tune_command_takes_workers_and_checks_them(capsys):
+    path = str(PROBLEMS / "milk_drink.toml")
+    assert main(["tune", path, "--grid", "travel=0,1", "--workers", "2"]) == 0
+    assert "feasible" in capsys.readouterr().out
+    assert main(["tune", path, "--grid", "travel=0,1", "--workers", "0"]) == 2
+    assert "workers must be a positive integer, got 0" in capsys.readouterr().err

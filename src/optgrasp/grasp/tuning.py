@@ -10,14 +10,16 @@ problem's ``q_current`` or the zero posture) and mean planning time.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.planner import GraspWeights, plan_grasp
 from optgrasp.ik.cost import CostWeights
+from optgrasp.parallel import check_workers, run_trials
 
 #: Weight names a grid may vary (``joint_alpha`` is the thesis cost's alpha).
 TUNABLE = tuple(f.name for f in fields(GraspWeights) if f.name != "joint") + ("joint_alpha",)
@@ -82,13 +84,45 @@ def _weights(base: GraspWeights, combo: dict[str, float]) -> GraspWeights:
     return w
 
 
-def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=None) -> TuneResult:
+@dataclass(frozen=True)
+class _Prepared:
+    """The robot and every problem's perceived scene, object and reference posture."""
+
+    robot: Any
+    problems: tuple
+
+
+def _combo_row(prep: _Prepared, combo: dict[str, float]) -> TuneRow:
+    """One combination of the grid planned on every problem."""
+    ok, costs, travel, times = 0, [], [], []
+    for p, scene, obj, ref in prep.problems:
+        if obj is None:
+            continue
+        plan = plan_grasp(prep.robot, obj, scene, _weights(p.weights, combo), p.gripper,
+                          p.q_current, settings=p.settings)
+        times.append(plan.time_s)
+        if plan.success:
+            ok += 1
+            costs.append(plan.thesis_cost)
+            travel.append(float(np.linalg.norm(plan.q - ref)))
+    return TuneRow(combo, ok / len(prep.problems), float(np.mean(costs)) if costs else np.inf,
+                   float(np.mean(travel)) if travel else np.inf,
+                   float(np.mean(times)) if times else 0.0)
+
+
+def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=None, *,
+         workers: int | None = None, ray_address: str | None = None,
+         progress: bool = False) -> TuneResult:
     """Evaluate every combination of ``grid`` (weight name -> values) on ``problems``
-    (:class:`~optgrasp.problems.Problem` objects or paths of problem files)."""
+    (:class:`~optgrasp.problems.Problem` objects or paths of problem files). The
+    combinations run on ``workers`` local processes or a Ray cluster at ``ray_address``
+    (:func:`~optgrasp.parallel.run_trials`); the rows come in grid order and, but for the
+    planning times, do not depend on either. ``progress`` shows a bar of combinations."""
     from optgrasp.problems import Problem, build_scene, load_problem
     from optgrasp.robot import load_robot
 
     grid = check_grid(grid)
+    check_workers(workers, ray_address)
     if not problems:
         raise InvalidInput("tune needs at least one problem")
     robot = robot or load_robot()
@@ -99,23 +133,10 @@ def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=Non
         ref = np.zeros(robot.nq) if p.q_current is None else np.asarray(p.q_current, float)
         prepared.append((p, scene, objs[0] if objs else None, ref))
     names = list(grid)
-    rows = []
-    for values in itertools.product(*(grid[n] for n in names)):
-        combo = dict(zip(names, values))
-        ok, costs, travel, times = 0, [], [], []
-        for p, scene, obj, ref in prepared:
-            if obj is None:
-                continue
-            plan = plan_grasp(robot, obj, scene, _weights(p.weights, combo), p.gripper,
-                              p.q_current, settings=p.settings)
-            times.append(plan.time_s)
-            if plan.success:
-                ok += 1
-                costs.append(plan.thesis_cost)
-                travel.append(float(np.linalg.norm(plan.q - ref)))
-        rows.append(TuneRow(combo, ok / len(prepared), float(np.mean(costs)) if costs else np.inf,
-                            float(np.mean(travel)) if travel else np.inf,
-                            float(np.mean(times)) if times else 0.0))
+    combos = [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
+    rows = run_trials(_combo_row, combos, _Prepared(robot, tuple(prepared)), workers=workers,
+                      ray_address=ray_address, progress=progress,
+                      description="weight combinations")
     return TuneResult(tuple(rows), tuple(str(p.path) for p in loaded))
 
 
