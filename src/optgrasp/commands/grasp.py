@@ -27,7 +27,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     travel, planning time), to pick the weights for a task."""
     from optgrasp.grasp.tuning import parse_grid, tune, tune_table
 
-    console().print(tune_table(tune(list(args.problems), parse_grid(args.grid))))
+    console().print(tune_table(tune(list(args.problems), parse_grid(args.grid),
+                                    workers=args.workers, ray_address=args.ray,
+                                    progress=True)))
     return 0
 
 
@@ -40,4 +42,8 @@ def add_tune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("problems", type=Path, nargs="+", help="problem files")
     p.add_argument("--grid", required=True,
                    help='weights to try, e.g. "travel=0,0.1,1;approach=0.1,0.3"')
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="evaluate the combinations on N local worker processes")
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help='evaluate them on a Ray cluster ("local": start one here)')
     p.set_defaults(func=cmd_tune)
