@@ -6,7 +6,10 @@ Table 6.6), the mean success rates, paired t-tests across objects (Table 6.7),
 the failure causes, and the median / p95 times per trial; writes every trial
 to JSON and a bar chart like the thesis' Figure 6.24.
 
-    PYTHONPATH=src python benchmarks/sim_pick.py [--trials 10] [--quick] [--out PATH]
+The trials run on ``--workers N`` local processes or a Ray cluster (``--ray
+ADDRESS``); the outcomes do not depend on either (the measured times do).
+
+    PYTHONPATH=src python benchmarks/sim_pick.py [--trials 10] [--quick] [--workers N] [--out PATH]
 """
 
 from __future__ import annotations
@@ -22,8 +25,14 @@ import numpy as np
 
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.robot import load_robot
-from optgrasp.sim.experiment import (REGION, THESIS_SUCCESSES, mean_rate, paired_test,
-                                     run_experiment, success_table)
+from optgrasp.sim.experiment import (
+    REGION,
+    THESIS_SUCCESSES,
+    mean_rate,
+    paired_test,
+    run_experiment,
+    success_table,
+)
 from optgrasp.sim.plan import STRATEGIES, tuned_options
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -66,6 +75,12 @@ def chart(table, path: Path, trials: int) -> None:
     plt.close(fig)
 
 
+def _where(args) -> str:
+    if args.ray:
+        return f"Ray ({args.ray}, {args.workers or 'all'} workers)"
+    return f"{args.workers or 1} process(es)"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10, help="placements per object")
@@ -73,6 +88,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="JSON path")
     ap.add_argument("--chart", type=Path, default=None, help="PNG path")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="local worker processes for the trials")
+    ap.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help='run the trials on a Ray cluster ("local" starts one on this machine)')
     args = ap.parse_args()
     trials = 2 if args.quick else args.trials
     suffix = "_quick" if args.quick else ""
@@ -81,16 +100,17 @@ def main() -> None:
 
     robot = load_robot()
     t0 = time.perf_counter()
-    results = run_experiment(robot, trials=trials, seed=args.seed)
+    where = {"workers": args.workers, "ray_address": args.ray, "progress": True}
+    results = run_experiment(robot, trials=trials, seed=args.seed, **where)
     results += tuple(replace(r, strategy="tuned") for r in run_experiment(
         robot, trials=trials, seed=args.seed, strategies=("optimised",),
-        pick_options=tuned_options()))
+        pick_options=tuned_options(), **where))
     wall = time.perf_counter() - t0
     table = success_table(results)
 
     print(f"\nGrasp trials in MuJoCo: {len(CATALOGUE)} objects x {trials} placements "
           f"(x in {REGION[0]} m, y in {REGION[1]} m, yaw uniform), same placements for "
-          f"every strategy; {wall:.0f} s wall clock; 'optimised, tuned' = "
+          f"every strategy; {wall:.0f} s wall clock on {_where(args)}; 'optimised, tuned' = "
           f"pick(weights=GraspWeights(centring=1.0))\n")
     head = (f"{'object':<16}| {'thesis w/o':>10} {'thesis with':>11} |"
             + "".join(f" {LABELS[s]:>18}" for s in COLUMNS))
@@ -149,7 +169,7 @@ def main() -> None:
     chart(table, png, trials)
     out.write_text(json.dumps({
         "objects": list(CATALOGUE), "trials": trials, "seed": args.seed, "region": REGION,
-        "wall_s": wall, "table": {s: {o: list(v) for o, v in r.items()} for s, r in table.items()},
+        "wall_s": wall, "workers": args.workers, "ray": args.ray, "table": {s: {o: list(v) for o, v in r.items()} for s, r in table.items()},
         "mean_success": means, "thesis_successes": THESIS_SUCCESSES,
         "t_tests": [asdict(t) | {"data": "thesis robot" if i == 0 else "simulation"}
                     for i, t in enumerate(tests)],

@@ -80,3 +80,13 @@ def test_tune_command_takes_workers_and_checks_them(capsys):
     assert "feasible" in capsys.readouterr().out
     assert main(["tune", path, "--grid", "travel=0,1", "--workers", "0"]) == 2
     assert "workers must be a positive integer, got 0" in capsys.readouterr().err
+
+
+def test_tune_on_a_local_ray_instance_with_two_workers_gives_the_serial_rows(robot):
+    ray = pytest.importorskip("ray")
+    probs = [PROBLEMS / "milk_drink.toml"]
+    grid = {"travel": [0.0, 5.0], "centring": [0.02, 1.0]}
+    serial = tune(probs, grid, robot)
+    on_ray = tune(probs, grid, robot, workers=2, ray_address="local")
+    assert not ray.is_initialized()          # the instance tune started is shut down
+    assert _untimed(on_ray) == _untimed(serial)
