@@ -18,7 +18,7 @@ import argparse
 import json
 import time
 from collections import Counter
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -100,11 +100,9 @@ def main() -> None:
 
     robot = load_robot()
     t0 = time.perf_counter()
-    where = {"workers": args.workers, "ray_address": args.ray, "progress": True}
-    results = run_experiment(robot, trials=trials, seed=args.seed, **where)
-    results += tuple(replace(r, strategy="tuned") for r in run_experiment(
-        robot, trials=trials, seed=args.seed, strategies=("optimised",),
-        pick_options=tuned_options(), **where))
+    results = run_experiment(robot, trials=trials, seed=args.seed,
+                             columns={"tuned": tuned_options()}, workers=args.workers,
+                             ray_address=args.ray, progress=True)
     wall = time.perf_counter() - t0
     table = success_table(results)
 

@@ -20,6 +20,7 @@ from optgrasp.sim.experiment import (
     run_experiment,
     success_table,
 )
+from optgrasp.sim.plan import tuned_options
 
 ROBOT = load_robot()
 
@@ -87,11 +88,17 @@ def _outcome(r):
 
 
 def test_two_worker_processes_give_the_serial_results_in_trial_order():
-    kw = {"objects": ("juice box", "milk drink"), "trials": 1,
-          "strategies": ("thesis", "optimised"), "seed": 5}
-    serial = run_experiment(ROBOT, **kw)
-    parallel = run_experiment(ROBOT, **kw, workers=2)
+    kw = {"objects": ("juice box", "milk drink"), "trials": 1, "strategies": ("thesis",),
+          "seed": 5}
+    columns = {"tuned": tuned_options()}
+    serial = run_experiment(ROBOT, **kw, columns=columns)
+    parallel = run_experiment(ROBOT, **kw, columns=columns, workers=2)
     assert [_outcome(r) for r in parallel] == [_outcome(r) for r in serial]
-    assert [t.index for t in plan_trials(**kw)] == list(range(4))
+    assert [r.strategy for r in serial] == ["thesis", "thesis", "tuned", "tuned"]
+    # a column's trials share the placements of the others
+    assert [(r.x, r.y, r.yaw) for r in serial[:2]] == [(r.x, r.y, r.yaw) for r in serial[2:]]
+    assert [t.index for t in plan_trials(**kw)] == [0, 1]
     with pytest.raises(InvalidInput, match="workers must be a positive integer, got 0"):
         run_experiment(ROBOT, **kw, workers=0)
+    with pytest.raises(InvalidInput, match="a column needs a name other than the strategies'"):
+        run_experiment(ROBOT, **kw, columns={"thesis": {}})

@@ -11,7 +11,8 @@ and a paired t-test across objects between two strategies.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import stats
@@ -60,12 +61,15 @@ def draw_poses(n: int, rng: np.random.Generator) -> tuple[Pose, ...]:
 @dataclass(frozen=True)
 class Trial:
     """One trial of an experiment: ``strategy`` on catalogue object ``object_name`` at
-    ``pose`` (its ``seed`` draws the depth noise); ``index`` is its place in the run."""
+    ``pose`` (its ``seed`` draws the depth noise); ``index`` is its place in the run;
+    ``column`` names a set of the optimised strategy's pick options of the run (see
+    :func:`run_experiment`'s ``columns``) and labels the result, "" for the plain one."""
 
     index: int
     object_name: str
     strategy: str
     pose: Pose
+    column: str = ""
 
 
 def plan_trials(objects: tuple[str, ...] | None = None, trials: int = 10,
@@ -95,13 +99,16 @@ class TrialRunner:
     and reset by every trial."""
 
     def __init__(self, robot, settings: TrialSettings | None = None,
-                 pick_options: dict | None = None) -> None:
+                 pick_options: dict | None = None,
+                 columns: Mapping[str, dict] | None = None) -> None:
         self.robot, self.pick_options = robot, pick_options
+        self.columns = dict(columns or {})
         self.settings = TrialSettings() if settings is None else settings
         self._scenes: dict[str, tuple] = {}
 
     def __getstate__(self) -> dict:
-        return {"robot": self.robot, "settings": self.settings, "pick_options": self.pick_options}
+        return {"robot": self.robot, "settings": self.settings, "pick_options": self.pick_options,
+                "columns": self.columns}
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(**state)
@@ -116,9 +123,13 @@ class TrialRunner:
     def __call__(self, trial: Trial) -> TrialResult:
         sim, cam = self.scene(trial.object_name)
         p = trial.pose
-        return run_trial(self.robot, sim, cam, trial.strategy, p.x, p.y, p.yaw, p.seed,
-                         self.settings,
-                         self.pick_options if trial.strategy == "optimised" else None)
+        if trial.column:
+            options = self.columns[trial.column]
+        else:
+            options = self.pick_options if trial.strategy == "optimised" else None
+        r = run_trial(self.robot, sim, cam, trial.strategy, p.x, p.y, p.yaw, p.seed,
+                      self.settings, options)
+        return replace(r, strategy=trial.column) if trial.column else r
 
 
 def run_one(runner: TrialRunner, trial: Trial) -> TrialResult:
@@ -129,18 +140,29 @@ def run_one(runner: TrialRunner, trial: Trial) -> TrialResult:
 def run_experiment(robot, objects: tuple[str, ...] | None = None, trials: int = 10,
                    strategies: tuple[str, ...] = STRATEGIES, seed: int = 0,
                    settings: TrialSettings | None = None,
-                   pick_options: dict | None = None, *, workers: int | None = None,
+                   pick_options: dict | None = None, *,
+                   columns: Mapping[str, dict] | None = None, workers: int | None = None,
                    ray_address: str | None = None,
                    progress: bool = False) -> tuple[TrialResult, ...]:
     """Run ``trials`` placements of each of ``objects`` (default the whole catalogue) with
     each of ``strategies`` (the trials of :func:`plan_trials`, in that order).
-    ``pick_options`` go to the optimised strategy's :func:`~optgrasp.pipeline.pick`.
+    ``pick_options`` go to the optimised strategy's :func:`~optgrasp.pipeline.pick`;
+    each of ``columns`` (name -> pick options) is one more run of the optimised strategy
+    on the same placements with those options, after the others, its results labelled
+    with its name.
     ``workers`` local processes or a Ray cluster at ``ray_address`` run the trials (see
     :func:`~optgrasp.parallel.run_trials`); the results do not depend on either, apart
     from the measured times. ``progress`` shows a bar of finished trials."""
     check_workers(workers, ray_address)
-    plan = plan_trials(objects, trials, strategies, seed)
-    runner = TrialRunner(robot, settings, pick_options)
+    columns = dict(columns or {})
+    for name in columns:
+        if not isinstance(name, str) or not name or name in STRATEGIES:
+            raise InvalidInput(f"a column needs a name other than the strategies', got {name!r}")
+    plan = list(plan_trials(objects, trials, strategies, seed))
+    for name in columns:
+        plan += [replace(t, index=len(plan) + k, column=name) for k, t in
+                 enumerate(plan_trials(objects, trials, ("optimised",), seed))]
+    runner = TrialRunner(robot, settings, pick_options, columns)
     return tuple(run_trials(run_one, plan, runner, workers=workers, ray_address=ray_address,
                             progress=progress, description="MuJoCo trials"))
 
