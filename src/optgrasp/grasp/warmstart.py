@@ -55,8 +55,13 @@ class WarmStarter:
                "orientation_tolerance": settings.orientation_tolerance}
         if has_geometric(robot):
             self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=4, **tol)
+            # the grid's many out-of-limit poses: one rescue level instead of four (the same
+            # result whenever it finds one; it misses about 0.3 % of the feasible grid poses)
+            self.grid_solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=1,
+                                          **tol)
         else:
             self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
+            self.grid_solver = self.solver
         self.settings = settings
         self.weights = weights
         self.near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
@@ -71,21 +76,23 @@ class WarmStarter:
         other.settings, other.calls = settings, 0
         return other
 
-    def ik(self, T, seed=None):
-        """The solver's result for ``T`` (near ``seed``), solved once per pose and seed.
-        ``calls`` counts every request, repeated or not, so budgets do not change."""
+    def ik(self, T, seed=None, grid: bool = False):
+        """The solver's result for ``T`` (near ``seed``; ``grid``: the grid search's solver),
+        solved once per pose and seed. ``calls`` counts every request, repeated or not, so
+        budgets do not change."""
         self.calls += 1
         key = (np.asarray(T, float).tobytes(),
-               None if seed is None else np.asarray(seed, float).tobytes())
+               None if seed is None else np.asarray(seed, float).tobytes(), grid)
         res = self._memo.get(key)
         if res is None:
-            res = self._memo[key] = self.solver.solve(
+            solver = self.grid_solver if grid else self.solver
+            res = self._memo[key] = solver.solve(
                 T, seed, self.near if seed is not None else self.weights, validate=False)
         return res
 
-    def grasp(self, target: GraspTarget, v: cand.Variant, theta):
+    def grasp(self, target: GraspTarget, v: cand.Variant, theta, grid: bool = False):
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
-        return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped))
+        return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped), grid=grid)
 
     def _near(self, poses, q) -> list:
         """IK of each pose near ``q``, None where it fails or needs a posture change."""
@@ -115,9 +122,10 @@ class WarmStarter:
         return Start(v, np.asarray(theta, float), res.q, out[0] if out[0] is not None else res.q,
                      out[1] if out[1] is not None else res.q, res.cost, complete)
 
-    def triple(self, target: GraspTarget, v: cand.Variant, theta) -> Start | None:
+    def triple(self, target: GraspTarget, v: cand.Variant, theta,
+               grid: bool = False) -> Start | None:
         """The start at ``theta``; None when the grasp pose itself has no IK solution."""
-        res = self.grasp(target, v, theta)
+        res = self.grasp(target, v, theta, grid)
         return self.complete(target, v, theta, res) if res.success else None
 
     def search(self, target: GraspTarget, variants: list[cand.Variant], families,
@@ -153,7 +161,7 @@ class WarmStarter:
             for theta in _grid(v):
                 if self.calls - used >= budget:
                     return out
-                st = self.triple(target, v, theta)
+                st = self.triple(target, v, theta, grid=True)
                 if st is not None:
                     out.append(st)
                     if st.complete:
