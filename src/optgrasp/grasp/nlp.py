@@ -285,9 +285,11 @@ def _kkt_step(H, g, J, e, x, lower, upper, damping) -> NDArray[np.float64]:
     for _ in range(m):
         F = np.flatnonzero(free)
         k = F.size
-        rows = np.concatenate([F, np.arange(m, m + ne)])
-        A = K[np.ix_(rows, rows)]
-        rhs = rhs_all[rows]
+        if k == m:
+            A, rhs = K, rhs_all
+        else:
+            rows = np.concatenate([F, np.arange(m, m + ne)])
+            A, rhs = K[np.ix_(rows, rows)], rhs_all[rows]
         try:
             sol = np.linalg.solve(A, rhs)
         except np.linalg.LinAlgError:
