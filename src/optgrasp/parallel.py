@@ -47,8 +47,9 @@ def run_trials(fn: Callable[[C, T], R], items: Sequence[T], context: C = None, *
     """``[fn(context, item) for item in items]``, on ``workers`` local processes (None or 1:
     in this process) or, with ``ray_address``, on a Ray cluster (``"local"`` starts a Ray
     instance on this machine; ``workers`` then counts Ray actors, default one per CPU of
-    the cluster; when Ray is already initialised in this process, that instance is used). ``progress`` shows a bar counting finished trials (on stderr). The first exception
-    a trial raises is raised here after the other workers stop."""
+    the cluster; when Ray is already initialised in this process, that instance is used).
+    ``progress`` shows a bar counting finished trials (on stderr). The first exception a
+    trial raises is raised here once the trials already running have finished."""
     check_workers(workers, ray_address)
     items = list(items)
     with _progress(progress, description, len(items)) as advance:
