@@ -16,6 +16,7 @@ Ray is optional (the ``ray`` extra); it is imported only when asked for.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -95,13 +96,31 @@ def _call_in_worker(fn: Callable[[Any, Any], Any], item: Any) -> Any:
     return fn(_WORKER_CONTEXT, item)
 
 
+#: thread pools of the numerical libraries, one thread in each worker process (the workers
+#: already share the cores), unless the environment sets them
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Processes spawned inside see one thread per numerical library (if not set already)."""
+    unset = [v for v in _THREAD_VARIABLES if v not in os.environ]
+    os.environ.update({v: "1" for v in unset})
+    try:
+        yield
+    finally:
+        for v in unset:
+            os.environ.pop(v, None)
+
+
 def _run_local(fn, items: list, context, workers: int, advance) -> list:
-    """Each worker gets the context once; at most ``workers`` trials are queued at a time so
-    that a failure stops the run soon."""
+    """Each worker gets the context once; at most twice ``workers`` trials are queued at a
+    time so that a failure stops the run soon."""
     ctx = multiprocessing.get_context("spawn")
     results: list[Any] = [None] * len(items)
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(context,)) as pool:
+    with _single_threaded_children(), \
+            ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                initargs=(context,)) as pool:
         pending: dict[Future, int] = {}
         nxt = 0
         try:
