@@ -1,4 +1,5 @@
 import operator
+import sys
 
 import numpy as np
 import pytest
@@ -55,7 +56,15 @@ def test_a_local_ray_instance_with_two_workers_gives_the_serial_results():
         on_ray = run_trials(_draw, seeds, 2.0, workers=2, ray_address="local")
         # the Ray instance this process started is used, and kept running
         assert ray.is_initialized()
+        with pytest.raises(ZeroDivisionError):
+            run_trials(operator.truediv, [1, 0, 2], 1.0, ray_address="local")
     finally:
         ray.shutdown()
     assert on_ray == serial
     assert serial == [_draw(2.0, s) for s in seeds]
+
+
+def test_ray_without_the_package_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)       # "import ray" raises ImportError
+    with pytest.raises(InvalidInput, match=r"needs the 'ray' package: pip install 'optgrasp\[ray\]'"):
+        run_trials(operator.mul, [1, 2], 3, ray_address="local")
