@@ -1,0 +1,223 @@
+"""The whole closed-form search of Justina's IK as one CasADi function (compiled to C).
+
+For one target, :func:`search_function` scores the 8 branches of
+:mod:`optgrasp.ik.justina_branches` on a coarse grid of ``m`` values of the
+redundancy parameter ``q1`` (a loop in C), keeps for every branch its best
+sample (lowest cost among the in-limit ones, else the least limit violation)
+and refines the ``top`` best branches by a golden-section search of ``iters``
+steps between the neighbours of their best sample. The answer is the best
+point evaluated anywhere, coarse or refined, so it is never worse than the
+coarse grid. One call from Python, no Python loop; :func:`batch_function` maps
+it over many targets.
+
+Branch ``b`` has wrist sign ``b // 4``, q4 sign ``(b // 2) % 2`` and q3 sign
+``b % 2`` (0: positive, 1: negative), as in :func:`all_branches_np`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from optgrasp.ik.justina_branches import L1, L2, L3, A, CasadiOps, branches
+
+#: violation (rad) counted as rounding, as the grid search does
+LIMIT_SLACK = 1e-7
+#: score offset of a configuration outside the limits (above any in-limit cost)
+INFEASIBLE = 1e3
+_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
+_ARGS = ("T", "lo", "hi", "w", "r", "seed", "sw")
+
+
+def _params():
+    """Symbols of the target (DH frame 0, 3 x 4) and the cost settings."""
+    T = ca.SX.sym("T", 3, 4)
+    lo, hi, w, r, seed = (ca.SX.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed"))
+    return [T, lo, hi, w, r, seed, ca.SX.sym("sw")]
+
+
+def _score(qv, exists, lo, hi, w, r, seed, sw, penalty=None):
+    """Cost of ``qv`` when within the limits (up to LIMIT_SLACK), else INFEASIBLE + violation
+    (1e6 for a branch that does not exist); with ``penalty`` also the merit
+    ``cost + penalty * violation`` that ranks samples next to narrow in-limit windows."""
+    viol = ca.sum1(ca.fmax(lo - qv, 0.0) + ca.fmax(qv - hi, 0.0))
+    viol = ca.if_else(exists, viol, 1e6)
+    cost = ca.sum1(w * ca.fabs(qv - r)) + sw * ca.sumsqr(qv - seed)
+    score = ca.if_else(viol <= LIMIT_SLACK, cost, INFEASIBLE + viol)
+    return score if penalty is None else (score, cost + penalty * viol)
+
+
+def _geometry(T):
+    R = [[T[i, j] for j in range(3)] for i in range(3)]
+    return R, [T[i, 3] - L3 * T[i, 2] for i in range(3)]
+
+
+def sample_function(penalty: float) -> ca.Function:
+    """``(x, T, lo, hi, w, r, seed, sw) -> (scores[8], merits[8])`` of the 8 branches at
+    ``q1 = x`` (see :func:`_score`)."""
+    ops, P = CasadiOps(), _params()
+    x = ca.SX.sym("x")
+    R, wc = _geometry(P[0])
+    scores, merits = [], []
+    parts = [branches(ops, R, wc, x, s4, s3) for s4 in (1.0, -1.0) for s3 in (1.0, -1.0)]
+    for b in range(8):
+        part = parts[b % 4]
+        s, mer = _score(ca.vertcat(*part[b // 4]), part[2], *P[1:], penalty=penalty)
+        scores.append(s)
+        merits.append(mer)
+    return ca.Function("justina_samples", [x] + P,
+                       ca.cse([ca.vertcat(*scores), ca.vertcat(*merits)]))
+
+
+def branch_function() -> ca.Function:
+    """``(x, s4, s3, wrist, T, lo, hi, w, r, seed, sw) -> (score, q[7])`` of one branch
+    chosen by its signs (``wrist`` 0 or 1) at ``q1 = x``."""
+    ops, P = CasadiOps(), _params()
+    x, s4, s3, wrist = (ca.SX.sym(n) for n in ("x", "s4", "s3", "wrist"))
+    R, wc = _geometry(P[0])
+    first, second, ok = branches(ops, R, wc, x, s4, s3)
+    qv = ca.vertcat(*[ca.if_else(wrist, b, a) for a, b in zip(first, second)])
+    return ca.Function("justina_branch", [x, s4, s3, wrist] + P,
+                       ca.cse([_score(qv, ok, *P[1:]), qv]))
+
+
+def _signs(b: int) -> tuple[float, float, float]:
+    return (1.0, -1.0)[(b // 2) % 2], (1.0, -1.0)[b % 2], float(b // 4)
+
+
+def _pick(better, new, old):
+    """Elementwise ``new if better else old`` over tuples of SX."""
+    return tuple(ca.if_else(better, a, b) for a, b in zip(new, old))
+
+
+def refine_function(m: int, top: int, iters: int) -> ca.Function:
+    """``(q1[m], S[8 x m], M[8 x m], T, lo, hi, w, r, seed, sw) -> (q[7], score)``: the best
+    sample of every branch by the scores ``S`` on the grid ``q1``, then golden-section steps
+    on the score of the ``top`` branches whose best sample has the lowest merit ``M``,
+    between the neighbours of that sample."""
+    P = _params()
+    q1, S, M = ca.SX.sym("q1", m), ca.SX.sym("S", 8, m), ca.SX.sym("M", 8, m)
+    one = branch_function()
+    best = []                   # per branch, its best sample: (score, q1, merit, left, right)
+    for b in range(8):
+        cur = (S[b, 0], q1[0], M[b, 0], q1[0], q1[min(1, m - 1)])
+        for k in range(1, m):
+            cand = (S[b, k], q1[k], M[b, k], q1[k - 1], q1[min(k + 1, m - 1)])
+            cur = _pick(cand[0] < cur[0], cand, cur)
+        best.append(cur)
+    overall = best[0][:2] + _signs(0)                # (score, x, s4, s3, wrist)
+    for b in range(1, 8):
+        overall = _pick(best[b][0] < overall[0], best[b][:2] + _signs(b), overall)
+    # rank by merit: a branch whose best sample is just outside a narrow in-limit window
+    # competes with the in-limit ones
+    scores = [c[2] for c in best]
+    for _ in range(min(top, 8)):
+        sel = (scores[0], 0.0) + _signs(0) + best[0][3:]
+        for b in range(1, 8):
+            sel = _pick(scores[b] < sel[0], (scores[b], float(b)) + _signs(b) + best[b][3:], sel)
+        _, index, s4, s3, wrist, a, bb = sel
+        scores = [ca.if_else(index == b, math.inf, scores[b]) for b in range(8)]
+
+        def f(x, s4=s4, s3=s3, wrist=wrist):
+            return one(x, s4, s3, wrist, *P)[0]
+
+        c, d = bb - _INVPHI * (bb - a), a + _INVPHI * (bb - a)
+        fc, fd = f(c), f(d)
+        for x, fx in ((c, fc), (d, fd)):
+            overall = _pick(fx < overall[0], (fx, x, s4, s3, wrist), overall)
+        for _ in range(iters):
+            left = fc < fd
+            a, bb = ca.if_else(left, a, c), ca.if_else(left, d, bb)
+            x = ca.if_else(left, bb - _INVPHI * (bb - a), a + _INVPHI * (bb - a))
+            fx = f(x)
+            c, d = ca.if_else(left, x, d), ca.if_else(left, c, x)
+            fc, fd = ca.if_else(left, fx, fd), ca.if_else(left, fc, fx)
+            overall = _pick(fx < overall[0], (fx, x, s4, s3, wrist), overall)
+    score, q = one(*overall[1:], *P)
+    return ca.Function("justina_refine", [q1, S, M] + P, [q, score])
+
+
+def grid_function(m: int) -> ca.Function:
+    """``(T[3x4], lo1, hi1, c4_min) -> (q1[m], length)``: ``m`` values of ``q1`` spread
+    evenly over the set where the wrist centre of ``T`` (DH frame 0) is within reach of an
+    elbow with ``cos q4 >= c4_min`` and ``lo1 <= q1 <= hi1``, first and last ends included,
+    and the total length (rad) of that set (0: out of reach).
+
+    With ``d^2(q1) = |W|^2 + a^2 - 2 a rho cos(q1 - phi)`` the set is
+    ``u_lo <= |q1 - phi| <= u_hi`` (mod 2 pi): up to six pieces once clipped to the limits,
+    which touch at most at their ends, so no merging is needed.
+    """
+    T, lo1, hi1, c4min = ca.SX.sym("T", 3, 4), ca.SX.sym("lo1"), ca.SX.sym("hi1"), \
+        ca.SX.sym("c4min")
+    wx, wy, wz = (T[i, 3] - L3 * T[i, 2] for i in range(3))
+    d2_min = L1 * L1 + L2 * L2 + 2 * L1 * L2 * c4min
+    d2_max = (L1 + L2) ** 2
+    w2 = wx * wx + wy * wy + wz * wz + A * A
+    rho = ca.sqrt(wx * wx + wy * wy)
+    on_axis = rho * A < 1e-15
+    den = ca.if_else(on_axis, 1.0, 2 * A * rho)
+    cmin, cmax = (w2 - d2_max) / den, (w2 - d2_min) / den
+    u_lo, u_hi = ca.acos(ca.fmin(1.0, ca.fmax(-1.0, cmax))), ca.acos(ca.fmax(-1.0, ca.fmin(
+        1.0, cmin)))
+    phi = ca.atan2(wy, wx)
+    some = ca.if_else(on_axis, (d2_min <= w2) * (w2 <= d2_max), (cmin <= 1.0) * (cmax >= -1.0))
+    pieces = []
+    for k in (-1, 0, 1):
+        for side, (a, b) in enumerate(((phi - u_hi, phi - u_lo), (phi + u_lo, phi + u_hi))):
+            a, b = ca.fmax(a + 2 * math.pi * k, lo1), ca.fmin(b + 2 * math.pi * k, hi1)
+            keep = some * (a <= b) * (1 - on_axis)
+            if k == 0 and side == 1:        # on the axis: the whole q1 range
+                a, b = ca.if_else(on_axis, lo1, a), ca.if_else(on_axis, hi1, b)
+                keep = some * (a <= b)
+            pieces.append((a, ca.if_else(keep, b - a, 0.0)))
+    total = sum(length for _, length in pieces)
+    q1 = []
+    for j in range(m):
+        t = total * j / (m - 1)
+        x, done, start = pieces[0][0], 0.0, 0.0
+        for a, length in pieces:
+            inside = (1 - done) * (t >= start) * (t <= start + length) * (length > 0)
+            x = ca.if_else(inside, a + (t - start), x)
+            done = done + inside
+            start = start + length
+        q1.append(x)
+    # the ends exactly: the start of the first non-empty piece, the end of the last
+    first, end = pieces[-1][0], pieces[0][0] + pieces[0][1]
+    for (a, length), (a2, length2) in zip(reversed(pieces), pieces):
+        first = ca.if_else(length > 0, a, first)
+        end = ca.if_else(length2 > 0, a2 + length2, end)
+    q1[0], q1[-1] = first, end
+    return ca.Function("justina_grid", [T, lo1, hi1, c4min], [ca.vertcat(*q1), total])
+
+
+def search_function(m: int, top: int = 3, iters: int = 12, penalty: float = 2.0) -> ca.Function:
+    """``(T[3x4], lo, hi, w, r, seed, sw, c4_min) -> (q[7], score, length)``.
+
+    ``T`` is the tool pose in DH frame 0 (rotation, then position), ``lo``/``hi``
+    the joint limits, ``w`` the per-joint cost weights, ``r`` the reference
+    posture, ``seed`` and ``sw`` the quadratic seed pull, ``c4_min`` the cosine of the
+    largest elbow angle. ``score`` is the cost of ``q`` when it is within the limits (up to
+    ``LIMIT_SLACK``), else ``INFEASIBLE`` plus the least violation found; ``length`` is
+    that of the reachable ``q1`` set (0: the wrist centre is out of reach, ``q`` is junk).
+    """
+    T = ca.MX.sym("T", 3, 4)
+    rest = [ca.MX.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed")] + [ca.MX.sym("sw")]
+    c4min = ca.MX.sym("c4min")
+    q1, length = grid_function(m)(T, rest[0][0], rest[1][0], c4min)
+    grid = sample_function(penalty).map(m, [False] + [True] * 7, [False, False], {})
+    S, M = grid(q1.T, T, *rest)
+    q, score = refine_function(m, top, iters)(q1, S, M, T, *rest)
+    name = f"justina_search_{m}_{top}_{iters}_{penalty:g}".replace(".", "p")
+    return ca.Function(name, [T] + rest + [c4min], [q, score, length],
+                       ["T", "lo", "hi", "w", "r", "seed", "sw", "c4min"],
+                       ["q", "score", "length"])
+
+
+def batch_function(n: int, m: int, top: int, iters: int, penalty: float) -> ca.Function:
+    """:func:`search_function` mapped over ``n`` targets: ``T`` as ``3 x 4n`` and the seed
+    as ``7 x n``, the limits, weights, reference and ``c4_min`` shared; outputs ``q``
+    ``7 x n``, ``score`` and ``length`` ``1 x n``."""
+    one = search_function(m, top, iters, penalty)
+    return one.map(n, [False, True, True, True, True, False, True, True],
+                   [False, False, False], {})
