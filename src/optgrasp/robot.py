@@ -160,6 +160,11 @@ class Robot:
         """Tool pose (4x4) in the base frame."""
         return self._arm.pose(self._arm.tip_id, self.check_q(q))
 
+    def fk_unchecked(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`fk` without the input check, for hot loops: ``q`` must already be a finite
+        float64 array of shape ``(nq,)`` (anything else is undefined behaviour)."""
+        return self._arm.pose(self._arm.tip_id, q)
+
     def frame_pose(self, name: str, q: ArrayLike) -> NDArray[np.float64]:
         """Pose (4x4) of frame or link ``name`` in the base frame at configuration ``q``."""
         _check_frame(self.model, name)

@@ -88,7 +88,8 @@ def test_singular_wrist_is_exact(solver, justina):
 
 def test_cost_never_worse_than_a_coarser_search(justina):
     rng = np.random.default_rng(7)
-    fine, coarse = GeometricIK(justina, n_samples=96), GeometricIK(justina, n_samples=8)
+    fine = GeometricIK(justina, search="grid", n_samples=96)
+    coarse = GeometricIK(justina, search="grid", n_samples=8)
     for q in justina.random_q(20, rng):
         T = justina.fk(q)
         a, b = fine.solve(T), coarse.solve(T)
@@ -111,13 +112,42 @@ def test_far_target_is_unreachable(solver, justina):
     assert res.status is IKStatus.UNREACHABLE and res.q is None and res.iterations == 0
 
 
-def test_compiled_and_numpy_branches_agree(solver, justina):
-    plain = GeometricIK(justina, compile=False)
+def test_compiled_and_numpy_branches_agree(justina):
+    compiled = GeometricIK(justina, search="grid")
+    plain = GeometricIK(justina, search="grid", compile=False)
     rng = np.random.default_rng(12)
     for q in justina.random_q(40, rng):
-        a, b = solver.solve(justina.fk(q)), plain.solve(justina.fk(q))
+        a, b = compiled.solve(justina.fk(q)), plain.solve(justina.fk(q))
         assert a.status is b.status
         np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+
+
+def test_golden_search_compiled_and_virtual_machine_agree(solver, justina):
+    vm = GeometricIK(justina, compile=False)
+    rng = np.random.default_rng(13)
+    for q in justina.random_q(10, rng):
+        a, b = solver.solve(justina.fk(q)), vm.solve(justina.fk(q))
+        assert a.status is b.status
+        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+
+
+def test_golden_search_costs_about_what_the_grid_search_costs(solver, justina):
+    grid = GeometricIK(justina, search="grid")
+    rng = np.random.default_rng(14)
+    gaps = []
+    for q in justina.random_q(200, rng):
+        a, b = solver.solve(justina.fk(q)), grid.solve(justina.fk(q))
+        assert a.success and b.success
+        gaps.append(a.cost - b.cost)
+    gaps = np.array(gaps)
+    # a finer refinement: lower on most targets, on average lower, rarely much higher
+    assert np.mean(gaps) < 0.0 and np.mean(gaps < 1e-9) > 0.9 and np.mean(gaps > 0.1) < 0.02
+
+
+def test_golden_search_falls_back_to_the_grid(justina, in_limits, unsolvable_target):
+    res = GeometricIK(justina).solve(unsolvable_target(justina))
+    grid = GeometricIK(justina, search="grid").solve(unsolvable_target(justina))
+    assert res.status is grid.status and res.iterations == grid.iterations
 
 
 def test_seed_weight_pulls_toward_the_seed(solver, justina):
@@ -136,7 +166,8 @@ def test_is_reachable_is_necessary(solver, justina):
 
 def test_windows_lower_the_cost(justina):
     rng = np.random.default_rng(9)
-    plain, windowed = GeometricIK(justina, windows=0), GeometricIK(justina, windows=4)
+    plain = GeometricIK(justina, search="grid", windows=0)
+    windowed = GeometricIK(justina, search="grid", windows=4)
     gaps = []
     for q in justina.random_q(30, rng):
         a, b = plain.solve(justina.fk(q)), windowed.solve(justina.fk(q))
@@ -166,7 +197,9 @@ def test_rejects_other_robots(panda):
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(n_samples=2), "n_samples"), (dict(n_refine=1.5), "n_refine"),
-    (dict(refine_levels=-1), "refine_levels"), (dict(windows=-2), "windows")])
+    (dict(refine_levels=-1), "refine_levels"), (dict(windows=-2), "windows"),
+    (dict(search="newton"), "unknown search 'newton'"), (dict(coarse=2), "coarse must be"),
+    (dict(top=9), r"top must be an integer in \[1, 8\]"), (dict(golden=-1), "golden must")])
 def test_bad_settings(justina, kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         GeometricIK(justina, **kwargs)

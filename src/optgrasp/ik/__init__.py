@@ -14,10 +14,12 @@ from optgrasp.ik.result import IKResult, IKStatus, check_target
 from optgrasp.ik.solve import get_solver, solve_ik
 
 _LAZY = {"GeometricIK": "optgrasp.ik.geometric", "NlpIK": "optgrasp.ik.nlp",
-         "QpIK": "optgrasp.ik.qp"}
+         "QpIK": "optgrasp.ik.qp", "solve_ik_batch": "optgrasp.ik.batch",
+         "fk_batch": "optgrasp.ik.batch", "IKBatchResult": "optgrasp.ik.batch"}
 
-__all__ = ["CostWeights", "GeometricIK", "IKResult", "IKStatus", "NlpIK", "QpIK",
-           "check_target", "get_solver", "solve_ik", "thesis_cost", "total_cost"]
+__all__ = ["CostWeights", "GeometricIK", "IKBatchResult", "IKResult", "IKStatus", "NlpIK", "QpIK",
+           "check_target", "fk_batch", "get_solver", "solve_ik", "solve_ik_batch", "thesis_cost",
+           "total_cost"]
 
 
 def __getattr__(name: str) -> Any:

@@ -13,9 +13,14 @@ cosines), ``q3`` and ``q2`` from the direction of W, two branches each, and
 approximation of the offset is made: every candidate reproduces the target up
 to rounding.
 
-The search samples ``q1`` over the exact interval where the wrist centre is in
-reach, evaluates all 8 branches per sample at once, keeps the in-limit ones and
-refines around the cheapest.
+Two searches over ``q1``. The default (``search="golden"``) is one call of
+generated C (:mod:`optgrasp.ik.justina_search`): a coarse grid over the exact
+set where the wrist centre is in reach, all 8 branches per sample, then
+golden-section steps on the most promising branches. The sampled search
+(``search="grid"``, also the fall-back when the first finds no in-limit branch)
+evaluates all 8 branches over a finer grid, refines around the lowest local
+minima and, when nothing is in limits, keeps refining around the least
+violation.
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp import dh
 from optgrasp.errors import InvalidInput
-from optgrasp.ik.cost import CostWeights
+from optgrasp.ik import justina_search
+from optgrasp.ik.compiled import compiled
+from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.justina_branches import A as _A, L1 as _L1, L2 as _L2, L3 as _L3
 from optgrasp.ik.justina_branches import all_branches_np
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
@@ -37,6 +44,11 @@ from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKRes
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)
 _TWO_PI = 2.0 * math.pi
+SEARCHES = ("golden", "grid")
+#: cosine of the largest elbow angle in reach
+C4_MIN = math.cos(max(abs(_LO[3]), abs(_HI[3])))
+#: merit weight of a limit violation when ranking the branches to refine (1/rad)
+GOLDEN_PENALTY = 2.0
 #: limit violation (rad) accepted as rounding (acos near +-1 amplifies 1e-16 to 1e-8 at
 #: stretched elbows); such solutions are clipped into the limits
 _LIMIT_SLACK = 1e-7
@@ -100,8 +112,12 @@ class GeometricIK(SolverBase):
     the best one. With ``compile`` the branches are evaluated by generated C
     (CasADi, cached on disk like the NLP), otherwise by numpy.
     When no sample has an in-limit branch, up to ``rescue_levels`` refinements
-    around the least limit violation look for one. Targets are 4x4 tool poses
-    in the robot's base frame.
+    around the least limit violation look for one. These settings are the
+    ``search="grid"`` ones; the default ``search="golden"`` runs
+    :func:`~optgrasp.ik.justina_search.search_function` with ``coarse`` grid samples,
+    ``top`` refined branches and ``golden`` golden-section steps each (generated C with
+    ``compile``, CasADi's virtual machine without), and the grid search only when that
+    finds no in-limit branch. Targets are 4x4 tool poses in the robot's base frame.
     """
 
     method = "geometric"
@@ -110,7 +126,8 @@ class GeometricIK(SolverBase):
 
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
                  refine_levels: int = 0,
-                 rescue_levels: int = 40, compile: bool = True,
+                 rescue_levels: int = 40, compile: bool = True, search: str = "golden",
+                 coarse: int = 32, top: int = 4, golden: int = 12,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
@@ -119,9 +136,15 @@ class GeometricIK(SolverBase):
             if int(v) != v or v < 3:
                 raise InvalidInput(f"{name} must be an integer >= 3, got {v!r}")
         for name, v in (("refine_levels", refine_levels), ("rescue_levels", rescue_levels),
-                        ("windows", windows)):
+                        ("windows", windows), ("golden", golden)):
             if int(v) != v or v < 0:
                 raise InvalidInput(f"{name} must be an integer >= 0, got {v!r}")
+        if search not in SEARCHES:
+            raise InvalidInput(f"unknown search {search!r}; choose one of {SEARCHES}")
+        if int(coarse) != coarse or coarse < 3:
+            raise InvalidInput(f"coarse must be an integer >= 3, got {coarse!r}")
+        if int(top) != top or not 1 <= top <= 8:
+            raise InvalidInput(f"top must be an integer in [1, 8], got {top!r}")
         self.robot = robot
         self.n_samples, self.n_refine = int(n_samples), int(n_refine)
         self.refine_levels, self.rescue_levels = int(refine_levels), int(rescue_levels)
@@ -135,14 +158,43 @@ class GeometricIK(SolverBase):
         self._compiled = None
         if compile:
             self._setup_compiled()
+        self.search = search
+        self._golden = (int(coarse), int(top), int(golden), GOLDEN_PENALTY)
+        self._weights: dict = {}
+        self._maps: dict = {}
+        if search == "golden":
+            self._setup_golden(compile)
         self.settings = {"n_samples": self.n_samples, "n_refine": self.n_refine,
                          "compiled": bool(compile),
                          "windows": self.windows,
                          "refine_levels": self.refine_levels,
-                         "rescue_levels": self.rescue_levels}
+                         "rescue_levels": self.rescue_levels, "search": search,
+                         "coarse": int(coarse), "top": int(top), "golden": int(golden)}
+
+    def _setup_golden(self, compile: bool) -> None:
+        fn = justina_search.search_function(*self._golden)
+        self._search_fn = compiled(fn) if compile else fn
+        self._g_in = [np.zeros(12), self._lo.copy(), self._hi.copy(), np.zeros(7), np.zeros(7),
+                      np.zeros(7), np.zeros(1), np.array([C4_MIN])]
+        self._g_out = [np.zeros(7), np.zeros(1), np.zeros(1)]
+        self._g_buf, self._g_eval = self._search_fn.buffer()
+        for i, arr in enumerate(self._g_in):
+            self._g_buf.set_arg(i, memoryview(arr))
+        for i, arr in enumerate(self._g_out):
+            self._g_buf.set_res(i, memoryview(arr))
+
+    def search_inputs(self, weights: CostWeights | None = None):
+        """(w, r): per-joint weights and reference posture of ``weights``, cached."""
+        weights = weights or DEFAULT_WEIGHTS
+        wr = self._weights.get(weights)
+        if wr is None:
+            if len(self._weights) > 64:
+                self._weights.clear()
+            wr = self._weights[weights] = (weights.joint_weights(7),
+                                           weights.reference_posture(7))
+        return wr
 
     def _setup_compiled(self) -> None:
-        from optgrasp.ik.compiled import compiled
         from optgrasp.ik.justina_branches import scored_branches_function
         m = self._batch = max(self.n_samples + 4, self.windows * self.n_refine, self.n_refine)
         self._compiled = compiled(scored_branches_function(m))
@@ -162,6 +214,48 @@ class GeometricIK(SolverBase):
         """Target in the base frame -> tool pose in the right arm's DH frame 0."""
         T = self._base_inv @ target
         return dh.mirror_pose(T) if self._mirror else T
+
+    def to_dh_batch(self, targets: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`to_dh` of a stack of targets ``(N, 4, 4)``."""
+        T = self._base_inv @ targets
+        return dh.mirror_pose(T) if self._mirror else T
+
+    def may_reach_batch(self, T_dh: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """``(N,)``: the cheap necessary reach test of :meth:`solve` on targets in DH frame 0."""
+        W = T_dh[:, :3, 3] - _L3 * T_dh[:, :3, 2]
+        w2 = np.einsum("ij,ij->i", W, W) + _A * _A
+        reach = 2.0 * _A * np.hypot(W[:, 0], W[:, 1]) + 1e-9
+        return (w2 - reach <= _D2_MAX) & (w2 + reach >= _D2_MIN)
+
+    def search_batch(self, T_dh, w, r, seeds, sw: float, threads: int = 1):
+        """The compiled search (``search="golden"`` only) on targets ``T_dh`` ``(N, 4, 4)``
+        in DH frame 0, with seeds ``(7, N)``: ``q (N, 7)``, ``score (N,)``, ``length (N,)``
+        as :func:`~optgrasp.ik.justina_search.search_function` defines them."""
+        if self.search != "golden":
+            raise InvalidInput("search_batch needs the golden search")
+        from optgrasp.ik.batch import chunk_size
+        n = T_dh.shape[0]
+        CHUNK = chunk_size(n)
+        th = min(threads, 64) if self.settings["compiled"] else 1
+        fn = self._maps.get((CHUNK, th))
+        if fn is None:
+            fn = self._maps[CHUNK, th] = self._search_fn.map(
+                CHUNK, "thread" if th > 1 else "serial", th)
+        shared = [np.tile(a[:, None], (1, CHUNK)) for a in (self._lo, self._hi, w, r)]
+        Q, score, length = np.empty((n, 7)), np.empty(n), np.empty(n)
+        for s in range(0, n, CHUNK):
+            e = min(n, s + CHUNK)
+            T = np.empty((CHUNK, 3, 4))
+            T[: e - s] = T_dh[s:e, :3, :4]
+            T[e - s:] = T_dh[e - 1, :3, :4]
+            seed = np.empty((7, CHUNK))
+            seed[:, : e - s] = seeds[:, s:e]
+            seed[:, e - s:] = seeds[:, e - 1: e]
+            q, sc, ln = fn(np.hstack(list(T)), *shared, seed, np.full((1, CHUNK), sw),
+                           np.full((1, CHUNK), C4_MIN))
+            Q[s:e], score[s:e], length[s:e] = (q.full().T[: e - s], sc.full()[0, : e - s],
+                                               ln.full()[0, : e - s])
+        return Q, score, length
 
     def is_reachable(self, target: NDArray[np.float64]) -> bool:
         """Exact test that the wrist centre of ``target`` (base frame) is within reach of an
@@ -209,13 +303,38 @@ class GeometricIK(SolverBase):
               weights: CostWeights | None = None, *, validate: bool = True) -> IKResult:
         """Lowest-cost in-limit solution for ``target`` (4x4 tool pose, base frame).
 
-        ``seed`` (rad) only enters through ``weights.seed_weight``.
+        ``seed`` (rad) only enters through ``weights.seed_weight``. With
+        ``validate=False`` the caller guarantees ``target`` is a float64 4x4 rigid
+        transform (e.g. from :func:`~optgrasp.ik.result.check_target`), ``seed`` a finite
+        float array of shape ``(7,)`` or ``None`` and ``weights`` a
+        :class:`CostWeights` or ``None``; nothing is checked then.
         """
         t0 = time.perf_counter()
         target, seed, weights = self._inputs(target, seed, weights, validate)
-        w, r = weights.joint_weights(7), weights.reference_posture(7)
+        w, r = self.search_inputs(weights)
         seed_w = weights.seed_weight if seed is not None else 0.0
         T_dh = self.to_dh(target)
+        if not _may_reach(T_dh):
+            return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
+                                "wrist centre out of reach")
+        if self.search == "golden":
+            g = self._g_in
+            g[0][:] = T_dh[:3, :4].ravel(order="F")
+            g[3][:], g[4][:], g[6][0] = w, r, seed_w
+            g[5][:] = 0.0 if seed is None else seed
+            self._g_eval()
+            q, score, length = self._g_out
+            if length[0] <= 0.0:
+                return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
+                                    "wrist centre out of reach")
+            if score[0] < justina_search.INFEASIBLE:
+                q = np.clip(q, self._lo, self._hi)
+                cost = float(np.abs(q - r) @ w)
+                return self._result(IKStatus.SOLVED, q, target, weights, 1, t0, "", cost)
+        return self._grid(target, T_dh, seed, seed_w, weights, w, r, t0)
+
+    def _grid(self, target, T_dh, seed, seed_w, weights, w, r, t0) -> IKResult:
+        """The sampled search (``search="grid"``) of ``target`` (``T_dh`` in DH frame 0)."""
         intervals = reach_intervals(T_dh[:3, 3] - _L3 * T_dh[:3, 2])
         if not intervals:
             return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
@@ -239,6 +358,18 @@ class GeometricIK(SolverBase):
                 if (ok and not found) or (ok == found and score < best):
                     found, best_q, best, centre = ok, q, score, q1w[kw]
                     step = 2.0 * step / (self.n_refine - 1)
+        found, best_q, best, evals = self._refine(T_dh, w, r, seed, seed_w, found, best_q, best,
+                                                  centre, step, evals)
+        if not found:
+            return self._result(IKStatus.NO_CONVERGENCE, np.clip(best_q, self._lo, self._hi),
+                                target, weights, evals, t0,
+                                f"no in-limit branch found (least limit violation {best:.3g} rad)")
+        return self._result(IKStatus.SOLVED, np.clip(best_q, self._lo, self._hi), target,
+                            weights, evals, t0, "")
+
+    def _refine(self, T_dh, w, r, seed, seed_w, found, best_q, best, centre, step, evals):
+        """``refine_levels`` (or, with nothing in limits yet, up to ``rescue_levels``) grids
+        of ``n_refine`` samples shrinking around the best one."""
         levels = self.refine_levels if found else self.rescue_levels
         stalled = 0
         while levels > 0 and step > 1e-9:
@@ -257,12 +388,21 @@ class GeometricIK(SolverBase):
                     levels = self.refine_levels
                 best_q, best, centre = q, score, q1r[k]
             step = 2.0 * (hi - lo) / (self.n_refine - 1)
-        if not found:
-            return self._result(IKStatus.NO_CONVERGENCE, np.clip(best_q, self._lo, self._hi),
-                                target, weights, evals, t0,
-                                f"no in-limit branch found (least limit violation {best:.3g} rad)")
-        return self._result(IKStatus.SOLVED, np.clip(best_q, self._lo, self._hi), target,
-                            weights, evals, t0, "")
+        return found, best_q, best, evals
+
+
+def _may_reach(T_dh: NDArray[np.float64]) -> bool:
+    """False when the wrist centre of ``T_dh`` is out of reach whatever ``q1`` (a cheap
+    necessary test: the distance from S1(q1) ranges over |W|^2 + a^2 -+ 2 a rho)."""
+    wx, wy, wz = (float(T_dh[i, 3] - _L3 * T_dh[i, 2]) for i in range(3))
+    w2 = wx * wx + wy * wy + wz * wz + _A * _A
+    reach = 2.0 * _A * math.hypot(wx, wy) + 1e-9
+    return w2 - reach <= _D2_MAX and w2 + reach >= _D2_MIN
+
+
+_D2_MIN = _L1 * _L1 + _L2 * _L2 + 2 * _L1 * _L2 * C4_MIN
+_D2_MAX = (_L1 + _L2) ** 2
+
 
 def _spread(intervals: list[tuple[float, float]], n: int) -> NDArray[np.float64]:
     """``n`` samples over the union of ``intervals``, proportional to length, ends included."""

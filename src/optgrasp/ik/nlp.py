@@ -106,6 +106,7 @@ class NlpIK(SolverBase):
         step = self._build_step()
         self._fn = compiled(step, tag=f"{robot.name}") if compile else step
         self._nlpsol = self._build_nlpsol() if backend != "dls" else None
+        self._maps: dict = {}           # the step mapped over many targets (nlp_batch)
         # zero-copy evaluation on preallocated arrays: a third of the plain call's time
         self._p = np.zeros(12 + 3 * self.n + 1)
         self._q_in, self._q_out, self._e_out = np.zeros(self.n), np.zeros(self.n), np.zeros(12)

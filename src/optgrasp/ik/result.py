@@ -54,8 +54,34 @@ class IKResult:
 
 def check_target(target: ArrayLike, name: str = "target", tol: float = 1e-6) -> NDArray[np.float64]:
     """``target`` as a 4x4 rigid transform, orthonormal to ``tol`` (an IK target is held
-    to a tighter tolerance than :func:`~optgrasp.poses.check_pose`'s default)."""
+    to a tighter tolerance than :func:`~optgrasp.poses.check_pose`'s default).
+
+    A float64 4x4 array that passes is checked on its 16 numbers directly and returned
+    as a copy; anything else goes through :func:`~optgrasp.poses.check_pose`, which
+    names what is wrong.
+    """
+    if type(target) is np.ndarray and target.shape == (4, 4) and target.dtype == np.float64:
+        rows = target.tolist()
+        if _is_rigid(rows, tol):
+            return np.array(rows)
     return check_pose(target, name, tol)
+
+
+def _is_rigid(rows: list[list[float]], tol: float) -> bool:
+    """True when the 4x4 ``rows`` are finite, end in [0, 0, 0, 1] and hold a proper
+    rotation whose columns are orthonormal within ``tol``."""
+    if not all(math.isfinite(v) for row in rows for v in row):
+        return False
+    last = rows[3]
+    if max(abs(last[0]), abs(last[1]), abs(last[2]), abs(last[3] - 1.0)) > tol:
+        return False
+    (a, b, c, _), (d, e, f, _), (g, h, i, _) = rows[0], rows[1], rows[2]
+    gram = (a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0,
+            c * c + f * f + i * i - 1.0, a * b + d * e + g * h, a * c + d * f + g * i,
+            b * c + e * f + h * i)
+    if max(abs(x) for x in gram) > tol:
+        return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
 
 
 def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:
@@ -93,14 +119,19 @@ class SolverBase:
                 seed = self.robot.check_q(seed, "seed")
         return target, seed, weights or DEFAULT_WEIGHTS
 
-    def _result(self, status, q, target, weights, iterations, t0, detail) -> IKResult:
+    def _result(self, status, q, target, weights, iterations, t0, detail,
+                cost: float | None = None) -> IKResult:
+        """The result of a solve; ``cost``, when given, is ``thesis_cost(q, weights)``
+        computed already, and ``q`` a float64 array of shape ``(nq,)``."""
         from optgrasp.ik.cost import thesis_cost
 
         if q is None:
             pe = oe = cost = math.inf
         else:
-            pe, oe = pose_errors(self.robot.fk(q), target)
-            cost = float(thesis_cost(q, weights))
+            pe, oe = pose_errors(self.robot.fk_unchecked(np.ascontiguousarray(q, dtype=float)),
+                                 target)
+            if cost is None:
+                cost = float(thesis_cost(q, weights))
             if status is IKStatus.SOLVED and (pe > self.position_tolerance
                                               or oe > self.orientation_tolerance):
                 status, detail = IKStatus.NO_CONVERGENCE, self.lost_precision
