@@ -15,15 +15,25 @@ Franka Panda (fingers locked): success, median / mean / p95 time and the
 thesis cost against TRAC-IK (pytracik, Speed 5 ms and Distance 5 ms; skipped
 when pytracik is missing). Part 3: targets out of reach, time to reject.
 Part 4: the NLP's default iteration alone and polished by sqpmethod / ipopt.
-Every solution is checked by pinocchio FK (1e-4 m, 1e-3 rad) and the limits.
+Part 5 (speed, the table of issue 15): on both arms, the same random in-limit
+targets with mid-limit seeds solved by each solver in turn, target after target
+(so a change of the machine's load hits every solver alike): single solves
+through ``solve_ik`` and through the solvers' checked-input path
+(``validate=False``), the grid search the geometric solver used before, TRAC-IK
+Speed 5 ms; ``solve_ik_batch`` on batches of 1000 (time per target); targets
+out of reach. Ratios are to TRAC-IK's median in the same run; the load average
+is recorded before and after.
+Every solution is checked by pinocchio FK (1e-4 m, 1e-3 rad) and the limits,
+with this script's own rotation-angle formula.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import glob
 import json
+import math
+import os
 import platform
 import site
 import time
@@ -33,8 +43,8 @@ import numpy as np
 from scipy import stats
 from scipy.spatial.transform import Rotation
 
-from optgrasp.ik import solve_ik
-from optgrasp.ik.result import pose_errors
+from optgrasp.ik import get_solver, solve_ik, solve_ik_batch
+from optgrasp.ik.geometric import GeometricIK
 from optgrasp.robot import justina_urdf, load_robot
 from optgrasp.workspace import build_workspace
 
@@ -58,10 +68,13 @@ def panda_robot():
 
 
 def check(robot, q, T) -> bool:
-    if q is None or np.any(q < robot.lower - 1e-12) or np.any(q > robot.upper + 1e-12):
+    """Independent success test: in limits, pinocchio FK within 0.1 mm and 1 mrad."""
+    if q is None or np.any(~np.isfinite(q)) or np.any(q < robot.lower - 1e-12) \
+            or np.any(q > robot.upper + 1e-12):
         return False
-    pe, oe = pose_errors(robot.fk(q), T)
-    return pe <= POS_TOL and oe <= ORI_TOL
+    F = robot.fk(q)
+    angle = Rotation.from_matrix(F[:3, :3].T @ T[:3, :3]).magnitude()
+    return float(np.linalg.norm(F[:3, 3] - T[:3, 3])) <= POS_TOL and angle <= ORI_TOL
 
 
 def cost(q) -> float:
@@ -272,11 +285,155 @@ def nlp_backends(robot, n, rng, label) -> dict:
     return out
 
 
+# -- part 5: speed, single and batch, one interleaved run ------------------------------------
+def load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def single_solvers(robot, urdf, base, tip, label):
+    """name -> call(T, seed, quat) -> (q or None, seconds)."""
+    def timed(f):
+        def run(T, seed, quat):
+            t0 = time.perf_counter()
+            res = f(T, seed)
+            dt = time.perf_counter() - t0
+            return (res.q if res.success else None), dt
+        return run
+
+    out = {}
+    if label == "Justina":
+        geo = get_solver(robot, "geometric")
+        grid = GeometricIK(robot, search="grid")
+        out["ours auto (solve_ik)"] = timed(lambda T, s: solve_ik(robot, T, seed=s))
+        out["ours geometric (solve_ik)"] = timed(
+            lambda T, s: solve_ik(robot, T, "geometric", seed=s))
+        out["ours geometric, checked-input path"] = timed(
+            lambda T, s: geo.solve(T, s, None, validate=False))
+        out["ours geometric, grid search (before)"] = timed(
+            lambda T, s: grid.solve(T, s, None, validate=False))
+    nlp = get_solver(robot, "nlp")
+    out["ours nlp (solve_ik)"] = timed(lambda T, s: solve_ik(robot, T, "nlp", seed=s))
+    out["ours nlp, checked-input path"] = timed(lambda T, s: nlp.solve(T, s, None,
+                                                                       validate=False))
+    if pytracik is not None:
+        trac = TracIK(robot, urdf, base, tip, "Speed")
+        out["TRAC-IK Speed 5ms"] = lambda T, seed, quat: trac(T, seed, quat)
+    return out
+
+
+def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
+    Q = robot.random_q(n, rng)
+    targets = [robot.fk(q) for q in Q]
+    quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
+    seed = robot.mid
+    solvers = single_solvers(robot, urdf, base, tip, label)
+    for name, run in solvers.items():               # warm process, compiled code loaded
+        for i in range(20):
+            run(targets[i], seed, quats[i])
+    times = {k: np.empty(n) for k in solvers}
+    qs = {k: [None] * n for k in solvers}
+    for i in range(n):                              # interleaved: same load for everyone
+        for name, run in solvers.items():
+            q, times[name][i] = run(targets[i], seed, quats[i])
+            qs[name][i] = q if check(robot, q, targets[i]) else None
+    rows = {name: _row(label, "single", name, qs[name], times[name]) for name in solvers}
+    batch_targets = np.array([robot.fk(q) for q in robot.random_q(n_batch, rng)])
+    methods = ["auto", "nlp"] if label == "Justina" else ["nlp"]
+    for method in methods:
+        solve_ik_batch(robot, batch_targets[:20], method, seeds=seed)
+        per = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            res = solve_ik_batch(robot, batch_targets, method, seeds=seed)
+            per.append((time.perf_counter() - t0) / n_batch)
+        bq = [q if check(robot, q, T) else None for q, T in zip(res.q, batch_targets)]
+        rows[f"ours {method} (solve_ik_batch, {n_batch})"] = _row(label, "batch", method, bq,
+                                                                   np.array(per))
+    ref = rows.get("TRAC-IK Speed 5ms")
+    for row in rows.values():
+        if ref is not None:
+            row["ratio_to_tracik_median"] = row["median_ms"] / ref["median_ms"]
+    return rows
+
+
+def _row(label, kind, name, qs, times) -> dict:
+    ok = [q for q in qs if q is not None]
+    t = summary(times)
+    return {"robot": label, "kind": kind, "solver": name, "n": len(qs),
+            "success": len(ok) / len(qs), "median_ms": t["median_ms"], "p95_ms": t["p95_ms"],
+            "mean_cost": float(np.mean([cost(q) for q in ok])) if ok else None}
+
+
+def speed_unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
+    T0 = robot.fk(robot.mid)
+    targets = []
+    for _ in range(n):
+        d = rng.normal(size=3)
+        T = T0.copy()
+        T[:3, 3] += d / np.linalg.norm(d) * rng.uniform(1.5, 3.0)
+        targets.append(T)
+    rows = {}
+    for method in (["auto", "nlp"] if label == "Justina" else ["nlp"]):
+        solve_ik(robot, targets[0], method)
+        times = []
+        for T in targets:
+            t0 = time.perf_counter()
+            res = solve_ik(robot, T, method)
+            times.append(time.perf_counter() - t0)
+            assert not res.success
+        rows[f"ours {method} (solve_ik)"] = {"robot": label, "kind": "unreachable",
+                                              "solver": method, **summary(times)}
+    if pytracik is not None:
+        run = TracIK(robot, urdf, base, tip, "Speed")
+        quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
+        times = [run(T, robot.mid, q)[1] for T, q in zip(targets[: max(5, n // 10)], quats)]
+        rows["TRAC-IK Speed 5ms"] = {"robot": label, "kind": "unreachable", "solver": "TRAC-IK",
+                                     **summary(times)}
+    for row in rows.values():
+        row["share_of_tracik_timeout"] = row["median_ms"] / 5.0
+    return rows
+
+
+def print_speed(rows: dict) -> None:
+    print(f"{'arm':<8} {'kind':<6} {'solver':<38} {'n':>5} {'success':>8} {'median ms':>10} "
+          f"{'p95 ms':>8} {'mean cost':>10} {'/ TRAC-IK':>10}")
+    for r in rows.values():
+        ratio = r.get("ratio_to_tracik_median")
+        print(f"{r['robot']:<8} {r['kind']:<6} {r['solver']:<38} {r['n']:>5} "
+              f"{100 * r['success']:>7.2f}% {fmt(r['median_ms'], 4):>10} "
+              f"{fmt(r['p95_ms'], 4):>8} {fmt(r['mean_cost']):>10} "
+              f"{'-' if ratio is None else f'{ratio:.3f}':>10}")
+
+
+def speed(arms, n, n_batch, reps, n_unreach, rng) -> dict:
+    report = {"load_before": load(), "targets": n, "batch": n_batch, "batch_repeats": reps}
+    report["rows"], report["unreachable"] = {}, {}
+    for robot, urdf, base, tip, label in arms:
+        rows = speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label)
+        report["rows"].update({f"{label} | {k}": v for k, v in rows.items()})
+        ur = speed_unreachable(robot, urdf, base, tip, n_unreach, rng, label)
+        report["unreachable"].update({f"{label} | {k}": v for k, v in ur.items()})
+    report["load_after"] = load()
+    print(f"\n== Speed (issue 15): {n} random in-limit targets, mid-limit seed, interleaved; "
+          f"batches of {n_batch} x {reps}; load average before {report['load_before']} ==")
+    print_speed(report["rows"])
+    print(f"-- targets 1.5-3 m beyond the mid-limit pose ({n_unreach}): time to reject")
+    for r in report["unreachable"].values():
+        print(f"   {r['robot']:<8} {r['solver']:<10} n={r['n']:<5} median "
+              f"{fmt(r['median_ms'], 4)} ms, p95 {fmt(r['p95_ms'], 4)} ms, "
+              f"{100 * r['share_of_tracik_timeout']:.2f} % of TRAC-IK's 5 ms timeout")
+    print(f"load average after {report['load_after']}")
+    return report
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run (well under a minute)")
     ap.add_argument("--out", default="benchmarks/results/ik.json")
     ap.add_argument("--n", type=int, default=None, help="targets of the TRAC-IK protocol")
+    ap.add_argument("--speed-only", action="store_true",
+                    help="only part 5 (speed: single, batch, unreachable)")
+    ap.add_argument("--speed-n", type=int, default=None, help="targets of part 5")
     args = ap.parse_args()
     n_trac = args.n or (300 if args.quick else 10_000)
     qp_max = 100 if args.quick else 2000
@@ -285,7 +442,17 @@ def main() -> None:
     panda, panda_urdf = panda_robot()
     report = {"settings": {"quick": args.quick, "tracik_targets": n_trac, "qp_targets": qp_max,
                            "thesis_targets": 150, "pytracik": pytracik is not None,
-                           "python": platform.python_version(), "machine": platform.machine()}}
+                           "python": platform.python_version(), "machine": platform.machine(),
+                           "cpus": os.cpu_count()}}
+    arms = [(justina, justina_urdf(), "base_link", "right_tool", "Justina")]
+    if panda is not None:
+        arms.append((panda, panda_urdf, "panda_link0", "panda_hand_tcp", "Panda"))
+    n_speed = args.speed_n or (300 if args.quick else 2000)
+    report["speed"] = speed(arms, n_speed, 100 if args.quick else 1000, 3 if args.quick else 5,
+                            50 if args.quick else 500, rng)
+    if args.speed_only:
+        write(report, args.out)
+        return
 
     print("== Thesis experiment: 150 grasp-like targets over the workspace (Justina) ==")
     th = thesis_experiment(justina, 150, rng)
@@ -306,9 +473,6 @@ def main() -> None:
 
     report["tracik_protocol"] = {}
     report["unreachable"] = {}
-    arms = [(justina, justina_urdf(), "base_link", "right_tool", "Justina")]
-    if panda is not None:
-        arms.append((panda, panda_urdf, "panda_link0", "panda_hand_tcp", "Panda"))
     for robot, urdf, base, tip, label in arms:
         print(f"\n== TRAC-IK protocol on {label}: {n_trac} random in-limit targets ==")
         rows = tracik_protocol(robot, urdf, base, tip, n_trac, rng, qp_max, label)
@@ -339,7 +503,12 @@ def main() -> None:
             print(f"{name:<10} {100 * r['success']:>7.2f}% {fmt(r['median_ms']):>8} "
                   f"{fmt(r['p95_ms']):>8} {fmt(r['mean_cost']):>10}")
 
-    out = Path(args.out)
+    print_speed(report["speed"]["rows"])        # the speed table again, at the end
+    write(report, args.out)
+
+
+def write(report: dict, path: str) -> None:
+    out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=1))
     print(f"\nwrote {out}")

@@ -17,9 +17,14 @@ unit = st.floats(1e-3, 1.0 - 1e-3)
 configs = st.tuples(*[unit] * 7).map(lambda u: LO + np.asarray(u) * (HI - LO))
 
 
+@pytest.fixture(scope="module", params=["grid", "golden"])
+def solver(justina, request):
+    return GeometricIK(justina, search=request.param)
+
+
 @pytest.fixture(scope="module")
-def solver(justina):
-    return GeometricIK(justina)
+def golden(justina):
+    return GeometricIK(justina, search="golden")
 
 
 @settings(max_examples=60, deadline=None)
@@ -122,21 +127,21 @@ def test_compiled_and_numpy_branches_agree(justina):
         np.testing.assert_allclose(a.q, b.q, atol=1e-12)
 
 
-def test_golden_search_compiled_and_virtual_machine_agree(solver, justina):
-    vm = GeometricIK(justina, compile=False)
+def test_golden_search_compiled_and_virtual_machine_agree(golden, justina):
+    vm = GeometricIK(justina, search="golden", compile=False)
     rng = np.random.default_rng(13)
     for q in justina.random_q(10, rng):
-        a, b = solver.solve(justina.fk(q)), vm.solve(justina.fk(q))
+        a, b = golden.solve(justina.fk(q)), vm.solve(justina.fk(q))
         assert a.status is b.status
         np.testing.assert_allclose(a.q, b.q, atol=1e-12)
 
 
-def test_golden_search_costs_about_what_the_grid_search_costs(solver, justina):
+def test_golden_search_costs_about_what_the_grid_search_costs(golden, justina):
     grid = GeometricIK(justina, search="grid")
     rng = np.random.default_rng(14)
     gaps = []
     for q in justina.random_q(200, rng):
-        a, b = solver.solve(justina.fk(q)), grid.solve(justina.fk(q))
+        a, b = golden.solve(justina.fk(q)), grid.solve(justina.fk(q))
         assert a.success and b.success
         gaps.append(a.cost - b.cost)
     gaps = np.array(gaps)
@@ -144,8 +149,8 @@ def test_golden_search_costs_about_what_the_grid_search_costs(solver, justina):
     assert np.mean(gaps) < 0.0 and np.mean(gaps < 1e-9) > 0.9 and np.mean(gaps > 0.1) < 0.02
 
 
-def test_golden_search_falls_back_to_the_grid(justina, in_limits, unsolvable_target):
-    res = GeometricIK(justina).solve(unsolvable_target(justina))
+def test_golden_search_falls_back_to_the_grid(golden, justina, unsolvable_target):
+    res = golden.solve(unsolvable_target(justina))
     grid = GeometricIK(justina, search="grid").solve(unsolvable_target(justina))
     assert res.status is grid.status and res.iterations == grid.iterations
 
@@ -198,8 +203,8 @@ def test_rejects_other_robots(panda):
 @pytest.mark.parametrize("kwargs, match", [
     (dict(n_samples=2), "n_samples"), (dict(n_refine=1.5), "n_refine"),
     (dict(refine_levels=-1), "refine_levels"), (dict(windows=-2), "windows"),
-    (dict(search="newton"), "unknown search 'newton'"), (dict(coarse=2), "coarse must be"),
-    (dict(top=9), r"top must be an integer in \[1, 8\]"), (dict(golden=-1), "golden must")])
+    ({"search": "newton"}, "unknown search 'newton'"), ({"coarse": 2}, "coarse must be"),
+    ({"top": 9}, r"top must be an integer in \[1, 8\]"), ({"golden": -1}, "golden must")])
 def test_bad_settings(justina, kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         GeometricIK(justina, **kwargs)

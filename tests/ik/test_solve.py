@@ -73,3 +73,10 @@ def test_weights_reach_the_solver(justina):
     w = CostWeights(alpha=2.0)
     res = solve_ik(justina, justina.fk(Q), weights=w)
     assert res.cost == pytest.approx(2.0 * np.abs(res.q).sum())
+
+
+def test_solve_ik_runs_the_golden_search_unless_told(justina):
+    T = justina.fk(np.array([0.3, 0.5, 0.4, 1.2, -0.3, 0.6, 0.2]))
+    assert solve_ik(justina, T, "geometric").settings["search"] == "golden"
+    assert solve_ik(justina, T).settings["search"] == "golden"
+    assert solve_ik(justina, T, "geometric", search="grid").settings["search"] == "grid"

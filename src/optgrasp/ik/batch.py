@@ -22,7 +22,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
                                 check_target)
-from optgrasp.ik.solve import METHODS, get_solver, has_geometric, solve_ik
+from optgrasp.ik.solve import DEFAULT_SEARCH, METHODS, get_solver, has_geometric, solve_ik
 
 #: most targets per mapped call
 CHUNK = 256
@@ -157,8 +157,10 @@ def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",
     threads = _threads(threads)
     tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
     out = _Answers(robot, n)
-    if method in ("geometric", "auto") and has_geometric(robot):
-        geo = get_solver(robot, "geometric", **tol, **(options if method != "auto" else {}))
+    geo_options = {"search": DEFAULT_SEARCH, **(options if method == "geometric" else {})}
+    if method in ("geometric", "auto") and has_geometric(robot) and \
+            geo_options["search"] == "golden":
+        geo = get_solver(robot, "geometric", **tol, **geo_options)
         _geometric(geo, targets, seeds, weights, threads, out)
         if method == "auto":
             todo = np.flatnonzero(out.status_is(IKStatus.NO_CONVERGENCE))

@@ -13,13 +13,14 @@ cosines), ``q3`` and ``q2`` from the direction of W, two branches each, and
 approximation of the offset is made: every candidate reproduces the target up
 to rounding.
 
-Two searches over ``q1``. The default (``search="golden"``) is one call of
-generated C (:mod:`optgrasp.ik.justina_search`): a coarse grid over the exact
-set where the wrist centre is in reach, all 8 branches per sample, then
-golden-section steps on the most promising branches. The sampled search
-(``search="grid"``, also the fall-back when the first finds no in-limit branch)
-evaluates all 8 branches over a finer grid, refines around the lowest local
-minima and, when nothing is in limits, keeps refining around the least
+Two searches over ``q1``. ``search="golden"`` (what ``solve_ik`` and
+``solve_ik_batch`` use) is one call of generated C
+(:mod:`optgrasp.ik.justina_search`): a coarse grid over the exact set where the
+wrist centre is in reach, all 8 branches per sample, then golden-section steps
+on the most promising branches. The sampled search (``search="grid"``, the
+class default, and the fall-back of the first when it finds no in-limit
+branch) evaluates all 8 branches over a finer grid, refines around the lowest
+local minima and, when nothing is in limits, keeps refining around the least
 violation.
 """
 
@@ -112,8 +113,8 @@ class GeometricIK(SolverBase):
     the best one. With ``compile`` the branches are evaluated by generated C
     (CasADi, cached on disk like the NLP), otherwise by numpy.
     When no sample has an in-limit branch, up to ``rescue_levels`` refinements
-    around the least limit violation look for one. These settings are the
-    ``search="grid"`` ones; the default ``search="golden"`` runs
+    around the least limit violation look for one. These settings are those of the
+    default ``search="grid"``; ``search="golden"`` runs
     :func:`~optgrasp.ik.justina_search.search_function` with ``coarse`` grid samples,
     ``top`` refined branches and ``golden`` golden-section steps each (generated C with
     ``compile``, CasADi's virtual machine without), and the grid search only when that
@@ -126,7 +127,7 @@ class GeometricIK(SolverBase):
 
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
                  refine_levels: int = 0,
-                 rescue_levels: int = 40, compile: bool = True, search: str = "golden",
+                 rescue_levels: int = 40, compile: bool = True, search: str = "grid",
                  coarse: int = 32, top: int = 4, golden: int = 12,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:

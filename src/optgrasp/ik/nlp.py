@@ -100,7 +100,7 @@ class NlpIK(SolverBase):
         self._geometric = None
         if getattr(robot, "arm", None) in ("right", "left") and self.n == 7:
             from optgrasp.ik.geometric import GeometricIK
-            self._geometric = GeometricIK(robot, compile=compile,
+            self._geometric = GeometricIK(robot, compile=compile, search="golden",
                                           position_tolerance=position_tolerance,
                                           orientation_tolerance=orientation_tolerance)
         step = self._build_step()

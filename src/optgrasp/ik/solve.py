@@ -18,6 +18,8 @@ from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKRes
                                 check_target)
 
 METHODS = ("auto", "geometric", "nlp", "qp")
+#: the geometric search of ``solve_ik`` unless its options name one
+DEFAULT_SEARCH = "golden"
 
 _SOLVERS: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
 
@@ -71,7 +73,8 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
     ``"auto"`` (geometric on Justina with the NLP as fallback, the NLP
     elsewhere). ``seed`` (rad, within the limits) starts the iterative solvers;
     ``weights`` sets the cost. Tolerances are in metres and radians; extra
-    ``options`` go to the solver's constructor. Bad input raises
+    ``options`` go to the solver's constructor (the geometric solver runs the
+    compiled ``search="golden"`` unless they say otherwise). Bad input raises
     :class:`~optgrasp.errors.InvalidInput`; an unreachable target comes back
     as a result with status ``unreachable`` or ``no_convergence``.
     """
@@ -80,20 +83,23 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
     target = check_target(target)
     if seed is not None:
         seed = robot.check_q(seed, "seed")
-        if np.any(seed < robot.lower) or np.any(seed > robot.upper):
+        if ((seed < robot.lower) | (seed > robot.upper)).any():
             bad = [robot.joint_names[i] for i in
                    np.flatnonzero((seed < robot.lower) | (seed > robot.upper))]
             raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
     tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
+    if method == "geometric":
+        options.setdefault("search", DEFAULT_SEARCH)
     if method != "auto":
         return get_solver(robot, method, **tol, **options).solve(target, seed, weights,
                                                                  validate=False)
     if not has_geometric(robot):
         return get_solver(robot, "nlp", **tol, **options).solve(target, seed, weights,
                                                                 validate=False)
-    res = get_solver(robot, "geometric", **tol).solve(target, seed, weights, validate=False)
+    res = get_solver(robot, "geometric", **tol, search=DEFAULT_SEARCH).solve(
+        target, seed, weights, validate=False)
     if res.status is not IKStatus.NO_CONVERGENCE:
         return res
     fallback = get_solver(robot, "nlp", **tol, **options).solve(
