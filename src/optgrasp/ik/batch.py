@@ -28,6 +28,32 @@ from optgrasp.ik.solve import DEFAULT_SEARCH, METHODS, get_solver, has_geometric
 CHUNK = 256
 
 
+class MappedCall:
+    """``fn`` mapped over ``n`` targets, evaluated on preallocated arrays (no copies into
+    CasADi matrices): ``inputs[i]`` and ``outputs[i]`` are ``(n, size)`` C-ordered arrays,
+    row ``k`` target ``k``'s column-major value. Parallel over ``threads`` when ``n`` is
+    at least :data:`PARALLEL_FROM`."""
+
+    def __init__(self, fn, n: int, threads: int) -> None:
+        par = threads > 1 and n >= PARALLEL_FROM
+        self.fn = fn.map(n, "thread" if par else "serial", threads if par else 1)
+        self.inputs = [np.zeros((n, fn.nnz_in(i))) for i in range(fn.n_in())]
+        self.outputs = [np.zeros((n, fn.nnz_out(i))) for i in range(fn.n_out())]
+        self._buf, self._eval = self.fn.buffer()
+        for i, arr in enumerate(self.inputs):
+            self._buf.set_arg(i, memoryview(arr))
+        for i, arr in enumerate(self.outputs):
+            self._buf.set_res(i, memoryview(arr))
+
+    def __call__(self) -> list[NDArray[np.float64]]:
+        self._eval()
+        return self.outputs
+
+
+#: smallest mapped call worth threads
+PARALLEL_FROM = 64
+
+
 def chunk_size(n: int, most: int = CHUNK) -> int:
     """Targets per mapped call for ``n`` open ones: the smallest power of 4 that holds them,
     at most ``most`` (fewer padded evaluations when few targets remain)."""

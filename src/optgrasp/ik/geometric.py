@@ -234,28 +234,26 @@ class GeometricIK(SolverBase):
         as :func:`~optgrasp.ik.justina_search.search_function` defines them."""
         if self.search != "golden":
             raise InvalidInput("search_batch needs the golden search")
-        from optgrasp.ik.batch import chunk_size
+        from optgrasp.ik.batch import MappedCall, chunk_size
         n = T_dh.shape[0]
-        CHUNK = chunk_size(n)
-        th = min(threads, 64) if self.settings["compiled"] else 1
-        fn = self._maps.get((CHUNK, th))
-        if fn is None:
-            fn = self._maps[CHUNK, th] = self._search_fn.map(
-                CHUNK, "thread" if th > 1 else "serial", th)
-        shared = [np.tile(a[:, None], (1, CHUNK)) for a in (self._lo, self._hi, w, r)]
+        c = chunk_size(n)
+        th = threads if self.settings["compiled"] else 1
+        call = self._maps.get((c, th))
+        if call is None:
+            call = self._maps[c, th] = MappedCall(self._search_fn, c, th)
+        ins = call.inputs
+        for i, a in ((1, self._lo), (2, self._hi), (3, w), (4, r)):
+            ins[i][:] = a
+        ins[6][:], ins[7][:] = sw, C4_MIN
         Q, score, length = np.empty((n, 7)), np.empty(n), np.empty(n)
-        for s in range(0, n, CHUNK):
-            e = min(n, s + CHUNK)
-            T = np.empty((CHUNK, 3, 4))
-            T[: e - s] = T_dh[s:e, :3, :4]
-            T[e - s:] = T_dh[e - 1, :3, :4]
-            seed = np.empty((7, CHUNK))
-            seed[:, : e - s] = seeds[:, s:e]
-            seed[:, e - s:] = seeds[:, e - 1: e]
-            q, sc, ln = fn(np.hstack(list(T)), *shared, seed, np.full((1, CHUNK), sw),
-                           np.full((1, CHUNK), C4_MIN))
-            Q[s:e], score[s:e], length[s:e] = (q.full().T[: e - s], sc.full()[0, : e - s],
-                                               ln.full()[0, : e - s])
+        for s in range(0, n, c):
+            e = min(n, s + c)
+            ins[0][: e - s] = np.swapaxes(T_dh[s:e, :3, :4], 1, 2).reshape(e - s, 12)
+            ins[0][e - s:] = ins[0][e - s - 1]
+            ins[5][: e - s] = seeds[:, s:e].T
+            ins[5][e - s:] = ins[5][e - s - 1]
+            q, sc, ln = call()
+            Q[s:e], score[s:e], length[s:e] = q[: e - s], sc[: e - s, 0], ln[: e - s, 0]
         return Q, score, length
 
     def is_reachable(self, target: NDArray[np.float64]) -> bool:

@@ -95,31 +95,38 @@ def _params(targets, w, r, seeds, beta):
 
 
 class _Stepper:
-    """The compiled iteration mapped over chunks of targets (padded), over ``threads``."""
+    """The compiled iteration on many targets: mapped calls on chunks (padded), or the
+    solver's own single call when only a few remain (the same arithmetic either way)."""
 
     def __init__(self, nlp, P, threads: int, chunk: int) -> None:
         self.nlp, self.P, self.chunk, self.threads = nlp, P, chunk, threads
 
     def __call__(self, Q, rows):
-        from optgrasp.ik.batch import chunk_size
+        from optgrasp.ik.batch import MappedCall, chunk_size
 
         n = Q.shape[0]
-        c = chunk_size(n, self.chunk)
-        key = (c, self.threads)
-        fn = self.nlp._maps.get(key)
-        if fn is None:
-            fn = self.nlp._maps[key] = self.nlp._fn.map(
-                c, "thread" if self.threads > 1 else "serial", self.threads)
         Qn, E = np.empty_like(Q), np.empty((n, 12))
+        if n <= FEW:
+            for k in range(n):
+                self.nlp._p[:] = self.P[rows[k]]
+                Qn[k], E[k] = self.nlp._step(Q[k])
+            return Qn, E
+        c = chunk_size(n, self.chunk)
+        call = self.nlp._maps.get((c, self.threads))
+        if call is None:
+            call = self.nlp._maps[c, self.threads] = MappedCall(self.nlp._fn, c, self.threads)
+        q_in, p_in = call.inputs
         for s in range(0, n, c):
             e = min(n, s + c)
-            q_in = np.empty((c, Q.shape[1]))
-            p_in = np.empty((c, self.P.shape[1]))
             q_in[: e - s], p_in[: e - s] = Q[s:e], self.P[rows[s:e]]
             q_in[e - s:], p_in[e - s:] = Q[e - 1], self.P[rows[e - 1]]
-            q_out, e_out = fn(q_in.T, p_in.T)
-            Qn[s:e], E[s:e] = q_out.full().T[: e - s], e_out.full().T[: e - s]
+            q_out, e_out = call()
+            Qn[s:e], E[s:e] = q_out[: e - s], e_out[: e - s]
         return Qn, E
+
+
+#: open targets at most that take the single call instead of a mapped one
+FEW = 4
 
 
 def _met(nlp, E):
