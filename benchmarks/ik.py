@@ -206,8 +206,10 @@ def tracik_protocol(robot, urdf, base, tip, n, rng, qp_max, label) -> dict:
     for seed_name, seed_list in seeds.items():
         for name, (run, count) in solvers.items():
             is_trac = name.startswith("TRAC")
-            call = (lambda i: run(targets[i], seed_list[i], quats[i])) if is_trac else \
-                (lambda i: run(targets[i], seed_list[i]))
+            def call(i, run=run, seed_list=seed_list, is_trac=is_trac):
+                if is_trac:
+                    return run(targets[i], seed_list[i], quats[i])
+                return run(targets[i], seed_list[i])
             for i in range(min(20, count)):       # warm process
                 call(i)
             times, qs = np.empty(count), []
@@ -221,7 +223,7 @@ def tracik_protocol(robot, urdf, base, tip, n, rng, qp_max, label) -> dict:
                 "time_solved": summary(times[ok]), "time_unsolved": summary(times[~ok]),
                 "costs": [cost(q) if q is not None else None for q in qs]}
     # cost against TRAC-IK Speed, same targets and seeds
-    for key, row in out.items():
+    for row in out.values():
         ref = out.get(f"{row['seed']} | TRAC-IK Speed 5ms")
         if ref is None or row["solver"].startswith("TRAC"):
             continue
@@ -332,9 +334,10 @@ def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
             run(targets[i], seed, quats[i])
     times = {k: np.empty(n) for k in solvers}
     qs = {k: [None] * n for k in solvers}
-    for i in range(n):                              # interleaved: same load for everyone
-        for name, run in solvers.items():
-            q, times[name][i] = run(targets[i], seed, quats[i])
+    names = list(solvers)
+    for i in range(n):          # interleaved, order rotated: same load and cache for everyone
+        for name in names[i % len(names):] + names[: i % len(names)]:
+            q, times[name][i] = solvers[name](targets[i], seed, quats[i])
             qs[name][i] = q if check(robot, q, targets[i]) else None
     rows = {name: _row(label, "single", name, qs[name], times[name]) for name in solvers}
     batch_targets = np.array([robot.fk(q) for q in robot.random_q(n_batch, rng)])
