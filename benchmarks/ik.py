@@ -304,7 +304,7 @@ def single_solvers(robot, urdf, base, tip, label):
 
     out = {}
     if label == "Justina":
-        geo = get_solver(robot, "geometric")
+        geo = get_solver(robot, "geometric", search="golden")     # what solve_ik runs
         grid = GeometricIK(robot, search="grid")
         out["ours auto (solve_ik)"] = timed(lambda T, s: solve_ik(robot, T, seed=s))
         out["ours geometric (solve_ik)"] = timed(
@@ -451,9 +451,10 @@ def main() -> None:
     if panda is not None:
         arms.append((panda, panda_urdf, "panda_link0", "panda_hand_tcp", "Panda"))
     n_speed = args.speed_n or (300 if args.quick else 2000)
-    report["speed"] = speed(arms, n_speed, 100 if args.quick else 1000, 3 if args.quick else 5,
-                            50 if args.quick else 500, rng)
     if args.speed_only:
+        report["speed"] = speed(arms, n_speed, 100 if args.quick else 1000,
+                                3 if args.quick else 5, 50 if args.quick else 500,
+                                np.random.default_rng(15))
         write(report, args.out)
         return
 
@@ -506,7 +507,9 @@ def main() -> None:
             print(f"{name:<10} {100 * r['success']:>7.2f}% {fmt(r['median_ms']):>8} "
                   f"{fmt(r['p95_ms']):>8} {fmt(r['mean_cost']):>10}")
 
-    print_speed(report["speed"]["rows"])        # the speed table again, at the end
+    # its own generator: parts 1-4 see the targets they always saw
+    report["speed"] = speed(arms, n_speed, 100 if args.quick else 1000, 3 if args.quick else 5,
+                            50 if args.quick else 500, np.random.default_rng(15))
     write(report, args.out)
 
 

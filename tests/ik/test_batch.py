@@ -69,7 +69,7 @@ def test_auto_batch_falls_back_like_the_single_solve(justina, unsolvable_target)
     rng = np.random.default_rng(23)
     targets = np.concatenate([justina.fk_batch(justina.random_q(10, rng)),
                               [unsolvable_target(justina), _far(justina)]])
-    batch, singles = _same_as_single(justina, targets, "auto")
+    batch, _ = _same_as_single(justina, targets, "auto")
     assert batch.success[:10].all() and batch.status[-1] is IKStatus.UNREACHABLE
 
 

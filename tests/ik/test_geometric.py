@@ -201,8 +201,8 @@ def test_rejects_other_robots(panda):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(n_samples=2), "n_samples"), (dict(n_refine=1.5), "n_refine"),
-    (dict(refine_levels=-1), "refine_levels"), (dict(windows=-2), "windows"),
+    ({"n_samples": 2}, "n_samples"), ({"n_refine": 1.5}, "n_refine"),
+    ({"refine_levels": -1}, "refine_levels"), ({"windows": -2}, "windows"),
     ({"search": "newton"}, "unknown search 'newton'"), ({"coarse": 2}, "coarse must be"),
     ({"top": 9}, r"top must be an integer in \[1, 8\]"), ({"golden": -1}, "golden must")])
 def test_bad_settings(justina, kwargs, match):

@@ -20,8 +20,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                check_target)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    check_target,
+)
 from optgrasp.ik.solve import DEFAULT_SEARCH, METHODS, get_solver, has_geometric, solve_ik
 
 #: most targets per mapped call
@@ -181,7 +186,8 @@ def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
     threads = _threads(threads)
-    tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
+    tol = {"position_tolerance": position_tolerance,
+           "orientation_tolerance": orientation_tolerance}
     out = _Answers(robot, n)
     geo_options = {"search": DEFAULT_SEARCH, **(options if method == "geometric" else {})}
     if method in ("geometric", "auto") and has_geometric(robot) and \

@@ -37,10 +37,18 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik import justina_search
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
-from optgrasp.ik.justina_branches import A as _A, L1 as _L1, L2 as _L2, L3 as _L3
+from optgrasp.ik.justina_branches import L1 as _L1
+from optgrasp.ik.justina_branches import L2 as _L2
+from optgrasp.ik.justina_branches import L3 as _L3
+from optgrasp.ik.justina_branches import A as _A
 from optgrasp.ik.justina_branches import all_branches_np
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                SolverBase)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    SolverBase,
+)
 
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)

@@ -37,8 +37,14 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.reach import ReachSphere
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                SolverBase, pose_errors)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    SolverBase,
+    pose_errors,
+)
 from optgrasp.ik.symbolic import fk_sx
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")

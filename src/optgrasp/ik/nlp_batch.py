@@ -18,7 +18,7 @@ from optgrasp.ik.result import IKStatus
 
 def solve_nlp_batch(nlp, targets, seeds, weights, threads: int, out) -> None:
     """Fill ``out`` (the batch's arrays) with ``nlp``'s answers for ``targets`` ``(N, 4, 4)``."""
-    from optgrasp.ik.batch import CHUNK, _geometric, _Answers
+    from optgrasp.ik.batch import CHUNK, _Answers, _geometric
 
     weights = weights or DEFAULT_WEIGHTS
     n, nq = targets.shape[0], nlp.n

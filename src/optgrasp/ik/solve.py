@@ -14,14 +14,19 @@ from numpy.typing import ArrayLike
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                check_target)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    check_target,
+)
 
 METHODS = ("auto", "geometric", "nlp", "qp")
 #: the geometric search of ``solve_ik`` unless its options name one
 DEFAULT_SEARCH = "golden"
 
-_SOLVERS: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
+_SOLVERS: weakref.WeakKeyDictionary[Any, dict] = weakref.WeakKeyDictionary()
 
 
 def has_geometric(robot) -> bool:
@@ -39,8 +44,8 @@ def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANC
     cache = _SOLVERS.setdefault(robot, {})
     solver = cache.get(key)
     if solver is None:
-        tol = dict(position_tolerance=position_tolerance,
-                   orientation_tolerance=orientation_tolerance)
+        tol = {"position_tolerance": position_tolerance,
+               "orientation_tolerance": orientation_tolerance}
         if method == "geometric":
             from optgrasp.ik.geometric import GeometricIK
             solver = GeometricIK(robot, **tol, **options)
@@ -89,7 +94,8 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
             raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
-    tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
+    tol = {"position_tolerance": position_tolerance,
+           "orientation_tolerance": orientation_tolerance}
     if method == "geometric":
         options.setdefault("search", DEFAULT_SEARCH)
     if method != "auto":
