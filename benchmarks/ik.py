@@ -397,6 +397,38 @@ def speed_unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
     return rows
 
 
+def speed_hard(robot, urdf, base, tip, n, rng, label) -> dict:
+    """Reachable positions with uniformly random orientations: mostly without an in-limit
+    solution; the time spent on the targets each solver does not solve."""
+    targets = []
+    for q in robot.random_q(n, rng):
+        T = robot.fk(q)
+        T[:3, :3] = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
+        targets.append(T)
+    quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
+    runs = {f"ours {m} (solve_ik)": (lambda T, s, qt, m=m: _timed_solve(robot, T, m))
+            for m in (["geometric", "auto"] if label == "Justina" else ["nlp"])}
+    if pytracik is not None:
+        runs["TRAC-IK Speed 5ms"] = TracIK(robot, urdf, base, tip, "Speed")
+    rows = {}
+    for name, run in runs.items():
+        run(targets[0], robot.mid, quats[0])
+        out = [run(T, robot.mid, qt) for T, qt in zip(targets, quats)]
+        ok = np.array([check(robot, q, T) for (q, _), T in zip(out, targets)])
+        t = np.array([dt for _, dt in out])
+        fail = summary(t[~ok])
+        rows[name] = {"robot": label, "kind": "random orientation", "solver": name, "n": n,
+                      "success": float(ok.mean()), "unsolved_median_ms": fail["median_ms"],
+                      "unsolved_p95_ms": fail["p95_ms"]}
+    return rows
+
+
+def _timed_solve(robot, T, method):
+    t0 = time.perf_counter()
+    res = solve_ik(robot, T, method, seed=robot.mid)
+    return (res.q if res.success else None), time.perf_counter() - t0
+
+
 def print_speed(rows: dict) -> None:
     print(f"{'arm':<8} {'kind':<6} {'solver':<38} {'n':>5} {'success':>8} {'median ms':>10} "
           f"{'p95 ms':>8} {'mean cost':>10} {'/ TRAC-IK':>10}")
@@ -410,12 +442,14 @@ def print_speed(rows: dict) -> None:
 
 def speed(arms, n, n_batch, reps, n_unreach, rng) -> dict:
     report = {"load_before": load(), "targets": n, "batch": n_batch, "batch_repeats": reps}
-    report["rows"], report["unreachable"] = {}, {}
+    report["rows"], report["unreachable"], report["random_orientation"] = {}, {}, {}
     for robot, urdf, base, tip, label in arms:
         rows = speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label)
         report["rows"].update({f"{label} | {k}": v for k, v in rows.items()})
         ur = speed_unreachable(robot, urdf, base, tip, n_unreach, rng, label)
         report["unreachable"].update({f"{label} | {k}": v for k, v in ur.items()})
+        hard = speed_hard(robot, urdf, base, tip, n_unreach // 2, rng, label)
+        report["random_orientation"].update({f"{label} | {k}": v for k, v in hard.items()})
     report["load_after"] = load()
     print(f"\n== Speed (issue 15): {n} random in-limit targets, mid-limit seed, interleaved; "
           f"batches of {n_batch} x {reps}; load average before {report['load_before']} ==")
@@ -425,6 +459,11 @@ def speed(arms, n, n_batch, reps, n_unreach, rng) -> dict:
         print(f"   {r['robot']:<8} {r['solver']:<10} n={r['n']:<5} median "
               f"{fmt(r['median_ms'], 4)} ms, p95 {fmt(r['p95_ms'], 4)} ms, "
               f"{100 * r['share_of_tracik_timeout']:.2f} % of TRAC-IK's 5 ms timeout")
+    print("-- reachable positions, random orientations: time spent on the unsolved ones")
+    for r in report["random_orientation"].values():
+        print(f"   {r['robot']:<8} {r['solver']:<28} n={r['n']:<4} solved "
+              f"{100 * r['success']:.1f} %, unsolved median {fmt(r['unsolved_median_ms'], 4)} "
+              f"ms, p95 {fmt(r['unsolved_p95_ms'], 4)} ms")
     print(f"load average after {report['load_after']}")
     return report
 

@@ -39,6 +39,12 @@ def test_vectorised_chain_matches_pinocchio(robot):
         np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
 
 
+def test_unchecked_fk_is_fk(robot):
+    rng = np.random.default_rng(5)
+    for q in robot.random_q(20, rng):
+        np.testing.assert_array_equal(robot.fk_unchecked(q), robot.fk(q))
+
+
 def test_mounting_arm_hangs_down_at_zero(robot):
     T = robot.fk(np.zeros(7))
     # shoulder at torso (0.80) + 0.40, arm 0.731 m long hanging down
@@ -100,7 +106,7 @@ def test_gripper_opening_range_is_the_assumed_010_m():
     model = pin.buildModelFromUrdf(str(justina_urdf()))
     j = model.getJointId("right_finger_a_joint")
     lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
-    tip_y = lambda a: 0.045 - 0.09 * math.sin(a)  # noqa: E731
+    tip_y = lambda a: 0.045 - 0.09 * math.sin(a)
     assert 2 * tip_y(lo) - 0.012 == pytest.approx(0.10)  # between the inner faces
     assert 2 * tip_y(hi) == pytest.approx(0.0, abs=1e-12)
 
