@@ -342,16 +342,16 @@ def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
     rows = {name: _row(label, "single", name, qs[name], times[name]) for name in solvers}
     batch_targets = np.array([robot.fk(q) for q in robot.random_q(n_batch, rng)])
     methods = ["auto", "nlp"] if label == "Justina" else ["nlp"]
-    for method in methods:
-        solve_ik_batch(robot, batch_targets[:20], method, seeds=seed)
+    for method, threads in [(m, t) for m in methods for t in (None, 1)]:
+        solve_ik_batch(robot, batch_targets[:20], method, seeds=seed, threads=threads)
         per = []
         for _ in range(reps):
             t0 = time.perf_counter()
-            res = solve_ik_batch(robot, batch_targets, method, seeds=seed)
+            res = solve_ik_batch(robot, batch_targets, method, seeds=seed, threads=threads)
             per.append((time.perf_counter() - t0) / n_batch)
         bq = [q if check(robot, q, T) else None for q, T in zip(res.q, batch_targets)]
-        rows[f"ours {method} (solve_ik_batch, {n_batch})"] = _row(label, "batch", method, bq,
-                                                                   np.array(per))
+        name = f"{method}, {os.cpu_count() if threads is None else threads} thread(s)"
+        rows[f"ours {name} (solve_ik_batch)"] = _row(label, "batch", name, bq, np.array(per))
     ref = rows.get("TRAC-IK Speed 5ms")
     for row in rows.values():
         if ref is not None:
