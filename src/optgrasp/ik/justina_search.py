@@ -7,8 +7,8 @@ sample (lowest cost among the in-limit ones, else the least limit violation)
 and refines the ``top`` best branches by a golden-section search of ``iters``
 steps between the neighbours of their best sample. The answer is the best
 point evaluated anywhere, coarse or refined, so it is never worse than the
-coarse grid. One call from Python, no Python loop; :func:`batch_function` maps
-it over many targets.
+coarse grid. One call from Python, no Python loop; ``solve_ik_batch`` maps the
+compiled function over many targets.
 
 Branch ``b`` has wrist sign ``b // 4``, q4 sign ``(b // 2) % 2`` and q3 sign
 ``b % 2`` (0: positive, 1: negative), as in :func:`all_branches_np`.
@@ -191,7 +191,7 @@ def grid_function(m: int) -> ca.Function:
     return ca.Function("justina_grid", [T, lo1, hi1, c4min], [ca.vertcat(*q1), total])
 
 
-def search_function(m: int, top: int = 3, iters: int = 12, penalty: float = 2.0) -> ca.Function:
+def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0) -> ca.Function:
     """``(T[3x4], lo, hi, w, r, seed, sw, c4_min) -> (q[7], score, length)``.
 
     ``T`` is the tool pose in DH frame 0 (rotation, then position), ``lo``/``hi``
@@ -212,12 +212,3 @@ def search_function(m: int, top: int = 3, iters: int = 12, penalty: float = 2.0)
     return ca.Function(name, [T] + rest + [c4min], [q, score, length],
                        ["T", "lo", "hi", "w", "r", "seed", "sw", "c4min"],
                        ["q", "score", "length"])
-
-
-def batch_function(n: int, m: int, top: int, iters: int, penalty: float) -> ca.Function:
-    """:func:`search_function` mapped over ``n`` targets: ``T`` as ``3 x 4n`` and the seed
-    as ``7 x n``, the limits, weights, reference and ``c4_min`` shared; outputs ``q``
-    ``7 x n``, ``score`` and ``length`` ``1 x n``."""
-    one = search_function(m, top, iters, penalty)
-    return one.map(n, [False, True, True, True, True, False, True, True],
-                   [False, False, False], {})
