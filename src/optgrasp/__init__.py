@@ -29,6 +29,9 @@ _EXPORTS: dict[str, str] = {
     "build_workspace": "optgrasp.workspace",
     "Workspace": "optgrasp.workspace",
     "solve_ik": "optgrasp.ik.solve",
+    "solve_ik_batch": "optgrasp.ik.batch",
+    "fk_batch": "optgrasp.ik.batch",
+    "IKBatchResult": "optgrasp.ik.batch",
     "IKResult": "optgrasp.ik.result",
     "IKStatus": "optgrasp.ik.result",
     "CostWeights": "optgrasp.ik.cost",
@@ -70,7 +73,7 @@ _EXPORTS: dict[str, str] = {
     "GripperShape": "optgrasp.viz.grasp",
 }
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
+__all__ = list(_EXPORTS) + ["__version__"]
 
 
 def __getattr__(name: str) -> Any:
@@ -83,4 +86,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return __all__
+    return sorted(__all__)

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import difflib
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -159,6 +159,11 @@ class Robot:
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Tool pose (4x4) in the base frame."""
         return self._arm.pose(self._arm.tip_id, self.check_q(q))
+
+    def fk_unchecked(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`fk` without the input check, for hot loops: ``q`` must already be a finite
+        float64 array of shape ``(nq,)`` (anything else is undefined behaviour)."""
+        return self._arm.pose(self._arm.tip_id, q)
 
     def frame_pose(self, name: str, q: ArrayLike) -> NDArray[np.float64]:
         """Pose (4x4) of frame or link ``name`` in the base frame at configuration ``q``."""

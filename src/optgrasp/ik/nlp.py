@@ -37,8 +37,14 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.reach import ReachSphere
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                SolverBase, pose_errors)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    SolverBase,
+    pose_errors,
+)
 from optgrasp.ik.symbolic import fk_sx
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")
@@ -100,12 +106,13 @@ class NlpIK(SolverBase):
         self._geometric = None
         if getattr(robot, "arm", None) in ("right", "left") and self.n == 7:
             from optgrasp.ik.geometric import GeometricIK
-            self._geometric = GeometricIK(robot, compile=compile,
+            self._geometric = GeometricIK(robot, compile=compile, search="golden",
                                           position_tolerance=position_tolerance,
                                           orientation_tolerance=orientation_tolerance)
         step = self._build_step()
         self._fn = compiled(step, tag=f"{robot.name}") if compile else step
         self._nlpsol = self._build_nlpsol() if backend != "dls" else None
+        self._maps: dict = {}           # the step mapped over many targets (nlp_batch)
         # zero-copy evaluation on preallocated arrays: a third of the plain call's time
         self._p = np.zeros(12 + 3 * self.n + 1)
         self._q_in, self._q_out, self._e_out = np.zeros(self.n), np.zeros(self.n), np.zeros(12)
