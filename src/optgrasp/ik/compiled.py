@@ -1,27 +1,50 @@
 """Compile CasADi functions to C with gcc and cache the shared objects on disk.
 
-The cache directory is ``$OPTGRASP_CACHE`` (default ``~/.cache/optgrasp``);
-the file name carries a hash of the generated source, so a changed model or
-setting compiles anew while a new process with the same one loads the old
-object in milliseconds.
+The cache directory is ``$OPTGRASP_CACHE`` (default ``~/.cache/optgrasp``). An
+entry is named ``<function>_<key>-<sha>.so``: ``key`` hashes the function's
+serialized expression graph (what the C code is generated from), the tag, the
+CasADi version and the compiler flags, so a warm cache is found without
+generating any C; ``sha`` is the SHA-256 of the shared object's own bytes,
+checked before it is loaded, so a truncated or corrupt entry is rebuilt (with a
+warning) instead of being mapped into the process. Builds happen in a private
+temporary folder inside the cache and end with one atomic rename, so processes
+and threads building the same function never see each other's partial files.
+A cache that cannot be written falls back to a temporary folder for this
+process (with a warning); when no folder at all can be written the uncompiled
+CasADi function is returned (with a warning).
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
 import tempfile
+import threading
+import warnings
 from pathlib import Path
 
 import casadi as ca
 
 from optgrasp.errors import OptgraspError
 
+log = logging.getLogger(__name__)
+
+_CFLAGS = ("-O2", "-shared", "-fPIC")
+_locks: dict[str, threading.Lock] = {}
+_locks_guard = threading.Lock()
+_fallback: Path | None = None
+
 
 class CompileError(OptgraspError):
     """gcc could not build a generated solver."""
+
+
+class CacheWarning(UserWarning):
+    """The compiled-code cache was corrupt or unwritable; the message says what was done."""
 
 
 def cache_dir() -> Path:
@@ -32,28 +55,115 @@ def cache_dir() -> Path:
     return path
 
 
-def compiled(fn: ca.Function, tag: str = "") -> ca.Function:
-    """``fn`` as generated C compiled by gcc, loaded from the cache when present."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cwd = os.getcwd()
-        os.chdir(tmp)
+def function_key(fn: ca.Function, tag: str = "") -> str:
+    """16 hex digits identifying ``fn`` (its serialized graph), ``tag``, CasADi and the flags."""
+    h = hashlib.sha256()
+    for part in (fn.serialize(), tag, ca.__version__, " ".join(_CFLAGS)):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def _lock(key: str) -> threading.Lock:
+    with _locks_guard:
+        return _locks.setdefault(key, threading.Lock())
+
+
+def _warn(msg: str) -> None:
+    log.warning(msg)
+    warnings.warn(msg, CacheWarning, stacklevel=3)
+
+
+def _fallback_dir() -> Path:
+    """A temporary cache for this process, removed at exit."""
+    global _fallback
+    with _locks_guard:
+        if _fallback is None:
+            _fallback = Path(tempfile.mkdtemp(prefix="optgrasp-cache-"))
+            atexit.register(shutil.rmtree, _fallback, True)
+        return _fallback
+
+
+def _find(folder: Path, stem: str) -> Path | None:
+    """The first entry ``stem-<sha>.so`` whose bytes match its sha; bad ones are removed."""
+    for path in sorted(folder.glob(f"{stem}-*.so")):
+        want = path.name[len(stem) + 1:-3]
         try:
-            src_name = fn.generate(f"{fn.name()}.c", {"with_header": False})
-        finally:
-            os.chdir(cwd)
-        src = Path(tmp) / src_name
-        digest = hashlib.sha256(src.read_bytes() + tag.encode()).hexdigest()[:16]
-        target = cache_dir() / f"{fn.name()}_{digest}.so"
-        if not target.exists():
-            out = Path(tmp) / "lib.so"
-            cmd = [shutil.which("gcc") or "gcc", "-O2", "-shared", "-fPIC", str(src), "-o",
-                   str(out), "-lm"]
-            try:
-                subprocess.run(cmd, check=True, capture_output=True, text=True)
-            except (OSError, subprocess.CalledProcessError) as exc:
-                detail = getattr(exc, "stderr", "") or str(exc)
-                raise CompileError(f"gcc failed on {fn.name()}: {detail[:500]}") from exc
-            tmp_target = target.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(out, tmp_target)
-            os.replace(tmp_target, target)        # atomic for concurrent processes
-    return ca.external(fn.name(), str(target))
+            ok = _sha(path) == want
+        except OSError:
+            continue
+        if ok:
+            return path
+        _warn(f"compiled-code cache entry {path} is corrupt (its content does not match the "
+              "hash in its name): rebuilding it")
+        try:
+            path.unlink()
+        except OSError:
+            pass
+    return None
+
+
+def _build(fn: ca.Function, folder: Path, stem: str) -> Path:
+    """Generate C, compile it in a private folder inside ``folder``, rename it into place."""
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=folder))
+    try:
+        gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+        gen.add(fn)
+        src = Path(gen.generate(str(tmp) + os.sep))
+        out = tmp / "lib.so"
+        cmd = [shutil.which("gcc") or "gcc", *_CFLAGS, str(src), "-o", str(out), "-lm"]
+        try:
+            subprocess.run(cmd, check=True, capture_output=True, text=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = getattr(exc, "stderr", "") or str(exc)
+            raise CompileError(f"gcc failed on {fn.name()}: {detail[:500]}") from exc
+        target = folder / f"{stem}-{_sha(out)}.so"
+        os.replace(out, target)
+        return target
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _entry(fn: ca.Function, folder: Path, stem: str) -> Path:
+    with _lock(f"{folder}/{stem}"):
+        return _find(folder, stem) or _build(fn, folder, stem)
+
+
+def _load(fn: ca.Function, path: Path) -> ca.Function | None:
+    try:
+        return ca.external(fn.name(), str(path))
+    except RuntimeError as exc:
+        _warn(f"compiled-code cache entry {path} cannot be loaded ({exc}): rebuilding it")
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
+
+
+def compiled(fn: ca.Function, tag: str = "") -> ca.Function:
+    """``fn`` as generated C compiled by gcc, loaded from the cache when present (see the
+    module docstring for the checks and fallbacks); thread-safe."""
+    stem = f"{fn.name()}_{function_key(fn, tag)}"
+    try:
+        folder = cache_dir()
+        path = _entry(fn, folder, stem)
+    except OSError as exc:
+        try:
+            folder = _fallback_dir()
+            _warn(f"compiled-code cache {os.environ.get('OPTGRASP_CACHE') or '~/.cache/optgrasp'}"
+                  f" is not usable ({exc}): using {folder} for this process")
+            path = _entry(fn, folder, stem)
+        except OSError as exc2:
+            _warn(f"no folder to compile {fn.name()} in ({exc2}): using the uncompiled function")
+            return fn
+    loaded = _load(fn, path)
+    if loaded is None:  # a valid-looking entry that does not load: one rebuild
+        loaded = _load(fn, _entry(fn, folder, stem))
+    if loaded is None:
+        raise CompileError(f"the compiled {fn.name()} built in {folder} does not load")
+    return loaded
