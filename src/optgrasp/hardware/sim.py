@@ -21,8 +21,13 @@ from dataclasses import dataclass
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
 from optgrasp.hardware.servo_map import ServoMap, load_servo_map
-from optgrasp.hardware.servos import (DRIVE_MODE_REVERSE, DRIVE_MODE_SLAVE, RAD_PER_TICK,
-                                     get_model, ticks_to_rad)
+from optgrasp.hardware.servos import (
+    DRIVE_MODE_REVERSE,
+    DRIVE_MODE_SLAVE,
+    RAD_PER_TICK,
+    get_model,
+    ticks_to_rad,
+)
 from optgrasp.hardware.sim_servo import (
     ERR_INSTRUCTION,
     ERR_OVERHEATING,
@@ -44,6 +49,13 @@ class Fault(enum.Enum):
     LATE = "late"                  # the next replies come ``late_s`` late
     OVERLOAD = "overload"          # persistent overload bit (torque shuts down)
     OVERHEATING = "overheating"    # persistent overheating bit (torque shuts down)
+    FREEZE = "freeze"              # the next packets are neither applied nor answered
+    IGNORE_GOALS = "ignore_goals"  # the next goal positions of sync writes are dropped silently
+    STALL = "stall"                # persistent: the shaft is blocked, no error bit is set
+
+
+#: faults that persist until :meth:`SimulatedChain.clear_faults` (``count`` is ignored)
+PERSISTENT_FAULTS = (Fault.OVERLOAD, Fault.OVERHEATING, Fault.STALL)
 
 
 @dataclass(frozen=True)
@@ -186,8 +198,9 @@ class SimulatedChain:
             return tuple(self._goals)
 
     def inject(self, servo_id: int, fault: Fault | str, count: int = 1) -> None:
-        """Make ``servo_id`` produce ``fault`` on its next ``count`` replies
-        (overload and overheating persist until :meth:`clear_faults`)."""
+        """Make ``servo_id`` produce ``fault`` on its next ``count`` replies (``freeze``: the
+        next ``count`` packets addressed to it; ``ignore_goals``: its next ``count`` goals
+        of sync writes); overload, overheating and stall persist until :meth:`clear_faults`."""
         try:
             fault = Fault(fault)
         except ValueError:
@@ -201,6 +214,8 @@ class SimulatedChain:
                 servo.sticky_errors |= ERR_OVERLOAD
             elif fault is Fault.OVERHEATING:
                 servo.sticky_errors |= ERR_OVERHEATING
+            elif fault is Fault.STALL:
+                servo.stalled = True
             else:
                 self._faults[(servo_id, fault)] = self._faults.get((servo_id, fault), 0) + count
 
@@ -210,6 +225,7 @@ class SimulatedChain:
             for s in self.servos:
                 if servo_id is None or s.id == servo_id:
                     s.sticky_errors = 0
+                    s.stalled = False
             self._faults = {k: v for k, v in self._faults.items()
                             if servo_id is not None and k[0] != servo_id}
 
@@ -288,9 +304,11 @@ class SimulatedChain:
         return False
 
     def _targets(self, servo_id: int) -> list[SimServo]:
-        if servo_id == p.BROADCAST_ID:
-            return list(self.servos)
-        return [s for s in self.servos if s.id == servo_id]
+        """The servos a packet addressed to ``servo_id`` reaches (a frozen one takes one
+        packet off its freeze count and is left out)."""
+        hit = list(self.servos) if servo_id == p.BROADCAST_ID else [
+            s for s in self.servos if s.id == servo_id]
+        return [s for s in hit if not self._take(s.id, Fault.FREEZE)]
 
     def _write(self, servo: SimServo, address: int, data: bytes) -> int:
         error = servo.check_write(address, data)
@@ -309,7 +327,11 @@ class SimulatedChain:
             address, length = prm[0], prm[1]
             for i in range(2, len(prm), length + 1):
                 for servo in self._targets(prm[i]):
-                    self._write(servo, address, bytes(prm[i + 1:i + 1 + length]))
+                    data = bytes(prm[i + 1:i + 1 + length])
+                    if servo.goal_in(address, data) is not None and self._take(
+                            servo.id, Fault.IGNORE_GOALS):
+                        continue
+                    self._write(servo, address, data)
             return
         if code == p.BULK_READ:
             if len(prm) < 1 or (len(prm) - 1) % 3:

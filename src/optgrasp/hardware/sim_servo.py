@@ -44,6 +44,7 @@ class SimServo:
         self.position = float(position)
         self.velocity = 0.0  # ticks/s, signed
         self.sticky_errors = 0
+        self.stalled = False  # a blocked shaft: the servo answers but does not move
         self.registered: tuple[int, bytes] | None = None
         self.factory_reset(keep_id=False)
         self.set("id", servo_id)
@@ -128,7 +129,7 @@ class SimServo:
         if self.sticky_errors & self.get("shutdown"):
             self.mem[_TORQUE] = 0
         cw, ccw = self.get("cw_angle_limit"), self.get("ccw_angle_limit")
-        if not self.mem[_TORQUE] or not (cw or ccw) or dt <= 0:
+        if not self.mem[_TORQUE] or not (cw or ccw) or dt <= 0 or self.stalled:
             self.velocity = 0.0
             return
         units = self.get("moving_speed") & 0x3FF
