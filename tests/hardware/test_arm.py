@@ -255,7 +255,7 @@ def test_execute_streams_a_trajectory(chain, servo_map, arm, rate: float) -> Non
 
 
 def test_numpy_scalars_are_accepted(chain, servo_map, arm) -> None:
-    assert arm.execute(Smooth(np.zeros(7), Q1, 0.1), rate_hz=np.int64(100)).ok
+    assert arm.execute(Smooth(np.zeros(7), Q1, 0.4), rate_hz=np.int64(100)).ok
     arm.close_gripper(torque_limit=np.float32(0.25))
 
 

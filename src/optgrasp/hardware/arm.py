@@ -22,7 +22,11 @@ from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.samples import (
     ArmState,
     ExecutionReport,
+    GripperState,
     SampledTrajectory,
+    ServoHealth,
+    ServoStatus,
+    StopReport,
     check_q,
     check_rate,
     check_samples,
@@ -47,10 +51,27 @@ log = logging.getLogger(__name__)
 A_MODEL, A_RETURN_DELAY, A_CW_LIMIT, A_DRIVE_MODE = 0, 5, 6, 10
 A_TORQUE_ENABLE, A_GOAL, A_TORQUE_LIMIT, A_PRESENT = 24, 30, 34, 36
 STOP_ACTIONS = ("hold", "torque_off")
+#: bytes 24 (torque enable) .. 37 (present position) of the MX control table
+_PROBE_LEN = 14
+#: default bound (rad) of how far a joint may lag its goals while streaming
+MAX_FOLLOWING_ERROR = 0.3
 
 
 class ServoConfigError(InvalidInput):
     """The servos on the bus do not match the servo map or the joint limits."""
+
+
+class GripperError(BusError):
+    """A finger servo did not take its goal: no reply or error bits on the read-back
+    (``state`` is the gripper as read back)."""
+
+    def __init__(self, message: str, state: GripperState) -> None:
+        super().__init__(message)
+        self.state = state
+
+
+class _Behind(Exception):
+    """A joint lagged its goals beyond the bound while streaming."""
 
 
 class ArmDriver:
@@ -60,12 +81,15 @@ class ArmDriver:
     (default: the servo map's order); ``velocity_limit`` (rad/s, optional)
     bounds streamed trajectories. ``on_error`` is what :meth:`execute`
     does after a bus or servo error: ``"hold"`` (goal = measured position)
-    or ``"torque_off"``.
+    or ``"torque_off"``. ``max_following_error`` (rad, None: unbounded) is how far
+    a joint may lie outside its last two goals while streaming before the run is
+    stopped as a tracking error (a stalled servo, or one that ignores its goals).
     """
 
     def __init__(self, bus: DynamixelBus, servo_map: ServoMap, lower: ArrayLike, upper: ArrayLike,
                  joint_names: Sequence[str] | None = None, *,
-                 velocity_limit: ArrayLike | None = None, on_error: str = "hold") -> None:
+                 velocity_limit: ArrayLike | None = None, on_error: str = "hold",
+                 max_following_error: float | None = MAX_FOLLOWING_ERROR) -> None:
         names = tuple(joint_names) if joint_names is not None else servo_map.joint_names
         by_name = {j.name: j for j in servo_map.joints}
         unknown = [n for n in names if n not in by_name]
@@ -91,6 +115,14 @@ class ArmDriver:
                     f"velocity_limit must be {len(names)} positive values (rad/s), got {vl!r}"
                 )
             self.velocity_limit = vl
+        if max_following_error is not None:
+            ok = isinstance(max_following_error, numbers.Real) and not isinstance(
+                max_following_error, bool)
+            if not ok or not 0 < max_following_error < math.inf:
+                raise InvalidInput("max_following_error must be a positive finite angle (rad) "
+                                   f"or None, got {max_following_error!r}")
+            max_following_error = float(max_following_error)
+        self.max_following_error = max_following_error
         self.bus, self.servo_map, self.on_error = bus, servo_map, on_error
         self.joint_names = names
         self.lower, self.upper = lo, hi
@@ -289,14 +321,22 @@ class ArmDriver:
                 self._stream(t - t[0], ticks, q, run)
             except BusError as exc:
                 run.fail(exc)
+            except _Behind as exc:
+                run.status, run.error, run.behind = "tracking_error", exc.args[0], exc.args[1]
             except BaseException:
                 self._safe_stop(action)
                 raise
-        stopped = None
-        if run.status != "completed":
-            log.warning("execution stopped after %d of %d samples: %s", run.sent, n, run.error)
-            stopped = self._safe_stop(action)
-        return run.report(float(rate_hz), stopped)
+        if run.status == "completed":
+            servos = tuple(ServoStatus(sid, self._role(sid), ServoHealth.OK)
+                           for sid in self._state_ids)
+            return run.report(float(rate_hz), None, servos, ())
+        log.warning("execution stopped after %d of %d samples: %s", run.sent, n, run.error)
+        stop = self._safe_stop(action)
+        servos = tuple(
+            ServoStatus(st.id, st.role, ServoHealth.BEHIND, st.error_flags, run.error or "")
+            if st.id == run.behind and st.health is ServoHealth.OK else st
+            for st in stop.servos)
+        return run.report(float(rate_hz), stop.action, servos, stop.unconfirmed)
 
     def _stream(self, rel: NDArray[np.float64], ticks: NDArray[np.int64], q: NDArray[np.float64],
                 run: _Run) -> None:
@@ -314,12 +354,59 @@ class ArmDriver:
             run.cycles[k] = done - began
             run.ferr[k] = state.q - q[k]
             run.completed += 1
+            self._check_lag(state.q, q[max(k - 1, 0)], q[k])
             if k + 1 < n and done > start + rel[k + 1]:
                 run.misses += 1
 
-    def _safe_stop(self, action: str) -> str:
-        """Stop after an error: hold at the measured position (clipped into the limits),
-        or torque off; returns which, or ``"failed"`` if the bus took neither."""
+    def _check_lag(self, measured: NDArray[np.float64], prev: NDArray[np.float64],
+                   goal: NDArray[np.float64]) -> None:
+        """Raise _Behind when a joint lies further than the bound outside its last two goals."""
+        if self.max_following_error is None:
+            return
+        lag = np.maximum(np.minimum(prev, goal) - measured, measured - np.maximum(prev, goal))
+        if np.any(lag > self.max_following_error):
+            i = int(np.argmax(lag))
+            sid = self._ids[i]
+            raise _Behind(
+                f"joint {self.joint_names[i]} (servo ID {sid}) is {lag[i]:.3f} rad behind its "
+                f"goal (bound {self.max_following_error} rad): the servo stalls or ignores its "
+                "goals", sid)
+
+    # --- stopping and reading back ---------------------------------------------------------
+    def _probe(self, sid: int) -> tuple[ServoStatus, bytes | None]:
+        """Read one servo's torque, goal and position block (one retry)."""
+        try:
+            raw = self.bus.read(sid, A_TORQUE_ENABLE, _PROBE_LEN, retries=1)
+        except ServoError as exc:
+            return ServoStatus(sid, self._role(sid), ServoHealth.ERROR, exc.flags, str(exc)), None
+        except BusTimeout as exc:
+            return ServoStatus(sid, self._role(sid), ServoHealth.NO_REPLY, 0, str(exc)), None
+        return ServoStatus(sid, self._role(sid), ServoHealth.OK), raw
+
+    def _confirm(self, ids: Sequence[int], action: str,
+                 goals: dict[int, int] | None = None) -> StopReport:
+        """Read every servo of ``ids`` back after a stop: confirmed when it answered without
+        error bits and shows torque off (``torque_off``) or torque on with the hold goal."""
+        statuses, ok, bad = [], [], []
+        for sid in ids:
+            st, raw = self._probe(sid)
+            good = raw is not None
+            if good and action == "torque_off":
+                good = raw[0] == 0
+            elif good:
+                goal = int.from_bytes(raw[6:8], "little")
+                good = raw[0] == 1 and (goals is None or sid not in goals or goal == goals[sid])
+            if raw is not None and not good:
+                st = ServoStatus(sid, st.role, ServoHealth.OK, 0,
+                                 f"answered, but did not take the {action}")
+            statuses.append(st)
+            (ok if good else bad).append(sid)
+        return StopReport(action if ok else "failed", tuple(ok), tuple(bad), tuple(statuses))
+
+    def _safe_stop(self, action: str) -> StopReport:
+        """Stop after an error: hold at the measured position (clipped into the limits), or
+        torque off, and read every servo back; torque off when no servo confirmed the hold;
+        action ``"failed"`` when none confirmed either."""
         if action == "hold":
             try:
                 state = self.read_state()
@@ -327,16 +414,22 @@ class ArmDriver:
                 state = self.last_state
             if state is not None:
                 q = np.clip(state.q, self.lower, self.upper)
+                ticks = rad_to_ticks(q, self._dir, self._zero)
                 try:
-                    self._send_ticks(rad_to_ticks(q, self._dir, self._zero))
-                    return "hold"
-                except (BusError, InvalidInput):
+                    self._send_ticks(ticks)
+                    rep = self._confirm(self._state_ids, "hold",
+                                        {sid: int(t) for sid, t in zip(self._ids, ticks)})
+                    if rep.confirmed:
+                        return rep
+                except BusError:
                     pass
         try:
             self._torque_off(self._state_ids)
-        except BusError:
-            return "failed"
-        return "torque_off"
+            return self._confirm(self._state_ids, "torque_off")
+        except BusError as exc:
+            return StopReport("failed", (), tuple(self._state_ids), tuple(
+                ServoStatus(sid, self._role(sid), ServoHealth.UNKNOWN, 0, str(exc))
+                for sid in self._state_ids))
 
     def _torque_off(self, ids: Sequence[int]) -> None:
         try:
@@ -345,13 +438,22 @@ class ArmDriver:
             log.error("torque off failed: %s", exc)
             raise
 
-    def stop(self, *, torque_off: bool = True) -> None:
-        """Emergency stop: torque off on every servo (one packet, no reply awaited),
-        or with ``torque_off=False`` hold every joint at its measured position."""
+    def stop(self, *, torque_off: bool = True) -> StopReport:
+        """Emergency stop: torque off on every servo (one packet), or with
+        ``torque_off=False`` hold every joint at its measured position; then every servo is
+        read back. Returns which servos confirmed the stop; raises BusError when none did."""
         if torque_off:
-            self._torque_off(list(self.servo_map.models()))
-        elif self._safe_stop("hold") == "failed":
-            raise BusError(f"could not stop the arm: the bus on {self.bus.port} is not responding")
+            ids = list(self.servo_map.models())
+            self._torque_off(ids)
+            rep = self._confirm(ids, "torque_off")
+        else:
+            rep = self._safe_stop("hold")
+        if rep.action == "failed":
+            raise BusError(f"could not stop the arm: no servo on {self.bus.port} confirmed the "
+                           f"stop ({_health_summary(rep.servos)})")
+        if rep.unconfirmed:
+            log.error("stop not confirmed by servo ID(s) %s", list(rep.unconfirmed))
+        return rep
 
     def wait(self, seconds: float) -> None:
         """Let ``seconds`` (s, wall clock) pass with every goal held, e.g. while the
@@ -362,7 +464,7 @@ class ArmDriver:
         time.sleep(float(seconds))
 
     # --- gripper ----------------------------------------------------------------------------
-    def _gripper(self, angle: float, torque_limit: float | None) -> None:
+    def _gripper(self, angle: float, torque_limit: float | None) -> GripperState:
         self._require_connected()
         g = self.servo_map.gripper
         if g is None:
@@ -373,17 +475,49 @@ class ArmDriver:
         limits = {f.id: limit.to_bytes(2, "little") for f in g.servos}
         self.bus.sync_write(A_TORQUE_LIMIT, 2, limits)
         self.bus.sync_write(A_GOAL, 2, goals)
+        state = self.read_gripper()
+        wrong = [f.id for f in g.servos if state.angle.get(f.id) is not None
+                 and int.from_bytes(goals[f.id], "little") != state.goal_ticks[f.id]]
+        if not state.ok or wrong:
+            raise GripperError(
+                f"gripper: {_health_summary(state.servos)}"
+                + (f"; servo ID(s) {wrong} did not take the goal" if wrong else ""), state)
+        return state
 
-    def open_gripper(self, torque_limit: float | None = None) -> None:
-        """Open the fingers to the map's ``open_rad``; torque limit as for :meth:`close_gripper`."""
+    def read_gripper(self) -> GripperState:
+        """The finger servos read back one by one: angle (rad), torque on, health."""
         g = self.servo_map.gripper
-        self._gripper(g.open_rad if g else 0.0, torque_limit)
+        if g is None:
+            raise InvalidInput(f"the servo map {self.servo_map.source} has no gripper")
+        angle, torque, goal, servos = {}, {}, {}, []
+        for f in g.servos:
+            st, raw = self._probe(f.id)
+            servos.append(st)
+            if raw is not None:
+                torque[f.id] = bool(raw[0])
+                goal[f.id] = int.from_bytes(raw[6:8], "little")
+                angle[f.id] = float(ticks_to_rad(int.from_bytes(raw[12:14], "little"),
+                                                 f.direction, f.zero_ticks))
+        return GripperState(angle, goal, torque, tuple(servos))
 
-    def close_gripper(self, torque_limit: float | None = None) -> None:
+    def open_gripper(self, torque_limit: float | None = None) -> GripperState:
+        """Open the fingers to the map's ``open_rad``; torque limit as for :meth:`close_gripper`.
+        Returns the fingers as read back; GripperError when one did not take the goal."""
+        g = self.servo_map.gripper
+        return self._gripper(g.open_rad if g else 0.0, torque_limit)
+
+    def close_gripper(self, torque_limit: float | None = None) -> GripperState:
         """Close the fingers toward ``closed_rad``; the torque limit (fraction of the
-        maximum, default the map's) sets the grip force."""
+        maximum, default the map's) sets the grip force. Returns the fingers as read back
+        right after the command; GripperError when one did not take the goal."""
         g = self.servo_map.gripper
-        self._gripper(g.closed_rad if g else 0.0, torque_limit)
+        return self._gripper(g.closed_rad if g else 0.0, torque_limit)
+
+
+def _health_summary(servos: Sequence[ServoStatus]) -> str:
+    bad = [f"ID {s.id} ({s.role}) {s.health.value}" for s in servos
+           if s.health is not ServoHealth.OK or s.detail]
+    return ", ".join(bad) or "every servo answered"
 
 
 def _sleep_until(target: float) -> None:
@@ -406,12 +540,14 @@ class _Run:
         self.lateness = 0.0
         self.start = time.monotonic()
         self.status, self.error = "completed", None
+        self.behind: int | None = None
 
     def fail(self, exc: BusError) -> None:
         self.status = "servo_error" if isinstance(exc, ServoError) else "bus_error"
         self.error = str(exc)
 
-    def report(self, rate_hz: float, stopped: str | None) -> ExecutionReport:
+    def report(self, rate_hz: float, stopped: str | None, servos: tuple[ServoStatus, ...],
+               unconfirmed: tuple[int, ...]) -> ExecutionReport:
         duration = time.monotonic() - self.start
         k = self.completed
         span, cyc = self.ferr[:k], self.cycles[:k]
@@ -424,4 +560,5 @@ class _Run:
             cycle_p95_s=float(np.percentile(cyc, 95)) if k else 0.0,
             following_error_max=np.abs(span).max(axis=0) if k else np.zeros(self.nq),
             following_error_rms=np.sqrt((span**2).mean(axis=0)) if k else np.zeros(self.nq),
+            servos=servos, stop_unconfirmed=unconfirmed,
         )

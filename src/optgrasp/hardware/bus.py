@@ -157,9 +157,12 @@ class DynamixelBus:
         """PING one servo; BusTimeout if it does not answer."""
         self._transact(p.ping(servo_id), [(servo_id, 0)])
 
-    def read(self, servo_id: int, address: int, length: int) -> bytes:
-        """READ ``length`` bytes at ``address`` of one servo."""
-        return self._transact(p.read(servo_id, address, length), [(servo_id, length)])[servo_id]
+    def read(self, servo_id: int, address: int, length: int, *,
+             retries: int | None = None) -> bytes:
+        """READ ``length`` bytes at ``address`` of one servo (``retries``: extra attempts,
+        default the bus's)."""
+        return self._transact(p.read(servo_id, address, length), [(servo_id, length)],
+                              retries)[servo_id]
 
     def read_int(self, servo_id: int, address: int, size: int) -> int:
         """READ an unsigned little-endian register of ``size`` bytes."""
@@ -199,7 +202,9 @@ class DynamixelBus:
         return [(servo_id, 0)]
 
     # --- transactions ----------------------------------------------------------------------
-    def _transact(self, packet: bytes, expect: list[tuple[int, int]]) -> dict[int, bytes]:
+    def _transact(self, packet: bytes, expect: list[tuple[int, int]],
+                  retries: int | None = None) -> dict[int, bytes]:
+        retries = self.retries if retries is None else retries
         rx_bytes = sum(6 + n for _, n in expect)
         timeout = self.timeout_for(len(packet), rx_bytes, len(expect))
         with self._lock:
@@ -207,7 +212,7 @@ class DynamixelBus:
                 raise BusError(f"serial port {self.port!r} is closed")
             self._n["transactions"] += 1
             reason = ""
-            for attempt in range(self.retries + 1 if expect else 1):
+            for attempt in range(retries + 1 if expect else 1):
                 if attempt:
                     self._n["retries"] += 1
                 self._send(packet)
@@ -221,7 +226,7 @@ class DynamixelBus:
                     return {sid: got[sid].params for sid, _ in expect}
             self._n["timeouts"] += 1
             missing = next(sid for sid, _ in expect if sid not in got)
-            raise BusTimeout(missing, timeout, f"{self.retries + 1} attempt(s); {reason}")
+            raise BusTimeout(missing, timeout, f"{retries + 1} attempt(s); {reason}")
 
     def _send(self, packet: bytes) -> None:
         try:

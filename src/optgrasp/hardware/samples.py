@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
@@ -28,10 +29,19 @@ def check_rate(rate_hz: float) -> float:
     return float(rate_hz)
 
 
+def _real(values: ArrayLike, what: str) -> NDArray[np.float64]:
+    """``values`` as a float array; InvalidInput for complex, boolean or non-numeric input
+    (a complex value would otherwise lose its imaginary part without a word)."""
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "iuf":
+        raise InvalidInput(f"{what} must be real numbers (rad), got dtype {arr.dtype}")
+    return arr.astype(float)
+
+
 def check_q(q: ArrayLike, lower: NDArray[np.float64], upper: NDArray[np.float64],
             names: tuple[str, ...], what: str = "q") -> NDArray[np.float64]:
     """One joint vector (rad), shape (nq,), finite and inside [lower, upper]; never clamped."""
-    arr = np.asarray(q, dtype=float)
+    arr = _real(q, what)
     if arr.shape != lower.shape:
         raise InvalidInput(f"{what} must have shape {lower.shape}, got {arr.shape}")
     bad = ~np.isfinite(arr)
@@ -52,8 +62,8 @@ def check_samples(t: ArrayLike, q: ArrayLike, qd: ArrayLike | None, lower: NDArr
                   upper: NDArray[np.float64], names: tuple[str, ...]
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
     """Validate a whole sampled trajectory before anything is sent."""
-    t = np.asarray(t, dtype=float)
-    q = np.asarray(q, dtype=float)
+    t = _real(t, "t")
+    q = _real(q, "q")
     nq = lower.shape[0]
     if t.ndim != 1 or t.shape[0] < 1:
         raise InvalidInput(f"t must have shape (N,) with N >= 1, got {t.shape}")
@@ -78,7 +88,7 @@ def check_samples(t: ArrayLike, q: ArrayLike, qd: ArrayLike | None, lower: NDArr
             f"[{lower[j]:.6g}, {upper[j]:.6g}]"
         )
     if qd is not None:
-        qd = np.asarray(qd, dtype=float)
+        qd = _real(qd, "qd")
         if qd.shape != q.shape:
             raise InvalidInput(f"qd must have shape {q.shape}, got {qd.shape}")
         if not np.all(np.isfinite(qd)):
@@ -117,13 +127,65 @@ class ArmState:
     slave_load: dict[int, float]
 
 
+class ServoHealth(StrEnum):
+    """What one servo did, as last read back."""
+
+    OK = "ok"                  # answered without error bits
+    NO_REPLY = "no_reply"      # did not answer in time
+    ERROR = "error"            # answered with error bits (overload, overheating, ...)
+    BEHIND = "behind"          # answered, but lagged its goal beyond the bound (stall, ignored goals)
+    UNKNOWN = "unknown"        # not read back
+
+
+@dataclass(frozen=True)
+class ServoStatus:
+    """One servo after a streamed run or a stop: ``role`` (joint name, "<joint> slave" or
+    "gripper"), ``health``, the error bits it reported, and a one-line ``detail``."""
+
+    id: int
+    role: str
+    health: ServoHealth
+    error_flags: int = 0
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class StopReport:
+    """A stop: ``action`` ("hold", "torque_off", or "failed" when no servo confirmed it),
+    the IDs that read back the stop (``confirmed``) and those that did not."""
+
+    action: str
+    confirmed: tuple[int, ...]
+    unconfirmed: tuple[int, ...]
+    servos: tuple[ServoStatus, ...] = ()
+
+
+@dataclass(frozen=True)
+class GripperState:
+    """Finger servos as read back, keyed by servo ID: angle (rad, the map's finger frame),
+    goal position (ticks), torque on; and the health of each."""
+
+    angle: dict[int, float]
+    goal_ticks: dict[int, int]
+    torque_on: dict[int, bool]
+    servos: tuple[ServoStatus, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(s.health is ServoHealth.OK for s in self.servos)
+
+
 @dataclass(frozen=True)
 class ExecutionReport:
     """Outcome of :meth:`ArmDriver.execute`.
 
-    ``status`` is ``"completed"``, ``"bus_error"`` or ``"servo_error"``; after an
-    error the arm was stopped with ``stop_action`` (``"hold"`` or ``"torque_off"``;
-    ``"failed"`` if the bus was too dead to take either).
+    ``status`` is ``"completed"``, ``"bus_error"``, ``"servo_error"`` or
+    ``"tracking_error"`` (a joint lagged its goal beyond the driver's
+    ``max_following_error``: a stalled servo, or one that ignores its goals); after
+    an error the arm was stopped with ``stop_action`` (``"hold"`` or
+    ``"torque_off"``, confirmed by reading the servos back; ``"failed"`` when no
+    servo confirmed either). ``servos`` is each servo's status as last read back
+    and ``stop_unconfirmed`` the IDs that did not confirm the stop.
     Following error = measured - commanded position (rad), per joint.
     """
 
@@ -141,6 +203,8 @@ class ExecutionReport:
     cycle_p95_s: float
     following_error_max: NDArray[np.float64]
     following_error_rms: NDArray[np.float64]
+    servos: tuple[ServoStatus, ...] = ()
+    stop_unconfirmed: tuple[int, ...] = ()
 
     @property
     def ok(self) -> bool:
