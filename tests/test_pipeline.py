@@ -8,10 +8,10 @@ from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import load_servo_map
 from optgrasp.hardware.sim import Fault, SimulatedChain, goals_outside_limits
+from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception import PointCloud
 from optgrasp.perception.synthetic import make_scene, place
 from optgrasp.pipeline import PickState, pick, select_object, table_box
-
 
 
 @pytest.fixture(scope="module")
@@ -281,3 +281,45 @@ def test_an_arm_held_back_ends_the_pick_as_a_tracking_failure(robot, table_scene
                                  "behind the trajectory on right_arm_j4 (tolerance 0.1 rad)")
     assert drv.calls[-1] == ("stop", False)
     assert [c[0] for c in drv.calls].count("execute") == 2
+
+
+def test_a_dead_bus_ends_every_pick_in_a_report(robot, table_scene):
+    from optgrasp.errors import BusError
+
+    class DeadAtClose(_RecordingDriver):
+        def close_gripper(self):
+            raise BusError("serial port closed")
+
+        def stop(self, *, torque_off=True):
+            raise BusError("serial port closed")
+
+    rep = pick(robot, table_scene.cloud, driver=DeadAtClose(robot.nq))
+    assert rep.state is PickState.BUS_ERROR
+    assert rep.reason.startswith("gripper: serial port closed")
+    assert str(rep.stop).startswith("stop failed")
+
+    class DeadFromTheStart(_RecordingDriver):
+        def read_state(self):
+            raise BusError("no status packet from servo ID 1")
+
+    rep = pick(robot, table_scene.cloud, driver=DeadFromTheStart(robot.nq))
+    assert rep.state is PickState.BUS_ERROR and rep.stages == ()
+    assert rep.reason == "reading the arm's start position: no status packet from servo ID 1"
+
+    class Raising(_RecordingDriver):
+        def execute_samples(self, t, q, qd, rate_hz=None):
+            raise BusError("writing to serial port '/dev/ttyUSB0' failed")
+
+    rep = pick(robot, table_scene.cloud, driver=Raising(robot.nq))
+    assert rep.state is PickState.BUS_ERROR and "writing to serial port" in rep.reason
+    assert rep.arm_state is not None  # the state reads still answer
+
+
+def test_the_done_report_carries_the_measured_arm_and_the_gripper(robot, table_scene, sim_arm):
+    _, arm = sim_arm
+    rep = pick(robot, table_scene.cloud, driver=arm,
+               motion_settings=MotionSettings(gripper_time=0.3))
+    assert rep.state is PickState.DONE, rep.reason
+    assert rep.arm_state is not None and rep.gripper is not None and rep.gripper.ok
+    assert rep.stop is None
+    assert all(len(e.servos) == 8 for e in rep.executions)

@@ -18,6 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.hardware.arm import GripperError
+from optgrasp.hardware.samples import StopReport
 
 
 class PickState(StrEnum):
@@ -38,6 +40,7 @@ class PickState(StrEnum):
     UNREACHABLE = "unreachable"
     TRAJECTORY_INVALID = "trajectory_invalid"
     BUS_ERROR = "bus_error"
+    GRIPPER_FAILED = "gripper_failed"
     TRACKING_FAILED = "tracking_failed"
     VERIFY_FAILED = "verify_failed"
 
@@ -53,6 +56,9 @@ _FAILS = {
     PickState.LIFT: PickState.BUS_ERROR,
     PickState.VERIFY: PickState.VERIFY_FAILED,
 }
+
+#: the stages after which the arm may have moved
+_MOVING = (PickState.EXECUTE, PickState.CLOSE_GRIPPER, PickState.LIFT, PickState.VERIFY)
 
 SELECTIONS = ("nearest", "largest")
 
@@ -82,7 +88,10 @@ class PickReport:
     earlier); poses in the base frame. ``grasp_index`` says which grasp the
     trajectory goes to: 0 the plan's best, k its ``alternatives[k - 1]`` (the next
     is tried when the motion to one collides). ``state`` is ``done`` after a pick,
-    ``planned`` after a dry run without a driver, else the failure state.
+    ``planned`` after a dry run without a driver, else the failure state. After the
+    arm moved, ``arm_state`` is its state as measured when the task ended (None when it
+    no longer answered), ``stop`` what stopped it after a failure (the driver's stop
+    report, or why there is none) and ``gripper`` the fingers as last read back.
     """
 
     state: PickState
@@ -96,6 +105,9 @@ class PickReport:
     trajectory: Any = None
     executions: tuple[Any, ...] = ()
     settings: dict[str, Any] = field(default_factory=dict)
+    arm_state: Any = None
+    stop: Any = None
+    gripper: Any = None
 
     @property
     def success(self) -> bool:
@@ -125,6 +137,8 @@ class _Fail(Exception):
 #: largest gap (rad) between the measured arm and the start of the next segment: further
 #: behind, the arm was stopped by something (the table, the object) and the pick ends
 START_TOLERANCE = 0.1
+#: least finger travel (rad) toward the closed angle that counts as a closing gripper
+FINGER_TRAVEL = 0.05
 
 
 class _Run:
@@ -220,16 +234,20 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         cloud = cloud.transform(T_base_camera)
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise InvalidInput(f"rate_hz must be a positive number, got {rate_hz!r}")
-    if q_start is None:
-        q_start = driver.read_state().q if driver is not None else np.zeros(robot.nq)
-    q_start = robot.check_q(q_start, "q_start")
-    if q_ready is None and robot.arm is not None:
-        q_ready = JUSTINA_READY
-    via = () if q_ready is None else (Waypoint(robot.check_q(q_ready, "q_ready"), "ready"),)
     settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
                 "executed": driver is not None}
     run = _Run()
     out: dict[str, Any] = {"cloud": cloud}
+    if q_start is None:
+        try:
+            q_start = driver.read_state().q if driver is not None else np.zeros(robot.nq)
+        except BusError as exc:
+            return _report(PickState.BUS_ERROR, f"reading the arm's start position: {exc}", run,
+                           out, settings)
+    q_start = robot.check_q(q_start, "q_start")
+    if q_ready is None and robot.arm is not None:
+        q_ready = JUSTINA_READY
+    via = () if q_ready is None else (Waypoint(robot.check_q(q_ready, "q_ready"), "ready"),)
 
     def do_perceive():
         try:
@@ -277,6 +295,22 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
                         transit_blocked = False
         raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
 
+    def halt() -> None:
+        """Hold the arm after a failure and keep the driver's stop report."""
+        try:
+            out["stop"] = driver.stop(torque_off=False)
+        except BusError as exc:
+            out["stop"] = f"stop failed: {exc}"
+
+    def gripper_failed(what: str, exc: BusError, reports=None):
+        """The _Fail of a gripper fault: gripper_failed while the arm still answers."""
+        out["gripper"] = getattr(exc, "state", out.get("gripper"))
+        halt()
+        alive = isinstance(exc, GripperError) and _measured(driver) is not None
+        text = str(exc) if isinstance(exc, GripperError) else f"gripper: {exc}"
+        return _Fail(f"{what}{text}", reports,
+                     PickState.GRIPPER_FAILED if alive else PickState.BUS_ERROR)
+
     def stream(names: tuple[str, ...]):
         reports = []
         for seg in out["trajectory"].segments:
@@ -284,44 +318,54 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
                 continue
             if seg.gripper is not None and seg.gripper.action == "open":
                 try:  # issued at the segment's start, before it moves
-                    driver.open_gripper()
+                    out["gripper"] = driver.open_gripper()
                 except BusError as exc:
-                    try:
-                        driver.stop(torque_off=False)
-                    except BusError:
-                        pass  # the bus is dead: the gripper error is the reason
-                    raise _Fail(f"{seg.name}: gripper: {exc}", tuple(reports)) from None
+                    raise gripper_failed(f"{seg.name}: ", exc, tuple(reports)) from None
             if seg.is_hold or seg.duration <= 0.0:
                 continue
             t, q, qd = _sample_segment(seg, 1.0 / rate_hz, robot.lower, robot.upper)
             try:
                 measured = driver.read_state().q
             except BusError as exc:
+                halt()
                 raise _Fail(f"{seg.name}: state read: {exc}", tuple(reports)) from None
             gap = np.abs(measured - q[0])
             if gap.max() > START_TOLERANCE:
                 j = int(np.argmax(gap))
-                try:
-                    driver.stop(torque_off=False)
-                except BusError:
-                    pass  # the tracking failure is the reason
+                halt()
                 raise _Fail(f"{seg.name}: the arm is {gap[j]:.3f} rad behind the trajectory on "
                             f"{robot.joint_names[j]} (tolerance {START_TOLERANCE} rad): it was "
                             "held back, by the table or the object?", tuple(reports),
                             PickState.TRACKING_FAILED)
-            rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
+            try:
+                rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
+            except BusError as exc:
+                halt()
+                raise _Fail(f"{seg.name}: {exc}", tuple(reports)) from None
+            except InvalidInput as exc:  # the arm moved off the start between the two reads
+                halt()
+                raise _Fail(f"{seg.name}: {exc}", tuple(reports),
+                            PickState.TRACKING_FAILED) from None
             reports.append(rep)
             if not rep.ok:
-                raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports))
+                out["stop"] = _stop_of(rep)
+                raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports),
+                            PickState.TRACKING_FAILED if rep.status == "tracking_error" else None)
         return tuple(reports)
 
     def do_close():
         try:
-            driver.close_gripper()
+            before = driver.close_gripper()
             driver.wait(out["trajectory"].settings.gripper_time)
+            after = driver.read_gripper() if hasattr(driver, "read_gripper") else None
         except BusError as exc:
-            driver.stop(torque_off=False)
-            raise _Fail(f"gripper: {exc}") from None
+            raise gripper_failed("", exc) from None
+        out["gripper"] = after if after is not None else before
+        why = _fingers_not_closing(driver, before, after)
+        if why:
+            halt()
+            raise _Fail(f"gripper: {why}", after, PickState.GRIPPER_FAILED)
+        return after
 
     def do_verify():
         q_goal = out["trajectory"].segments[-1].q_to
@@ -358,8 +402,47 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             out["plan"] = exc.result  # the infeasible plan, with its reasons
         elif failed is PickState.PLAN_MOTION:
             out["trajectory"] = exc.result  # the last route tried, with its collision
-        return _report(exc.state or _FAILS[failed], str(exc), run, out, settings)
+        state, reason = exc.state or _FAILS[failed], str(exc)
+        if driver is not None and failed in _MOVING:
+            out["arm_state"] = _measured(driver)
+            if out["arm_state"] is None:
+                reason += "; the arm does not answer: its state is unknown"
+        return _report(state, reason, run, out, settings)
+    out["arm_state"] = run.stages[-1].result
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+
+
+def _stop_of(rep):
+    """The stop after a failed execution, as a StopReport."""
+    unconfirmed = tuple(getattr(rep, "stop_unconfirmed", ()))
+    servos = tuple(getattr(rep, "servos", ()))
+    confirmed = tuple(s.id for s in servos if s.id not in unconfirmed)
+    return StopReport(rep.stop_action or "none", confirmed, unconfirmed, servos)
+
+
+def _measured(driver):
+    """The arm's state as read now, or None when it does not answer."""
+    try:
+        return driver.read_state()
+    except BusError:
+        return None
+
+
+def _fingers_not_closing(driver, before, after) -> str:
+    """Why the fingers read back after the close did not close ('' when they did): each
+    must have moved FINGER_TRAVEL toward the closed angle or reached it."""
+    if before is None or after is None:
+        return ""
+    closed = driver.servo_map.gripper.closed_rad
+    stuck = [sid for sid, a in after.angle.items()
+             if abs(a - closed) > FINGER_TRAVEL
+             and abs(before.angle.get(sid, a) - closed) - abs(a - closed) < FINGER_TRAVEL]
+    if not after.ok or stuck:
+        bad = [f"ID {s.id} {s.health.value}" for s in after.servos if s.health != "ok"]
+        bad += [f"ID {sid} at {after.angle[sid]:.3f} rad, not closing toward {closed:.3f} rad"
+                for sid in stuck]
+        return "the fingers did not close: " + ", ".join(bad)
+    return ""
 
 
 def _failed_segment(traj) -> str | None:
@@ -454,4 +537,6 @@ def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict)
                       cloud=out.get("cloud"), scene=out.get("scene"), object_index=out.get("object_index"),
                       plan=out.get("plan"), grasp_index=out.get("grasp_index"),
                       trajectory=out.get("trajectory"),
-                      executions=tuple(out.get("executions", ())), settings=settings)
+                      executions=tuple(out.get("executions", ())), settings=settings,
+                      arm_state=out.get("arm_state"), stop=out.get("stop"),
+                      gripper=out.get("gripper"))

@@ -14,8 +14,7 @@ from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.samples import ServoHealth
 from optgrasp.hardware.sim import Fault
 
-from .test_arm import (LOWER, NAMES, Q1, TEST_LATENCY_S, UPPER, Smooth,
-                       joint_goals_within_limits)
+from .test_arm import LOWER, NAMES, Q1, TEST_LATENCY_S, UPPER, Smooth, joint_goals_within_limits
 
 
 @pytest.fixture
@@ -101,7 +100,8 @@ def test_a_silent_gripper_fails_the_close(chain, arm) -> None:
 
 def test_a_gripper_that_ignores_its_goal_fails(chain, arm) -> None:
     chain.inject(9, Fault.IGNORE_GOALS, 1)
-    with pytest.raises(GripperError, match=r"servo ID\(s\) \[9\] did not take the goal"):
+    with pytest.raises(GripperError,
+                       match=r"gripper: servo ID\(s\) \[9\] answered but did not take the goal"):
         arm.close_gripper()
 
 

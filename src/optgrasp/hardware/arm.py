@@ -479,9 +479,9 @@ class ArmDriver:
         wrong = [f.id for f in g.servos if state.angle.get(f.id) is not None
                  and int.from_bytes(goals[f.id], "little") != state.goal_ticks[f.id]]
         if not state.ok or wrong:
-            raise GripperError(
-                f"gripper: {_health_summary(state.servos)}"
-                + (f"; servo ID(s) {wrong} did not take the goal" if wrong else ""), state)
+            why = [] if state.ok else [_health_summary(state.servos)]
+            why += [f"servo ID(s) {wrong} answered but did not take the goal"] if wrong else []
+            raise GripperError("gripper: " + "; ".join(why), state)
         return state
 
     def read_gripper(self) -> GripperState:
