@@ -8,11 +8,11 @@ frame (z forward, x right, y down) or in the robot's base frame (z up); the
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
@@ -95,6 +95,9 @@ class PointCloud:
             if labels.dtype.kind not in "iu":
                 raise InvalidInput(f"labels must be integers, got dtype {labels.dtype}")
             object.__setattr__(self, "labels", labels)
+        if not isinstance(self.fields, Mapping):
+            raise InvalidInput(f"fields must be a mapping of name -> array, got "
+                               f"{type(self.fields).__name__}")
         for name, values in self.fields.items():
             if np.shape(values)[: len(shape)] != shape:
                 raise InvalidInput(f"field {name!r} has shape {np.shape(values)}, expected {shape}")
@@ -197,6 +200,20 @@ def _unpack_rgb(packed: np.ndarray) -> np.ndarray:
     return rgb
 
 
+def _labels(values: np.ndarray, path: Path) -> np.ndarray:
+    """A label field as int64; a float field only when every value is a whole number."""
+    if values.dtype.kind in "iu":
+        return values.astype(np.int64)
+    if values.dtype.kind != "f":
+        raise InvalidInput(f"{path}: the label field has type {values.dtype}, not a number")
+    whole = np.isfinite(values) & (values == np.round(values)) & (np.abs(values) < 2.0**53)
+    if not whole.all():
+        k = int(np.flatnonzero(~whole)[0])
+        raise InvalidInput(f"{path}: label of point {k} is {values.reshape(-1)[k]!r}: labels "
+                           "must be whole numbers (a float label field is not truncated)")
+    return values.astype(np.int64)
+
+
 def _from_fields(columns: dict[str, np.ndarray], shape: tuple[int, ...], path: Path) -> PointCloud:
     missing = [c for c in ("x", "y", "z") if c not in columns]
     if missing:
@@ -208,7 +225,7 @@ def _from_fields(columns: dict[str, np.ndarray], shape: tuple[int, ...], path: P
         colors = _unpack_rgb(columns.get("rgba", columns.get("rgb")))
     elif all(c in columns for c in ("red", "green", "blue")):
         colors = np.stack([columns[c] for c in ("red", "green", "blue")], axis=-1).astype(np.uint8)
-    labels = columns["label"].astype(np.int64) if "label" in columns else None
+    labels = _labels(columns["label"], path) if "label" in columns else None
     extra = {k: v.reshape(shape + v.shape[1:]) for k, v in columns.items() if k not in ("x", "y", "z")}
     return PointCloud(
         points=pts.reshape(shape + (3,)),
@@ -227,11 +244,15 @@ def _read_pcd(path: Path) -> PointCloud:
     except Exception as exc:  # pypcd4 raises assorted errors on malformed headers
         raise InvalidInput(f"{path} is not a readable PCD file: {exc}") from exc
     meta = pcd.metadata
-    data = pcd.pc_data
+    data = np.atleast_1d(pcd.pc_data)  # one ASCII point comes back as a 0-d record
+    n = data.shape[0]
+    if meta.width * meta.height != n or meta.points != n:
+        raise InvalidInput(
+            f"{path}: the header says WIDTH {meta.width} x HEIGHT {meta.height} = "
+            f"{meta.width * meta.height} points and POINTS {meta.points}, but the file holds "
+            f"{n} points: a truncated or inconsistent PCD")
     columns = {name: data[name] for name in data.dtype.names}
-    shape = (meta.height, meta.width) if meta.height > 1 else (meta.points,)
-    if int(np.prod(shape)) != data.shape[0]:
-        shape = (data.shape[0],)
+    shape = (meta.height, meta.width) if meta.height > 1 else (n,)
     return _from_fields(columns, shape, path)
 
 
@@ -255,15 +276,22 @@ def _read_npz(path: Path) -> PointCloud:
     with npz:
         if "points" not in npz.files:
             raise InvalidInput(f"{path} has no 'points' array (found {npz.files}): not a point cloud")
-        frame = str(npz["frame"]) if "frame" in npz.files else "camera"
-        extra = {k: npz[k] for k in npz.files if k not in ("points", "colors", "labels", "frame")}
-        return PointCloud(
-            points=npz["points"],
-            frame=frame,
-            colors=npz["colors"] if "colors" in npz.files else None,
-            labels=npz["labels"] if "labels" in npz.files else None,
-            fields=extra,
-        )
+        arrays = {}
+        for k in npz.files:
+            try:
+                arrays[k] = npz[k]
+            except Exception as exc:  # object arrays, corrupt or truncated members
+                raise InvalidInput(f"{path}: member {k!r} cannot be read: {exc}") from exc
+    frame = str(arrays["frame"]) if "frame" in arrays else "camera"
+    extra = {k: v for k, v in arrays.items() if k not in ("points", "colors", "labels", "frame")}
+    labels = arrays.get("labels")
+    return PointCloud(
+        points=arrays["points"],
+        frame=frame,
+        colors=arrays.get("colors"),
+        labels=None if labels is None else _labels(labels, path),
+        fields=extra,
+    )
 
 
 def save_npz(path: str | Path, cloud: PointCloud) -> None:
