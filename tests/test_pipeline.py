@@ -137,7 +137,7 @@ def test_bad_input_raises_before_anything_moves(robot, table_scene):
     cam = table_scene.cloud.transform(np.linalg.inv(robot.camera_pose(-0.3, 0.85)), frame="camera")
     with pytest.raises(InvalidInput, match="is in the 'camera' frame: pass T_base_camera"):
         pick(robot, cam)
-    with pytest.raises(InvalidInput, match="rate_hz must be a positive number, got 0"):
+    with pytest.raises(InvalidInput, match="rate_hz must be a finite positive number, got 0"):
         pick(robot, table_scene.cloud, rate_hz=0)
     with pytest.raises(InvalidInput, match=r"q_start must have shape \(7,\)"):
         pick(robot, table_scene.cloud, q_start=np.zeros(3))

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.hardware.arm import GripperError
-from optgrasp.hardware.samples import StopReport
+from optgrasp.hardware.samples import StopReport, check_rate
 
 
 class PickState(StrEnum):
@@ -232,8 +232,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera "
                                "(e.g. robot.camera_pose(pan, tilt))")
         cloud = cloud.transform(T_base_camera)
-    if not (np.isfinite(rate_hz) and rate_hz > 0):
-        raise InvalidInput(f"rate_hz must be a positive number, got {rate_hz!r}")
+    rate_hz = check_rate(rate_hz)
     settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
                 "executed": driver is not None}
     run = _Run()

@@ -7,6 +7,8 @@ import time
 from pathlib import Path
 
 from optgrasp.commands.render import console, pick_report_tables
+from optgrasp.commands.types import float_in, int_in, output_file
+from optgrasp.hardware.samples import MAX_RATE_HZ
 
 #: The embedded default: three of the thesis' objects on Justina's table (x, y in m, yaw rad).
 DEMO_OBJECTS = (("juice box", 0.40, -0.25, 0.3), ("milk drink", 0.36, -0.45, 0.0),
@@ -35,6 +37,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from optgrasp.pipeline import pick
     from optgrasp.robot import load_robot
 
+    if args.html:
+        output_file(args.html, "--html")
     con = console()
     t0 = time.perf_counter()
     robot = load_robot()
@@ -74,6 +78,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="where to write the 3-D scene (default demo.html)")
     p.add_argument("--no-html", dest="html", action="store_const", const=None,
                    help="do not write the HTML scene")
-    p.add_argument("--rate", type=float, default=100.0, help="control rate in Hz (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of the synthetic cloud")
+    p.add_argument("--rate", type=float_in(1.0, MAX_RATE_HZ, " Hz"), default=100.0,
+                   help=f"control rate in Hz, 1-{MAX_RATE_HZ:g} (default 100)")
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0,
+                   help="noise seed of the synthetic cloud (>= 0)")
     p.set_defaults(func=cmd_demo)

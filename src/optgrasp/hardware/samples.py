@@ -21,11 +21,19 @@ class SampledTrajectory(Protocol):
     def sample(self, dt: float) -> tuple[ArrayLike, ArrayLike, ArrayLike]: ...
 
 
+#: highest streaming rate (Hz): a Protocol 1.0 control cycle of 8 servos takes about
+#: 0.3 ms at best, so faster rates only queue goals
+MAX_RATE_HZ = 1000.0
+
+
 def check_rate(rate_hz: float) -> float:
-    """The streaming rate as a float; InvalidInput unless finite and positive."""
+    """The streaming rate as a float; InvalidInput unless finite, positive and at most
+    :data:`MAX_RATE_HZ`."""
     number = isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool)
     if not number or not math.isfinite(rate_hz) or rate_hz <= 0:
         raise InvalidInput(f"rate_hz must be a finite positive number, got {rate_hz!r}")
+    if rate_hz > MAX_RATE_HZ:
+        raise InvalidInput(f"rate_hz must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
     return float(rate_hz)
 
 
