@@ -76,8 +76,8 @@ def test_bench_runs_a_benchmark_script(tmp_path, capsys):
     "argv, match",
     [
         (["workspace", "--samples", "abc"], "argument --samples: not an integer: 'abc'"),
-        (["workspace", "--samples", "0"], "must be >= 1, got 0"),
-        (["workspace", "--voxel", "-1"], "must be a positive number, got -1"),
+        (["workspace", "--samples", "0"], "must be in [1, 100,000,000], got 0"),
+        (["workspace", "--voxel", "-1"], "must be in [0.005, 1] m, got -1"),
         (["workspace", "--arm", "middle"], "invalid choice: 'middle'"),
         (["ik", "0.4", "-0.2", "abc", "0", "0", "0"], "argument z: not a number: 'abc'"),
         (["ik", "0.4", "-0.2", "nan", "0", "0", "0"], "argument z: must be finite, got nan"),
@@ -87,7 +87,7 @@ def test_bench_runs_a_benchmark_script(tmp_path, capsys):
         (["servo", "read", "--port", "/dev/null", "--ids", "300"], "servo IDs must be 0-253"),
         (["servo", "fly"], "invalid choice: 'fly'"),
         (["bench", "speed"], "invalid choice: 'speed'"),
-        (["demo", "--rate", "fast"], "invalid float value: 'fast'"),
+        (["demo", "--rate", "fast"], "argument --rate: not a number: 'fast'"),
         (["fly"], "invalid choice: 'fly'"),
         ([], "the following arguments are required: COMMAND"),
     ],
@@ -108,7 +108,7 @@ def test_bad_arguments_give_one_line_and_exit_2(argv, match, capsys):
         (["plan", "missing.toml"], ""),
         (["servo", "scan", "--port", "/dev/nonexistent-tty"], "cannot open serial port"),
         (["workspace", "--samples", "10", "--out", "/nonexistent/dir/ws"],
-         "output directory '/nonexistent/dir' does not exist"),
+         "the folder '/nonexistent/dir' does not exist"),
     ],
 )
 def test_bad_files_give_one_line_and_a_nonzero_exit(argv, match, capsys):
@@ -131,6 +131,6 @@ def test_not_a_point_cloud(tmp_path, capsys):
 def test_help_for_every_command():
     for cmd in ("demo", "perceive", "ik", "plan", "workspace", "bench", "sim-bus", "servo"):
         out = subprocess.run([sys.executable, "-m", "optgrasp.cli", cmd, "--help"],
-                             capture_output=True, text=True)
+                             capture_output=True, text=True, check=False)
         assert out.returncode == 0, cmd
         assert "usage: optgrasp " + cmd in out.stdout

@@ -4,8 +4,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
-from optgrasp.workspace import (KINDS, THESIS_PRISM, TrapezoidPrism, Workspace, build_workspace,
-                                prism_coverage)
+from optgrasp.workspace import (
+    KINDS,
+    THESIS_PRISM,
+    TrapezoidPrism,
+    Workspace,
+    build_workspace,
+    prism_coverage,
+)
 
 
 @pytest.fixture(scope="module")
@@ -110,10 +116,13 @@ def test_progress_is_reported(robot):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"n_samples": 0}, "n_samples must be a positive integer, got 0"),
-        ({"n_samples": 1.5}, "n_samples must be a positive integer, got 1.5"),
-        ({"voxel": -0.1}, "voxel must be a positive length in metres, got -0.1"),
-        ({"voxel": float("nan")}, "voxel must be a positive length"),
+        ({"n_samples": 0}, r"n_samples must be an integer in \[1, 100,000,000\], got 0"),
+        ({"n_samples": 1.5}, r"n_samples must be an integer in \[1, 100,000,000\], got 1.5"),
+        ({"n_samples": 10**9}, r"n_samples must be an integer in \[1, 100,000,000\]"),
+        ({"voxel": -0.1}, r"voxel must be a length in \[0.005, 1\] m, got -0.1"),
+        ({"voxel": float("nan")}, r"voxel must be a length in \[0.005, 1\] m, got nan"),
+        ({"voxel": 1e-4}, r"voxel must be a length in \[0.005, 1\] m, got 0.0001"),
+        ({"seed": -1}, r"seed must be an integer >= 0 or None, got -1"),
         ({"cone_deg": 120}, r"cone_deg must be in \(0, 90\], got 120"),
     ],
 )

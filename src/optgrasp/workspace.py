@@ -12,9 +12,9 @@ point reachable only with the wrong hand orientation is useless for grasping.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 from optgrasp.errors import InvalidInput
 
 KINDS = ("any", "top_down", "side")
+#: bounds of the work a map may take: samples, the smallest voxel edge (m), and the
+#: memory of its three boolean grids (bytes)
+MAX_SAMPLES = 100_000_000
+MIN_VOXEL = 0.005
+MAX_GRID_BYTES = 2**29
 
 
 @dataclass(frozen=True)
@@ -73,7 +78,7 @@ class Workspace:
         out = inside & grid[idx[..., 0], idx[..., 1], idx[..., 2]]
         return bool(out) if out.ndim == 0 else out
 
-    def dilated(self, voxels: int = 1) -> "Workspace":
+    def dilated(self, voxels: int = 1) -> Workspace:
         """A copy whose maps grow by ``voxels`` in every direction (26-neighbourhood):
         a conservative map for rejecting targets, since sampling leaves holes at the border."""
         from scipy.ndimage import binary_dilation
@@ -100,7 +105,7 @@ class Workspace:
         )
 
     @classmethod
-    def load(cls, path: str | Path) -> "Workspace":
+    def load(cls, path: str | Path) -> Workspace:
         """Read a map written by :meth:`save`."""
         try:
             with np.load(path) as f:
@@ -127,18 +132,31 @@ def build_workspace(
 
     ``progress(done, total)`` is called after each chunk of samples.
     """
-    if not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
-        raise InvalidInput(f"n_samples must be a positive integer, got {n_samples!r}")
-    if not (np.isfinite(voxel) and voxel > 0):
-        raise InvalidInput(f"voxel must be a positive length in metres, got {voxel!r}")
-    if not (0 < cone_deg <= 90):
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
+            or not 1 <= n_samples <= MAX_SAMPLES:
+        raise InvalidInput(f"n_samples must be an integer in [1, {MAX_SAMPLES:,}], "
+                           f"got {n_samples!r}")
+    if not (isinstance(voxel, (int, float, np.floating)) and np.isfinite(voxel)
+            and MIN_VOXEL <= voxel <= 1.0):
+        raise InvalidInput(f"voxel must be a length in [{MIN_VOXEL}, 1] m, got {voxel!r}")
+    if not (isinstance(cone_deg, (int, float, np.floating)) and 0 < cone_deg <= 90):
         raise InvalidInput(f"cone_deg must be in (0, 90], got {cone_deg!r}")
-    t0 = time.perf_counter()
-    rng = np.random.default_rng(seed)
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                             or seed < 0):
+        raise InvalidInput(f"seed must be an integer >= 0 or None, got {seed!r}")
     chain = robot.chain
     centre, reach = _reach_sphere(chain)
+    side = int(np.ceil((2 * reach + 2 * voxel) / voxel))
+    need = len(KINDS) * side**3
+    if need > MAX_GRID_BYTES:
+        smallest = (2 * reach) / (round((MAX_GRID_BYTES / len(KINDS)) ** (1 / 3)) - 2)
+        raise InvalidInput(f"voxel {voxel!r} m would need {need / 2**30:.1f} GiB of maps for a "
+                           f"reach of {reach:.2f} m (at most {MAX_GRID_BYTES / 2**20:.0f} MiB): "
+                           f"use voxel >= {smallest:.4f} m")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
     origin = centre - reach - voxel
-    shape = (int(np.ceil((2 * reach + 2 * voxel) / voxel)),) * 3
+    shape = (side,) * 3
     maps = {k: np.zeros(shape, bool) for k in KINDS}
     cos_cone, sin_cone = np.cos(np.radians(cone_deg)), np.sin(np.radians(cone_deg))
     done = 0

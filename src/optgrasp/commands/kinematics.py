@@ -9,7 +9,7 @@ import numpy as np
 from rich.table import Table
 
 from optgrasp.commands.render import console
-from optgrasp.commands.types import finite_float, positive_float, positive_int
+from optgrasp.commands.types import finite_float, float_in, int_in, output_file
 
 
 def kinematic_summary(robot) -> Table:
@@ -83,6 +83,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     from optgrasp.workspace import build_workspace
     from optgrasp.workspace_plot import plot_workspace
 
+    npz, png = workspace_outputs(Path(args.out))
     con = console()
     robot = load_robot(arm=args.arm)
     with Progress(TextColumn("sampling configurations"), BarColumn(),
@@ -94,15 +95,24 @@ def cmd_workspace(args: argparse.Namespace) -> int:
                              progress=lambda done, _: bar.update(task, completed=done))
     con.print(kinematic_summary(robot))
     con.print(workspace_table(ws))
-    out = Path(args.out)
-    if not out.parent.is_dir():
+    ws.save(npz)
+    png = plot_workspace(ws, png)
+    con.print(f"wrote {npz} and {png}")
+    return 0
+
+
+def workspace_outputs(out: Path) -> tuple[Path, Path]:
+    """The ``.npz`` and ``.png`` paths of ``--out`` (a path without suffix; a trailing
+    ``.npz`` or ``.png`` is dropped, any other dot is part of the name), checked first."""
+    stem = out.with_suffix("") if out.suffix.lower() in (".npz", ".png") else out
+    if stem.is_dir():
         from optgrasp.errors import InvalidInput
 
-        raise InvalidInput(f"output directory {str(out.parent)!r} does not exist")
-    ws.save(out.with_suffix(".npz"))
-    png = plot_workspace(ws, out.with_suffix(".png"))
-    con.print(f"wrote {out.with_suffix('.npz')} and {png}")
-    return 0
+        raise InvalidInput(f"--out {str(out)!r} is a folder: give a path without suffix inside "
+                           f"it, e.g. {str(stem / 'workspace')!r}")
+    npz = output_file(stem.with_name(stem.name + ".npz"), "--out")
+    png = output_file(stem.with_name(stem.name + ".png"), "--out")
+    return npz, png
 
 
 def add_ik_arguments(p: argparse.ArgumentParser) -> None:
@@ -116,12 +126,16 @@ def add_ik_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_workspace_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--samples", type=positive_int, default=1_000_000,
-                   help="configurations to sample (default 1,000,000)")
-    p.add_argument("--voxel", type=positive_float, default=0.03, help="voxel edge in m (0.03)")
-    p.add_argument("--cone", type=positive_float, default=30.0,
+    from optgrasp.workspace import MAX_SAMPLES, MIN_VOXEL
+
+    p.add_argument("--samples", type=int_in(1, MAX_SAMPLES), default=1_000_000,
+                   help=f"configurations to sample, 1-{MAX_SAMPLES:,} (default 1,000,000)")
+    p.add_argument("--voxel", type=float_in(MIN_VOXEL, 1.0, " m"), default=0.03,
+                   help=f"voxel edge in m, {MIN_VOXEL}-1 (0.03)")
+    p.add_argument("--cone", type=float_in(1e-3, 90.0, " deg"), default=30.0,
                    help="half-angle in degrees of the top-down and side approach cones (30)")
     p.add_argument("--arm", choices=("right", "left"), default="right", help="Justina's arm")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0,
+                   help="random seed >= 0 (default 0)")
     p.add_argument("--out", default="workspace", help="output path without suffix (workspace)")
     p.set_defaults(func=cmd_workspace)
