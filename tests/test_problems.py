@@ -3,8 +3,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from optgrasp.errors import InvalidInput
 from optgrasp.cli import main
+from optgrasp.errors import InvalidInput
 from optgrasp.problems import ProblemError, build_scene, load_problem, plan_report, solve_problem
 
 REPO = Path(__file__).resolve().parents[1]
@@ -56,7 +56,7 @@ def test_an_impossible_grasp_is_explained(robot, capsys):
 
 def test_largest_object_is_selected(robot):
     p = load_problem(REPO / "problems" / "table_three_objects.toml")
-    scene, objs = build_scene(p, robot)
+    _, objs = build_scene(p, robot)
     assert len(objs) == 3
     vols = [float(np.prod(o.extents)) for o in objs]
     assert vols[0] == max(vols)
@@ -100,6 +100,19 @@ GOOD_SCENE = '[scene]\nobjects = [{ name = "juice box", x = 0.36, y = -0.22 }]\n
     (GOOD_SCENE + "camera_pose = [1, 2]\n", r"scene.camera_pose: must have 16 numbers"),
     ("q_current = [0, 'a']\n" + GOOD_SCENE, r"p.toml: q_current\[1\]: must be a finite number"),
     ("[scene\n", r"p.toml: not valid TOML"),
+    (GOOD_SCENE + "[solver]\ncylinder_sectors = 100000\n",
+     r"p.toml: solver.cylinder_sectors: must be in \[1, 72\], got 100000"),
+    (GOOD_SCENE + "[solver]\nstarts_per_family = 1000\n",
+     r"p.toml: solver.starts_per_family: must be in \[1, 64\], got 1000"),
+    (GOOD_SCENE + "[solver]\nmax_iter = 1000000\n",
+     r"p.toml: solver.max_iter: must be in \[1, 10000\], got 1000000"),
+    (GOOD_SCENE + "[weights]\ntravel = 1e300\n",
+     r"p.toml: weights.travel: must be in \[0, 1e\+06\], got 1e\+300"),
+    (GOOD_SCENE + "[weights]\njoint_alpha = 1e300\n",
+     r"p.toml: weights.joint_alpha: must be in \[0, 1e\+06\], got 1e\+300"),
+    (GOOD_SCENE + "[weights]\njoint = [1e300, 1, 1, 1, 1, 1, 1]\n",
+     r"p.toml: weights.joint: each weight must be in \[0, 1e\+06\]"),
+    (GOOD_SCENE + "seed = -1\n", r"p.toml: scene.seed: must be in \[0, 2\*\*63 - 1\], got -1"),
 ])
 def test_bad_problem_files_name_the_key_and_the_file(tmp_path, text, match, capsys):
     f = _write(tmp_path, text)

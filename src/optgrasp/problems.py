@@ -53,6 +53,14 @@ class ProblemError(InvalidInput):
     """A problem file that cannot be used; the message names the file and the key."""
 
 
+#: upper bounds of the numbers that size the planner's work, and of every weight: beyond
+#: them a problem would run for hours or overflow the optimiser (inclusive)
+MAX_INT = {"solver.cylinder_sectors": 72, "solver.starts_per_family": 64,
+           "solver.max_iter": 10_000}
+MAX_WEIGHT = 1e6
+MAX_SEED = 2**63 - 1
+
+
 @dataclass(frozen=True)
 class Problem:
     """A loaded problem; ``scene`` keeps the raw ``[scene]`` table (checked)."""
@@ -119,9 +127,14 @@ def _dataclass_from(path: Path, cls, table: Any, where: str):
         elif isinstance(f.default, int):
             if isinstance(v, bool) or not isinstance(v, int):
                 raise _err(path, f"{where}.{f.name}", f"must be an integer, got {v!r}")
+            top = MAX_INT.get(f"{where}.{f.name}")
+            if top is not None and not 1 <= v <= top:
+                raise _err(path, f"{where}.{f.name}", f"must be in [1, {top}], got {v!r}")
             values[f.name] = v
         else:
             values[f.name] = _number(path, f"{where}.{f.name}", v)
+            if where == "weights" and v > MAX_WEIGHT:
+                raise _err(path, f"{where}.{f.name}", f"must be in [0, {MAX_WEIGHT:g}], got {v!r}")
     try:
         return cls(**values), table
     except InvalidInput as exc:
@@ -144,8 +157,12 @@ def _check_scene(path: Path, table: Any) -> dict:
                 _number(path, f"scene.head.{k}", head[k])
     if "camera_pose" in table:
         _numbers(path, "scene.camera_pose", table["camera_pose"], 16)
-    if "seed" in table and (isinstance(table["seed"], bool) or not isinstance(table["seed"], int)):
-        raise _err(path, "scene.seed", f"must be an integer, got {table['seed']!r}")
+    if "seed" in table:
+        seed = table["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise _err(path, "scene.seed", f"must be an integer, got {seed!r}")
+        if not 0 <= seed <= MAX_SEED:
+            raise _err(path, "scene.seed", f"must be in [0, 2**63 - 1], got {seed!r}")
     if "noise" in table and not isinstance(table["noise"], bool):
         raise _err(path, "scene.noise", f"must be true or false, got {table['noise']!r}")
     if kind == "cloud":
@@ -187,9 +204,16 @@ def load_problem(path: str | Path) -> Problem:
     """Read and check the problem file ``path`` (see the module docstring)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError as exc:
         raise ProblemError(f"{path}: no such problem file") from exc
+    except IsADirectoryError as exc:
+        raise ProblemError(f"{path}: is a folder, not a problem file") from exc
+    except OSError as exc:
+        raise ProblemError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ProblemError(f"{path}: not UTF-8 text (byte {exc.start}: "
+                           f"{exc.object[exc.start:exc.start + 1]!r})") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ProblemError(f"{path}: not valid TOML: {exc}") from exc
     _keys(path, data, _TOP, "")
@@ -214,7 +238,12 @@ def load_problem(path: str | Path) -> Problem:
                                  "weights")
     if "joint_alpha" in wt or "joint" in wt:
         alpha = _number(path, "weights.joint_alpha", wt.get("joint_alpha", 0.5), 0.0)
+        if alpha > MAX_WEIGHT:
+            raise _err(path, "weights.joint_alpha", f"must be in [0, {MAX_WEIGHT:g}], got {alpha!r}")
         joint = _numbers(path, "weights.joint", wt["joint"], None) if "joint" in wt else None
+        if joint is not None and not all(0 <= w <= MAX_WEIGHT for w in joint):
+            raise _err(path, "weights.joint", f"each weight must be in [0, {MAX_WEIGHT:g}], "
+                       f"got {list(joint)}")
         try:
             weights = replace(weights, joint=CostWeights(alpha=alpha, joint=joint))
         except InvalidInput as exc:
