@@ -10,7 +10,7 @@ from rich.table import Table
 
 from optgrasp.commands.render import console
 from optgrasp.commands.types import positive_float, positive_int
-from optgrasp.errors import BusTimeout
+from optgrasp.errors import BusTimeout, ServoError
 
 MAX_ID = 253
 
@@ -62,26 +62,41 @@ def cmd_servo_scan(args: argparse.Namespace) -> int:
 
 def cmd_servo_read(args: argparse.Namespace) -> int:
     """Read position, speed, load, voltage, temperature and torque state of servos."""
-    from optgrasp.hardware.servos import (CENTER_TICK, RAD_PER_TICK, load_to_fraction,
-                                          model_name, speed_to_rad_s)
+    from optgrasp.hardware.servos import (
+        CENTER_TICK,
+        RAD_PER_TICK,
+        load_to_fraction,
+        model_name,
+        speed_to_rad_s,
+    )
 
     t = Table(title=f"servo state on {args.port}", title_justify="left")
     for col in ("ID", "model", "position [tick]", "angle from centre [deg]", "speed [rad/s]",
                 "load [%]", "voltage [V]", "temperature [C]", "torque"):
         t.add_column(col, justify="right")
+    missing: list[str] = []
     with _open_bus(args) as bus:
         for sid in args.ids:
-            block = bus.read(sid, 36, 8)  # present position .. temperature
+            try:
+                block = bus.read(sid, 36, 8)  # present position .. temperature
+                number, torque = bus.read_int(sid, 0, 2), bus.read_int(sid, 24, 1)
+            except (BusTimeout, ServoError) as exc:
+                what = "no reply" if isinstance(exc, BusTimeout) else f"error {exc.flags:#04x}"
+                t.add_row(str(sid), what, *["-"] * 7)
+                missing.append(f"ID {sid}: {exc}")
+                continue
             pos = int.from_bytes(block[0:2], "little")
             speed = int.from_bytes(block[2:4], "little")
             load = int.from_bytes(block[4:6], "little")
-            t.add_row(str(sid), model_name(bus.read_int(sid, 0, 2)), str(pos),
+            t.add_row(str(sid), model_name(number), str(pos),
                       f"{(pos - CENTER_TICK) * RAD_PER_TICK * 57.29577951308232:+.2f}",
                       f"{float(speed_to_rad_s(speed)):+.3f}",
                       f"{100 * float(load_to_fraction(load)):+.1f}", f"{block[6] / 10:.1f}",
-                      str(block[7]), "on" if bus.read_int(sid, 24, 1) else "off")
+                      str(block[7]), "on" if torque else "off")
     console().print(t)
-    return 0
+    for line in missing:
+        print(f"optgrasp servo read: {line}", file=sys.stderr)
+    return 1 if missing else 0
 
 
 def cmd_servo_torque(args: argparse.Namespace) -> int:
