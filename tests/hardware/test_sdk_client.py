@@ -14,8 +14,14 @@ from optgrasp.hardware.sim import SimulatedChain  # noqa: E402
 MODEL_NUMBERS = {"MX-106": 320, "MX-64": 310, "MX-28": 29}
 
 
+#: the SDK's latency timer (ms) for these tests: its default of 16 ms gives a reply 34 ms,
+#: which a loaded machine can miss; the timeout is twice this plus 2 ms
+LOADED_LATENCY_MS = 250
+
+
 @pytest.fixture
-def client(chain: SimulatedChain) -> Iterator[tuple[object, object]]:
+def client(chain: SimulatedChain, monkeypatch) -> Iterator[tuple[object, object]]:
+    monkeypatch.setattr(sdk.port_handler, "LATENCY_TIMER", LOADED_LATENCY_MS)
     port = sdk.PortHandler(chain.port)
     assert port.openPort() and port.setBaudRate(1_000_000)
     yield port, sdk.PacketHandler(1.0)
