@@ -62,7 +62,7 @@ def test_random_bytes(data, name):
 
 
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=SCALE == 1)
-@given(st.integers(0, 5), st.sampled_from(["f4", "f8", "i4", "u1", "c8", "U3", "?"]),
+@given(st.integers(0, 5), st.sampled_from(["f4", "f8", "i4", "u1", "c8", "U3", "?", "O"]),
        st.sampled_from([None, "f4", "i8", "f8"]), st.booleans(), st.integers(0, 200))
 def test_npz_archives(n, dtype, label_dtype, truncate, cut):
     buf = io.BytesIO()
