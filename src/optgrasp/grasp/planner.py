@@ -262,6 +262,8 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
     ``success=False`` and ``reasons`` per family.
     """
     t0 = time.perf_counter()
+    if scene is not None and not hasattr(scene, "plane"):
+        raise InvalidInput(f"scene must be a Scene (with .plane) or None, got {scene!r}")
     gripper, weights, settings, q_current = _check_inputs(robot, gripper, weights, settings,
                                                           q_current)
     target = grasp_target(obj, scene, camera_pose)
