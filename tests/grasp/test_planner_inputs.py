@@ -12,3 +12,12 @@ from optgrasp.grasp.planner import plan_grasp
 def test_a_scene_that_is_not_a_scene_is_refused(robot, scene):
     with pytest.raises(InvalidInput, match=r"scene must be a Scene \(with \.plane\) or None, got"):
         plan_grasp(robot, object(), scene)
+
+
+def test_min_lift_height_above_lift_height_is_refused():
+    from optgrasp.grasp.planner import PlannerSettings
+
+    with pytest.raises(InvalidInput, match=r"min_lift_height 0\.2 m must not exceed lift_height "
+                                           r"0\.1 m"):
+        PlannerSettings(min_lift_height=0.2)
+    assert PlannerSettings(min_lift_height=0.1).min_lift_height == 0.1

@@ -149,6 +149,9 @@ class PlannerSettings:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInput(f"PlannerSettings.{name} must be a finite number > 0, "
                                    f"got {v!r}")
+        if self.min_lift_height > self.lift_height:
+            raise InvalidInput(f"PlannerSettings.min_lift_height {self.min_lift_height!r} m must "
+                               f"not exceed lift_height {self.lift_height!r} m")
         for name, lo in (("starts_per_family", 1), ("max_iter", 1), ("cylinder_sectors", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < lo:
