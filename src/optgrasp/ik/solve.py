@@ -6,6 +6,8 @@ targets pays the set-up (and, for the NLP, the compilation) only once.
 
 from __future__ import annotations
 
+import math
+
 import weakref
 from typing import Any
 
@@ -86,6 +88,10 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
             raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
+    for name, v in (("position_tolerance", position_tolerance),
+                    ("orientation_tolerance", orientation_tolerance)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not 0 < v < math.inf:
+            raise InvalidInput(f"{name} must be a finite number > 0, got {v!r}")
     tol = dict(position_tolerance=position_tolerance, orientation_tolerance=orientation_tolerance)
     if method != "auto":
         return get_solver(robot, method, **tol, **options).solve(target, seed, weights,
