@@ -184,6 +184,10 @@ class Robot:
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self.nq:
             raise InvalidInput(f"configurations must have shape (N, {self.nq}), got {Q.shape}")
+        bad = ~np.isfinite(Q).all(axis=1)
+        if bad.any():
+            raise InvalidInput(f"configurations have NaN or inf at row(s) "
+                               f"{np.flatnonzero(bad)[:5].tolist()}")
         return self.chain.fk(Q)
 
     @property
