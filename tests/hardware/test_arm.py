@@ -12,8 +12,13 @@ from optgrasp.hardware.arm import ArmDriver, ServoConfigError
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import ServoMap
 from optgrasp.hardware.servos import RAD_PER_TICK, rad_to_ticks
-from optgrasp.hardware.sim import (Fault, ServoSpec, SimulatedChain, goals_outside_limits,
-                                  specs_from_map)
+from optgrasp.hardware.sim import (
+    Fault,
+    ServoSpec,
+    SimulatedChain,
+    goals_outside_limits,
+    specs_from_map,
+)
 
 
 class Smooth:

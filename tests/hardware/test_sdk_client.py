@@ -9,7 +9,7 @@ import pytest
 
 sdk = pytest.importorskip("dynamixel_sdk")
 
-from optgrasp.hardware.sim import SimulatedChain  # noqa: E402
+from optgrasp.hardware.sim import SimulatedChain
 
 MODEL_NUMBERS = {"MX-106": 320, "MX-64": 310, "MX-28": 29}
 

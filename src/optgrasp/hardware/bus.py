@@ -19,6 +19,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 import serial
 
@@ -131,7 +132,7 @@ class DynamixelBus:
     def is_open(self) -> bool:
         return bool(self._ser.is_open)
 
-    def __enter__(self) -> DynamixelBus:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -17,6 +17,7 @@ import time
 import tty
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Self
 
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware import protocol as p
@@ -173,7 +174,7 @@ class SimulatedChain:
             os.close(fd)
         self._fds = []
 
-    def __enter__(self) -> SimulatedChain:
+    def __enter__(self) -> Self:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

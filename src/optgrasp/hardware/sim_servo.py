@@ -48,7 +48,7 @@ class SimServo:
         self.registered: tuple[int, bytes] | None = None
         self.factory_reset(keep_id=False)
         self.set("id", servo_id)
-        self.set("goal_position", int(round(position)))
+        self.set("goal_position", round(position))
 
     # --- registers -------------------------------------------------------------
     def get(self, name: str) -> int:
@@ -78,7 +78,7 @@ class SimServo:
             self.set(reg.name, reg.default)
         self.set("model_number", self.model.model_number)
         self.mem[3], self.mem[4] = servo_id, baud
-        self.set("goal_position", int(round(self.position)))
+        self.set("goal_position", round(self.position))
         self.registered = None
 
     def read(self, address: int, length: int) -> bytes | None:
@@ -151,7 +151,7 @@ class SimServo:
         self.velocity = -vel if self.drive_mode & DRIVE_MODE_REVERSE else vel
 
     def _publish(self) -> None:
-        self.set("present_position", int(round(min(max(self.position, 0.0), MAX_TICK))))
+        self.set("present_position", round(min(max(self.position, 0.0), MAX_TICK)))
         units = self.velocity * 60.0 / (TICKS_PER_TURN * RPM_PER_SPEED_UNIT)
         self.set("present_speed", int(signed_to_register(units)))
         self.set("present_load", int(signed_to_register(0.0)))
