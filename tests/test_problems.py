@@ -112,6 +112,8 @@ GOOD_SCENE = '[scene]\nobjects = [{ name = "juice box", x = 0.36, y = -0.22 }]\n
      r"p.toml: weights.joint_alpha: must be in \[0, 1e\+06\], got 1e\+300"),
     (GOOD_SCENE + "[weights]\njoint = [1e300, 1, 1, 1, 1, 1, 1]\n",
      r"p.toml: weights.joint: each weight must be in \[0, 1e\+06\]"),
+    (GOOD_SCENE + "[solver]\nlift_height = 0.05\n",
+     r"p.toml: solver: PlannerSettings.min_lift_height 0.08 m must not exceed lift_height"),
     (GOOD_SCENE + "seed = -1\n", r"p.toml: scene.seed: must be in \[0, 2\*\*63 - 1\], got -1"),
 ])
 def test_bad_problem_files_name_the_key_and_the_file(tmp_path, text, match, capsys):
@@ -137,7 +139,7 @@ def test_missing_file_and_impossible_selection(tmp_path, robot):
 def test_weights_gripper_and_solver_reach_the_plan(tmp_path, robot):
     f = _write(tmp_path, "q_current = [0, 0, 0, 0, 0, 0, 0]\n" + GOOD_SCENE +
                "[gripper]\nmax_opening = 0.12\n[weights]\ntravel = 0.5\njoint_alpha = 0.8\n"
-               "[solver]\nfamilies = 'side'\nlift_height = 0.05\n")
+               "[solver]\nfamilies = 'side'\nlift_height = 0.05\nmin_lift_height = 0.05\n")
     p = load_problem(f)
     assert p.gripper.max_opening == 0.12 and p.weights.joint.alpha == 0.8
     plan, _, obj = solve_problem(p, robot)
