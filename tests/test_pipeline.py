@@ -23,7 +23,8 @@ def table_scene(robot):
 @pytest.fixture()
 def sim_arm(robot):
     smap = load_servo_map()
-    with SimulatedChain(smap) as chain, DynamixelBus(chain.port) as bus:
+    # a generous reply deadline: the chain's thread shares a loaded machine with the test
+    with SimulatedChain(smap) as chain, DynamixelBus(chain.port, latency_s=0.03) as bus:
         arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
                         velocity_limit=robot.velocity_limit)
         arm.connect()

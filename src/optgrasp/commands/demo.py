@@ -14,6 +14,9 @@ from optgrasp.hardware.samples import MAX_RATE_HZ
 DEMO_OBJECTS = (("juice box", 0.40, -0.25, 0.3), ("milk drink", 0.36, -0.45, 0.0),
                 ("cereal box", 0.62, 0.05, -0.2))
 DEMO_HEAD = (-0.3, 0.85)  # pan, tilt (rad): looking down at the table, right of centre
+#: reply deadline allowance (s) of the simulated chain: its thread shares the machine with
+#: the pick, so on a loaded machine a reply can take several ms where a real bus takes 1
+SIM_LATENCY_S = 0.02
 
 
 def demo_scene(seed: int = 0, robot=None):
@@ -48,7 +51,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     con.print(f"[bold]optgrasp demo[/]: {robot.name}'s right arm, a 640x480 synthetic Kinect "
               f"cloud of a table with {names}; simulated Dynamixel chain at {args.rate:g} Hz")
     smap = load_servo_map()
-    with SimulatedChain(smap) as chain, DynamixelBus(chain.port) as bus:
+    with SimulatedChain(smap) as chain, DynamixelBus(chain.port, latency_s=SIM_LATENCY_S) as bus:
         arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
                         velocity_limit=robot.velocity_limit)
         arm.connect()
