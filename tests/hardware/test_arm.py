@@ -249,9 +249,9 @@ def test_send_refuses_bad_goals_and_sends_nothing(chain, servo_map, arm, q, matc
 
 @pytest.mark.parametrize("rate", [100.0, 200.0])
 def test_execute_streams_a_trajectory(chain, servo_map, arm, rate: float) -> None:
-    report = arm.execute(Smooth(np.zeros(7), Q1, 0.3), rate_hz=rate)
+    report = arm.execute(Smooth(np.zeros(7), Q1, 0.5), rate_hz=rate)
     assert report.ok and report.error is None and report.stop_action is None
-    assert report.n_sent == report.n_samples == int(0.3 * rate + 1e-6) + 1
+    assert report.n_sent == report.n_samples == int(0.5 * rate + 1e-6) + 1
     assert report.rate_hz == rate and report.achieved_rate_hz > 0
     assert report.following_error_max.shape == (7,) and np.all(report.following_error_rms <= report.following_error_max)
     goals = [g for g in chain.goal_log if g.servo_id == 5]
@@ -265,8 +265,8 @@ def test_numpy_scalars_are_accepted(chain, servo_map, arm) -> None:
 
 
 def test_execute_samples_plain_arrays(chain, servo_map, arm) -> None:
-    t, q, _ = Smooth(np.zeros(7), Q1, 0.2).sample(0.01)
-    report = arm.execute_samples(t, q)
+    t, q, _ = Smooth(np.zeros(7), Q1, 0.5).sample(0.01)
+    report = arm.execute_samples(t, q)  # 3.1 rad/s at most: within every servo's speed
     assert report.ok and report.n_sent == len(t) and report.rate_hz == pytest.approx(100.0)
     last = {g.servo_id: g.ticks for g in chain.goal_log}
     assert last[1] == 2048 + round(Q1[0] / RAD_PER_TICK)
@@ -380,7 +380,7 @@ def test_chain_lost_during_execution(servo_map) -> None:
 
 def test_transient_fault_during_execution_is_retried(chain, servo_map, arm) -> None:
     timer = inject_later(chain, 0.05, 4, Fault.DROP, 1)
-    report = arm.execute(Smooth(np.zeros(7), Q1, 0.3), rate_hz=100)
+    report = arm.execute(Smooth(np.zeros(7), Q1, 0.5), rate_hz=100)
     timer.join()
     assert report.ok and report.n_sent == report.n_samples
     assert arm.bus.stats().retries >= 1
