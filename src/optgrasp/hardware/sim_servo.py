@@ -44,10 +44,11 @@ class SimServo:
         self.position = float(position)
         self.velocity = 0.0  # ticks/s, signed
         self.sticky_errors = 0
+        self.stalled = False  # a blocked shaft: the servo answers but does not move
         self.registered: tuple[int, bytes] | None = None
         self.factory_reset(keep_id=False)
         self.set("id", servo_id)
-        self.set("goal_position", int(round(position)))
+        self.set("goal_position", round(position))
 
     # --- registers -------------------------------------------------------------
     def get(self, name: str) -> int:
@@ -77,7 +78,7 @@ class SimServo:
             self.set(reg.name, reg.default)
         self.set("model_number", self.model.model_number)
         self.mem[3], self.mem[4] = servo_id, baud
-        self.set("goal_position", int(round(self.position)))
+        self.set("goal_position", round(self.position))
         self.registered = None
 
     def read(self, address: int, length: int) -> bytes | None:
@@ -128,7 +129,7 @@ class SimServo:
         if self.sticky_errors & self.get("shutdown"):
             self.mem[_TORQUE] = 0
         cw, ccw = self.get("cw_angle_limit"), self.get("ccw_angle_limit")
-        if not self.mem[_TORQUE] or not (cw or ccw) or dt <= 0:
+        if not self.mem[_TORQUE] or not (cw or ccw) or dt <= 0 or self.stalled:
             self.velocity = 0.0
             return
         units = self.get("moving_speed") & 0x3FF
@@ -150,7 +151,7 @@ class SimServo:
         self.velocity = -vel if self.drive_mode & DRIVE_MODE_REVERSE else vel
 
     def _publish(self) -> None:
-        self.set("present_position", int(round(min(max(self.position, 0.0), MAX_TICK))))
+        self.set("present_position", round(min(max(self.position, 0.0), MAX_TICK)))
         units = self.velocity * 60.0 / (TICKS_PER_TURN * RPM_PER_SPEED_UNIT)
         self.set("present_speed", int(signed_to_register(units)))
         self.set("present_load", int(signed_to_register(0.0)))

@@ -27,7 +27,14 @@ from optgrasp.ik.result import (
     IKStatus,
     check_target,
 )
-from optgrasp.ik.solve import DEFAULT_SEARCH, METHODS, get_solver, has_geometric, solve_ik
+from optgrasp.ik.solve import (
+    DEFAULT_SEARCH,
+    METHODS,
+    check_tolerances,
+    get_solver,
+    has_geometric,
+    solve_ik,
+)
 
 #: most targets per mapped call
 CHUNK = 256
@@ -186,8 +193,7 @@ def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
     threads = _threads(threads)
-    tol = {"position_tolerance": position_tolerance,
-           "orientation_tolerance": orientation_tolerance}
+    tol = check_tolerances(position_tolerance, orientation_tolerance)
     out = _Answers(robot, n)
     geo_options = {"search": DEFAULT_SEARCH, **(options if method == "geometric" else {})}
     if method in ("geometric", "auto") and has_geometric(robot) and \

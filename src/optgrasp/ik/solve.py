@@ -6,6 +6,8 @@ targets pays the set-up (and, for the NLP, the compilation) only once.
 
 from __future__ import annotations
 
+import math
+
 import weakref
 from typing import Any
 
@@ -67,6 +69,18 @@ def _key(value):
         return ("id", id(value))
 
 
+def check_tolerances(position_tolerance: float, orientation_tolerance: float) -> dict:
+    """The solver keywords of a position (m) and orientation (rad) tolerance; InvalidInput
+    unless both are finite numbers > 0."""
+    for name, v in (("position_tolerance", position_tolerance),
+                    ("orientation_tolerance", orientation_tolerance)):
+        if (isinstance(v, bool) or not isinstance(v, (int, float, np.number))
+                or not 0 < v < math.inf):
+            raise InvalidInput(f"{name} must be a finite number > 0, got {v!r}")
+    return {"position_tolerance": position_tolerance,
+            "orientation_tolerance": orientation_tolerance}
+
+
 def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | None = None,
              weights: CostWeights | None = None, *,
              position_tolerance: float = POSITION_TOLERANCE,
@@ -94,8 +108,7 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
             raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
-    tol = {"position_tolerance": position_tolerance,
-           "orientation_tolerance": orientation_tolerance}
+    tol = check_tolerances(position_tolerance, orientation_tolerance)
     if method == "geometric":
         options.setdefault("search", DEFAULT_SEARCH)
     if method != "auto":
