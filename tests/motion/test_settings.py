@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
-from optgrasp.motion.settings import (MX_ACCELERATION_MAX_UNITS, MX_ACCELERATION_UNIT,
-                                      MotionLimits, MotionSettings)
+from optgrasp.motion.settings import (
+    MX_ACCELERATION_MAX_UNITS,
+    MX_ACCELERATION_UNIT,
+    MotionLimits,
+    MotionSettings,
+)
 
 
 def test_default_acceleration_is_a_small_fraction_of_the_mx_register_range():

@@ -2,15 +2,15 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 mujoco = pytest.importorskip("mujoco")
 
 from optgrasp.errors import InvalidInput  # noqa: E402
 from optgrasp.perception.synthetic import CATALOGUE  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
-from optgrasp.sim.scene import (PHYSICAL, build_scene, finger_angle, place_object,  # noqa: E402
-                                reset)
+from optgrasp.sim.scene import PHYSICAL, build_scene, finger_angle, place_object, reset  # noqa: E402
 
 ROBOT = load_robot()
 SIM = build_scene(ROBOT, "juice box")

@@ -4,9 +4,9 @@ import pytest
 pytest.importorskip("mujoco")
 
 from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.pipeline import PickState, pick  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.camera import Kinect  # noqa: E402
-from optgrasp.pipeline import PickState, pick  # noqa: E402
 from optgrasp.sim.driver import SimArm  # noqa: E402
 from optgrasp.sim.plan import plan_pick, strategy_planner, tuned_options  # noqa: E402
 from optgrasp.sim.scene import build_scene, place_object, reset  # noqa: E402

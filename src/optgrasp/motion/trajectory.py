@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import time
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -57,7 +58,7 @@ class Waypoint:
     carry: bool = False
 
 
-_GEOMETRY: "weakref.WeakKeyDictionary[Robot, col.ArmGeometry]" = weakref.WeakKeyDictionary()
+_GEOMETRY: weakref.WeakKeyDictionary[Robot, col.ArmGeometry] = weakref.WeakKeyDictionary()
 
 
 def arm_geometry(robot: Robot) -> col.ArmGeometry:

@@ -18,8 +18,14 @@ from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import KINECT, Intrinsics, PointCloud
-from optgrasp.perception.synthetic import (LABEL_BACKGROUND, LABEL_INVALID, LABEL_TABLE,
-                                           DepthNoise, apply_noise, object_label)
+from optgrasp.perception.synthetic import (
+    LABEL_BACKGROUND,
+    LABEL_INVALID,
+    LABEL_TABLE,
+    DepthNoise,
+    apply_noise,
+    object_label,
+)
 from optgrasp.sim.scene import HEAD_GROUP, SimScene
 
 CAMERA_BODY = "camera_optical"

@@ -9,8 +9,9 @@ behind them and a stem pointing back along -z, the boxes of
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,7 +46,7 @@ class GripperShape:
             checks.positive(getattr(self, f.name), f"GripperShape.{f.name}")
 
     @classmethod
-    def from_gripper(cls, gripper: Any) -> "GripperShape":
+    def from_gripper(cls, gripper: Any) -> GripperShape:
         """The shape of a planner's gripper (anything with the fields of
         :class:`optgrasp.grasp.gripper.Gripper`; ``max_opening`` gives ``opening``)."""
         if isinstance(gripper, GripperShape):

@@ -141,7 +141,7 @@ class LiveViewer:
         if not self._context.closed:
             self._context.term()
 
-    def __enter__(self) -> "LiveViewer":
+    def __enter__(self) -> LiveViewer:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -14,8 +14,9 @@ value (rad or m).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import coal
 import numpy as np

@@ -10,8 +10,8 @@ colours ``(r, g, b)`` in [0, 1].
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import meshcat.geometry as mg
 import numpy as np
