@@ -175,7 +175,7 @@ def thesis_experiment(robot, n, rng) -> dict:
     names = list(rows)
     for i, a in enumerate(names):
         for b in names[i + 1:]:
-            both = [(cost(qa), cost(qb)) for qa, qb in zip(rows[a][0], rows[b][0])
+            both = [(cost(qa), cost(qb)) for qa, qb in zip(rows[a][0], rows[b][0], strict=True)
                     if qa is not None and qb is not None]
             if len(both) < 2:
                 continue
@@ -227,7 +227,8 @@ def tracik_protocol(robot, urdf, base, tip, n, rng, qp_max, label) -> dict:
         ref = out.get(f"{row['seed']} | TRAC-IK Speed 5ms")
         if ref is None or row["solver"].startswith("TRAC"):
             continue
-        pairs = [(a, b) for a, b in zip(row["costs"], ref["costs"])
+        # "ours qp" runs on the first min(n, qp_max) targets only
+        pairs = [(a, b) for a, b in zip(row["costs"], ref["costs"], strict=False)
                  if a is not None and b is not None]
         if pairs:
             a, b = np.array(pairs).T
@@ -259,7 +260,9 @@ def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
         out[f"ours {method}"] = {"robot": label, **summary(times)}
     if pytracik is not None:
         run = TracIK(robot, urdf, base, tip, "Speed")
-        times = [run(T, robot.mid, q)[1] for T, q in zip(targets[: max(5, n // 10)], quats)]
+        # TRAC-IK runs on the first tenth of the targets (at least 5) only
+        times = [run(T, robot.mid, q)[1]
+                 for T, q in zip(targets[: max(5, n // 10)], quats, strict=False)]
         out["TRAC-IK Speed 5ms"] = {"robot": label, **summary(times)}
     return out
 
@@ -349,7 +352,7 @@ def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
             t0 = time.perf_counter()
             res = solve_ik_batch(robot, batch_targets, method, seeds=seed, threads=threads)
             per.append((time.perf_counter() - t0) / n_batch)
-        bq = [q if check(robot, q, T) else None for q, T in zip(res.q, batch_targets)]
+        bq = [q if check(robot, q, T) else None for q, T in zip(res.q, batch_targets, strict=True)]
         name = f"{method}, {os.cpu_count() if threads is None else threads} thread(s)"
         rows[f"ours {name} (solve_ik_batch)"] = _row(label, "batch", name, bq, np.array(per))
     ref = rows.get("TRAC-IK Speed 5ms")
@@ -389,7 +392,9 @@ def speed_unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
     if pytracik is not None:
         run = TracIK(robot, urdf, base, tip, "Speed")
         quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
-        times = [run(T, robot.mid, q)[1] for T, q in zip(targets[: max(5, n // 10)], quats)]
+        # TRAC-IK runs on the first tenth of the targets (at least 5) only
+        times = [run(T, robot.mid, q)[1]
+                 for T, q in zip(targets[: max(5, n // 10)], quats, strict=False)]
         rows["TRAC-IK Speed 5ms"] = {"robot": label, "kind": "unreachable", "solver": "TRAC-IK",
                                      **summary(times)}
     for row in rows.values():
@@ -413,8 +418,8 @@ def speed_hard(robot, urdf, base, tip, n, rng, label) -> dict:
     rows = {}
     for name, run in runs.items():
         run(targets[0], robot.mid, quats[0])
-        out = [run(T, robot.mid, qt) for T, qt in zip(targets, quats)]
-        ok = np.array([check(robot, q, T) for (q, _), T in zip(out, targets)])
+        out = [run(T, robot.mid, qt) for T, qt in zip(targets, quats, strict=True)]
+        ok = np.array([check(robot, q, T) for (q, _), T in zip(out, targets, strict=True)])
         t = np.array([dt for _, dt in out])
         fail = summary(t[~ok])
         rows[name] = {"robot": label, "kind": "random orientation", "solver": name, "n": n,

@@ -35,7 +35,7 @@ def test_left_arm_mirrors_the_right_one(robot, left_robot):
 def test_vectorised_chain_matches_pinocchio(robot):
     Q = robot.random_q(200, np.random.default_rng(3))
     batch = robot.fk_batch(Q)
-    for q, T in zip(Q, batch):
+    for q, T in zip(Q, batch, strict=True):
         np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
 
 

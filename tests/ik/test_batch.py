@@ -166,7 +166,7 @@ def test_one_seed_for_all(justina):
 def test_fk_batch_is_fk(justina, qs):
     Q = np.array(qs)
     T = fk_batch(justina, Q)
-    for q, Ti in zip(Q, T):
+    for q, Ti in zip(Q, T, strict=True):
         np.testing.assert_allclose(Ti, justina.fk(q), atol=1e-12)
 
 

@@ -24,7 +24,7 @@ def _min_clearance(robot, path, obstacle, step=0.002):
     obstacle = col.as_obstacle(obstacle)
     reach = geom.reach()
     worst = np.inf
-    for qa, qb in zip(path[:-1], path[1:]):
+    for qa, qb in zip(path[:-1], path[1:], strict=True):
         n = int(np.ceil(np.abs(qb - qa) @ reach / step)) + 1
         Q = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
         worst = min(worst, col.clearance(obstacle, geom.shapes, geom.poses(Q))[0])

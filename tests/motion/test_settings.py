@@ -32,7 +32,7 @@ def test_resolve_scales_the_servo_speeds(robot):
 def test_near_scale_slows_velocity_acceleration_and_jerk(robot):
     lim = MotionLimits(near_scale=0.25, acceleration=[1, 2, 3, 4, 5, 6, 7])
     far, near = lim.resolve(robot.velocity_limit), lim.resolve(robot.velocity_limit, near=True)
-    for f, n in zip(far, near):
+    for f, n in zip(far, near, strict=True):
         np.testing.assert_allclose(n, 0.25 * f)
     np.testing.assert_allclose(far[1], np.arange(1, 8))
 

@@ -79,7 +79,7 @@ def test_chained_segments_are_continuous(robot, seed):
     Q = np.random.default_rng(seed).uniform(robot.lower, robot.upper, (4, robot.nq))
     traj = plan_motion(robot, Q[0], Q[1:])
     assert [s.name for s in traj.segments] == ["move1", "move2", "move3"]
-    for prev, nxt in zip(traj.segments, traj.segments[1:]):
+    for prev, nxt in zip(traj.segments, traj.segments[1:], strict=False):  # consecutive pairs
         assert nxt.t_start == pytest.approx(prev.t_end)
         np.testing.assert_array_equal(prev.q_to, nxt.q_from)
         eps = 1e-7
@@ -97,7 +97,7 @@ def test_planning_is_deterministic(robot, pick_plan, scene_q, table_plane, juice
     runs = [plan_motion(robot, scene_q["home"], pick_plan, table=table_plane, target=juice_box)
             for _ in range(2)]
     a, b = (r.sample(0.01) for r in runs)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     assert [s.clearance for s in runs[0].segments] == [s.clearance for s in runs[1].segments]
 

@@ -47,7 +47,8 @@ def test_the_planners_gripper_is_drawn_as_it_is_modelled():
     g = Gripper(max_opening=0.12, finger_length=0.1)
     shape = GripperShape.from_gripper(g)
     parts = {name: (np.array(size), c) for name, size, c in shape.parts()}
-    boxes = [("palm", g.palm_box())] + list(zip(("finger_a", "finger_b"), g.finger_boxes()))
+    boxes = [("palm", g.palm_box())] + list(zip(("finger_a", "finger_b"), g.finger_boxes(),
+                                                strict=True))
     for name, (centre, half) in boxes:
         np.testing.assert_allclose(parts[name][1], centre)
         np.testing.assert_allclose(parts[name][0], 2 * half)

@@ -56,7 +56,7 @@ def test_cloud_points_keep_their_colours(max_points, seed):
     valid = np.isfinite(pts).all(axis=-1)
     assert pos.shape[0] == min(max_points, int(valid.sum())) == view.n_points
     flat_p, flat_c = pts[valid], colors[valid]
-    for p, c in zip(pos[:20], col[:20]):
+    for p, c in zip(pos[:20], col[:20], strict=True):
         k = np.flatnonzero(np.all(flat_p == p, axis=1))
         assert k.size == 1 and np.array_equal(flat_c[k[0]], c)
 

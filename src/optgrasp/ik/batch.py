@@ -270,7 +270,7 @@ def _geometric(geo, targets, seeds, weights, threads, out: _Answers) -> None:
     out.q[idx] = Q[idx]
     out.pe[idx], out.oe[idx] = pe, oe
     out.cost[idx] = np.abs(Q[idx] - r) @ w
-    for i, g in zip(idx, good):
+    for i, g in zip(idx, good, strict=True):
         out.status[i] = IKStatus.SOLVED if g else IKStatus.NO_CONVERGENCE
     for i in idx[~good]:
         out.detail[i] = geo.lost_precision

@@ -66,7 +66,7 @@ _LIMIT_SLACK = 1e-7
 def _check_table() -> None:
     expected = [(0.0, _A, 1, 0.0), (0.0, 0.0, 1, 1), (_L1, 0.0, -1, -1), (0.0, 0.0, 1, 0.0),
                 (_L2, 0.0, -1, 0.0), (0.0, 0.0, 1, 0.0), (_L3, 0.0, 0, 0.0)]
-    for row, (d, a, alpha, off) in zip(dh.JUSTINA_ARM.rows, expected):
+    for row, (d, a, alpha, off) in zip(dh.JUSTINA_ARM.rows, expected, strict=True):
         if not (row.d == d and row.a == a and math.isclose(row.alpha, alpha * math.pi / 2)
                 and math.isclose(row.offset, off * math.pi / 2, abs_tol=0.0)):
             raise InvalidInput(f"the geometric solver assumes Justina's DH structure, got {row}")
@@ -280,7 +280,7 @@ class GeometricIK(SolverBase):
         n, m = q1.size, self._batch
         if n > m:
             parts = [self._branches(T_dh, q1[i:i + m], w, r) for i in range(0, n, m)]
-            return tuple(np.concatenate(x, axis=1) for x in zip(*parts))
+            return tuple(np.concatenate(x, axis=1) for x in zip(*parts, strict=True))
         self._T_in[:] = T_dh[:3, :4].ravel(order="F")
         self._q1_in[:n] = q1
         self._q1_in[n:] = q1[-1]
@@ -420,4 +420,5 @@ def _spread(intervals: list[tuple[float, float]], n: int) -> NDArray[np.float64]
     if total <= 0.0:
         return np.array([lo for lo, _ in intervals])
     counts = np.maximum(2, np.round(n * lengths / total).astype(int))
-    return np.concatenate([np.linspace(lo, hi, c) for (lo, hi), c in zip(intervals, counts)])
+    return np.concatenate([np.linspace(lo, hi, c)
+                           for (lo, hi), c in zip(intervals, counts, strict=True)])

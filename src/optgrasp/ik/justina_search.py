@@ -77,7 +77,7 @@ def branch_function() -> ca.Function:
     x, s4, s3, wrist = (ca.SX.sym(n) for n in ("x", "s4", "s3", "wrist"))
     R, wc = _geometry(P[0])
     first, second, ok = branches(ops, R, wc, x, s4, s3)
-    qv = ca.vertcat(*[ca.if_else(wrist, b, a) for a, b in zip(first, second)])
+    qv = ca.vertcat(*[ca.if_else(wrist, b, a) for a, b in zip(first, second, strict=True)])
     return ca.Function("justina_branch", [x, s4, s3, wrist] + P,
                        ca.cse([_score(qv, ok, *P[1:]), qv]))
 
@@ -88,7 +88,7 @@ def _signs(b: int) -> tuple[float, float, float]:
 
 def _pick(better, new, old):
     """Elementwise ``new if better else old`` over tuples of SX."""
-    return tuple(ca.if_else(better, a, b) for a, b in zip(new, old))
+    return tuple(ca.if_else(better, a, b) for a, b in zip(new, old, strict=True))
 
 
 def refine_function(m: int, top: int, iters: int) -> ca.Function:
@@ -184,7 +184,7 @@ def grid_function(m: int) -> ca.Function:
         q1.append(x)
     # the ends exactly: the start of the first non-empty piece, the end of the last
     first, end = pieces[-1][0], pieces[0][0] + pieces[0][1]
-    for (a, length), (a2, length2) in zip(reversed(pieces), pieces):
+    for (a, length), (a2, length2) in zip(reversed(pieces), pieces, strict=True):
         first = ca.if_else(length > 0, a, first)
         end = ca.if_else(length2 > 0, a2 + length2, end)
     q1[0], q1[-1] = first, end

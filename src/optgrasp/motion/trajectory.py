@@ -120,7 +120,7 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
 
 def _check_config(robot: Robot, q: ArrayLike, name: str) -> NDArray[np.float64]:
     q = robot.check_q(q, name)
-    for j, (v, lo, hi) in enumerate(zip(q, robot.lower, robot.upper)):
+    for j, (v, lo, hi) in enumerate(zip(q, robot.lower, robot.upper, strict=True)):
         if not lo <= v <= hi:
             raise InvalidInput(f"{name}: joint {robot.joint_names[j]} = {v:.6g} rad is outside "
                                f"its limits [{lo:.6g}, {hi:.6g}]")
@@ -265,7 +265,8 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
     carried: col.Shape | None = None
     q_closed: NDArray[np.float64] | None = None  # where the gripper closed on the object
     out = []
-    for seg, step in zip(segments, steps):
+    # segments stop at the first step ruckig could not plan
+    for seg, step in zip(segments, steps, strict=False):
         if seg.gripper is not None and seg.gripper.action == "close":
             q_closed = seg.q_to
         if seg.is_hold or seg.duration == 0.0:

@@ -55,7 +55,8 @@ def draw_poses(n: int, rng: np.random.Generator) -> tuple[Pose, ...]:
     xs, ys = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)
     yaws = rng.uniform(-math.pi / 2, math.pi / 2, n)
     seeds = rng.integers(0, 2**31, n)
-    return tuple(Pose(float(a), float(b), float(c), int(s)) for a, b, c, s in zip(xs, ys, yaws, seeds))
+    return tuple(Pose(float(a), float(b), float(c), int(s))
+                 for a, b, c, s in zip(xs, ys, yaws, seeds, strict=True))
 
 
 @dataclass(frozen=True)

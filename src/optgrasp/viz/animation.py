@@ -78,7 +78,7 @@ def robot_animation(view: RobotView, vis: Any, samples: Samples,
     anim = ma.Animation(default_framerate=fps)
     moving = {view.model.names[j] for j in view.moving_ids}
     t0 = samples.t[0]
-    for t, q in zip(samples.t, samples.q):
+    for t, q in zip(samples.t, samples.q, strict=True):
         with anim.at_frame(vis, (t - t0) * fps) as frame:
             for name, T in view.poses(q).items():
                 if name in moving:

@@ -149,7 +149,7 @@ def draw_plan(vis: Any, plan: Any, gripper: Any = JUSTINA_SHAPE,
         # the chosen grasp's cost anchors the scale: a lone alternative is red
         chosen = _chosen_cost(plan)
         colors = cost_colors(np.append(costs[order], chosen))[: order.size]
-        for rank, (i, rgb) in enumerate(zip(order, colors)):
+        for rank, (i, rgb) in enumerate(zip(order, colors, strict=True)):
             keep.append(draw_gripper(vis["candidates"][f"{rank:03d}"], cands[i][0], rgb, 0.35,
                                      gripper))
     grasp = getattr(plan, "grasp_pose", None)
