@@ -332,7 +332,7 @@ def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
     quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
     seed = robot.mid
     solvers = single_solvers(robot, urdf, base, tip, label)
-    for name, run in solvers.items():               # warm process, compiled code loaded
+    for run in solvers.values():                    # warm process, compiled code loaded
         for i in range(20):
             run(targets[i], seed, quats[i])
     times = {k: np.empty(n) for k in solvers}

@@ -106,7 +106,10 @@ def test_gripper_opening_range_is_the_assumed_010_m():
     model = pin.buildModelFromUrdf(str(justina_urdf()))
     j = model.getJointId("right_finger_a_joint")
     lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
-    tip_y = lambda a: 0.045 - 0.09 * math.sin(a)
+
+    def tip_y(a):
+        return 0.045 - 0.09 * math.sin(a)
+
     assert 2 * tip_y(lo) - 0.012 == pytest.approx(0.10)  # between the inner faces
     assert 2 * tip_y(hi) == pytest.approx(0.0, abs=1e-12)
 

@@ -34,6 +34,8 @@ HEAD_JOINTS = ("head_pan", "head_tilt")
 MAX_RANGE = 4.0
 #: head tilt (rad) of the synthetic scenes' default view of the table
 DEFAULT_TILT = 0.85
+#: depth noise of a :class:`Kinect` unless told otherwise (frozen, so shared safely)
+DEFAULT_NOISE = DepthNoise()
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,7 +53,7 @@ class Kinect:
     """Ray caster for one scene: the pixel rays are built once, reused every frame."""
 
     def __init__(self, sim: SimScene, intrinsics: Intrinsics = KINECT,
-                 noise: DepthNoise | None = DepthNoise()):
+                 noise: DepthNoise | None = DEFAULT_NOISE):
         if noise is not None and not isinstance(noise, DepthNoise):
             raise InvalidInput(f"noise must be a DepthNoise or None, got {type(noise).__name__}")
         self.sim, self.intrinsics, self.noise = sim, intrinsics, noise
