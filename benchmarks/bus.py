@@ -119,7 +119,8 @@ def simulated_chain(wire_time: bool, in_process: bool) -> Iterator[str]:
         return
     cmd = [sys.executable, "-m", "optgrasp.cli", "sim-bus"] + (["--wire-time"] if wire_time else [])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=env)
     try:
         port = proc.stdout.readline().strip()
         if not port:

@@ -68,7 +68,8 @@ def chart(table, path: Path, trials: int) -> None:
     ax.set_xticks(x + w, objects, rotation=15)
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
-    ax.set_title(f"Grasp success per object ({trials} trials each; simulation vs the thesis' robot)")
+    ax.set_title(f"Grasp success per object ({trials} trials each; "
+                 "simulation vs the thesis' robot)")
     ax.legend(fontsize=8, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.18))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -167,7 +168,8 @@ def main() -> None:
     chart(table, png, trials)
     out.write_text(json.dumps({
         "objects": list(CATALOGUE), "trials": trials, "seed": args.seed, "region": REGION,
-        "wall_s": wall, "workers": args.workers, "ray": args.ray, "table": {s: {o: list(v) for o, v in r.items()} for s, r in table.items()},
+        "wall_s": wall, "workers": args.workers, "ray": args.ray,
+        "table": {s: {o: list(v) for o, v in r.items()} for s, r in table.items()},
         "mean_success": means, "thesis_successes": THESIS_SUCCESSES,
         "t_tests": [asdict(t) | {"data": "thesis robot" if i == 0 else "simulation"}
                     for i, t in enumerate(tests)],

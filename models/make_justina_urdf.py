@@ -1,4 +1,6 @@
-"""Write ``models/justina.urdf`` from the thesis' data (run: ``python models/make_justina_urdf.py``).
+"""Write ``models/justina.urdf`` from the thesis' data.
+
+Run: ``python models/make_justina_urdf.py``.
 
 The arm joints are placed directly from the DH table in ``optgrasp.dh``: joint
 i sits at DH frame i-1 with axis z, and the fixed part of DH row i-1

@@ -66,5 +66,6 @@ def test_a_local_ray_instance_with_two_workers_gives_the_serial_results():
 
 def test_ray_without_the_package_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)       # "import ray" raises ImportError
-    with pytest.raises(InvalidInput, match=r"needs the 'ray' package: pip install 'optgrasp\[ray\]'"):
+    with pytest.raises(InvalidInput,
+                       match=r"needs the 'ray' package: pip install 'optgrasp\[ray\]'"):
         run_trials(operator.mul, [1, 2], 3, ray_address="local")

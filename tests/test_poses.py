@@ -27,7 +27,8 @@ def test_rigid_transforms_pass_unchanged(quat, position):
     (np.eye(3), r"T must be a 4x4 homogeneous transform, got shape \(3, 3\)"),
     (np.full((4, 4), np.inf), r"T contains NaN or inf"),
     (np.diag([1.0, 1.0, 1.0, 2.0]), r"T last row must be \[0, 0, 0, 1\], got \[0., 0., 0., 2.\]"),
-    (np.diag([1.0, 1.001, 1.0, 1.0]), r"T rotation is not orthonormal \(max \|R\^T R - I\| = 0.002"),
+    (np.diag([1.0, 1.001, 1.0, 1.0]),
+     r"T rotation is not orthonormal \(max \|R\^T R - I\| = 0.002"),
     (np.diag([1.0, -1.0, 1.0, 1.0]), r"T rotation is a reflection \(det < 0\)"),
 ])
 def test_bad_poses_are_named(T, match):

@@ -147,7 +147,8 @@ def test_bad_boxes():
     skew[0, 1] = 0.5
     with pytest.raises(InvalidInput, match="target frame rotation is not orthonormal"):
         col.as_box((skew, (0.1, 0.1, 0.1)), "target")
-    with pytest.raises(InvalidInput, match=r"target frame must be a 4x4 homogeneous transform, got shape \(3, 3\)"):
+    with pytest.raises(InvalidInput, match=r"target frame must be a 4x4 homogeneous transform, "
+                                           r"got shape \(3, 3\)"):
         col.as_box((np.eye(3), (0.1, 0.1, 0.1)), "target")
     with pytest.raises(InvalidInput, match="object extents must be three sizes > 0"):
         col.as_box(FakeObject(np.eye(4), np.array([0.1, 0.0, 0.1])))

@@ -92,7 +92,8 @@ def test_bad_inputs_name_the_value():
         run_trial(ROBOT, SIM, other, "thesis", *POSE)
     with pytest.raises(InvalidInput, match=r"TrialSettings.rate_hz must be > 0, got 0"):
         TrialSettings(rate_hz=0)
-    with pytest.raises(InvalidInput, match=r"TrialSettings.hold_s must be a finite number, got nan"):
+    with pytest.raises(InvalidInput,
+                       match=r"TrialSettings.hold_s must be a finite number, got nan"):
         TrialSettings(hold_s=float("nan"))
     with pytest.raises(InvalidInput, match=r"TrialSettings.min_lift must be >= 0, got -1"):
         TrialSettings(min_lift=-1)

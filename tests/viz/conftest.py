@@ -120,7 +120,8 @@ def find_browser() -> str | None:
     import shutil
 
     for name in BROWSER_CANDIDATES:
-        path = shutil.which(name) or (f"/usr/bin/{name}" if os.path.exists(f"/usr/bin/{name}") else None)
+        path = shutil.which(name) or (f"/usr/bin/{name}" if os.path.exists(f"/usr/bin/{name}")
+                                      else None)
         if path:
             return path
     return None

@@ -28,9 +28,11 @@ def test_animation_keyframes_follow_the_trajectory(robot, standins):
     pos = next(t for t in clip["tracks"] if t["name"] == ".position")
     assert [k["time"] for k in pos["keys"]] == pytest.approx(np.arange(21))
     np.testing.assert_allclose(pos["keys"][-1]["value"],
-                               robot.frame_pose("right_arm_link7", standins.Q_GRASP)[:3, 3], atol=1e-9)
+                               robot.frame_pose("right_arm_link7", standins.Q_GRASP)[:3, 3],
+                               atol=1e-9)
     np.testing.assert_allclose(pos["keys"][0]["value"],
-                               robot.frame_pose("right_arm_link7", standins.Q_PREGRASP)[:3, 3], atol=1e-9)
+                               robot.frame_pose("right_arm_link7", standins.Q_PREGRASP)[:3, 3],
+                               atol=1e-9)
     assert view.n_frames == 21 and view.duration == pytest.approx(2.0)
 
 
@@ -63,15 +65,20 @@ def test_trajectory_with_nan_is_named(robot, standins):
 def test_bad_trajectories_are_rejected(robot, standins):
     names, nq = robot.joint_names, robot.nq
     with pytest.raises(InvalidInput, match=r"sample q must have shape \(5, 7\), got \(5, 6\)"):
-        sample_trajectory(standins.ArrayTrajectory(np.linspace(0, 1, 5), np.zeros((5, 6))), nq, names)
+        sample_trajectory(standins.ArrayTrajectory(np.linspace(0, 1, 5), np.zeros((5, 6))), nq,
+                          names)
     with pytest.raises(InvalidInput, match="times decrease at sample 2"):
-        sample_trajectory(standins.ArrayTrajectory(np.array([0, 0.5, 0.2]), np.zeros((3, nq))), nq, names)
+        sample_trajectory(standins.ArrayTrajectory(np.array([0, 0.5, 0.2]), np.zeros((3, nq))),
+                          nq, names)
     with pytest.raises(InvalidInput, match="must have .duration and .sample"):
         sample_trajectory(np.zeros((5, nq)), nq, names)
-    with pytest.raises(InvalidInput, match="trajectory.duration must be finite and >= 0 s, got nan"):
-        sample_trajectory(standins.LinearTrajectory(np.zeros(nq), np.zeros(nq), float("nan")), nq, names)
+    with pytest.raises(InvalidInput,
+                       match="trajectory.duration must be finite and >= 0 s, got nan"):
+        sample_trajectory(standins.LinearTrajectory(np.zeros(nq), np.zeros(nq), float("nan")),
+                          nq, names)
     with pytest.raises(InvalidInput, match="fps must be a positive number, got -5"):
-        sample_trajectory(standins.LinearTrajectory(np.zeros(nq), np.zeros(nq), 1.0), nq, names, fps=-5)
+        sample_trajectory(standins.LinearTrajectory(np.zeros(nq), np.zeros(nq), 1.0), nq, names,
+                          fps=-5)
     with pytest.raises(InvalidInput, match="exceeds 18000 frames"):
         sample_trajectory(standins.LinearTrajectory(np.zeros(nq), np.zeros(nq), 1e4), nq, names)
 

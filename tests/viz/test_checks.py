@@ -52,7 +52,8 @@ def test_mirrors_and_scaling_are_not_poses(q, p):
 
 
 def test_other_pose_errors():
-    with pytest.raises(InvalidInput, match=r"T must be a 4x4 homogeneous transform, got shape \(3, 4\)"):
+    with pytest.raises(InvalidInput,
+                       match=r"T must be a 4x4 homogeneous transform, got shape \(3, 4\)"):
         checks.pose(np.zeros((3, 4)), "T")
     T = np.eye(4)
     T[3, 0] = 1

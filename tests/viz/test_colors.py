@@ -47,7 +47,8 @@ def test_hex_color():
 
 def test_ramp_endpoints_and_midpoint():
     anchors = np.array([[0, 0, 0], [1, 1, 1.0]])
-    np.testing.assert_allclose(ramp([0, 0.5, 1, 7], anchors), [[0, 0, 0], [.5, .5, .5], [1, 1, 1], [1, 1, 1]])
+    np.testing.assert_allclose(ramp([0, 0.5, 1, 7], anchors),
+                               [[0, 0, 0], [.5, .5, .5], [1, 1, 1], [1, 1, 1]])
 
 
 def test_height_colors_order_and_empty():

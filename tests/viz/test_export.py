@@ -16,7 +16,8 @@ from optgrasp.viz.scene import build_view
 
 def packets(html: str) -> list[dict]:
     block = html[html.index("var packets = ["):html.index("];", html.index("var packets = ["))]
-    return [umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+    return [umsgpack.unpackb(base64.b64decode(s))
+            for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,8 @@ def test_export_is_reproducible(tmp_path, robot, perceived, plan):
 
 def test_missing_directory_is_a_clear_error(tmp_path, plan):
     target = tmp_path / "nope" / "scene.html"
-    with pytest.raises(InvalidInput, match=r"cannot write .*scene\.html.*: directory .*nope.* does not exist"):
+    with pytest.raises(InvalidInput,
+                       match=r"cannot write .*scene\.html.*: directory .*nope.* does not exist"):
         export_html(target, plan=plan)
     assert not target.parent.exists()
 
@@ -91,7 +93,8 @@ def test_bad_inputs_write_nothing(tmp_path, robot, standins):
     q = np.zeros((3, robot.nq))
     q[1, 4] = np.nan
     bad = standins.ArrayTrajectory(np.array([0.0, 0.5, 1.0]), q)
-    with pytest.raises(InvalidInput, match=r"sample 1 \(t = 0\.500 s\) is nan for joint 'right_arm_j5'"):
+    with pytest.raises(InvalidInput,
+                       match=r"sample 1 \(t = 0\.500 s\) is nan for joint 'right_arm_j5'"):
         export_html(tmp_path / "t.html", robot=robot, trajectory=bad)
     with pytest.raises(InvalidInput, match="a trajectory needs a robot"):
         export_html(tmp_path / "t.html", trajectory=bad)
@@ -124,9 +127,11 @@ def test_explicit_camera(robot):
 def test_wrong_kinds_of_input_are_named(tmp_path, synthetic, perceived):
     with pytest.raises(InvalidInput, match="path must be a file path, got 123"):
         export_html(123, scene=perceived)
-    with pytest.raises(InvalidInput, match=r"scene must have \.plane and \.objects .* got PointCloud"):
+    with pytest.raises(InvalidInput,
+                       match=r"scene must have \.plane and \.objects .* got PointCloud"):
         export_html(tmp_path / "a.html", scene=synthetic.cloud)
-    with pytest.raises(InvalidInput, match=r"plan must have \.grasp_pose or \.alternatives .* got Scene"):
+    with pytest.raises(InvalidInput,
+                       match=r"plan must have \.grasp_pose or \.alternatives .* got Scene"):
         export_html(tmp_path / "a.html", plan=perceived)
     with pytest.raises(InvalidInput, match=r"cloud must have \.points .* got Scene"):
         export_html(tmp_path / "a.html", cloud=perceived)
@@ -158,7 +163,8 @@ def test_a_real_scene_perceived_from_a_kinect_cloud(tmp_path, shared_data):
     res = export_html(tmp_path / "real.html", scene=scene, cloud=cloud)
     cmds = packets(res.path.read_text(encoding="utf-8"))
     shapes = [c for c in cmds if c["type"] == "set_object"
-              and c["path"].startswith("/meshcat/optgrasp/objects/") and c["path"].endswith("/shape")]
+              and c["path"].startswith("/meshcat/optgrasp/objects/")
+              and c["path"].endswith("/shape")]
     assert len(shapes) == len(scene.objects)
     kinds = {c["object"]["geometries"][0]["type"] for c in shapes}
     assert kinds <= {"BoxGeometry", "CylinderGeometry"}

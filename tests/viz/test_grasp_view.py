@@ -139,15 +139,19 @@ def test_nan_candidate_pose_is_named(robot, standins):
 
 def test_bad_plan_fields_are_named(robot, standins):
     base = standins.make_plan(robot, n_alternatives=0)
-    with pytest.raises(InvalidInput, match=r"plan\.grasp_pose must be a 4x4 homogeneous transform, got shape \(3, 3\)"):
+    with pytest.raises(InvalidInput, match=r"plan\.grasp_pose must be a 4x4 homogeneous transform, "
+                                           r"got shape \(3, 3\)"):
         SceneView().add_plan(replace(base, grasp_pose=np.eye(3)))
     P = base.pregrasp_pose.copy()
     P[2, 2] = np.inf
     with pytest.raises(InvalidInput, match=r"plan\.pregrasp_pose contains NaN or inf"):
         SceneView().add_plan(replace(base, pregrasp_pose=P))
-    with pytest.raises(InvalidInput, match=r"plan\.alternatives\[0\] has neither \.grasp_pose nor \.pose"):
+    with pytest.raises(InvalidInput,
+                       match=r"plan\.alternatives\[0\] has neither \.grasp_pose nor \.pose"):
         SceneView().add_plan(replace(base, alternatives=("top",)))
-    with pytest.raises(InvalidInput, match=r"plan\.alternatives\[0\]\.cost is not a number: 'cheap'"):
-        SceneView().add_plan(replace(base, alternatives=(standins.Candidate(base.grasp_pose, "cheap"),)))
+    with pytest.raises(InvalidInput,
+                       match=r"plan\.alternatives\[0\]\.cost is not a number: 'cheap'"):
+        SceneView().add_plan(replace(base,
+                                     alternatives=(standins.Candidate(base.grasp_pose, "cheap"),)))
     with pytest.raises(InvalidInput, match="max_candidates must be an integer >= 1, got 0"):
         SceneView().add_plan(base, max_candidates=0)

@@ -166,7 +166,8 @@ def test_object_with_a_shear_frame_is_named(perceived):
     F = perceived.objects[0].frame.copy()
     F[0, 1] += 0.5
     bad = replace(perceived.objects[0], frame=F)
-    with pytest.raises(InvalidInput, match=r"scene\.objects\[0\]\.frame rotation is not orthonormal"):
+    with pytest.raises(InvalidInput,
+                       match=r"scene\.objects\[0\]\.frame rotation is not orthonormal"):
         SceneView().add_scene(_Scene(None, (bad,)))
 
 

@@ -120,5 +120,6 @@ def test_a_urdf_with_meshes():
     assert len(stl) >= 7
     np.testing.assert_allclose(view.poses(q)["panda_joint4"], panda.frame_pose("panda_link4", q),
                                atol=1e-9)
-    with pytest.raises(InvalidInput, match="geometry must be one of \\['collision', 'visual'\\], got 'mesh'"):
+    with pytest.raises(InvalidInput,
+                       match="geometry must be one of \\['collision', 'visual'\\], got 'mesh'"):
         RobotView(panda, geometry="mesh")

@@ -174,8 +174,8 @@ def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",
 
     ``seeds`` is ``None``, one configuration ``(nq,)`` for all or ``(N, nq)`` (rad, within
     the limits); ``threads`` (default: the CPU count, at most 8) evaluate the compiled
-    searches in parallel; ``options`` go to the solver as in ``solve_ik``. Bad input raises :class:`InvalidInput` naming the
-    first bad target or seed.
+    searches in parallel; ``options`` go to the solver as in ``solve_ik``. Bad input raises
+    :class:`InvalidInput` naming the first bad target or seed.
     """
     t0 = time.perf_counter()
     if method not in METHODS:
