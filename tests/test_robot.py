@@ -35,7 +35,7 @@ def test_left_arm_mirrors_the_right_one(robot, left_robot):
 def test_vectorised_chain_matches_pinocchio(robot):
     Q = robot.random_q(200, np.random.default_rng(3))
     batch = robot.fk_batch(Q)
-    for q, T in zip(Q, batch):
+    for q, T in zip(Q, batch, strict=True):
         np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
 
 
@@ -106,7 +106,10 @@ def test_gripper_opening_range_is_the_assumed_010_m():
     model = pin.buildModelFromUrdf(str(justina_urdf()))
     j = model.getJointId("right_finger_a_joint")
     lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
-    tip_y = lambda a: 0.045 - 0.09 * math.sin(a)
+
+    def tip_y(a):
+        return 0.045 - 0.09 * math.sin(a)
+
     assert 2 * tip_y(lo) - 0.012 == pytest.approx(0.10)  # between the inner faces
     assert 2 * tip_y(hi) == pytest.approx(0.0, abs=1e-12)
 

@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
-from optgrasp.motion.settings import (MX_ACCELERATION_MAX_UNITS, MX_ACCELERATION_UNIT,
-                                      MotionLimits, MotionSettings)
+from optgrasp.motion.settings import (
+    MX_ACCELERATION_MAX_UNITS,
+    MX_ACCELERATION_UNIT,
+    MotionLimits,
+    MotionSettings,
+)
 
 
 def test_default_acceleration_is_a_small_fraction_of_the_mx_register_range():
@@ -28,7 +32,7 @@ def test_resolve_scales_the_servo_speeds(robot):
 def test_near_scale_slows_velocity_acceleration_and_jerk(robot):
     lim = MotionLimits(near_scale=0.25, acceleration=[1, 2, 3, 4, 5, 6, 7])
     far, near = lim.resolve(robot.velocity_limit), lim.resolve(robot.velocity_limit, near=True)
-    for f, n in zip(far, near):
+    for f, n in zip(far, near, strict=True):
         np.testing.assert_allclose(n, 0.25 * f)
     np.testing.assert_allclose(far[1], np.arange(1, 8))
 

@@ -4,9 +4,9 @@ import pytest
 pytest.importorskip("mujoco")
 
 from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.pipeline import PickState, pick  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.camera import Kinect  # noqa: E402
-from optgrasp.pipeline import PickState, pick  # noqa: E402
 from optgrasp.sim.driver import SimArm  # noqa: E402
 from optgrasp.sim.plan import plan_pick, strategy_planner, tuned_options  # noqa: E402
 from optgrasp.sim.scene import build_scene, place_object, reset  # noqa: E402
@@ -92,7 +92,8 @@ def test_bad_inputs_name_the_value():
         run_trial(ROBOT, SIM, other, "thesis", *POSE)
     with pytest.raises(InvalidInput, match=r"TrialSettings.rate_hz must be > 0, got 0"):
         TrialSettings(rate_hz=0)
-    with pytest.raises(InvalidInput, match=r"TrialSettings.hold_s must be a finite number, got nan"):
+    with pytest.raises(InvalidInput,
+                       match=r"TrialSettings.hold_s must be a finite number, got nan"):
         TrialSettings(hold_s=float("nan"))
     with pytest.raises(InvalidInput, match=r"TrialSettings.min_lift must be >= 0, got -1"):
         TrialSettings(min_lift=-1)

@@ -56,7 +56,7 @@ def test_cloud_points_keep_their_colours(max_points, seed):
     valid = np.isfinite(pts).all(axis=-1)
     assert pos.shape[0] == min(max_points, int(valid.sum())) == view.n_points
     flat_p, flat_c = pts[valid], colors[valid]
-    for p, c in zip(pos[:20], col[:20]):
+    for p, c in zip(pos[:20], col[:20], strict=True):
         k = np.flatnonzero(np.all(flat_p == p, axis=1))
         assert k.size == 1 and np.array_equal(flat_c[k[0]], c)
 
@@ -166,7 +166,8 @@ def test_object_with_a_shear_frame_is_named(perceived):
     F = perceived.objects[0].frame.copy()
     F[0, 1] += 0.5
     bad = replace(perceived.objects[0], frame=F)
-    with pytest.raises(InvalidInput, match=r"scene\.objects\[0\]\.frame rotation is not orthonormal"):
+    with pytest.raises(InvalidInput,
+                       match=r"scene\.objects\[0\]\.frame rotation is not orthonormal"):
         SceneView().add_scene(_Scene(None, (bad,)))
 
 

@@ -181,8 +181,8 @@ def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",
 
     ``seeds`` is ``None``, one configuration ``(nq,)`` for all or ``(N, nq)`` (rad, within
     the limits); ``threads`` (default: the CPU count, at most 8) evaluate the compiled
-    searches in parallel; ``options`` go to the solver as in ``solve_ik``. Bad input raises :class:`InvalidInput` naming the
-    first bad target or seed.
+    searches in parallel; ``options`` go to the solver as in ``solve_ik``. Bad input raises
+    :class:`InvalidInput` naming the first bad target or seed.
     """
     t0 = time.perf_counter()
     if method not in METHODS:
@@ -276,7 +276,7 @@ def _geometric(geo, targets, seeds, weights, threads, out: _Answers) -> None:
     out.q[idx] = Q[idx]
     out.pe[idx], out.oe[idx] = pe, oe
     out.cost[idx] = np.abs(Q[idx] - r) @ w
-    for i, g in zip(idx, good):
+    for i, g in zip(idx, good, strict=True):
         out.status[i] = IKStatus.SOLVED if g else IKStatus.NO_CONVERGENCE
     for i in idx[~good]:
         out.detail[i] = geo.lost_precision

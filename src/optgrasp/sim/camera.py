@@ -18,8 +18,14 @@ from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import KINECT, Intrinsics, PointCloud
-from optgrasp.perception.synthetic import (LABEL_BACKGROUND, LABEL_INVALID, LABEL_TABLE,
-                                           DepthNoise, apply_noise, object_label)
+from optgrasp.perception.synthetic import (
+    LABEL_BACKGROUND,
+    LABEL_INVALID,
+    LABEL_TABLE,
+    DepthNoise,
+    apply_noise,
+    object_label,
+)
 from optgrasp.sim.scene import HEAD_GROUP, SimScene
 
 CAMERA_BODY = "camera_optical"
@@ -28,6 +34,8 @@ HEAD_JOINTS = ("head_pan", "head_tilt")
 MAX_RANGE = 4.0
 #: head tilt (rad) of the synthetic scenes' default view of the table
 DEFAULT_TILT = 0.85
+#: depth noise of a :class:`Kinect` unless told otherwise (frozen, so shared safely)
+DEFAULT_NOISE = DepthNoise()
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +53,7 @@ class Kinect:
     """Ray caster for one scene: the pixel rays are built once, reused every frame."""
 
     def __init__(self, sim: SimScene, intrinsics: Intrinsics = KINECT,
-                 noise: DepthNoise | None = DepthNoise()):
+                 noise: DepthNoise | None = DEFAULT_NOISE):
         if noise is not None and not isinstance(noise, DepthNoise):
             raise InvalidInput(f"noise must be a DepthNoise or None, got {type(noise).__name__}")
         self.sim, self.intrinsics, self.noise = sim, intrinsics, noise
