@@ -21,8 +21,10 @@ from scipy.spatial import ConvexHull, QhullError
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
+from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis
 from optgrasp.perception.plane import Plane, dot3, main_regions
+from optgrasp.perception.support import Layout, nested_pieces
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,6 +117,9 @@ def segment_objects(
     max_length: float = 0.8,
     height_step: float = 0.02,
     merge_occluded: bool = True,
+    min_piece: int = 20,
+    segmentation: str = "grid",
+    grid_options: dict | None = None,
 ) -> list[np.ndarray]:
     """Flat point indices of each object on the table, largest first.
 
@@ -160,26 +165,25 @@ def segment_objects(
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
     if cand.size < min_points:
         return []
-    lo = uv.min(axis=0) - 2 * cell
-    ij = ((uv - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 3)
-    hmap = np.full(shape, -np.inf)
-    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), s[cand])
-    seen = np.isfinite(hmap)
-    occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
-    hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
-    labels, n_comp = _height_components(occ, hmap, height_step)
-    if neck_cells > 0 and n_comp > 0:
-        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
-    point_label = labels[ij[:, 0], ij[:, 1]]
+    point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells, min_part_cells)
+    if segmentation == "grid" and cloud.organized:
+        # surfaces of the image grid, split further where the footprint says two objects
+        grid_label = _grid_labels(cloud, cand, grid_options or {})
+        point_label = grid_label * np.int64(point_label.max() + 1) + point_label
+        cells = None
     order = np.argsort(point_label, kind="stable")
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
-    cells = np.bincount(labels.ravel())
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
+    pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
+        np.split(cand[order], bounds), np.split(uv[order], bounds),
+        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds))
+        if g.size >= min_piece]
+    if cells is None and len(pieces) > 1:
+        pieces = _join_nested(pieces, s)
     keep = []
-    for g, u, lab, ins in zip(np.split(cand[order], bounds), np.split(uv[order], bounds),
-                              point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds)):
-        if g.size < min_points or cells[lab] < min_cells or np.ptp(u, axis=0).max() > max_length:
+    for g, u, lab, ins in pieces:
+        if g.size < min_points or (cells is not None and cells[lab] < min_cells) \
+                or np.ptp(u, axis=0).max() > max_length:
             continue
         # over the visible table, or standing on it just beyond the visible part
         if ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02:
@@ -191,6 +195,46 @@ def segment_objects(
                                  plane.inliers.reshape(-1))
     groups.sort(key=lambda g: -g.size)
     return groups
+
+
+def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
+    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
+    layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
+    root = nested_pieces(layout)
+    out = []
+    for r in sorted(set(root)):
+        members = [pieces[k] for k in range(len(pieces)) if root[k] == r]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        out.append((np.concatenate([m[0] for m in members]), np.concatenate([m[1] for m in members]),
+                    members[0][2], np.concatenate([m[3] for m in members])))
+    return out
+
+
+def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: float,
+                      neck_cells: int, min_part_cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """Labels of the candidates from the occupancy grid of the table plane, and cells per label."""
+    lo = uv.min(axis=0) - 2 * cell
+    ij = ((uv - lo) / cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 3)
+    hmap = np.full(shape, -np.inf)
+    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), h)
+    seen = np.isfinite(hmap)
+    occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
+    hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
+    labels, n_comp = _height_components(occ, hmap, height_step)
+    if neck_cells > 0 and n_comp > 0:
+        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
+    return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
+
+
+def _grid_labels(cloud: PointCloud, cand: np.ndarray, options: dict) -> np.ndarray:
+    """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)."""
+    mask = np.zeros(cloud.size, dtype=bool)
+    mask[cand] = True
+    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, **options)
+    return labels.reshape(-1)[cand].astype(np.int64)
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))

@@ -1,0 +1,176 @@
+"""Segmentation on the organized cloud's image grid: surfaces split at depth jumps and concave creases.
+
+The points above the table are cut, in the image, where neighbouring pixels
+are not on one surface: a depth discontinuity (the 3-D step between
+neighbours is many times the grid's typical spacing), or a concave crease
+between two surfaces (the local convexity criterion of LCCP, Stein et al.
+2014: the connection of points ``p1, p2`` with normals ``n1, n2`` is convex
+when ``(n1 - n2) . (p1 - p2) > 0``; a box standing on another meets it in a
+concave crease, the faces of one box meet in convex ones), or, where the
+cloud has colour, a colour edge that coincides with a change of surface
+orientation. The remaining pixels form 4-connected regions; the cut pixels
+go to the nearest region. Normals come from the grid itself (central
+differences of box-filtered points), so no neighbour search is needed. The
+work is done on every ``step``-th pixel; full-resolution pixels take the
+label of their cell.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+
+def _box_mean(points: np.ndarray, valid: np.ndarray, size: int) -> np.ndarray:
+    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid (H, W, 3)."""
+    w = ndimage.uniform_filter(valid.astype(np.float32), size=size, mode="constant")
+    out = np.empty_like(points)
+    filled = np.where(valid[..., None], points, 0.0).astype(np.float32)
+    for k in range(3):
+        out[..., k] = ndimage.uniform_filter(filled[..., k], size=size, mode="constant")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out /= w[..., None]
+    out[~valid] = np.nan
+    return out
+
+
+def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5, reach: int = 1) -> np.ndarray:
+    """Unit normals (H, W, 3) of an organized grid, pointing toward the camera; NaN where undefined.
+
+    Central differences ``reach`` pixels apart of the points averaged over
+    ``smooth`` x ``smooth`` windows. The image axes (right, down) and the view
+    direction form a right-handed frame, so ``-(du x dv)`` faces the camera in
+    any frame the cloud is expressed in.
+    """
+    ps = _box_mean(points, valid, smooth)
+    du = np.full_like(ps, np.nan)
+    dv = np.full_like(ps, np.nan)
+    du[:, reach:-reach] = ps[:, 2 * reach:] - ps[:, : -2 * reach]
+    dv[reach:-reach] = ps[2 * reach:] - ps[: -2 * reach]
+    n = -np.cross(du, dv)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return n
+
+
+def _shift_pairs(a: np.ndarray, axis: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Views of ``a`` at (i - k) and (i + k) along ``axis`` for the interior i."""
+    n = a.shape[axis]
+    lo = [slice(None)] * a.ndim
+    hi = [slice(None)] * a.ndim
+    lo[axis] = slice(0, n - 2 * k)
+    hi[axis] = slice(2 * k, n)
+    return a[tuple(lo)], a[tuple(hi)]
+
+
+def _interior(shape: tuple[int, ...], axis: int, k: int) -> tuple[slice, ...]:
+    idx = [slice(None)] * len(shape)
+    idx[axis] = slice(k, shape[axis] - k)
+    return tuple(idx)
+
+
+def crease_pixels(points: np.ndarray, normals: np.ndarray, reach: int, concave_deg: float) -> np.ndarray:
+    """Pixels on a concave crease: the points ``reach`` pixels either side (rows or columns)
+    have normals more than ``concave_deg`` apart and a concave connection (LCCP)."""
+    out = np.zeros(points.shape[:2], dtype=bool)
+    cos_t = np.float32(np.cos(np.radians(concave_deg)))
+    for axis in (0, 1):
+        p1, p2 = _shift_pairs(points, axis, reach)
+        n1, n2 = _shift_pairs(normals, axis, reach)
+        with np.errstate(invalid="ignore"):
+            conv = np.einsum("ijk,ijk->ij", n1 - n2, p1 - p2)
+            cos = np.einsum("ijk,ijk->ij", n1, n2)
+            out[_interior(points.shape[:2], axis, reach)] |= (conv < 0) & (cos < cos_t)
+    return out
+
+
+def _jumps_along(points: np.ndarray, axis: int, factor: float, floor: float) -> np.ndarray:
+    """Steps (between i and i + 1 along ``axis``) that are depth discontinuities.
+
+    A step is a jump when it is longer than ``floor`` and ``factor`` times
+    longer than the steps before and after it: a surface seen at a grazing
+    angle has long but even steps, an occluding edge one long step between
+    short ones. A missing neighbour step counts as short.
+    """
+    d = np.linalg.norm(np.diff(points, axis=axis), axis=-1)
+    d = np.where(np.isnan(d), np.inf, d)  # a step to an invalid pixel is a boundary
+    n = d.shape[axis]
+    pad = [(0, 0), (0, 0)]
+    pad[axis] = (1, 1)
+    dp = np.pad(np.where(np.isinf(d), 0.0, d), pad, constant_values=0.0)
+    before = np.take(dp, np.arange(0, n), axis=axis)
+    after = np.take(dp, np.arange(2, n + 2), axis=axis)
+    return (d > floor) & (d > factor * np.maximum(before, after))
+
+
+def jump_pixels(points: np.ndarray, valid: np.ndarray, factor: float, floor: float) -> np.ndarray:
+    """Pixels either side of a depth discontinuity to a 4-neighbour (:func:`_jumps_along`)."""
+    out = np.zeros(valid.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        jr = _jumps_along(points, 0, factor, floor)
+        jc = _jumps_along(points, 1, factor, floor)
+    jr &= valid[1:] & valid[:-1]
+    jc &= valid[:, 1:] & valid[:, :-1]
+    out[1:] |= jr
+    out[:-1] |= jr
+    out[:, 1:] |= jc
+    out[:, :-1] |= jc
+    return out
+
+
+def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray, threshold: float,
+                       min_turn_deg: float) -> np.ndarray:
+    """Pixels where the colour changes sharply (Sobel magnitude of the mean RGB above
+    ``threshold``, 0-255 scale) and the surface turns by more than ``min_turn_deg``
+    across them: print on one face of a box is not an edge, a crease with a colour change is."""
+    g = colors.astype(np.float32).mean(axis=-1)
+    mag = np.hypot(ndimage.sobel(g, axis=0), ndimage.sobel(g, axis=1)) / 8.0
+    turn = np.zeros(g.shape, dtype=bool)
+    cos_t = np.float32(np.cos(np.radians(min_turn_deg)))
+    for axis in (0, 1):
+        n1, n2 = _shift_pairs(normals, axis, 2)
+        with np.errstate(invalid="ignore"):
+            turn[_interior(g.shape, axis, 2)] |= np.einsum("ijk,ijk->ij", n1, n2) < cos_t
+    return (mag > threshold) & turn
+
+
+def grid_segments(
+    points: np.ndarray,
+    mask: np.ndarray,
+    colors: np.ndarray | None = None,
+    *,
+    step: int = 2,
+    smooth: int = 5,
+    reach: int = 2,
+    concave_deg: float = 20.0,
+    jump_factor: float = 4.0,
+    jump_floor: float = 0.01,
+    colour_threshold: float = 40.0,
+    colour_turn_deg: float = 10.0,
+) -> tuple[np.ndarray, int]:
+    """Label (H, W) the pixels of ``mask`` into surfaces bounded by jumps, concave creases
+    and colour edges; 0 outside ``mask``. Returns the labels and their count.
+
+    ``points`` is the organized (H, W, 3) grid (any frame), ``mask`` the pixels
+    to segment (those above the table). Work is on every ``step``-th pixel.
+    """
+    H, W = mask.shape
+    p = points[::step, ::step]
+    m = mask[::step, ::step]
+    valid = m & ~np.isnan(p[..., 0])
+    pm = np.where(valid[..., None], p, np.nan).astype(np.float32)
+    normals = grid_normals(pm, valid, smooth, 1)
+    cut = jump_pixels(pm, valid, jump_factor, jump_floor)
+    cut |= crease_pixels(pm, normals, reach, concave_deg)
+    if colors is not None:
+        cut |= colour_edge_pixels(colors[::step, ::step], normals, colour_threshold, colour_turn_deg)
+    core = valid & ~cut
+    labels, n = ndimage.label(core)
+    if n == 0:
+        return np.zeros((H, W), dtype=np.int32), 0
+    # cut pixels (and candidates on invalid cells) join the nearest region
+    _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    filled = labels[ii, jj]
+    full = np.repeat(np.repeat(filled, step, axis=0), step, axis=1)[:H, :W]
+    out = np.where(mask, full, 0).astype(np.int32)
+    return out, int(n)

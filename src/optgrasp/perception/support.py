@@ -1,0 +1,102 @@
+"""Relations between segments on the table plane: one object seen as several surfaces, objects on objects.
+
+An image-grid segmentation cuts an object where it occludes itself (the
+front rim of a bowl hides part of its inside: the inner wall is a separate
+surface behind a depth jump) and where it turns at a grazing angle. Such a
+piece lies over the footprint of the rest of its object and reaches below
+that object's top. An object standing on another also lies over the other's
+footprint, but its lowest points are at the other's top: that is the
+support relation, and its box starts there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+_MAX_HULL_POINTS = 1500
+
+
+def _hull(uv: np.ndarray) -> np.ndarray | None:
+    """Half-plane equations (F, 3) of the 2-D convex hull of ``uv``, or None if degenerate."""
+    q = uv[:: max(1, uv.shape[0] // _MAX_HULL_POINTS)]
+    if q.shape[0] < 3:
+        return None
+    try:
+        return ConvexHull(q).equations
+    except QhullError:
+        return None
+
+
+def inside_share(uv: np.ndarray, eq: np.ndarray | None, margin: float) -> float:
+    """Share of the points ``uv`` (M, 2) inside the hull ``eq`` grown by ``margin`` (m)."""
+    if eq is None or uv.shape[0] == 0:
+        return 0.0
+    q = uv[:: max(1, uv.shape[0] // _MAX_HULL_POINTS)]
+    return float(np.mean(np.all(q @ eq[:, :2].T + eq[:, 2] <= margin, axis=1)))
+
+
+class Layout:
+    """Footprints and height ranges of segments above the table (plane coordinates, metres).
+
+    ``low``/``top`` are the 2nd / 98th percentiles of each segment's heights
+    above the table.
+    """
+
+    def __init__(self, uv: list[np.ndarray], heights: list[np.ndarray]):
+        self.uv = uv
+        self.low = np.array([np.percentile(h, 2) for h in heights])
+        self.top = np.array([np.percentile(h, 98) for h in heights])
+        self.hulls = [_hull(u) for u in uv]
+        self.sizes = np.array([u.shape[0] for u in uv])
+
+    def over(self, a: int, b: int, margin: float) -> float:
+        """Share of segment ``a``'s footprint over segment ``b``'s."""
+        return inside_share(self.uv[a], self.hulls[b], margin)
+
+
+def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
+                  rest_gap: float = 0.02) -> list[int]:
+    """For each segment, the segment it is a piece of (itself if none).
+
+    Segment ``a`` is a piece of a larger segment ``b`` when at least
+    ``min_over`` of its footprint lies over ``b``'s (grown by ``margin``) and
+    it reaches more than ``rest_gap`` below ``b``'s top: it does not rest on
+    ``b``, it is another surface of the same object.
+    """
+    n = len(layout.uv)
+    parent = list(range(n))
+    order = np.argsort(-layout.sizes, kind="stable")
+    for ia, a in enumerate(order):
+        for b in order[:ia]:
+            if layout.low[a] < layout.top[b] - rest_gap and layout.over(a, b, margin) >= min_over:
+                parent[a] = _root(parent, b)
+                break
+    return [_root(parent, k) for k in range(n)]
+
+
+def _root(parent: list[int], i: int) -> int:
+    while parent[i] != i:
+        i = parent[i]
+    return i
+
+
+def supports(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
+             rest_gap: float = 0.02) -> list[int | None]:
+    """For each object, the index of the object it stands on, or None (it stands on the table).
+
+    ``a`` stands on ``b`` when at least ``min_over`` of ``a``'s footprint lies
+    over ``b``'s (grown by ``margin``) and ``a``'s lowest points are within
+    ``rest_gap`` of ``b``'s top (not below it by more; a gap above it is
+    occlusion of ``a``'s bottom by ``b``). Among several, the highest top.
+    """
+    out: list[int | None] = []
+    for a in range(len(layout.uv)):
+        best = None
+        for b in range(len(layout.uv)):
+            if b == a or layout.low[a] < layout.top[b] - rest_gap or layout.top[b] < rest_gap:
+                continue
+            if layout.over(a, b, margin) >= min_over and (best is None or layout.top[b] > layout.top[best]):
+                best = b
+        out.append(best)
+    return out
