@@ -162,3 +162,30 @@ def test_an_object_cut_in_two_by_a_nearer_one_is_rejoined():
     assert gt[whole.indices].sum() > 0.8 * gt.sum()
     assert whole.extents[0] == pytest.approx(0.3, abs=0.01)
     assert abs(whole.box_centre[1]) < 0.01
+
+
+def test_a_stack_of_two_boxes_is_two_objects_with_their_own_heights():
+    lower = SceneObject("carton", "box", (0.20, 0.14, 0.10), 0.62, -0.05, 0.3)
+    upper = SceneObject("small box", "box", (0.12, 0.08, 0.07), 0.62, -0.05, 0.9, z=0.85)
+    scene = make_scene([lower, upper], rng=8)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    assert (best_ious(scene, objects) > 0.8).all()
+    low, high = sorted(objects, key=lambda o: o.bottom)
+    assert low.height == pytest.approx(0.10, abs=0.008) and low.supported_by is None
+    assert high.bottom == pytest.approx(0.10, abs=0.008)
+    assert high.height == pytest.approx(0.07, abs=0.008)
+    assert objects[high.supported_by] is low
+    assert high.box_centre[2] == pytest.approx(0.85 + 0.035, abs=0.008)
+
+
+def test_two_boxes_touching_side_by_side_are_two_objects():
+    a = SceneObject("box a", "box", (0.12, 0.08, 0.15), 0.62, 0.0)
+    b = SceneObject("box b", "box", (0.12, 0.08, 0.10), 0.62, 0.08)
+    scene = make_scene([a, b], rng=9)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    assert (best_ious(scene, objects) > 0.8).all()
+    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b)):
+        assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.015
+        assert obj.height == pytest.approx(truth.size[2], abs=0.008)

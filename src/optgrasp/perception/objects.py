@@ -22,9 +22,9 @@ from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
-from optgrasp.perception.orientation import Features, describe, plane_basis
+from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
-from optgrasp.perception.support import Layout, nested_pieces
+from optgrasp.perception.support import Layout, nested_pieces, supports
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,15 +35,20 @@ class DetectedObject(Features):
     ``indices`` are flat indices of its points in the cloud (``points`` is a
     copy of them); ``frame`` is the 4x4 object frame (z = table normal, x =
     the footprint's long side, origin at the box centre); ``extents`` =
-    (length, width, height) of that box; ``height`` is above the table;
+    (length, width, height) of that box; ``height`` is the box's own (top minus ``bottom``);
     ``centroid`` the mean of the points (biased toward the visible side);
     ``axes`` the thesis' PCA axes (rows, scaled by the standard deviation);
     ``shape`` a hint, "box" or "cylinder" (then ``radius`` > 0);
-    ``footprint`` the box's four bottom corners (4, 3).
+    ``footprint`` the box's four bottom corners (4, 3); ``bottom`` the
+    height of the box's bottom above the table (0 on the table, the top of
+    the object below for one standing on another) and ``supported_by`` the
+    index of that object in the same detection list (None on the table).
     """
 
     indices: np.ndarray
     points: np.ndarray
+    bottom: float = 0.0
+    supported_by: int | None = None
 
     @property
     def size(self) -> int:
@@ -65,12 +70,33 @@ class DetectedObject(Features):
         return m.reshape(shape)
 
 
-def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane) -> DetectedObject:
-    """Measure the object made of the cloud points at flat ``indices``."""
+def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane, *, bottom: float = 0.0,
+                supported_by: int | None = None) -> DetectedObject:
+    """Measure the object made of the cloud points at flat ``indices`` (its box from ``bottom``, m
+    above the table, up)."""
     pts = cloud.flat[indices]
-    f: Features = describe(pts, plane.normal, plane.offset)
+    f: Features = describe(pts, plane.normal, plane.offset, bottom=bottom)
     return DetectedObject(**{k.name: getattr(f, k.name) for k in fields(Features)},
-                          indices=indices, points=pts)
+                          indices=indices, points=pts, bottom=bottom, supported_by=supported_by)
+
+
+def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
+             signed: np.ndarray | None = None) -> list[tuple[float, int | None]]:
+    """For each group, (bottom height above the table, index of the group it stands on or None)."""
+    if len(groups) < 2:
+        return [(0.0, None)] * len(groups)
+    e1, e2 = plane_basis(plane.normal)
+    uv, hs = [], []
+    for g in groups:
+        q = g[:: max(1, g.size // 3000)]
+        p = cloud.flat[q]
+        uv.append(np.stack([dot3(p, e1), dot3(p, e2)], axis=1).astype(float))
+        hs.append(plane.signed_distance(p) if signed is None else signed[q])
+    layout = Layout(uv, hs)
+    out: list[tuple[float, int | None]] = []
+    for b in supports(layout):
+        out.append((0.0, None) if b is None else (float(top_height(hs[b])), int(b)))
+    return out
 
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
@@ -332,4 +358,7 @@ def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = 
         groups = [idx] if idx.size >= 3 else []
     else:
         raise InvalidInput(f"unknown object method {method!r} (use 'clusters' or 'thesis')")
-    return [make_object(cloud, g, plane) for g in groups]
+    if method == "thesis":
+        return [make_object(cloud, g, plane) for g in groups]
+    return [make_object(cloud, g, plane, bottom=b, supported_by=k)
+            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed))]

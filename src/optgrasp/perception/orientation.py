@@ -152,7 +152,10 @@ def thesis_grasp_angles(axes: np.ndarray) -> GraspAngles:
     return GraspAngles(_atan_ratio(minor[1], minor[0]), 0.0, 0.0, False)
 
 
-def thesis_axis_angle(axes: np.ndarray, normal: np.ndarray = np.array([0.0, 0.0, 1.0])) -> float:
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+def thesis_axis_angle(axes: np.ndarray, normal: np.ndarray = _UP) -> float:
     """The thesis' measured orientation: angle (rad) of the in-plane major axis to the robot's y axis, in [0, pi).
 
     The largest axis once projected on the plane of ``normal`` is used.
@@ -185,7 +188,7 @@ class Features:
 
 
 def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_fill: float = 0.9,
-             cylinder_aspect: float = 0.8, max_points: int = 5000) -> Features:
+             cylinder_aspect: float = 0.8, max_points: int = 5000, bottom: float = 0.0) -> Features:
     """Features of an object standing on the plane ``normal . p + offset = 0``.
 
     The box: the minimum-area rectangle of the points projected on the plane,
@@ -195,7 +198,9 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     ``cylinder_fill``, width over length above ``cylinder_aspect``) gives the
     shape hint "cylinder", otherwise "box". Objects of more than
     ``max_points`` points are measured on an even subsample of them (the
-    centroid and PCA use all).
+    centroid and PCA use all). ``bottom`` (m above the plane) is where the
+    box starts: the top of the object it stands on, 0 on the table; the
+    height is then the object's own, from ``bottom`` to its top.
     """
     p = np.asarray(points, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 3:
@@ -207,8 +212,8 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     h = q @ n + offset
     uv = np.stack([q @ e1, q @ e2], axis=1)
     rect = min_area_rectangle(uv)
-    height = max(top_height(h), 0.0)
-    origin = -offset * n
+    height = max(top_height(h) - bottom, 0.0)
+    origin = -offset * n + bottom * n
     box_centre = origin + rect.centre[0] * e1 + rect.centre[1] * e2 + 0.5 * height * n
     x_axis = math.cos(rect.angle) * e1 + math.sin(rect.angle) * e2
     frame = np.eye(4)

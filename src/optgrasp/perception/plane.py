@@ -18,6 +18,13 @@ from scipy import ndimage
 
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.table import (
+    TablePrior,
+    choose_table,
+    horizontal_planes,
+    judge,
+    no_table_message,
+)
 
 #: Up direction assumed for a camera-frame cloud when the caller gives none.
 CAMERA_UP_GUESS = np.array([0.0, -1.0, 0.0])
@@ -180,6 +187,7 @@ def ransac_table(
     rescore: int = 3,
     refine_points: int = 10000,
     rng: np.random.Generator | int | None = 0,
+    table_prior: TablePrior | None = None,
 ) -> tuple[Plane, np.ndarray]:
     """Table-prior RANSAC; returns the plane and the signed distances of every point.
 
@@ -194,9 +202,23 @@ def ransac_table(
     having missed a better all-inlier triple is below ``1 - confidence``. The
     ``rescore`` best are re-scored on all points, and the winner is refitted
     by least squares on its inliers.
+
+    With a ``table_prior`` (:mod:`optgrasp.perception.table`) and a cloud in
+    the base frame, and no ``height_range``, the search is confined to the
+    horizontal plane the prior picks as the table; NoTableFound names the
+    band and the planes seen when none qualifies.
     """
     t0 = time.perf_counter()
     cloud = _check_cloud(cloud)
+    seen: list = []
+    if table_prior is not None and cloud.frame == "base" and height_range is None:
+        if not isinstance(table_prior, TablePrior):
+            raise InvalidInput(f"table_prior must be a TablePrior, got {type(table_prior).__name__}")
+        seen = judge(horizontal_planes(cloud, table_prior), table_prior)
+        chosen = choose_table(seen, table_prior)
+        if chosen is None:
+            raise NoTableFound(no_table_message(seen, table_prior))
+        height_range = (chosen.height - 0.03, chosen.height + 0.03)
     threshold = _check_threshold(threshold)
     if not (0.0 < confidence < 1.0):
         raise InvalidInput(f"confidence must be in (0, 1), got {confidence!r}")
@@ -211,6 +233,11 @@ def ransac_table(
     n_valid = valid_idx.size
     if n_valid < 3:
         raise NoTableFound(f"no table: the cloud has only {n_valid} valid points (need at least 3)")
+    if seen:  # draw hypotheses from the chosen plane's height slab: it may be a small part of the view
+        z = flat[valid_idx, 2]
+        slab = valid_idx[(z > height_range[0] - threshold) & (z < height_range[1] + threshold)]
+        if slab.size >= 3:
+            valid_idx, n_valid = slab, slab.size
     sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]].astype(np.float64)
     m = sample.shape[0]
     cos_tilt = math.cos(math.radians(tilt))
@@ -285,6 +312,7 @@ def ransac_table(
             "up": up.tolist(), "max_tilt_deg": tilt, "height_range": height_range,
             "confidence": confidence, "max_iterations": int(max_iterations),
             "sample_size": sample_size, "rescore": rescore, "accepted_hypotheses": accepted,
+            "table_prior": table_prior, "planes_seen": seen,
         },
     )
     return plane, s

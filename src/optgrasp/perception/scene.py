@@ -9,8 +9,14 @@ from typing import Any
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
-from optgrasp.perception.objects import DetectedObject, detect_objects, segment_objects, thesis_object
-from optgrasp.perception.plane import ransac_table, thesis_ransac, Plane
+from optgrasp.perception.objects import (
+    DetectedObject,
+    detect_objects,
+    segment_objects,
+    thesis_object,
+)
+from optgrasp.perception.plane import Plane, ransac_table, thesis_ransac
+from optgrasp.perception.table import TablePrior, robot_table_prior
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +43,8 @@ def perceive(
     object_method: str = "clusters",
     plane_options: dict[str, Any] | None = None,
     object_options: dict[str, Any] | None = None,
+    table_prior: TablePrior | str | None = "robot",
+    table_choice: str | None = None,
 ) -> Scene:
     """Find the table and every object on it.
 
@@ -46,6 +54,13 @@ def perceive(
     :func:`~optgrasp.perception.plane.thesis_ransac` and
     :func:`~optgrasp.perception.objects.segment_objects`. Raises NoTableFound
     when no plane satisfies the table prior; a bare table gives no objects.
+
+    A cloud in the base frame is searched with a robot table prior
+    (:mod:`optgrasp.perception.table`): ``table_prior="robot"`` (default)
+    derives it from Justina's right arm, a :class:`TablePrior` (e.g.
+    ``robot_table_prior(robot)``) gives it, None turns it off; an explicit
+    ``plane_options["height_range"]`` overrides it; ``table_choice``
+    ("nearest", "highest", "largest") picks among several plausible tables.
     """
     if not isinstance(cloud, PointCloud):
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
@@ -55,6 +70,9 @@ def perceive(
     _check_options(popts, ransac_table if plane_method == "ransac" else thesis_ransac, "plane")
     _check_options(oopts, segment_objects if object_method == "clusters" else thesis_object, "object")
     if plane_method == "ransac":
+        prior = resolve_prior(table_prior, table_choice)
+        if prior is not None and "table_prior" not in popts:
+            popts["table_prior"] = prior
         plane, signed = ransac_table(cloud, **popts)
     elif plane_method == "thesis":
         plane, signed = thesis_ransac(cloud, **popts), None
@@ -73,6 +91,21 @@ def perceive(
         settings={"plane_method": plane_method, "object_method": object_method,
                   "plane_options": popts, "object_options": oopts},
     )
+
+
+def resolve_prior(table_prior: TablePrior | str | None, choice: str | None) -> TablePrior | None:
+    """The table prior ``perceive`` uses for ``table_prior`` and ``table_choice``."""
+    if isinstance(table_prior, str):
+        if table_prior != "robot":
+            raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {table_prior!r}")
+        table_prior = robot_table_prior()
+    elif table_prior is not None and not isinstance(table_prior, TablePrior):
+        raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {type(table_prior).__name__}")
+    if choice is not None:
+        if table_prior is None:
+            raise InvalidInput("table_choice needs a table prior (table_prior is None)")
+        table_prior = table_prior.with_choice(choice)
+    return table_prior
 
 
 def _check_options(options: dict[str, Any], func: Any, what: str) -> None:

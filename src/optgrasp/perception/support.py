@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull, QhullError
 _MAX_HULL_POINTS = 1500
 
 
-def _hull(uv: np.ndarray) -> np.ndarray | None:
+def hull_equations(uv: np.ndarray) -> np.ndarray | None:
     """Half-plane equations (F, 3) of the 2-D convex hull of ``uv``, or None if degenerate."""
     q = uv[:: max(1, uv.shape[0] // _MAX_HULL_POINTS)]
     if q.shape[0] < 3:
@@ -47,7 +47,7 @@ class Layout:
         self.uv = uv
         self.low = np.array([np.percentile(h, 2) for h in heights])
         self.top = np.array([np.percentile(h, 98) for h in heights])
-        self.hulls = [_hull(u) for u in uv]
+        self.hulls = [hull_equations(u) for u in uv]
         self.sizes = np.array([u.shape[0] for u in uv])
 
     def over(self, a: int, b: int, margin: float) -> float:
