@@ -155,22 +155,39 @@ def grid_segments(
     to segment (those above the table). Work is on every ``step``-th pixel.
     """
     H, W = mask.shape
-    p = points[::step, ::step]
     m = mask[::step, ::step]
+    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+    if rows.size == 0:
+        return np.zeros((H, W), dtype=np.int32), 0
+    pad = smooth + reach + 2  # the work is confined to the mask's bounding box and this border
+    r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, m.shape[0])
+    c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, m.shape[1])
+    labels, n = _segment_window(points[r0 * step:r1 * step:step, c0 * step:c1 * step:step], m[r0:r1, c0:c1],
+                                None if colors is None else
+                                colors[r0 * step:r1 * step:step, c0 * step:c1 * step:step],
+                                smooth, reach, concave_deg, jump_factor, jump_floor, colour_threshold,
+                                colour_turn_deg)
+    work = np.zeros(m.shape, dtype=np.int32)
+    work[r0:r1, c0:c1] = labels
+    full = np.repeat(np.repeat(work, step, axis=0), step, axis=1)[:H, :W]
+    return np.where(mask, full, 0).astype(np.int32), n
+
+
+def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smooth: int, reach: int,
+                    concave_deg: float, jump_factor: float, jump_floor: float, colour_threshold: float,
+                    colour_turn_deg: float) -> tuple[np.ndarray, int]:
+    """Labels of a window of the work grid (see :func:`grid_segments`); cut pixels filled in."""
     valid = m & ~np.isnan(p[..., 0])
     pm = np.where(valid[..., None], p, np.nan).astype(np.float32)
     normals = grid_normals(pm, valid, smooth, 1)
     cut = jump_pixels(pm, valid, jump_factor, jump_floor)
     cut |= crease_pixels(pm, normals, reach, concave_deg)
     if colors is not None:
-        cut |= colour_edge_pixels(colors[::step, ::step], normals, colour_threshold, colour_turn_deg)
+        cut |= colour_edge_pixels(colors, normals, colour_threshold, colour_turn_deg)
     core = valid & ~cut
     labels, n = ndimage.label(core)
     if n == 0:
-        return np.zeros((H, W), dtype=np.int32), 0
+        return np.zeros(m.shape, dtype=np.int32), 0
     # cut pixels (and candidates on invalid cells) join the nearest region
     _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-    filled = labels[ii, jj]
-    full = np.repeat(np.repeat(filled, step, axis=0), step, axis=1)[:H, :W]
-    out = np.where(mask, full, 0).astype(np.int32)
-    return out, int(n)
+    return np.where(m, labels[ii, jj], 0).astype(np.int32), int(n)

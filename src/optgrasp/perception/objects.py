@@ -145,6 +145,7 @@ def segment_objects(
     merge_occluded: bool = True,
     min_piece: int = 20,
     segmentation: str = "grid",
+    stride: int = 2,
     grid_options: dict | None = None,
 ) -> list[np.ndarray]:
     """Flat point indices of each object on the table, largest first.
@@ -173,11 +174,16 @@ def segment_objects(
         raise InvalidInput(f"need 0 <= margin < max_height, got margin={margin}, max_height={max_height}")
     if cell <= 0:
         raise InvalidInput(f"cell must be a positive size in metres, got {cell!r}")
+    if int(stride) < 1:
+        raise InvalidInput(f"stride must be a positive integer, got {stride!r}")
     flat = cloud.flat
     s = plane.signed_distance(flat) if signed is None else signed
     above = (s > margin) & (s < max_height)
-    cand = np.flatnonzero(above)
-    if cand.size < min_points:
+    grid = segmentation == "grid" and cloud.organized
+    k = int(stride) if grid else 1
+    scale = k * k  # full-resolution points per work pixel
+    cand = _work_pixels(above, cloud.shape, k)
+    if cand.size * scale < min_points:
         return []
     e1, e2 = plane_basis(plane.normal)
     pts = flat[cand]
@@ -189,12 +195,12 @@ def segment_objects(
         in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
         cand, uv = cand[in_box], uv[in_box]
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
-    if cand.size < min_points:
+    if cand.size * scale < min_points:
         return []
     point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells, min_part_cells)
-    if segmentation == "grid" and cloud.organized:
+    if grid:
         # surfaces of the image grid, split further where the footprint says two objects
-        grid_label = _grid_labels(cloud, cand, grid_options or {})
+        grid_label = _grid_labels(cloud, cand, k, grid_options or {})
         point_label = grid_label * np.int64(point_label.max() + 1) + point_label
         cells = None
     order = np.argsort(point_label, kind="stable")
@@ -203,12 +209,12 @@ def segment_objects(
     pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
         np.split(cand[order], bounds), np.split(uv[order], bounds),
         point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds))
-        if g.size >= min_piece]
+        if g.size * scale >= min_piece]
     if cells is None and len(pieces) > 1:
         pieces = _join_nested(pieces, s)
     keep = []
     for g, u, lab, ins in pieces:
-        if g.size < min_points or (cells is not None and cells[lab] < min_cells) \
+        if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
                 or np.ptp(u, axis=0).max() > max_length:
             continue
         # over the visible table, or standing on it just beyond the visible part
@@ -219,8 +225,40 @@ def segment_objects(
         heights = np.array([np.percentile(s[g], 98) for g in groups])
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
                                  plane.inliers.reshape(-1))
+    if k > 1:
+        groups = _full_resolution(groups, above, cloud.shape, k)
     groups.sort(key=lambda g: -g.size)
     return groups
+
+
+def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarray:
+    """Flat indices of the candidates on every ``k``-th row and column (all of them for k = 1)."""
+    if k == 1:
+        return np.flatnonzero(above)
+    H, W = shape
+    a = above.reshape(H, W)
+    rows, cols = np.nonzero(a[::k, ::k])
+    return (rows * k) * W + cols * k
+
+
+def _full_resolution(groups: list[np.ndarray], above: np.ndarray, shape: tuple[int, ...],
+                     k: int) -> list[np.ndarray]:
+    """Each group's full-resolution candidates: the pixels of its work cells (k x k blocks),
+    and of empty cells next to them."""
+    H, W = shape
+    cells = np.zeros(H * W, dtype=np.int32)
+    for j, g in enumerate(groups):
+        cells[g] = j + 1
+    lab = cells.reshape(H, W)[::k, ::k]
+    lab = np.where(lab > 0, lab, ndimage.maximum_filter(lab, size=3))
+    full = np.repeat(np.repeat(lab, k, axis=0), k, axis=1)[:H, :W].reshape(-1)
+    idx = np.flatnonzero(above)
+    owner = full[idx]
+    keep = owner > 0
+    idx, owner = idx[keep], owner[keep]
+    order = np.argsort(owner, kind="stable")
+    bounds = np.flatnonzero(np.diff(owner[order])) + 1
+    return [g for g in np.split(idx[order], bounds) if g.size]
 
 
 def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
@@ -255,11 +293,12 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
 
 
-def _grid_labels(cloud: PointCloud, cand: np.ndarray, options: dict) -> np.ndarray:
-    """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)."""
+def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> np.ndarray:
+    """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)
+    on every ``k``-th pixel."""
     mask = np.zeros(cloud.size, dtype=bool)
     mask[cand] = True
-    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, **options)
+    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k, **options)
     return labels.reshape(-1)[cand].astype(np.int64)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
 import time
 from dataclasses import dataclass, field
@@ -70,7 +71,7 @@ def perceive(
     _check_options(popts, ransac_table if plane_method == "ransac" else thesis_ransac, "plane")
     _check_options(oopts, segment_objects if object_method == "clusters" else thesis_object, "object")
     if plane_method == "ransac":
-        prior = resolve_prior(table_prior, table_choice)
+        prior = resolve_prior(table_prior, table_choice) if cloud.frame == "base" else None
         if prior is not None and "table_prior" not in popts:
             popts["table_prior"] = prior
         plane, signed = ransac_table(cloud, **popts)
@@ -93,12 +94,17 @@ def perceive(
     )
 
 
+@functools.lru_cache(maxsize=1)
+def _robot_prior() -> TablePrior:
+    return robot_table_prior()
+
+
 def resolve_prior(table_prior: TablePrior | str | None, choice: str | None) -> TablePrior | None:
     """The table prior ``perceive`` uses for ``table_prior`` and ``table_choice``."""
     if isinstance(table_prior, str):
         if table_prior != "robot":
             raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {table_prior!r}")
-        table_prior = robot_table_prior()
+        table_prior = _robot_prior()
     elif table_prior is not None and not isinstance(table_prior, TablePrior):
         raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {type(table_prior).__name__}")
     if choice is not None:

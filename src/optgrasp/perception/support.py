@@ -45,8 +45,9 @@ class Layout:
 
     def __init__(self, uv: list[np.ndarray], heights: list[np.ndarray]):
         self.uv = uv
-        self.low = np.array([np.percentile(h, 2) for h in heights])
-        self.top = np.array([np.percentile(h, 98) for h in heights])
+        thin = [h[:: max(1, h.size // 2000)] for h in heights]  # percentiles need no more
+        self.low = np.array([np.percentile(h, 2) for h in thin])
+        self.top = np.array([np.percentile(h, 98) for h in thin])
         self.hulls = [hull_equations(u) for u in uv]
         self.sizes = np.array([u.shape[0] for u in uv])
 
