@@ -197,7 +197,18 @@ def segment_objects(
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
     if cand.size * scale < min_points:
         return []
-    point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells, min_part_cells)
+    if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
+        full = np.flatnonzero(above)
+        pf = flat[full]
+        uv_full = np.stack([dot3(pf, e1), dot3(pf, e2)], axis=1).astype(float)
+        if hull is not None:
+            near = np.all((uv_full >= lo_box - hull_reach) & (uv_full <= hi_box + hull_reach), axis=1)
+            full, uv_full = full[near], uv_full[near]
+        point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
+                                               min_part_cells, query=uv)
+    else:
+        point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells,
+                                               min_part_cells)
     if grid:
         # surfaces of the image grid, split further where the footprint says two objects
         grid_label = _grid_labels(cloud, cand, k, grid_options or {})
@@ -226,7 +237,7 @@ def segment_objects(
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
                                  plane.inliers.reshape(-1))
     if k > 1:
-        groups = _full_resolution(groups, above, cloud.shape, k)
+        groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
 
@@ -241,20 +252,33 @@ def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarra
     return (rows * k) * W + cols * k
 
 
-def _full_resolution(groups: list[np.ndarray], above: np.ndarray, shape: tuple[int, ...],
-                     k: int) -> list[np.ndarray]:
-    """Each group's full-resolution candidates: the pixels of its work cells (k x k blocks),
-    and of empty cells next to them."""
-    H, W = shape
+def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.ndarray,
+                     k: int, max_gap: float = 0.03) -> list[np.ndarray]:
+    """Each group's full-resolution candidates.
+
+    A pixel joins the group of the nearest (in 3-D) labelled work pixel among
+    the 3 x 3 work cells around its own, if nearer than ``max_gap`` (m): at a
+    boundary between two objects each pixel goes to its own surface.
+    """
+    H, W = points.shape[:2]
     cells = np.zeros(H * W, dtype=np.int32)
     for j, g in enumerate(groups):
         cells[g] = j + 1
-    lab = cells.reshape(H, W)[::k, ::k]
-    lab = np.where(lab > 0, lab, ndimage.maximum_filter(lab, size=3))
-    full = np.repeat(np.repeat(lab, k, axis=0), k, axis=1)[:H, :W].reshape(-1)
+    lab = np.pad(cells.reshape(H, W)[::k, ::k], 1)
+    rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
     idx = np.flatnonzero(above)
-    owner = full[idx]
-    keep = owner > 0
+    r, c = idx // W, idx % W
+    ri, ci = r // k + 1, c // k + 1
+    p = points.reshape(-1, 3)[idx]
+    best = np.full(idx.size, np.inf, dtype=np.float32)
+    owner = np.zeros(idx.size, dtype=np.int32)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            lj = lab[ri + di, ci + dj]
+            d = np.linalg.norm(p - rep[ri + di, ci + dj], axis=1)
+            better = (lj > 0) & (d < best)
+            best[better], owner[better] = d[better], lj[better]
+    keep = (owner > 0) & (best < max_gap)
     idx, owner = idx[keep], owner[keep]
     order = np.argsort(owner, kind="stable")
     bounds = np.flatnonzero(np.diff(owner[order])) + 1
@@ -277,8 +301,10 @@ def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
 
 
 def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: float,
-                      neck_cells: int, min_part_cells: int) -> tuple[np.ndarray, np.ndarray]:
-    """Labels of the candidates from the occupancy grid of the table plane, and cells per label."""
+                      neck_cells: int, min_part_cells: int,
+                      query: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Labels of the points ``query`` (default ``uv``) from the occupancy grid of the table plane
+    filled with the points ``uv`` at heights ``h``, and cells per label."""
     lo = uv.min(axis=0) - 2 * cell
     ij = ((uv - lo) / cell).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 3)
@@ -290,6 +316,8 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     labels, n_comp = _height_components(occ, hmap, height_step)
     if neck_cells > 0 and n_comp > 0:
         labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
+    if query is not None:
+        ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
     return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
 
 
