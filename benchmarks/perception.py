@@ -106,10 +106,10 @@ def hard_cases(count: int) -> list[Case]:
 
 def evaluate(case: Case, method: str, iterations: int, seed: int) -> dict:
     if method == "thesis":
-        kw = dict(plane_method="thesis", object_method="thesis",
-                  plane_options={"iterations": iterations, "rng": seed})
+        kw = {"plane_method": "thesis", "object_method": "thesis",
+              "plane_options": {"iterations": iterations, "rng": seed}}
     else:
-        kw = dict(plane_options={"max_iterations": iterations, "rng": seed})
+        kw = {"plane_options": {"max_iterations": iterations, "rng": seed}}
     t0 = time.perf_counter()
     try:
         scene = perceive(case.cloud, **kw)
@@ -229,7 +229,7 @@ def fusion_study(trials: int) -> dict:
         init = [pose_error(g, t) for g, t in zip(guesses[1:], truth[1:])]
         single = perceive(views[0].transform(truth[0])).objects
         merged = perceive(fused.cloud, plane_options={"height_range": (0.3, 1.5)}).objects
-        def box_err(objs):
+        def box_err(objs, layout=layout):
             out = []
             for o in layout:
                 if objs:
@@ -260,9 +260,254 @@ def fusion_study(trials: int) -> dict:
     return {"synthetic": rows, "real": real}
 
 
+def _machine() -> dict:
+    return {"python": platform.python_version(), "platform": platform.platform(),
+            "processor": platform.processor()}
+
+
+def _jsonable(value):
+    if isinstance(value, (np.integer, np.floating)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
 def _fold_error(a: float, b: float) -> float:
     d = (a - b) % np.pi
     return float(np.degrees(min(d, np.pi - d)))
+
+
+# -- clutter, rooms and Open3D ------------------------------------------------------------------
+
+def _o3d():
+    try:
+        import open3d as o3d
+    except ImportError:
+        return None
+    return o3d
+
+
+def open3d_perceive(cloud, o3d, eps: float = 0.02, min_points: int = 10, min_cluster: int = 150):
+    """What a user would pick instead: Open3D segment_plane(0.02, 3, 1000), then cluster_dbscan on
+    the points above it. Returns (plane inlier mask, object masks, plane s, total s)."""
+    idx = cloud.valid_indices
+    pts = cloud.flat[idx].astype(np.float64)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    t0 = time.perf_counter()
+    model, inl = pc.segment_plane(0.02, 3, 1000)
+    t1 = time.perf_counter()
+    n, d = np.asarray(model[:3]), float(model[3])
+    # the normal up: +z in the base frame, toward the camera (at the origin, distance d) otherwise
+    if (n[2] < 0) if cloud.frame == "base" else (d < 0):
+        n, d = -n, -d
+    h = pts @ n + d
+    rest = np.flatnonzero((h > 0.015) & (h < 0.5))
+    masks = []
+    if rest.size:
+        sub = pc.select_by_index(rest.tolist())
+        lab = np.asarray(sub.cluster_dbscan(eps, min_points))
+        for k in range(lab.max() + 1 if lab.size else 0):
+            members = rest[lab == k]
+            if members.size >= min_cluster:
+                m = np.zeros(cloud.size, dtype=bool)
+                m[idx[members]] = True
+                masks.append(m.reshape(cloud.shape))
+    t2 = time.perf_counter()
+    table = np.zeros(cloud.size, dtype=bool)
+    table[idx[np.asarray(inl, dtype=np.int64)]] = True
+    return table.reshape(cloud.shape), masks, t1 - t0, t2 - t0
+
+
+def match_counts(truth: list[np.ndarray], found: list[np.ndarray]) -> tuple[int, int, int]:
+    """(true positives, false positives, false negatives) at mask IoU >= 0.5."""
+    if not truth or not found:
+        return 0, len(found), len(truth)
+    iou = np.array([[(g & m).sum() / max((g | m).sum(), 1) for m in found] for g in truth])
+    hit = iou >= 0.5
+    tp = int(hit.any(axis=1).sum())
+    return tp, len(found) - int(hit.any(axis=0).sum()), len(truth) - tp
+
+
+def prf(tp: int, fp: int, fn: int) -> tuple[float, float, float]:
+    p = tp / (tp + fp) if tp + fp else 0.0
+    r = tp / (tp + fn) if tp + fn else 0.0
+    return p, r, (2 * p * r / (p + r) if p + r else 0.0)
+
+
+def mosd_comparison(cases: list[Case], repeats: int) -> dict:
+    """Ours and Open3D on the mOSD scenes: table IoU, object P/R/F1, times (medians of ``repeats``
+    interleaved runs per scene) and ours / Open3D plane-only."""
+    o3d = _o3d()
+    rows = {"ours": [], "open3d": []}
+    for c in cases:
+        t_ours, t_o3d_plane, t_o3d_total = [], [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            scene = perceive(c.cloud)
+            t_ours.append(time.perf_counter() - t0)
+            if o3d is not None:
+                table, masks, tp_, tt_ = open3d_perceive(c.cloud, o3d)
+                t_o3d_plane.append(tp_)
+                t_o3d_total.append(tt_)
+        inl = scene.plane.inliers
+        rows["ours"].append({"iou": float((inl & c.table).sum() / (inl | c.table).sum()),
+                             "counts": match_counts(c.objects, [o.mask(c.cloud.shape) for o in scene.objects]),
+                             "time": float(np.median(t_ours))})
+        if o3d is not None:
+            rows["open3d"].append({"iou": float((table & c.table).sum() / (table | c.table).sum()),
+                                   "counts": match_counts(c.objects, masks),
+                                   "time": float(np.median(t_o3d_total)),
+                                   "time_plane": float(np.median(t_o3d_plane))})
+    out = {}
+    for method, rs in rows.items():
+        if not rs:
+            continue
+        tp, fp, fn = (int(sum(r["counts"][i] for r in rs)) for i in range(3))
+        p, r, f1 = prf(tp, fp, fn)
+        t = np.array([x["time"] for x in rs])
+        out[method] = {"scenes": len(rs), "iou_mean": float(np.mean([x["iou"] for x in rs])),
+                       "iou_min": float(np.min([x["iou"] for x in rs])), "tp": tp, "fp": fp, "fn": fn,
+                       "precision": p, "recall": r, "f1": f1,
+                       "ms_median": 1e3 * float(np.median(t)), "ms_p95": 1e3 * float(np.percentile(t, 95)),
+                       "per_scene": rs}
+    if "open3d" in out:
+        tpl = np.array([x["time_plane"] for x in rows["open3d"]])
+        out["open3d_plane_ms_median"] = 1e3 * float(np.median(tpl))
+        out["open3d_plane_ms_p95"] = 1e3 * float(np.percentile(tpl, 95))
+        for method in ("ours", "open3d"):
+            out[method]["ratio_to_open3d_plane"] = out[method]["ms_median"] / out["open3d_plane_ms_median"]
+    return out
+
+
+def room_scenes(count: int) -> list:
+    """A 0.6 x 0.9 m table at 0.6-0.9 m with the floor around it in view (head tilted up, panned)."""
+    from optgrasp.perception.synthetic import Table, head_camera_pose
+
+    out = []
+    for i in range(count):
+        rng = np.random.default_rng(300 + i)
+        h = float(rng.uniform(0.6, 0.9))
+        tilt, pan = float(rng.uniform(0.4, 0.6)), float(rng.uniform(-0.3, 0.3))
+        objs = random_layout(rng, int(rng.integers(1, 3)), (0.72, 0.9))
+        objs = [o for o in objs if abs(o.y) < 0.3]
+        scene = make_scene(objs, Table(h, (0.45, 1.05), (-0.45, 0.45)), camera_pose=head_camera_pose(pan, tilt),
+                           rng=rng)
+        out.append(("floor-in-view", scene))
+    return out
+
+
+def clutter_scenes(count: int) -> list:
+    """Tall objects in front hiding the table, rows of touching boxes, stacks (box on box, book on box)."""
+    from optgrasp.perception.synthetic import SceneObject
+
+    out = []
+    for i in range(count):
+        rng = np.random.default_rng(400 + i)
+        kind = ("tall-front", "touching-row", "stack")[i % 3]
+        if kind == "tall-front":
+            objs = [place("cereal box", 0.50, -0.15 + 0.3 * k, float(rng.uniform(-0.3, 0.3))) for k in range(2)]
+            objs += [place(str(rng.choice(["juice box", "milk drink", "game controller"])), 0.72,
+                           -0.25 + 0.2 * k, float(rng.uniform(0, np.pi))) for k in range(3)]
+        elif kind == "touching-row":
+            objs, y = [], -0.25
+            for k in range(4):  # side by side along y, faces touching
+                L, W, H = rng.uniform(0.08, 0.14), rng.uniform(0.05, 0.08), rng.uniform(0.06, 0.2)
+                objs.append(SceneObject(f"box{k}", "box", (L, W, H), 0.62, y + W / 2))
+                y += W
+        else:
+            objs = []
+            for k, y in enumerate((-0.2, 0.05, 0.28)):
+                L, W, H = rng.uniform(0.14, 0.22), rng.uniform(0.1, 0.16), rng.uniform(0.05, 0.12)
+                yaw = float(rng.uniform(-0.5, 0.5))
+                objs.append(SceneObject(f"base{k}", "box", (L, W, H), 0.62, y, yaw))
+                l2, w2, h2 = (rng.uniform(0.08, 0.7 * L), rng.uniform(0.05, 0.8 * W),
+                              rng.uniform(0.02, 0.12))
+                objs.append(SceneObject(f"top{k}", "box", (l2, w2, h2), 0.62, y, yaw + float(rng.uniform(-0.4, 0.4)),
+                                        z=0.75 + H))
+        out.append((kind, make_scene(objs, rng=rng)))
+    return out
+
+
+def box_errors(scene, found) -> list[dict]:
+    """Per true object: the best-matching detection's box centre error (m) and worst extent error (m)."""
+    out = []
+    masks = [o.mask(scene.labels.shape) for o in found]
+    for k, (obj, pose) in enumerate(zip(scene.objects, scene.poses)):
+        gt = scene.labels == 20 + 10 * k
+        if gt.sum() < 150:  # hidden: not expected
+            continue
+        ious = [(gt & m).sum() / (gt | m).sum() for m in masks]
+        j = int(np.argmax(ious)) if ious else -1
+        if j < 0 or ious[j] < 0.5:
+            out.append({"found": False})
+            continue
+        d = found[j]
+        ext = np.abs(np.sort(d.extents[:2]) - np.sort(obj.size[:2])).max()
+        out.append({"found": True, "centre": float(np.linalg.norm(d.box_centre - pose[:3, 3])),
+                    "extent": float(max(ext, abs(d.extents[2] - obj.size[2])))})
+    return out
+
+
+def synthetic_study(count: int) -> dict:
+    """Floor-in-view and clutter scenes: table chosen, boxes against the truth, ours and Open3D."""
+    res: dict = {}
+    for kind, scene in room_scenes(count) + clutter_scenes(count):
+        r = res.setdefault(kind, {"scenes": 0, "table_ok": 0, "objects": 0, "boxes_ok": 0, "found": 0,
+                                  "centre_mm": [], "extent_mm": []})
+        r["scenes"] += 1
+        try:
+            found = perceive(scene.cloud)
+        except NoTableFound:
+            continue
+        r["table_ok"] += int(abs(-found.plane.offset - scene.table.height) < 0.02)
+        for e in box_errors(scene, found.objects):
+            r["objects"] += 1
+            if e["found"]:
+                r["found"] += 1
+                r["centre_mm"].append(1e3 * e["centre"])
+                r["extent_mm"].append(1e3 * e["extent"])
+                r["boxes_ok"] += int(e["centre"] <= 0.02 and e["extent"] <= 0.015)
+    return res
+
+
+def print_clutter(mosd: dict | None, synth: dict) -> None:
+    if mosd:
+        print("\nmOSD learn: ours (perceive) against Open3D segment_plane(0.02, 3, 1000) + cluster_dbscan"
+              "(0.02, 10), same run; times are medians of interleaved repeats per scene")
+        print(f"{'method':<8} {'scenes':>6} {'table IoU mean/min':>19} {'P':>6} {'R':>6} {'F1':>6} "
+              f"{'TP/FP/FN':>11} {'ms med/p95':>13} {'/ O3D plane':>11}")
+        for m in ("ours", "open3d"):
+            if m not in mosd:
+                continue
+            s = mosd[m]
+            print(f"{m:<8} {s['scenes']:>6} {s['iou_mean']:>10.3f}/{s['iou_min']:<8.3f} {s['precision']:>6.3f} "
+                  f"{s['recall']:>6.3f} {s['f1']:>6.3f} {s['tp']:>4}/{s['fp']:>2}/{s['fn']:<3} "
+                  f"{s['ms_median']:>6.1f}/{s['ms_p95']:<6.1f} {s.get('ratio_to_open3d_plane', float('nan')):>10.2f}x")
+        if "open3d_plane_ms_median" in mosd:
+            print(f"Open3D segment_plane alone: {mosd['open3d_plane_ms_median']:.1f}/"
+                  f"{mosd['open3d_plane_ms_p95']:.1f} ms med/p95")
+    print("\nsynthetic rooms and clutter (ours): table chosen; boxes with centre <= 20 mm and extents <= 15 mm")
+    print(f"{'scenes':<14} {'n':>3} {'table':>7} {'objects found':>14} {'boxes ok':>10} "
+          f"{'centre mm med/max':>18} {'extent mm med/max':>18}")
+    for kind, r in synth.items():
+        c, e = np.array(r["centre_mm"] or [np.nan]), np.array(r["extent_mm"] or [np.nan])
+        print(f"{kind:<14} {r['scenes']:>3} {r['table_ok']:>3}/{r['scenes']:<3} {r['found']:>6}/{r['objects']:<7} "
+              f"{r['boxes_ok']:>4}/{r['objects']:<5} {np.median(c):>8.1f}/{np.max(c):<9.1f} "
+              f"{np.median(e):>8.1f}/{np.max(e):<9.1f}")
+    tot = sum(r["objects"] for k, r in synth.items() if k != "floor-in-view")
+    ok = sum(r["boxes_ok"] for k, r in synth.items() if k != "floor-in-view")
+    print(f"clutter boxes within 20 mm / 15 mm: {ok}/{tot} = {100 * ok / max(tot, 1):.1f} %")
+
+
+def clutter_section(quick: bool) -> dict:
+    cases = mosd_cases(8 if quick else None) if MOSD.is_dir() else []
+    if cases:
+        perceive(cases[0].cloud)
+    mosd = mosd_comparison(cases, 1 if quick else 3) if cases else None
+    synth = synthetic_study(3 if quick else 12)
+    print_clutter(mosd, synth)
+    return {"mosd": mosd, "synthetic": synth}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -270,7 +515,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="8 mOSD scenes, 3 synthetic scenes")
     ap.add_argument("--skip-sweep", action="store_true", help="only the budget and orientation sections")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception.json")
+    ap.add_argument("--clutter-only", action="store_true",
+                    help="only the clutter section (mOSD against Open3D, synthetic rooms and clutter)")
     args = ap.parse_args(argv)
+    if args.clutter_only:
+        clutter = clutter_section(args.quick)
+        out = args.out.with_name("perception_clutter.json") if args.out.name == "perception.json" else args.out
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"benchmark": "perception clutter", "quick": args.quick,
+                                   "machine": _machine(), "clutter": clutter}, indent=1, default=_jsonable))
+        print(f"wrote {out}")
+        return 0
 
     datasets = []
     if MOSD.is_dir():
@@ -337,12 +592,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"thesis Table 6.1 (its own data): {THESIS['time_ms']} ms, inlier-count error "
           f"{THESIS['inlier_rel_error_pct']} % (previous Justina system {THESIS['previous_time_ms']} ms, "
           f"{THESIS['previous_inlier_rel_error_pct']} %)")
+    clutter = clutter_section(args.quick)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({
         "benchmark": "perception",
         "quick": args.quick,
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "processor": platform.processor()},
+        "machine": _machine(),
         "columns": {
             "k": "thesis: iterations; ours: cap on the adaptive iteration count",
             "plane ms": "median/p95 of the plane search",
@@ -355,7 +610,8 @@ def main(argv: list[str] | None = None) -> int:
         "orientation": orient,
         "budget": budget,
         "fusion": fusion,
-    }, indent=1))
+        "clutter": clutter,
+    }, indent=1, default=_jsonable))
     print(f"wrote {args.out}")
     return 0
 

@@ -256,29 +256,38 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
                      k: int, max_gap: float = 0.03) -> list[np.ndarray]:
     """Each group's full-resolution candidates.
 
-    A pixel joins the group of the nearest (in 3-D) labelled work pixel among
-    the 3 x 3 work cells around its own, if nearer than ``max_gap`` (m): at a
+    A pixel whose 3 x 3 work cells around its own hold one group joins it;
+    where they hold several, it joins the group of the nearest (in 3-D)
+    labelled work pixel among them, if nearer than ``max_gap`` (m): at a
     boundary between two objects each pixel goes to its own surface.
     """
     H, W = points.shape[:2]
     cells = np.zeros(H * W, dtype=np.int32)
     for j, g in enumerate(groups):
         cells[g] = j + 1
-    lab = np.pad(cells.reshape(H, W)[::k, ::k], 1)
-    rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
+    work = cells.reshape(H, W)[::k, ::k]
+    lab = np.pad(work, 1)
+    hi = ndimage.maximum_filter(lab, size=3)
+    lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
     idx = np.flatnonzero(above)
-    r, c = idx // W, idx % W
-    ri, ci = r // k + 1, c // k + 1
-    p = points.reshape(-1, 3)[idx]
-    best = np.full(idx.size, np.inf, dtype=np.float32)
-    owner = np.zeros(idx.size, dtype=np.int32)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            lj = lab[ri + di, ci + dj]
-            d = np.linalg.norm(p - rep[ri + di, ci + dj], axis=1)
-            better = (lj > 0) & (d < best)
-            best[better], owner[better] = d[better], lj[better]
-    keep = (owner > 0) & (best < max_gap)
+    ri, ci = (idx // W) // k + 1, (idx % W) // k + 1
+    owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
+    mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
+    if mixed.size:
+        rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
+        p = points.reshape(-1, 3)[idx[mixed]]
+        rm, cm = ri[mixed], ci[mixed]
+        best = np.full(mixed.size, max_gap**2, dtype=np.float32)
+        pick = np.zeros(mixed.size, dtype=np.int32)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                lj = lab[rm + di, cm + dj]
+                d = p - rep[rm + di, cm + dj]
+                d2 = np.einsum("ij,ij->i", d, d)
+                better = (lj > 0) & (d2 < best)
+                best[better], pick[better] = d2[better], lj[better]
+        owner[mixed] = pick
+    keep = owner > 0
     idx, owner = idx[keep], owner[keep]
     order = np.argsort(owner, kind="stable")
     bounds = np.flatnonzero(np.diff(owner[order])) + 1
