@@ -25,7 +25,8 @@ needs_mosd = pytest.mark.skipif(
 
 @pytest.fixture(scope="module")
 def mosd_results():
-    """Per scene: table IoU, number of ground-truth objects matched (IoU >= 0.5), number of them."""
+    """Per scene: table IoU, number of ground-truth objects matched (IoU >= 0.5), number of them,
+    number of detections that match an object."""
     rows = []
     for path in SCENES:
         cloud = load_cloud(path)
@@ -37,11 +38,13 @@ def mosd_results():
         masks = [o.mask(cloud.shape) for o in scene.objects]
         ids = np.unique(labels[labels >= 20] // 10)
         matched = 0
+        good = np.zeros(len(masks), dtype=bool)
         for k in ids:
             gt = labels // 10 == k
-            best = max(((gt & m).sum() / (gt | m).sum() for m in masks), default=0.0)
-            matched += best >= 0.5
-        rows.append((path.name, table_iou, matched, ids.size))
+            ious = np.array([(gt & m).sum() / (gt | m).sum() for m in masks])
+            matched += bool(ious.size) and ious.max() >= 0.5
+            good |= ious >= 0.5
+        rows.append((path.name, table_iou, matched, ids.size, int(good.sum()), len(masks)))
     return rows
 
 
@@ -59,6 +62,23 @@ def test_ground_truth_objects_are_matched(mosd_results):
     total = sum(r[3] for r in mosd_results)
     assert total == 112
     assert matched / total >= 0.90, (matched, total)
+
+
+@needs_mosd
+def test_object_precision_recall_f1(mosd_results):
+    matched, total = sum(r[2] for r in mosd_results), sum(r[3] for r in mosd_results)
+    good, found = sum(r[4] for r in mosd_results), sum(r[5] for r in mosd_results)
+    precision, recall = good / found, matched / total
+    f1 = 2 * precision * recall / (precision + recall)
+    assert f1 >= 0.88, (precision, recall, f1)
+
+
+@needs_mosd
+def test_stacked_boxes_are_separate_objects(mosd_results):
+    # learn17-24: boxes standing on boxes; the top box is its own detection in most of them
+    stacks = mosd_results[17:25]
+    matched, total = sum(r[2] for r in stacks), sum(r[3] for r in stacks)
+    assert matched / total >= 0.85, [(r[0], r[2], r[3]) for r in stacks]
 
 
 @needs_mosd
