@@ -210,6 +210,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     from optgrasp.grasp.planner import plan_grasp
     from optgrasp.motion.trajectory import Waypoint, plan_motion
     from optgrasp.perception import PointCloud, perceive
+    from optgrasp.perception.table import robot_table_prior
 
     if not isinstance(cloud, PointCloud):
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
@@ -233,7 +234,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
 
     def do_perceive():
         try:
-            return perceive(cloud, **(perceive_options or {}))
+            # the table is looked for where this robot's arm can work (its table prior)
+            options = {"table_prior": robot_table_prior(robot), **(perceive_options or {})}
+            return perceive(cloud, **options)
         except NoTableFound as exc:
             raise _Fail(str(exc)) from None
 

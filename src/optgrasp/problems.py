@@ -245,6 +245,7 @@ def build_scene(problem: Problem, robot):
     frame, ``objects`` ordered by the problem's selection (the chosen one first)."""
     from optgrasp.perception import load_cloud, make_scene, perceive
     from optgrasp.perception.synthetic import CATALOGUE, DepthNoise, SceneObject
+    from optgrasp.perception.table import robot_table_prior
 
     sc = problem.scene
     T = _camera_pose(problem, robot)
@@ -260,7 +261,7 @@ def build_scene(problem: Problem, robot):
                                     float(o["y"]), float(o.get("yaw", 0.0))))
         noise = DepthNoise() if sc.get("noise", True) else None
         cloud = make_scene(objs, camera_pose=T, noise=noise, rng=sc.get("seed", 0)).cloud
-    scene = perceive(cloud)
+    scene = perceive(cloud, table_prior=robot_table_prior(robot))
     found = list(scene.objects)
     if not found:
         return scene, []

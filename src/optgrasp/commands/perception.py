@@ -14,6 +14,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
     .npz). A camera-frame cloud is brought to Justina's base frame with --pan/--tilt;
     otherwise it is processed in its own frame."""
     from optgrasp.perception import load_cloud, perceive
+    from optgrasp.perception.table import robot_table_prior
 
     con = console()
     cloud = load_cloud(args.file)
@@ -25,7 +26,8 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         T = robot.camera_pose(args.pan or 0.0, args.tilt or 0.0)
         if cloud.frame != "base":
             cloud = cloud.transform(T)
-    scene = perceive(cloud)
+    # a base-frame cloud: the table is looked for where the arm can work (the robot's prior)
+    scene = perceive(cloud, table_prior=robot_table_prior(robot) if robot is not None else "robot")
     con.print(f"{args.file}: {cloud.size:,} points ({int(cloud.valid.sum()):,} valid), "
               f"{cloud.frame} frame; perceived in {scene.time_total * 1e3:.1f} ms "
               f"(plane {scene.time_plane * 1e3:.1f} ms, objects {scene.time_objects * 1e3:.1f} ms)")
