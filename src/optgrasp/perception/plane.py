@@ -185,6 +185,7 @@ def ransac_table(
     max_iterations: int = 1000,
     sample_size: int = 2000,
     rescore: int = 3,
+    rescore_points: int = 50000,
     refine_points: int = 10000,
     rng: np.random.Generator | int | None = 0,
     table_prior: TablePrior | None = None,
@@ -200,8 +201,8 @@ def ransac_table(
     in the camera frame up = -y and 60 deg (25 deg when ``up`` is given).
     The rest are scored on the subset; drawing stops once the probability of
     having missed a better all-inlier triple is below ``1 - confidence``. The
-    ``rescore`` best are re-scored on all points, and the winner is refitted
-    by least squares on its inliers.
+    ``rescore`` best are re-scored on ``rescore_points`` evenly spread valid
+    points, and the winner is refitted by least squares on its inliers.
 
     With a ``table_prior`` (:mod:`optgrasp.perception.table`) and a cloud in
     the base frame, and no ``height_range``, the search is confined to the
@@ -284,12 +285,14 @@ def ransac_table(
         )
 
     best = None
+    # the best few are re-scored on a larger subset (every k-th valid point), then the winner on all
+    check = flat[valid_idx[:: max(1, n_valid // rescore_points)]]
     for _, n, d in top:
-        s = _distances(flat, n, d)
-        count = int(np.count_nonzero(np.abs(s) < threshold))
+        count = int(np.count_nonzero(np.abs(_distances(check, n, d)) < threshold))
         if best is None or count > best[0]:
-            best = (count, n, d, s)
-    _, n, d, s = best
+            best = (count, n, d)
+    _, n, d = best
+    s = _distances(flat, n, d)
     support = main_regions(np.abs(s) < threshold, cloud.shape)
     n, d = _refine(flat, support, up, rng, refine_points)
     if n @ up < cos_tilt:
