@@ -58,11 +58,20 @@ def test_the_top_of_a_large_box_is_not_the_table():
 
 
 def test_a_chair_seat_is_too_small(prior):
-    # a 0.4 x 0.4 m seat at 0.45 m in front of the robot, nothing else but the floor
-    seat = Table(0.45, x_range=(0.45, 0.85), y_range=(-0.2, 0.2))
-    scene = make_scene([], seat, camera_pose=head_camera_pose(0.0, 0.7), rng=5)
+    # a 0.4 x 0.4 m seat at 0.45 m in front of the robot, all of it in view, and the floor
+    seat = Table(0.45, x_range=(0.55, 0.95), y_range=(-0.2, 0.2))
+    scene = make_scene([], seat, camera_pose=head_camera_pose(0.0, 0.8), rng=5)
     with pytest.raises(NoTableFound, match="too small for a table"):
         perceive(scene.cloud)
+
+
+def test_a_bare_table_cut_by_the_image_border_is_the_table():
+    # the head looks far: a strip of a bare table at the bottom of the image, the floor beyond
+    scene = make_scene([], Table(0.66, **SMALL), camera_pose=head_camera_pose(0.1, 0.45), rng=11)
+    seen = perceive(scene.cloud)
+    assert -seen.plane.offset == pytest.approx(0.66, abs=0.01)
+    chosen = [c for c in seen.plane.settings["planes_seen"] if not c.reason]
+    assert chosen and chosen[0].truncated and chosen[0].objects == 0
 
 
 def test_explicit_height_range_and_choice_override():

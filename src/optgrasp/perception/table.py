@@ -36,10 +36,12 @@ class TablePrior:
     ``band`` = (low, high) table heights; ``origin`` (x, y) of the arm's
     first joint and ``reach`` its horizontal reach (the visible part of a
     table must start within ``reach + reach_margin``: its nearest edge may be
-    out of view below the image); a table must show at
+    out of view below the image, and any distance goes when the image border
+    cuts the plane); a table must show at
     least ``min_area`` m^2 with a shorter side of ``min_side`` and objects on
     it (``min_object_points`` points over it, on every 16th pixel), or
-    ``bare_area`` m^2 without (a chair seat is smaller); ``choice``
+    ``bare_area`` m^2 without (a chair seat is smaller), unless the image
+    border cuts it (its extent is then only a lower bound); ``choice``
     among several: "nearest" (to ``origin``), "highest" or "largest".
     """
 
@@ -124,7 +126,8 @@ def _reach_stats(robot, samples: int, cone_deg: float, seed: int) -> tuple:
 class PlaneCandidate:
     """A horizontal plane seen in a base-frame cloud: height (m), visible ``area`` (m^2),
     sides of its bounding rectangle, centre (x, y), the horizontal ``distance`` of its
-    nearest point from the arm, and why it is not the table ("" if it can be)."""
+    nearest point from the arm, points of ``objects`` over it, whether the image border
+    cuts it (``truncated``), and why it is not the table ("" if it can be)."""
 
     height: float
     area: float
@@ -134,6 +137,7 @@ class PlaneCandidate:
     distance: float
     pixels: int
     objects: int = 0
+    truncated: bool = False
     reason: str = ""
     xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
@@ -177,28 +181,33 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4, ma
         height = float(np.median(z[near]))
         if any(abs(height - c.height) < tolerance for c in out):
             continue
+        truncated = False
         if grid is not None:
             mask = np.zeros(grid.shape, dtype=bool)
             mask[grid] = near
-            xy = _main_region(mask, p)
+            xy, region = _main_region(mask, p)
+            truncated = bool(region[:2].any() or region[-2:].any() or region[:, :2].any()
+                             or region[:, -2:].any())
         else:
             xy = pts[near, :2].astype(float)
         if xy.shape[0] < 3:
             continue
-        out.append(_candidate(height, xy, prior, _objects_over(height, xy, rest)))
+        out.append(_candidate(height, xy, prior, _objects_over(height, xy, rest), truncated))
     out.sort(key=lambda c: -c.area)
     return out
 
 
-def _main_region(mask: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """(x, y) of the pixels of ``mask``'s largest 8-connected region and those at least a quarter its size."""
+def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of the pixels of ``mask``'s largest 8-connected region and those at least a quarter
+    its size, and the mask of those pixels."""
     lab, n = ndimage.label(ndimage.binary_closing(mask, np.ones((3, 3), bool)) & mask, np.ones((3, 3), int))
     if n == 0:
-        return np.zeros((0, 2))
+        return np.zeros((0, 2)), np.zeros(mask.shape, dtype=bool)
     sizes = np.bincount(lab.ravel())
     sizes[0] = 0
     keep = sizes >= 0.25 * sizes.max()
-    return p[keep[lab] & mask][:, :2].astype(float)
+    region = keep[lab] & mask
+    return p[region][:, :2].astype(float), region
 
 
 def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float = 0.02,
@@ -215,12 +224,13 @@ def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float 
     return int(np.count_nonzero(inside))
 
 
-def _candidate(height: float, xy: np.ndarray, prior: TablePrior, objects: int) -> PlaneCandidate:
+def _candidate(height: float, xy: np.ndarray, prior: TablePrior, objects: int,
+               truncated: bool) -> PlaneCandidate:
     rect = min_area_rectangle(xy[:: max(1, xy.shape[0] // 4000)], trim=0.01)
     d = np.hypot(xy[:, 0] - prior.origin[0], xy[:, 1] - prior.origin[1])
     return PlaneCandidate(height, rect.hull_area, rect.length, rect.width,
                           (float(rect.centre[0]), float(rect.centre[1])), float(d.min()), xy.shape[0],
-                          objects, xy=xy[:: max(1, xy.shape[0] // 2000)])
+                          objects, truncated, xy=xy[:: max(1, xy.shape[0] // 2000)])
 
 
 def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCandidate]:
@@ -234,12 +244,12 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
         elif c.height > hi:
             reason = f"above the reachable band {lo:.2f}-{hi:.2f} m"
         elif c.area < prior.min_area or c.width < prior.min_side or (
-                c.objects < prior.min_object_points and c.area < prior.bare_area):
+                c.objects < prior.min_object_points and c.area < prior.bare_area and not c.truncated):
             reason = (f"too small for a table ({c.area:.2f} m^2, {c.width:.2f} m across, "
                       f"{'objects on it' if c.objects >= prior.min_object_points else 'bare'}; need "
                       f"{prior.min_area:.2f} m^2 and {prior.min_side:.2f} m with objects on it, "
                       f"{prior.bare_area:.2f} m^2 bare)")
-        elif c.distance > prior.reach + prior.reach_margin:
+        elif c.distance > prior.reach + prior.reach_margin and not c.truncated:
             reason = f"out of reach ({c.distance:.2f} m away, reach {prior.reach:.2f} m)"
         elif c.centre[0] - prior.origin[0] <= 0:
             reason = "not in front of the robot"
@@ -258,7 +268,7 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
 
 def _with_reason(c: PlaneCandidate, reason: str) -> PlaneCandidate:
     return PlaneCandidate(c.height, c.area, c.length, c.width, c.centre, c.distance, c.pixels, c.objects,
-                          reason, c.xy)
+                          c.truncated, reason, c.xy)
 
 
 def choose_table(candidates: list[PlaneCandidate], prior: TablePrior) -> PlaneCandidate | None:
