@@ -197,23 +197,10 @@ def segment_objects(
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
     if cand.size * scale < min_points:
         return []
-    if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
-        full = np.flatnonzero(above)
-        pf = flat[full]
-        uv_full = np.stack([dot3(pf, e1), dot3(pf, e2)], axis=1).astype(float)
-        if hull is not None:
-            near = np.all((uv_full >= lo_box - hull_reach) & (uv_full <= hi_box + hull_reach), axis=1)
-            full, uv_full = full[near], uv_full[near]
-        point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
-                                               min_part_cells, query=uv)
-    else:
-        point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells,
-                                               min_part_cells)
-    if grid:
-        # surfaces of the image grid, split further where the footprint says two objects
-        grid_label = _grid_labels(cloud, cand, k, grid_options or {})
-        point_label = grid_label * np.int64(point_label.max() + 1) + point_label
-        cells = None
+    box = None if hull is None else (hull[1] - hull_reach, hull[2] + hull_reach)
+    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
+                                           (cell, height_step, neck_cells, min_part_cells),
+                                           grid_options or {})
     order = np.argsort(point_label, kind="stable")
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
@@ -240,6 +227,32 @@ def segment_objects(
         groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
+
+
+def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
+                      above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
+                      footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
+    """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
+    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint label
+    (None with the grid)."""
+    cell, height_step, neck_cells, min_part_cells = footprint
+    if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
+        full = np.flatnonzero(above)
+        pf = cloud.flat[full]
+        uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
+        if box is not None:
+            near = np.all((uv_full >= box[0]) & (uv_full <= box[1]), axis=1)
+            full, uv_full = full[near], uv_full[near]
+        point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
+                                               min_part_cells, query=uv)
+    else:
+        point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells,
+                                               min_part_cells)
+    if grid:
+        # surfaces of the image grid, split further where the footprint says two objects
+        grid_label = _grid_labels(cloud, cand, k, grid_options)
+        return grid_label * np.int64(point_label.max() + 1) + point_label, None
+    return point_label, cells
 
 
 def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarray:
