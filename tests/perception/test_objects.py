@@ -11,7 +11,7 @@ from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception import perceive
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.objects import detect_objects, segment_objects
-from optgrasp.perception.plane import find_table
+from optgrasp.perception.plane import find_table, ransac_table
 from optgrasp.perception.synthetic import SceneObject, make_scene, object_label, place
 
 
@@ -189,3 +189,17 @@ def test_two_boxes_touching_side_by_side_are_two_objects():
     for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b)):
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.015
         assert obj.height == pytest.approx(truth.size[2], abs=0.008)
+
+
+def test_bad_segmentation_options(busy_scene):
+    plane, signed = ransac_table(busy_scene.cloud)
+    with pytest.raises(InvalidInput, match="segmentation must be 'grid' or 'footprint'"):
+        segment_objects(busy_scene.cloud, plane, signed, segmentation="voxels")
+    with pytest.raises(InvalidInput, match="stride must be a positive integer"):
+        segment_objects(busy_scene.cloud, plane, signed, stride=0)
+
+
+def test_footprint_segmentation_still_works(busy_scene):
+    plane, signed = ransac_table(busy_scene.cloud)
+    groups = segment_objects(busy_scene.cloud, plane, signed, segmentation="footprint", stride=1)
+    assert len(groups) == 7

@@ -165,6 +165,15 @@ def segment_objects(
     only candidates within ``hull_reach`` of the hull's bounding box are
     clustered at all; with ``merge_occluded`` the pieces of an object cut in two by a
     nearer one are re-joined (:mod:`optgrasp.perception.fragments`).
+
+    With ``segmentation="grid"`` (organized clouds) the footprint clusters are
+    intersected with the image-grid surfaces of :mod:`optgrasp.perception.grid`
+    (depth jumps, concave creases, colour edges; ``grid_options`` go to
+    :func:`~optgrasp.perception.grid.grid_segments`), computed on every
+    ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
+    and a piece lying over a larger one and reaching below its top is joined to
+    it (:func:`~optgrasp.perception.support.nested_pieces`). ``"footprint"``
+    keeps the footprint clusters alone.
     """
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
         raise InvalidInput("segment_objects needs a PointCloud and its Plane")
@@ -174,6 +183,8 @@ def segment_objects(
         raise InvalidInput(f"need 0 <= margin < max_height, got margin={margin}, max_height={max_height}")
     if cell <= 0:
         raise InvalidInput(f"cell must be a positive size in metres, got {cell!r}")
+    if segmentation not in ("grid", "footprint"):
+        raise InvalidInput(f"segmentation must be 'grid' or 'footprint', got {segmentation!r}")
     if int(stride) < 1:
         raise InvalidInput(f"stride must be a positive integer, got {stride!r}")
     flat = cloud.flat
