@@ -21,8 +21,10 @@ from scipy.spatial import ConvexHull, QhullError
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.fragments import merge_fragments
-from optgrasp.perception.orientation import Features, describe, plane_basis
+from optgrasp.perception.grid import grid_segments
+from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
+from optgrasp.perception.support import Layout, nested_pieces, supports
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,15 +35,20 @@ class DetectedObject(Features):
     ``indices`` are flat indices of its points in the cloud (``points`` is a
     copy of them); ``frame`` is the 4x4 object frame (z = table normal, x =
     the footprint's long side, origin at the box centre); ``extents`` =
-    (length, width, height) of that box; ``height`` is above the table;
+    (length, width, height) of that box; ``height`` is the box's own (top minus ``bottom``);
     ``centroid`` the mean of the points (biased toward the visible side);
     ``axes`` the thesis' PCA axes (rows, scaled by the standard deviation);
     ``shape`` a hint, "box" or "cylinder" (then ``radius`` > 0);
-    ``footprint`` the box's four bottom corners (4, 3).
+    ``footprint`` the box's four bottom corners (4, 3); ``bottom`` the
+    height of the box's bottom above the table (0 on the table, the top of
+    the object below for one standing on another) and ``supported_by`` the
+    index of that object in the same detection list (None on the table).
     """
 
     indices: np.ndarray
     points: np.ndarray
+    bottom: float = 0.0
+    supported_by: int | None = None
 
     @property
     def size(self) -> int:
@@ -63,12 +70,33 @@ class DetectedObject(Features):
         return m.reshape(shape)
 
 
-def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane) -> DetectedObject:
-    """Measure the object made of the cloud points at flat ``indices``."""
+def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane, *, bottom: float = 0.0,
+                supported_by: int | None = None) -> DetectedObject:
+    """Measure the object made of the cloud points at flat ``indices`` (its box from ``bottom``, m
+    above the table, up)."""
     pts = cloud.flat[indices]
-    f: Features = describe(pts, plane.normal, plane.offset)
+    f: Features = describe(pts, plane.normal, plane.offset, bottom=bottom)
     return DetectedObject(**{k.name: getattr(f, k.name) for k in fields(Features)},
-                          indices=indices, points=pts)
+                          indices=indices, points=pts, bottom=bottom, supported_by=supported_by)
+
+
+def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
+             signed: np.ndarray | None = None) -> list[tuple[float, int | None]]:
+    """For each group, (bottom height above the table, index of the group it stands on or None)."""
+    if len(groups) < 2:
+        return [(0.0, None)] * len(groups)
+    e1, e2 = plane_basis(plane.normal)
+    uv, hs = [], []
+    for g in groups:
+        q = g[:: max(1, g.size // 3000)]
+        p = cloud.flat[q]
+        uv.append(np.stack([dot3(p, e1), dot3(p, e2)], axis=1).astype(float))
+        hs.append(plane.signed_distance(p) if signed is None else signed[q])
+    layout = Layout(uv, hs)
+    out: list[tuple[float, int | None]] = []
+    for b in supports(layout):
+        out.append((0.0, None) if b is None else (float(top_height(hs[b])), int(b)))
+    return out
 
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
@@ -115,6 +143,10 @@ def segment_objects(
     max_length: float = 0.8,
     height_step: float = 0.02,
     merge_occluded: bool = True,
+    min_piece: int = 20,
+    segmentation: str = "grid",
+    stride: int = 2,
+    grid_options: dict | None = None,
 ) -> list[np.ndarray]:
     """Flat point indices of each object on the table, largest first.
 
@@ -133,6 +165,15 @@ def segment_objects(
     only candidates within ``hull_reach`` of the hull's bounding box are
     clustered at all; with ``merge_occluded`` the pieces of an object cut in two by a
     nearer one are re-joined (:mod:`optgrasp.perception.fragments`).
+
+    With ``segmentation="grid"`` (organized clouds) the footprint clusters are
+    intersected with the image-grid surfaces of :mod:`optgrasp.perception.grid`
+    (depth jumps, concave creases, colour edges; ``grid_options`` go to
+    :func:`~optgrasp.perception.grid.grid_segments`), computed on every
+    ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
+    and a piece lying over a larger one and reaching below its top is joined to
+    it (:func:`~optgrasp.perception.support.nested_pieces`). ``"footprint"``
+    keeps the footprint clusters alone.
     """
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
         raise InvalidInput("segment_objects needs a PointCloud and its Plane")
@@ -142,11 +183,18 @@ def segment_objects(
         raise InvalidInput(f"need 0 <= margin < max_height, got margin={margin}, max_height={max_height}")
     if cell <= 0:
         raise InvalidInput(f"cell must be a positive size in metres, got {cell!r}")
+    if segmentation not in ("grid", "footprint"):
+        raise InvalidInput(f"segmentation must be 'grid' or 'footprint', got {segmentation!r}")
+    if int(stride) < 1:
+        raise InvalidInput(f"stride must be a positive integer, got {stride!r}")
     flat = cloud.flat
     s = plane.signed_distance(flat) if signed is None else signed
     above = (s > margin) & (s < max_height)
-    cand = np.flatnonzero(above)
-    if cand.size < min_points:
+    grid = segmentation == "grid" and cloud.organized
+    k = int(stride) if grid else 1
+    scale = k * k  # full-resolution points per work pixel
+    cand = _work_pixels(above, cloud.shape, k)
+    if cand.size * scale < min_points:
         return []
     e1, e2 = plane_basis(plane.normal)
     pts = flat[cand]
@@ -158,28 +206,25 @@ def segment_objects(
         in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
         cand, uv = cand[in_box], uv[in_box]
         inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
-    if cand.size < min_points:
+    if cand.size * scale < min_points:
         return []
-    lo = uv.min(axis=0) - 2 * cell
-    ij = ((uv - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 3)
-    hmap = np.full(shape, -np.inf)
-    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), s[cand])
-    seen = np.isfinite(hmap)
-    occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
-    hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
-    labels, n_comp = _height_components(occ, hmap, height_step)
-    if neck_cells > 0 and n_comp > 0:
-        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
-    point_label = labels[ij[:, 0], ij[:, 1]]
+    box = None if hull is None else (hull[1] - hull_reach, hull[2] + hull_reach)
+    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
+                                           (cell, height_step, neck_cells, min_part_cells),
+                                           grid_options or {})
     order = np.argsort(point_label, kind="stable")
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
-    cells = np.bincount(labels.ravel())
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
+    pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
+        np.split(cand[order], bounds), np.split(uv[order], bounds),
+        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds))
+        if g.size * scale >= min_piece]
+    if cells is None and len(pieces) > 1:
+        pieces = _join_nested(pieces, s)
     keep = []
-    for g, u, lab, ins in zip(np.split(cand[order], bounds), np.split(uv[order], bounds),
-                              point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds)):
-        if g.size < min_points or cells[lab] < min_cells or np.ptp(u, axis=0).max() > max_length:
+    for g, u, lab, ins in pieces:
+        if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
+                or np.ptp(u, axis=0).max() > max_length:
             continue
         # over the visible table, or standing on it just beyond the visible part
         if ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02:
@@ -189,8 +234,133 @@ def segment_objects(
         heights = np.array([np.percentile(s[g], 98) for g in groups])
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
                                  plane.inliers.reshape(-1))
+    if k > 1:
+        groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
+
+
+def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
+                      above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
+                      footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
+    """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
+    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint label
+    (None with the grid)."""
+    cell, height_step, neck_cells, min_part_cells = footprint
+    if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
+        full = np.flatnonzero(above)
+        pf = cloud.flat[full]
+        uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
+        if box is not None:
+            near = np.all((uv_full >= box[0]) & (uv_full <= box[1]), axis=1)
+            full, uv_full = full[near], uv_full[near]
+        point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
+                                               min_part_cells, query=uv)
+    else:
+        point_label, cells = _footprint_labels(uv, s[cand], cell, height_step, neck_cells,
+                                               min_part_cells)
+    if grid:
+        # surfaces of the image grid, split further where the footprint says two objects
+        grid_label = _grid_labels(cloud, cand, k, grid_options)
+        return grid_label * np.int64(point_label.max() + 1) + point_label, None
+    return point_label, cells
+
+
+def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarray:
+    """Flat indices of the candidates on every ``k``-th row and column (all of them for k = 1)."""
+    if k == 1:
+        return np.flatnonzero(above)
+    H, W = shape
+    a = above.reshape(H, W)
+    rows, cols = np.nonzero(a[::k, ::k])
+    return (rows * k) * W + cols * k
+
+
+def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.ndarray,
+                     k: int, max_gap: float = 0.03) -> list[np.ndarray]:
+    """Each group's full-resolution candidates.
+
+    A pixel whose 3 x 3 work cells around its own hold one group joins it;
+    where they hold several, it joins the group of the nearest (in 3-D)
+    labelled work pixel among them, if nearer than ``max_gap`` (m): at a
+    boundary between two objects each pixel goes to its own surface.
+    """
+    H, W = points.shape[:2]
+    cells = np.zeros(H * W, dtype=np.int32)
+    for j, g in enumerate(groups):
+        cells[g] = j + 1
+    work = cells.reshape(H, W)[::k, ::k]
+    lab = np.pad(work, 1)
+    hi = ndimage.maximum_filter(lab, size=3)
+    lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
+    idx = np.flatnonzero(above)
+    ri, ci = (idx // W) // k + 1, (idx % W) // k + 1
+    owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
+    mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
+    if mixed.size:
+        rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
+        p = points.reshape(-1, 3)[idx[mixed]]
+        rm, cm = ri[mixed], ci[mixed]
+        best = np.full(mixed.size, max_gap**2, dtype=np.float32)
+        pick = np.zeros(mixed.size, dtype=np.int32)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                lj = lab[rm + di, cm + dj]
+                d = p - rep[rm + di, cm + dj]
+                d2 = np.einsum("ij,ij->i", d, d)
+                better = (lj > 0) & (d2 < best)
+                best[better], pick[better] = d2[better], lj[better]
+        owner[mixed] = pick
+    keep = owner > 0
+    idx, owner = idx[keep], owner[keep]
+    order = np.argsort(owner, kind="stable")
+    bounds = np.flatnonzero(np.diff(owner[order])) + 1
+    return [g for g in np.split(idx[order], bounds) if g.size]
+
+
+def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
+    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
+    layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
+    root = nested_pieces(layout)
+    out = []
+    for r in sorted(set(root)):
+        members = [pieces[k] for k in range(len(pieces)) if root[k] == r]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        out.append((np.concatenate([m[0] for m in members]), np.concatenate([m[1] for m in members]),
+                    members[0][2], np.concatenate([m[3] for m in members])))
+    return out
+
+
+def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: float,
+                      neck_cells: int, min_part_cells: int,
+                      query: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Labels of the points ``query`` (default ``uv``) from the occupancy grid of the table plane
+    filled with the points ``uv`` at heights ``h``, and cells per label."""
+    lo = uv.min(axis=0) - 2 * cell
+    ij = ((uv - lo) / cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 3)
+    hmap = np.full(shape, -np.inf)
+    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), h)
+    seen = np.isfinite(hmap)
+    occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
+    hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
+    labels, n_comp = _height_components(occ, hmap, height_step)
+    if neck_cells > 0 and n_comp > 0:
+        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
+    if query is not None:
+        ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
+    return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
+
+
+def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> np.ndarray:
+    """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)
+    on every ``k``-th pixel."""
+    mask = np.zeros(cloud.size, dtype=bool)
+    mask[cand] = True
+    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k, **options)
+    return labels.reshape(-1)[cand].astype(np.int64)
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -288,4 +458,7 @@ def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = 
         groups = [idx] if idx.size >= 3 else []
     else:
         raise InvalidInput(f"unknown object method {method!r} (use 'clusters' or 'thesis')")
-    return [make_object(cloud, g, plane) for g in groups]
+    if method == "thesis":
+        return [make_object(cloud, g, plane) for g in groups]
+    return [make_object(cloud, g, plane, bottom=b, supported_by=k)
+            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed))]
