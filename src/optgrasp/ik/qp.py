@@ -24,8 +24,14 @@ from qpsolvers import solve_qp
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import DEFAULT_WEIGHTS, CostWeights
 from optgrasp.ik.reach import ReachSphere
-from optgrasp.ik.result import (ORIENTATION_TOLERANCE, POSITION_TOLERANCE, IKResult, IKStatus,
-                                SolverBase, check_target)
+from optgrasp.ik.result import (
+    ORIENTATION_TOLERANCE,
+    POSITION_TOLERANCE,
+    IKResult,
+    IKStatus,
+    SolverBase,
+    check_target,
+)
 
 
 class QpIK(SolverBase):

@@ -23,7 +23,7 @@ class ReachSphere:
     radius: float
 
     @classmethod
-    def from_chain(cls, chain: SerialChain, stroke: ArrayLike | None = None) -> "ReachSphere":
+    def from_chain(cls, chain: SerialChain, stroke: ArrayLike | None = None) -> ReachSphere:
         """Sphere of ``chain``; ``stroke`` bounds |q| of the prismatic joints (m)."""
         radius = float(sum(np.linalg.norm(P[:3, 3]) for P in chain.placements[1:]))
         if stroke is not None:

@@ -7,7 +7,6 @@ targets pays the set-up (and, for the NLP, the compilation) only once.
 from __future__ import annotations
 
 import math
-
 import weakref
 from typing import Any
 
