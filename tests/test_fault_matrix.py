@@ -91,7 +91,8 @@ def _chain_at_ready(smap) -> SimulatedChain:
     """The chain with the arm already at the ready posture (no transit to stream)."""
     ticks = dict(zip([j.id for j in smap.joints],
                      (int(rad_to_ticks(q, j.direction, j.zero_ticks))
-                      for q, j in zip(JUSTINA_READY, smap.joints))))
+                      for q, j in zip(JUSTINA_READY, smap.joints, strict=True)),
+                     strict=True))
     specs = [ServoSpec(s.id, s.model, ticks.get(s.id, s.position), s.drive_mode, s.master_id)
              for s in specs_from_map(smap)]
     return SimulatedChain(specs, late_s=0.3)

@@ -195,7 +195,7 @@ def test_the_gripper_is_opened_before_the_approach(robot, table_scene, sim_arm):
     assert {r.servo_id for r in log[first_open:first_open + len(fingers)]} == set(fingers)
     # joint goals before it: the hold goal of connect(), then the segments before the approach
     moving = [s.name for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
-    before = sum(e.n_sent for n, e in zip(moving, rep.executions)
+    before = sum(e.n_sent for n, e in zip(moving, rep.executions, strict=True)
                  if n in moving[:moving.index("approach")])
     j1 = smap.joints[0].id
     assert sum(r.servo_id == j1 for r in log[:first_open]) == 1 + before

@@ -115,7 +115,7 @@ class Robot:
         self.effort_limit = self.model.effortLimit.copy()
         for arr in (self.lower, self.upper, self.velocity_limit, self.effort_limit):
             arr.flags.writeable = False
-        bad = [n for n, lo, hi in zip(self.joint_names, self.lower, self.upper)
+        bad = [n for n, lo, hi in zip(self.joint_names, self.lower, self.upper, strict=True)
                if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi)]
         if bad:
             raise ModelError(f"{urdf}: joints without finite limits lower < upper: {bad}")

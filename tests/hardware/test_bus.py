@@ -32,7 +32,8 @@ def test_write_read_round_trip(bus, chain) -> None:
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.integers(1100, 3000), min_size=8, max_size=8))
 def test_sync_write_then_bulk_read(bus, chain, goals: list[int]) -> None:
-    bus.sync_write(30, 2, {sid: g.to_bytes(2, "little") for sid, g in zip(ARM_IDS[:7], goals)})
+    bus.sync_write(30, 2, {sid: g.to_bytes(2, "little")  # eight goals drawn, seven sent
+                           for sid, g in zip(ARM_IDS[:7], goals, strict=False)})
     got = bus.bulk_read([(sid, 30, 2) for sid in ARM_IDS[:7]])
     assert [int.from_bytes(got[sid], "little") for sid in ARM_IDS[:7]] == goals[:7]
     state = bus.bulk_read([(sid, 36, 6) for sid in ARM_IDS])

@@ -29,7 +29,7 @@ def test_control_table_addresses() -> None:
                   "goal_acceleration": (73, 1), "d_gain": (26, 1), "i_gain": (27, 1), "p_gain": (28, 1)}
         assert {k: (t[k].address, t[k].size) for k in expect} == expect
         regs = sorted(t.values(), key=lambda r: r.address)
-        for a, b in zip(regs, regs[1:]):
+        for a, b in zip(regs, regs[1:], strict=False):  # consecutive pairs
             assert a.address + a.size <= b.address, (model.name, a.name, b.name)
     assert sv.MODELS["MX-106"].has_drive_mode and sv.MODELS["MX-106"].table["drive_mode"].address == 10
     assert not sv.MODELS["MX-64"].has_drive_mode

@@ -50,7 +50,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
     t.add_column("lower", justify="right")
     t.add_column("upper", justify="right")
     if res.success:
-        for name, q, lo, hi in zip(robot.joint_names, res.q, robot.lower, robot.upper):
+        for name, q, lo, hi in zip(robot.joint_names, res.q, robot.lower, robot.upper,
+                                   strict=True):
             t.add_row(name, f"{q:+.5f}", f"{lo:+.4f}", f"{hi:+.4f}")
         con.print(t)
         con.print(f"position error {res.position_error:.2e} m, orientation error "

@@ -254,7 +254,7 @@ class ArmDriver:
         self._send_ticks(rad_to_ticks(q, self._dir, self._zero))
 
     def _send_ticks(self, ticks: NDArray[np.int64]) -> None:
-        goals = {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, ticks)}
+        goals = {sid: int(t).to_bytes(2, "little") for sid, t in zip(self._ids, ticks, strict=True)}
         self.bus.sync_write(A_GOAL, 2, goals)
 
     def read_state(self) -> ArmState:
@@ -418,7 +418,8 @@ class ArmDriver:
                 try:
                     self._send_ticks(ticks)
                     rep = self._confirm(self._state_ids, "hold",
-                                        {sid: int(t) for sid, t in zip(self._ids, ticks)})
+                                        {sid: int(t) for sid, t in
+                                         zip(self._ids, ticks, strict=True)})
                     if rep.confirmed:
                         return rep
                 except BusError:
