@@ -7,9 +7,9 @@ from collections.abc import Iterator
 
 import pytest
 
-sdk = pytest.importorskip("dynamixel_sdk")
-
 from optgrasp.hardware.sim import SimulatedChain
+
+sdk = pytest.importorskip("dynamixel_sdk")
 
 MODEL_NUMBERS = {"MX-106": 320, "MX-64": 310, "MX-28": 29}
 

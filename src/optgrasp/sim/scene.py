@@ -36,6 +36,8 @@ IMPRATIO = 10.0
 #: the head's own links sit around the camera; their geoms go in a group the camera skips
 HEAD_BODIES = ("head_pan_link", "head_tilt_link", "camera_optical")
 HEAD_GROUP = 3
+#: the table :func:`build_scene` uses unless given one (the default ``Table``, 0.75 m high)
+DEFAULT_TABLE = Table()
 
 # contact groups: the robot touches the world, never itself
 _ROBOT_TYPE, _ROBOT_AFFINITY = 2, 0
@@ -151,7 +153,7 @@ def _urdf_spec(robot) -> mujoco.MjSpec:
     return mujoco.MjSpec.from_string(text[:end] + ext + text[end:])
 
 
-def build_scene(robot, object_name: str, table: Table = Table(),
+def build_scene(robot, object_name: str, table: Table = DEFAULT_TABLE,
                 gains: ServoGains = ServoGains(), timestep: float = TIMESTEP) -> SimScene:
     """Compile Justina (``robot`` from :func:`optgrasp.robot.load_robot`), ``table`` and
     the catalogue object ``object_name`` into one MuJoCo scene; the object starts at
