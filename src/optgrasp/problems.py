@@ -239,7 +239,8 @@ def load_problem(path: str | Path) -> Problem:
     if "joint_alpha" in wt or "joint" in wt:
         alpha = _number(path, "weights.joint_alpha", wt.get("joint_alpha", 0.5), 0.0)
         if alpha > MAX_WEIGHT:
-            raise _err(path, "weights.joint_alpha", f"must be in [0, {MAX_WEIGHT:g}], got {alpha!r}")
+            raise _err(path, "weights.joint_alpha",
+                       f"must be in [0, {MAX_WEIGHT:g}], got {alpha!r}")
         joint = _numbers(path, "weights.joint", wt["joint"], None) if "joint" in wt else None
         if joint is not None and not all(0 <= w <= MAX_WEIGHT for w in joint):
             raise _err(path, "weights.joint", f"each weight must be in [0, {MAX_WEIGHT:g}], "

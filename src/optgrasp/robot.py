@@ -69,7 +69,8 @@ class _SubChain:
                                    f"joints: {', '.join(full.names[1:])}")
             jid = full.getJointId(name)
             if jid in keep:
-                raise InvalidInput(f"locked joint {name!r} is on the chain from {base!r} to {tip!r}")
+                raise InvalidInput(f"locked joint {name!r} is on the chain "
+                                   f"from {base!r} to {tip!r}")
             q_ref[full.joints[jid].idx_q] = float(value)
         lock = [j for j in range(1, full.njoints) if j not in keep]
         self.model = pin.buildReducedModel(full, lock, q_ref) if lock else full.copy()
@@ -85,7 +86,8 @@ class _SubChain:
 
     def pose(self, frame_id: int, q: NDArray[np.float64]) -> NDArray[np.float64]:
         pin.forwardKinematics(self.model, self.data, q)
-        return self.base_T_world @ pin.updateFramePlacement(self.model, self.data, frame_id).homogeneous
+        world_T_frame = pin.updateFramePlacement(self.model, self.data, frame_id).homogeneous
+        return self.base_T_world @ world_T_frame
 
 
 class Robot:
@@ -227,7 +229,8 @@ class Robot:
         if self._head is None:
             if not all(self.full_model.existJointName(j) for j in HEAD_JOINTS) or \
                     not self.full_model.existFrame(CAMERA_FRAME):
-                raise InvalidInput(f"{self.name} has no pan/tilt head with a {CAMERA_FRAME!r} frame")
+                raise InvalidInput(f"{self.name} has no pan/tilt head "
+                                   f"with a {CAMERA_FRAME!r} frame")
             self._head = _SubChain(self.full_model, self.base_frame, CAMERA_FRAME, {})
         return self._head
 

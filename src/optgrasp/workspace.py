@@ -88,7 +88,8 @@ class Workspace:
         if voxels == 0:
             return self
         st = np.ones((3, 3, 3), bool)
-        maps = {k: binary_dilation(m, structure=st, iterations=voxels) for k, m in self.maps.items()}
+        maps = {k: binary_dilation(m, structure=st, iterations=voxels)
+                for k, m in self.maps.items()}
         return Workspace(self.origin, self.voxel, maps, self.n_samples, self.cone_deg, self.seed,
                          self.time_s, self.robot, {**self.info, "dilated": voxels})
 

@@ -141,7 +141,8 @@ class ServoHealth(StrEnum):
     OK = "ok"                  # answered without error bits
     NO_REPLY = "no_reply"      # did not answer in time
     ERROR = "error"            # answered with error bits (overload, overheating, ...)
-    BEHIND = "behind"          # answered, but lagged its goal beyond the bound (stall, ignored goals)
+    BEHIND = "behind"          # answered, but lagged its goal beyond the bound
+                               # (stall, ignored goals)
     UNKNOWN = "unknown"        # not read back
 
 

@@ -79,7 +79,8 @@ class TrialSettings:
             raise InvalidInput(f"TrialSettings.rate_hz must be > 0, got {self.rate_hz!r}")
         for name in ("hold_s", "min_lift", "settle_s"):
             if getattr(self, name) < 0:
-                raise InvalidInput(f"TrialSettings.{name} must be >= 0, got {getattr(self, name)!r}")
+                raise InvalidInput(f"TrialSettings.{name} must be >= 0, "
+                                   f"got {getattr(self, name)!r}")
 
 
 def fingers_touching(sim: SimScene) -> int:
