@@ -32,7 +32,8 @@ S = PickState
 #: the final state of each (fault, phase)
 EXPECTED = {
     **{(f, p): S.BUS_ERROR for f in (Fault.DROP, Fault.BAD_CHECKSUM, Fault.LATE, Fault.OVERLOAD,
-                                      Fault.OVERHEATING, Fault.FREEZE) for p in ("approach", "lift")},
+                                      Fault.OVERHEATING, Fault.FREEZE)
+       for p in ("approach", "lift")},
     **{(f, "close"): S.GRIPPER_FAILED for f in Fault if f is not Fault.FREEZE},
     (Fault.FREEZE, "close"): S.BUS_ERROR,
     **{(f, p): S.TRACKING_FAILED for f in (Fault.STALL, Fault.IGNORE_GOALS)

@@ -119,7 +119,8 @@ def test_no_servo_answering(servo_map) -> None:
 def test_wrong_model_at_an_id(servo_map) -> None:
     with chain_with(servo_map, id4=ServoSpec(4, "MX-28")) as sim:
         driver, bus = make_driver(sim, servo_map)
-        with pytest.raises(ServoConfigError, match=r"servo ID 4 \(right_arm_j3\) is a MX-28 \(model number 29\).* says MX-64"):
+        with pytest.raises(ServoConfigError, match=r"servo ID 4 \(right_arm_j3\) is a MX-28 "
+                                                   r"\(model number 29\).* says MX-64"):
             driver.connect()
         bus.close()
         assert sim.goal_log == ()
@@ -127,8 +128,10 @@ def test_wrong_model_at_an_id(servo_map) -> None:
 
 @pytest.mark.parametrize(
     ("changes", "match"),
-    [({"id2": ServoSpec(2, "MX-106", 2048, 0, 1)}, r"slave ID 2 has drive mode 0x00, expected 0x03"),
-     ({"id2": ServoSpec(2, "MX-106", 2048, 0x02, 1)}, r"slave ID 2 has drive mode 0x02, expected 0x03"),
+    [({"id2": ServoSpec(2, "MX-106", 2048, 0, 1)},
+      r"slave ID 2 has drive mode 0x00, expected 0x03"),
+     ({"id2": ServoSpec(2, "MX-106", 2048, 0x02, 1)},
+      r"slave ID 2 has drive mode 0x02, expected 0x03"),
      ({"id1": ServoSpec(1, "MX-106", 2048, 0x02)}, r"master ID 1 is in slave drive mode")],
 )
 def test_drive_mode_of_the_pair(servo_map, changes, match: str) -> None:
@@ -161,7 +164,8 @@ def test_joint_outside_its_limits_at_connect(chain, servo_map) -> None:
     with chain.lock:
         chain.servo(3).position = 2048 + round(-0.5 / RAD_PER_TICK)
     driver, bus = make_driver(chain, servo_map)
-    with pytest.raises(ServoConfigError, match=r"joint right_arm_j2 is at -0\.50.. rad, outside its limits"):
+    with pytest.raises(ServoConfigError,
+                       match=r"joint right_arm_j2 is at -0\.50.. rad, outside its limits"):
         driver.connect()
     bus.close()
     assert chain.goal_log == ()
@@ -191,7 +195,8 @@ def test_constructor_bad_input(chain, servo_map, kwargs, match: str) -> None:
     bus = DynamixelBus(chain.port, latency_s=TEST_LATENCY_S)
     on_error = args.pop("on_error", "hold")
     with pytest.raises(InvalidInput, match=match):
-        ArmDriver(bus, servo_map, args["lower"], args["upper"], args["joint_names"], on_error=on_error)
+        ArmDriver(bus, servo_map, args["lower"], args["upper"], args["joint_names"],
+                  on_error=on_error)
     bus.close()
 
 
@@ -227,13 +232,15 @@ def test_joint_order_follows_the_names(chain, servo_map) -> None:
     driver.send(Q1[::-1])
     flush(driver)
     last = {g.servo_id: g.ticks for g in chain.goal_log}
-    assert last[8] == 2048 + round(0.6 / RAD_PER_TICK) and last[1] == 2048 + round(-0.4 / RAD_PER_TICK)
+    assert last[8] == 2048 + round(0.6 / RAD_PER_TICK)
+    assert last[1] == 2048 + round(-0.4 / RAD_PER_TICK)
     bus.close()
 
 
 @pytest.mark.parametrize(
     ("q", "match"),
-    [(np.array([0, 1.3, 0, 0, 0, 0, 0.0]), r"joint right_arm_j2 = 1\.3 rad is outside its limits \[-0\.21, 1\.25\]"),
+    [(np.array([0, 1.3, 0, 0, 0, 0, 0.0]),
+      r"joint right_arm_j2 = 1\.3 rad is outside its limits \[-0\.21, 1\.25\]"),
      (np.array([0, 0, 0, -1.2, 0, 0, 0.0]), r"joint right_arm_j4 = -1\.2 rad"),
      (np.zeros(6), r"q must have shape \(7,\)"),
      (np.array([0, 0, np.nan, 0, 0, 0, 0]), r"non-finite values at joint\(s\) \['right_arm_j3'\]")],
@@ -253,7 +260,8 @@ def test_execute_streams_a_trajectory(chain, servo_map, arm, rate: float) -> Non
     assert report.ok and report.error is None and report.stop_action is None
     assert report.n_sent == report.n_samples == int(0.5 * rate + 1e-6) + 1
     assert report.rate_hz == rate and report.achieved_rate_hz > 0
-    assert report.following_error_max.shape == (7,) and np.all(report.following_error_rms <= report.following_error_max)
+    assert report.following_error_max.shape == (7,)
+    assert np.all(report.following_error_rms <= report.following_error_max)
     goals = [g for g in chain.goal_log if g.servo_id == 5]
     assert len(goals) == report.n_sent + 1  # plus the hold goal written at connect
     assert joint_goals_within_limits(chain, servo_map)
@@ -290,7 +298,8 @@ def bad_samples():
         ((t, q[:, :6], qd), r"q must have shape \(11, 7\)"),
         ((t[:, None], q, qd), r"t must have shape \(N,\)"),
         ((t, q, qd[:, :3]), r"qd must have shape"),
-        ((t, q + np.array([0.5, 0, 0, 0, 0, 0, 0]), qd), r"trajectory starts 0\.5000 rad away .* right_arm_j1"),
+        ((t, q + np.array([0.5, 0, 0, 0, 0, 0, 0]), qd),
+         r"trajectory starts 0\.5000 rad away .* right_arm_j1"),
     ]
 
 
@@ -310,7 +319,8 @@ def test_velocity_limit_refuses_fast_trajectories(chain, servo_map) -> None:
     flush(driver)
     before = chain.goal_log
     # peak speed of the blend: pi / 2 * 1.0 rad / 0.3 s = 5.2 rad/s on joint 4
-    with pytest.raises(InvalidInput, match=r"joint right_arm_j4 moves at .* above its velocity limit 2 rad/s"):
+    with pytest.raises(InvalidInput,
+                       match=r"joint right_arm_j4 moves at .* above its velocity limit 2 rad/s"):
         driver.execute(Smooth(np.zeros(7), Q1, 0.3))
     t, q, qd = Smooth(np.zeros(7), Q1, 0.3).sample(0.01)
     with pytest.raises(InvalidInput, match=r"\(in qd\)"):
@@ -346,7 +356,8 @@ def inject_later(chain: SimulatedChain, delay: float, *args) -> threading.Timer:
      (Fault.OVERHEATING, 1, "servo_error")],
 )
 @pytest.mark.parametrize("on_error", ["hold", "torque_off"])
-def test_faults_during_execution_stop_the_arm(chain, servo_map, arm, fault, count, status, on_error) -> None:
+def test_faults_during_execution_stop_the_arm(chain, servo_map, arm, fault, count, status,
+                                              on_error) -> None:
     timer = inject_later(chain, 0.1, 5, fault, count)
     report = arm.execute(Smooth(np.zeros(7), Q1, 0.6), rate_hz=100, on_error=on_error)
     timer.join()
@@ -435,7 +446,8 @@ def test_gripper_open_close_with_torque_limit(chain, servo_map, arm) -> None:
     with chain.lock:
         assert chain.servo(9).get("torque_limit") == round(0.5 * 1023)
         assert chain.servo(9).get("goal_position") == 2048 + round(g.open_rad / RAD_PER_TICK)
-    with pytest.raises(InvalidInput, match="torque limit must be a fraction in \\[0, 1\\], got 1.5"):
+    with pytest.raises(InvalidInput,
+                       match="torque limit must be a fraction in \\[0, 1\\], got 1.5"):
         arm.close_gripper(torque_limit=1.5)
 
 

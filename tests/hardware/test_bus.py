@@ -29,7 +29,8 @@ def test_write_read_round_trip(bus, chain) -> None:
     assert bus.read_int(4, 34, 2) == 500
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.integers(1100, 3000), min_size=8, max_size=8))
 def test_sync_write_then_bulk_read(bus, chain, goals: list[int]) -> None:
     bus.sync_write(30, 2, {sid: g.to_bytes(2, "little")  # eight goals drawn, seven sent
@@ -42,10 +43,12 @@ def test_sync_write_then_bulk_read(bus, chain, goals: list[int]) -> None:
 
 
 def test_timeout_scales_with_bytes_and_baud(chain) -> None:
-    with DynamixelBus(chain.port, 57_600, latency_s=0.001, return_delay_s=0.0, margin_s=0.0) as slow:
+    with DynamixelBus(chain.port, 57_600, latency_s=0.001, return_delay_s=0.0,
+                      margin_s=0.0) as slow:
         assert slow.timeout_for(8, 8) == pytest.approx(0.001 + 16 * 10 / 57_600)
         assert slow.wire_time(100) == pytest.approx(100 * 10 / 57_600)
-    with DynamixelBus(chain.port, 1_000_000, latency_s=0.001, return_delay_s=0.0005, margin_s=0.0) as fast:
+    with DynamixelBus(chain.port, 1_000_000, latency_s=0.001, return_delay_s=0.0005,
+                      margin_s=0.0) as fast:
         assert fast.timeout_for(8, 24, 3) == pytest.approx(0.001 + 32e-5 + 3 * 0.0005)
 
 
@@ -67,9 +70,11 @@ def test_bulk_read_retries_a_dropped_reply(bus, chain) -> None:
 
 @pytest.mark.parametrize(("fault", "detail"), [(Fault.DROP, "no reply"),
                                                (Fault.BAD_CHECKSUM, "bad checksum discarded")])
-def test_persistent_faults_end_in_bus_timeout_naming_the_id(bus, chain, fault: Fault, detail: str) -> None:
+def test_persistent_faults_end_in_bus_timeout_naming_the_id(bus, chain, fault: Fault,
+                                                             detail: str) -> None:
     chain.inject(6, fault, count=3)
-    with pytest.raises(BusTimeout, match=rf"servo ID 6 within .* 3 attempt\(s\); .*{detail}") as info:
+    with pytest.raises(BusTimeout,
+                       match=rf"servo ID 6 within .* 3 attempt\(s\); .*{detail}") as info:
         bus.read(6, 36, 2)
     assert info.value.servo_id == 6
     assert bus.stats().retries == 2

@@ -121,7 +121,8 @@ def test_frame_round_trip(servo_id: int, code: int, prm: bytes) -> None:
     assert p.Packet(servo_id, code, prm).encode() == pkt
 
 
-@given(st.dictionaries(st.integers(0, p.MAX_ID), st.binary(min_size=3, max_size=3), min_size=1, max_size=20),
+@given(st.dictionaries(st.integers(0, p.MAX_ID), st.binary(min_size=3, max_size=3),
+                       min_size=1, max_size=20),
        st.integers(0, 255))
 def test_sync_write_round_trip(data: dict[int, bytes], address: int) -> None:
     pkt = p.sync_write(address, 3, data)
@@ -176,4 +177,5 @@ def test_valid_packet_found_after_garbage_and_false_header(
 def test_false_header_with_long_length_waits_without_max_params() -> None:
     pkt = p.status(1, 0, b"\x01")
     assert p.PacketDecoder().feed(b"\xff\xff\x05\xf0" + pkt) == []
-    assert p.PacketDecoder(max_params=1).feed(b"\xff\xff\x05\xf0" + pkt) == [p.Packet(1, 0, b"\x01")]
+    assert (p.PacketDecoder(max_params=1).feed(b"\xff\xff\x05\xf0" + pkt)
+            == [p.Packet(1, 0, b"\x01")])

@@ -20,7 +20,8 @@ def test_justina_map(servo_map) -> None:
     assert (models.count("MX-106"), models.count("MX-64"), models.count("MX-28")) == (5, 2, 3)
     j1 = servo_map.joints[0]
     assert j1.slave is not None and j1.slave.model == "MX-106" and j1.model == "MX-106"
-    assert [j.model for j in servo_map.joints] == ["MX-106", "MX-106", "MX-64", "MX-106", "MX-106", "MX-64", "MX-28"]
+    assert [j.model for j in servo_map.joints] == ["MX-106", "MX-106", "MX-64", "MX-106",
+                                                   "MX-106", "MX-64", "MX-28"]
     assert servo_map.gripper is not None and len(servo_map.gripper.servos) == 2
     assert servo_map.baudrate == 1_000_000 and servo_map.return_delay_us == 0
     assert servo_map.source == str(default_servo_map_path())
@@ -49,17 +50,21 @@ def edit(fn) -> dict:
         (lambda d: d["joints"][2].pop("model"), r"missing key joints\[2\]\.model"),
         (lambda d: d["joints"][1].update(id=True), r"joints\[1\]\.id must be int, got True"),
         (lambda d: d["joints"][1].update(id=254), r"joints\[1\]\.id must be in 0\.\.253"),
-        (lambda d: d["joints"][1].update(model="XM430"), r"joints\[1\]\.model 'XM430' is not one of"),
+        (lambda d: d["joints"][1].update(model="XM430"),
+         r"joints\[1\]\.model 'XM430' is not one of"),
         (lambda d: d["joints"][1].update(direction=2), r"joints\[1\]\.direction must be 1 or -1"),
         (lambda d: d["joints"][1].update(zero_ticks=5000), r"zero_ticks must be in 0\.\.4095"),
-        (lambda d: d["joints"][0]["slave"].update(reverse=1), r"joints\[0\]\.slave\.reverse must be bool"),
-        (lambda d: d["joints"][0]["slave"].update(speed=1), r"unknown key joints\[0\]\.slave\.speed"),
+        (lambda d: d["joints"][0]["slave"].update(reverse=1),
+         r"joints\[0\]\.slave\.reverse must be bool"),
+        (lambda d: d["joints"][0]["slave"].update(speed=1),
+         r"unknown key joints\[0\]\.slave\.speed"),
         (lambda d: d["joints"][2].update(slave={"id": 40, "model": "MX-64", "reverse": False}),
          r"master/slave needs models with a drive mode"),
         (lambda d: d["joints"][3].update(id=1), r"servo ID\(s\) \[1\] appear more than once"),
         (lambda d: d["joints"][3].update(name="right_arm_j1"), r"joint names must be unique"),
         (lambda d: d.update(joints=[]), r"joints must list at least one joint"),
-        (lambda d: d["gripper"].update(torque_limit=2.0), r"gripper\.torque_limit must be in \[0, 1\]"),
+        (lambda d: d["gripper"].update(torque_limit=2.0),
+         r"gripper\.torque_limit must be in \[0, 1\]"),
         (lambda d: d["gripper"].update(open_rad="wide"), r"gripper\.open_rad must be float or int"),
         (lambda d: d["gripper"]["servos"][0].pop("id"), r"missing key gripper\.servos\[0\]\.id"),
         (lambda d: d["joints"].__setitem__(0, 5), r"joints\[0\] must be a table"),
@@ -84,6 +89,7 @@ def test_file_errors(tmp_path: Path) -> None:
     with pytest.raises(ServoMapError, match="bad.toml: not valid TOML"):
         load_servo_map(bad)
     wrong = tmp_path / "wrong.toml"
-    wrong.write_text('[bus]\nbaudrate = 1000000\nreturn_delay_us = 0\n[[joints]]\nname = "a"\nid = 1\n')
+    wrong.write_text('[bus]\nbaudrate = 1000000\nreturn_delay_us = 0\n'
+                     '[[joints]]\nname = "a"\nid = 1\n')
     with pytest.raises(ServoMapError, match=r"wrong\.toml: missing key joints\[0\]\.model"):
         load_servo_map(wrong)

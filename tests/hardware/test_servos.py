@@ -12,7 +12,8 @@ from optgrasp.hardware import servos as sv
 
 
 def test_model_numbers_and_names() -> None:
-    assert {m.name: m.model_number for m in sv.MODELS.values()} == {"MX-106": 320, "MX-64": 310, "MX-28": 29}
+    assert ({m.name: m.model_number for m in sv.MODELS.values()}
+            == {"MX-106": 320, "MX-64": 310, "MX-28": 29})
     assert sv.model_name(310) == "MX-64"
     assert sv.model_name(12) == "unknown model 12"
     assert sv.MODELS_BY_NUMBER[320].name == "MX-106"
@@ -21,17 +22,20 @@ def test_model_numbers_and_names() -> None:
 def test_control_table_addresses() -> None:
     for model in sv.MODELS.values():
         t = model.table
-        expect = {"model_number": (0, 2), "id": (3, 1), "baud_rate": (4, 1), "return_delay_time": (5, 1),
-                  "cw_angle_limit": (6, 2), "ccw_angle_limit": (8, 2), "torque_enable": (24, 1),
+        expect = {"model_number": (0, 2), "id": (3, 1), "baud_rate": (4, 1),
+                  "return_delay_time": (5, 1), "cw_angle_limit": (6, 2),
+                  "ccw_angle_limit": (8, 2), "torque_enable": (24, 1),
                   "goal_position": (30, 2), "moving_speed": (32, 2), "torque_limit": (34, 2),
                   "present_position": (36, 2), "present_speed": (38, 2), "present_load": (40, 2),
                   "present_voltage": (42, 1), "present_temperature": (43, 1), "moving": (46, 1),
-                  "goal_acceleration": (73, 1), "d_gain": (26, 1), "i_gain": (27, 1), "p_gain": (28, 1)}
+                  "goal_acceleration": (73, 1), "d_gain": (26, 1), "i_gain": (27, 1),
+                  "p_gain": (28, 1)}
         assert {k: (t[k].address, t[k].size) for k in expect} == expect
         regs = sorted(t.values(), key=lambda r: r.address)
         for a, b in zip(regs, regs[1:], strict=False):  # consecutive pairs
             assert a.address + a.size <= b.address, (model.name, a.name, b.name)
-    assert sv.MODELS["MX-106"].has_drive_mode and sv.MODELS["MX-106"].table["drive_mode"].address == 10
+    assert sv.MODELS["MX-106"].has_drive_mode
+    assert sv.MODELS["MX-106"].table["drive_mode"].address == 10
     assert not sv.MODELS["MX-64"].has_drive_mode
     assert "current" in sv.MODELS["MX-64"].table and "goal_torque" not in sv.MODELS["MX-28"].table
     assert sv.MODELS["MX-28"].at(30).name == "goal_position" and sv.MODELS["MX-28"].at(1) is None
@@ -97,4 +101,5 @@ def test_vectorised_conversions() -> None:
     q = np.array([0.1, -0.2, 0.3])
     ticks = sv.rad_to_ticks(q, np.array([1, -1, 1]), np.array([2048, 2000, 1900]))
     assert ticks.shape == (3,)
-    np.testing.assert_allclose(sv.ticks_to_rad(ticks, [1, -1, 1], [2048, 2000, 1900]), q, atol=sv.RAD_PER_TICK)
+    np.testing.assert_allclose(sv.ticks_to_rad(ticks, [1, -1, 1], [2048, 2000, 1900]), q,
+                               atol=sv.RAD_PER_TICK)

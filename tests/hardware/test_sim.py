@@ -33,7 +33,8 @@ class Raw:
         out: list[p.Packet] = []
         end = time.monotonic() + timeout
         while len(out) < n and time.monotonic() < end:
-            ready, _, _ = select.select([self.ser.fileno()], [], [], max(0.0, end - time.monotonic()))
+            ready, _, _ = select.select([self.ser.fileno()], [], [],
+                                        max(0.0, end - time.monotonic()))
             if ready:
                 data = self.ser.read(max(1, self.ser.in_waiting))
                 self.raw += data
@@ -264,7 +265,8 @@ instructions = st.sampled_from([p.PING, p.READ, p.WRITE, p.REG_WRITE, p.ACTION, 
                                 p.SYNC_WRITE, p.BULK_READ, 0x00, 0x7F])
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.tuples(st.sampled_from([1, 2, 3, p.BROADCAST_ID, 200]), instructions,
                           st.binary(max_size=30)), min_size=1, max_size=8))
 def test_random_instructions_never_kill_the_chain(one, packets) -> None:
