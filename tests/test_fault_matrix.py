@@ -32,7 +32,8 @@ S = PickState
 #: the final state of each (fault, phase)
 EXPECTED = {
     **{(f, p): S.BUS_ERROR for f in (Fault.DROP, Fault.BAD_CHECKSUM, Fault.LATE, Fault.OVERLOAD,
-                                      Fault.OVERHEATING, Fault.FREEZE) for p in ("approach", "lift")},
+                                      Fault.OVERHEATING, Fault.FREEZE)
+       for p in ("approach", "lift")},
     **{(f, "close"): S.GRIPPER_FAILED for f in Fault if f is not Fault.FREEZE},
     (Fault.FREEZE, "close"): S.BUS_ERROR,
     **{(f, p): S.TRACKING_FAILED for f in (Fault.STALL, Fault.IGNORE_GOALS)
@@ -91,7 +92,8 @@ def _chain_at_ready(smap) -> SimulatedChain:
     """The chain with the arm already at the ready posture (no transit to stream)."""
     ticks = dict(zip([j.id for j in smap.joints],
                      (int(rad_to_ticks(q, j.direction, j.zero_ticks))
-                      for q, j in zip(JUSTINA_READY, smap.joints))))
+                      for q, j in zip(JUSTINA_READY, smap.joints, strict=True)),
+                     strict=True))
     specs = [ServoSpec(s.id, s.model, ticks.get(s.id, s.position), s.drive_mode, s.master_id)
              for s in specs_from_map(smap)]
     return SimulatedChain(specs, late_s=0.3)
