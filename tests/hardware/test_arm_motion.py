@@ -5,14 +5,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
+import optgrasp.motion as motion
+import optgrasp.robot as og
 from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servos import RAD_PER_TICK, ticks_to_rad
-
-og = pytest.importorskip("optgrasp.robot")
-motion = pytest.importorskip("optgrasp.motion")
 
 
 def test_execute_a_planned_joint_move(chain, servo_map) -> None:
