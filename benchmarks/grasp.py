@@ -13,13 +13,18 @@ box instead), then planned by
 * ``thesis``: Algorithm 4 angles at the centroid + geometric IK;
 * ``position_only``: the centroid with a fixed forward hand + geometric IK.
 
-Every plan is judged by the independent checks of ``optgrasp.grasp.checks``
-against the true box and table. A scene "has a grasp" when any strategy's
-plan passes, or an exhaustive sampled search (geometric IK over a grid of the
-family parameters, true box) finds one; it runs only where the optimiser
-fails. Reported per object and overall: pass rate, pass rate on scenes with a
-grasp, mean thesis cost of passing plans, planning time (median, p95), and
-the thesis cost of ``optimised`` vs ``thesis`` on the scenes both solve.
+Every plan is judged twice against the true box and table: by the oracle of
+``benchmarks/oracle.py`` (coal on the URDF's collision primitives and the
+tapered open fingers, no planner code: ``pass``) and, for comparison, by the
+geometric checks of ``optgrasp.grasp.checks`` (``pass_planner_checks``). A
+scene "has a grasp" when the oracle's own search (its sampler around the true
+box, TRAC-IK, its checks) finds one or a strategy's plan passes the oracle's
+checks. The earlier, planner-space figure is kept beside it as
+``grasp_exists_planner_space``: a plan passes ``grasp.checks`` or the sampled
+search over the planner's own candidate families (geometric IK) finds one.
+Reported per object and overall: pass rates, pass rate on scenes with a grasp,
+mean thesis cost of passing plans, planning time (median, p95), and the thesis
+cost of ``optimised`` vs ``thesis`` on the scenes both solve.
 
 The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
 objects, same run) is printed under the table. ``--workers N`` plans the scenes
@@ -42,6 +47,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+from oracle import Oracle, object_shape
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.checks import check_grasp
@@ -109,8 +115,9 @@ def perceived_object(o: SceneObject, seed: int):
     return best, scene
 
 
-def oracle(robot, o: SceneObject, settings: PlannerSettings) -> bool:
-    """Exhaustive sampled search for any grasp passing the checks (true box, closed-form IK)."""
+def planner_space_search(robot, o: SceneObject, settings: PlannerSettings) -> bool:
+    """Sampled search over the planner's own candidate families for a grasp passing
+    ``grasp.checks`` (true box, closed-form IK): the earlier, planner-space definition."""
     T = o.pose(TABLE_Z)
     target = box_target(T, o.size, o.shape, TABLE_Z)
     vs, _ = cand.variants(target, JUSTINA_GRIPPER, settings.families, settings.max_tilt,
@@ -148,17 +155,18 @@ class SceneRunner:
 
     def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int):
         self.settings, self.truth, self.oracle, self.seed = settings, truth, oracle, seed
-        self.robot = None
+        self.robot = self.referee = None
 
     def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "robot"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("robot", "referee")}
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state, robot=None)
+        self.__dict__.update(state, robot=None, referee=None)
 
     def ready(self):
         if self.robot is None:
             self.robot = load_robot()
+            self.referee = Oracle(self.robot, seed=self.seed)
             warm = truth_object(make_scenes(1, np.random.default_rng(0))[0])[0]
             plan_grasp(self.robot, warm, settings=self.settings)
         return self.robot
@@ -173,21 +181,31 @@ def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
     row = {"object": o.name.split("|")[0], "pose": o.name.split("|")[1], "x": o.x, "y": o.y,
            "yaw": o.yaw, "perceived": obj is not None}
     T = o.pose(TABLE_Z)
+    true_obj = object_shape(T, o.size, o.shape)
     for s in STRATEGIES:
         if obj is None:
-            row[s] = {"ok": False, "failed": ["perception"], "cost": None, "time": None}
+            row[s] = {"ok": False, "failed": ["perception"], "ok_planner_checks": False,
+                      "failed_planner_checks": ["perception"], "cost": None, "time": None}
             continue
         fn = {"optimised": plan_grasp, "thesis": plan_thesis,
               "position_only": plan_position_only}[s]
         plan = fn(robot, obj, scene, settings=settings)
         ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
-        row[s] = {"ok": ck.ok, "failed": list(ck.failed), "time": plan.time_s,
+        failed = (runner.referee.check_configurations(plan.q, plan.q_pregrasp, plan.q_lift,
+                                                      true_obj, TABLE_Z)
+                  if plan.success else ["planned"])
+        row[s] = {"ok": not failed, "failed": failed, "ok_planner_checks": ck.ok,
+                  "failed_planner_checks": list(ck.failed), "time": plan.time_s,
                   "cost": plan.thesis_cost if plan.success else None,
                   "family": plan.family, "reasons": plan.reasons}
-    exists = any(row[s]["ok"] for s in STRATEGIES)
+    exists = any(row[s]["ok_planner_checks"] for s in STRATEGIES)
     if not exists and runner.oracle:
-        exists = oracle(robot, o, settings)
-    row["grasp_exists"] = exists
+        exists = planner_space_search(robot, o, settings)
+    row["grasp_exists_planner_space"] = exists
+    found = runner.referee.search(T, o.size, o.shape, TABLE_Z)
+    row["oracle"] = {"found": found.found, "ik_calls": found.ik_calls,
+                     "candidates": found.candidates}
+    row["grasp_exists"] = found.found or any(row[s]["ok"] for s in STRATEGIES)
     return row
 
 
@@ -219,7 +237,10 @@ def summarise(rows: list[dict]) -> dict:
         if not rs:
             continue
         ex = [r for r in rs if r["grasp_exists"]]
+        ex_p = [r for r in rs if r["grasp_exists_planner_space"]]
         entry = {"scenes": len(rs), "grasp_exists": len(ex),
+                 "grasp_exists_planner_space": len(ex_p),
+                 "oracle_found": sum(r["oracle"]["found"] for r in rs),
                  "perceived": sum(r["perceived"] for r in rs)}
         for s in STRATEGIES:
             ok = [r for r in rs if r[s]["ok"]]
@@ -227,6 +248,9 @@ def summarise(rows: list[dict]) -> dict:
             entry[s] = {
                 "pass": len(ok) / len(rs),
                 "pass_where_exists": (sum(r[s]["ok"] for r in ex) / len(ex)) if ex else None,
+                "pass_planner_checks": sum(r[s]["ok_planner_checks"] for r in rs) / len(rs),
+                "pass_planner_checks_where_exists_planner_space":
+                    (sum(r[s]["ok_planner_checks"] for r in ex_p) / len(ex_p)) if ex_p else None,
                 "mean_cost": float(np.mean([r[s]["cost"] for r in ok])) if ok else None,
                 "time_median_ms": 1e3 * float(np.median(times)) if times else None,
                 "time_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else None,
@@ -259,20 +283,25 @@ def _f(v, fmt):
 
 
 def print_table(summary: dict, mode: str) -> None:
-    print(f"\ngrasp selection on synthetic scenes, planning on {mode}; "
-          "pass = independent checks on the true box")
-    head = f"{'object':16s} {'n':>4s} {'exist':>5s} " + " ".join(
-        f"{s[:13]:>13s} {'ex%':>5s} {'cost':>5s} {'med ms':>7s} {'p95 ms':>7s}" for s in STRATEGIES)
+    print(f"\ngrasp selection on synthetic scenes, planning on {mode}; exist / pass / ex% = "
+          "the oracle's coal checks on the true box (benchmarks/oracle.py); "
+          "[exP / pP / exP%] = planner-space existence and grasp.checks, for comparison")
+    head = f"{'object':16s} {'n':>4s} {'exist':>5s} {'exP':>4s} " + " ".join(
+        f"{s[:13]:>13s} {'ex%':>5s} {'pP':>5s} {'exP%':>5s} {'cost':>5s} {'med ms':>7s} "
+        f"{'p95 ms':>7s}" for s in STRATEGIES)
     print(head)
     print("-" * len(head))
     for g, e in summary.items():
         cells = []
         for s in STRATEGIES:
             d = e[s]
-            cells.append(f"{100 * d['pass']:12.1f}% {_f(d['pass_where_exists'] and 100 * d['pass_where_exists'], '5.1f')} "
+            pe, ppe = d["pass_where_exists"], d["pass_planner_checks_where_exists_planner_space"]
+            cells.append(f"{100 * d['pass']:12.1f}% {_f(pe and 100 * pe, '5.1f')} "
+                         f"{100 * d['pass_planner_checks']:5.1f} {_f(ppe and 100 * ppe, '5.1f')} "
                          f"{_f(d['mean_cost'], '5.2f')} {_f(d['time_median_ms'], '7.2f')} "
                          f"{_f(d['time_p95_ms'], '7.2f')}")
-        print(f"{g:16s} {e['scenes']:4d} {e['grasp_exists']:5d} " + " ".join(cells))
+        print(f"{g:16s} {e['scenes']:4d} {e['grasp_exists']:5d} "
+              f"{e['grasp_exists_planner_space']:4d} " + " ".join(cells))
     e = summary["all"]
     r = e["time_ratio_to_thesis"]
     print(f"\nplanning time of optimised / thesis on the same objects: median "
