@@ -16,7 +16,7 @@ planner's families, bounds, margins, finger boxes, IK solvers or collision code.
   fingers, an approach along one of the other two axes (either sign; not from
   below), then rolls about the approach, tilts about the closing axis, offsets
   along the remaining axis and depths (the object's near face between 0.095 and
-  0.155 m from the wrist, i.e. inside the finger span). A coarse level first
+  0.160 m from the wrist, i.e. inside the finger span). A coarse level first
   (no roll, tilt or offset), then the fine grid; the search stops at the first
   grasp that passes every check.
 * IK: TRAC-IK (``pytracik``, Speed, 4 ms) from three seeds at the grasp; the
@@ -52,17 +52,17 @@ PIVOT_Y, PIVOT_Z = 0.045, 0.085
 FINGER_LENGTH, FINGER_WIDTH, FINGER_THICKNESS = 0.09, 0.02, 0.012
 PIVOT_GAP, OPEN_GAP = 0.078, 0.10
 GRIP_Z, TOOL_Z = 0.130, 0.165
-FINGER_CLEARANCE = 0.003     # m, each side of the object inside the open fingers
-OBJECT_CLEARANCE = 0.003     # m, the rest of the hand and the arm from the object
+FINGER_CLEARANCE = 0.001     # m, each side of the object inside the open fingers
+OBJECT_CLEARANCE = 0.001     # m, the rest of the hand and the arm from the object
 TABLE_CLEARANCE = 0.002      # m, every part above the table
 PREGRASP_BACKOFF = 0.10      # m along the approach
 LIFT = 0.08                  # m straight up
 MAX_JOINT_STEP = math.pi / 2  # rad, largest joint change grasp <-> pre-grasp / lift
 GRIP_REGION = (0.105, 0.170)  # z range (wrist frame) that must meet the object
 NEAR_FACE_COARSE = (0.11, 0.145)
-NEAR_FACE_FINE = (0.095, 0.125, 0.155)
+NEAR_FACE_FINE = (0.095, 0.125, 0.145, 0.16)
 ROLLS = np.radians((0.0, -20.0, 20.0))
-TILTS = np.radians((0.0, -25.0, 25.0))
+TILTS = np.radians((0.0, -10.0, 10.0, -25.0, 25.0))
 MAX_APPROACH_UP = 0.2        # approach z component above this = from below: skipped
 
 
