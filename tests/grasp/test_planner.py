@@ -7,8 +7,16 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.candidates import FAMILIES
 from optgrasp.grasp.checks import check_grasp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
-from optgrasp.grasp.planner import (FIXED_HAND, GraspWeights, PlannerSettings, plan_grasp,
-                                    plan_position_only, plan_thesis, thesis_hand)
+from optgrasp.grasp.planner import (
+    FIXED_HAND,
+    HALF_TURN,
+    GraspWeights,
+    PlannerSettings,
+    plan_grasp,
+    plan_position_only,
+    plan_thesis,
+    thesis_hand,
+)
 from optgrasp.ik.cost import thesis_cost
 from optgrasp.perception.synthetic import CATALOGUE
 
@@ -135,6 +143,24 @@ def test_thesis_hand_tall_and_lying():
     R, family = thesis_hand(lying)
     assert family == "top" and R[2, 2] == pytest.approx(-1.0)
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    # from above the fingers close across the narrow side, not along the major axis
+    assert abs(R[:3, 1] @ np.array([-s, c, 0])) == pytest.approx(1.0)
+
+
+def test_thesis_plan_takes_the_half_turn_of_the_hand_when_only_it_is_reachable(robot,
+                                                                                make_object):
+    book = make_object(CATALOGUE["book"].size, 0.36, -0.22, 0.0)    # flat, narrow side along y
+    R, family = thesis_hand(book.axes)
+    assert family == "top" and abs(R[1, 1]) == pytest.approx(1.0)
+    plan = plan_thesis(robot, book)
+    assert plan.success and plan.family == "top"
+    np.testing.assert_allclose(plan.grasp_pose[:3, :3], R @ HALF_TURN, atol=1e-4)
+    np.testing.assert_allclose(plan.grasp_pose[:3, 3], book.centroid, atol=1e-4)
+    assert check_grasp(robot, plan, book.frame, CATALOGUE["book"].size, JUSTINA_GRIPPER).ok
+    unturned = plan_thesis(robot, make_object(CATALOGUE["book"].size, 0.36, -0.22, 1.047))
+    assert unturned.success                                          # the hand as computed
+    R2, _ = thesis_hand(make_object(CATALOGUE["book"].size, 0.36, -0.22, 1.047).axes)
+    np.testing.assert_allclose(unturned.grasp_pose[:3, :3], R2, atol=1e-4)
 
 
 def test_bad_input_is_named(robot, make_object):
@@ -239,7 +265,7 @@ def test_planner_and_trajectory_margins_are_consistent():
 
 
 def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, monkeypatch):
-    import optgrasp.grasp.planner as planner
+    from optgrasp.grasp import planner
 
     size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
     obj = make_object(size, 0.342, -0.31, 3.047)

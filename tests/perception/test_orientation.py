@@ -12,7 +12,13 @@ from hypothesis import strategies as st
 from optgrasp.errors import InvalidInput
 from optgrasp.perception import perceive
 from optgrasp.perception.orientation import (
-    describe, min_area_rectangle, pca_axes, plane_basis, thesis_axis_angle, thesis_grasp_angles, top_height,
+    describe,
+    min_area_rectangle,
+    pca_axes,
+    plane_basis,
+    thesis_axis_angle,
+    thesis_grasp_angles,
+    top_height,
 )
 from optgrasp.perception.synthetic import make_scene, place
 
@@ -132,7 +138,39 @@ def test_thesis_grasp_angles_tall_and_lying():
     lying = np.array([[0.1 * c, 0.1 * s, 0], [-0.05 * s, 0.05 * c, 0], [0, 0, 0.01]])
     g = thesis_grasp_angles(lying[[2, 0, 1]])  # the order of the rows does not matter
     assert not g.tall and g.pitch == 0.0 and g.yaw == 0.0
-    assert g.roll == pytest.approx(math.pi / 2)  # minor axis along z: atan(0 / 0) -> x == 0 case
+    # the 3-D minor axis is vertical: the angle is the in-plane minor's, (-sin 0.3, cos 0.3)
+    assert g.roll == pytest.approx(0.3 - math.pi / 2)
+
+
+def _mod_pi(a: float) -> float:
+    return (a + math.pi / 2) % math.pi - math.pi / 2
+
+
+def _box_axes(yaw: float, size, lean: float = 0.0) -> np.ndarray:
+    """PCA-like rows of a box of ``size`` (x, y, z) turned by ``yaw``; ``lean`` tips the
+    vertical axis toward x by that much (the visible-side bias of a real cloud)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    R = np.array([[c, -s, lean], [s, c, 0.0], [-lean * c, lean * s, 1.0]])
+    return (R * (np.asarray(size) / math.sqrt(12.0))).T
+
+
+@settings(max_examples=40, deadline=None)
+@given(yaw=st.floats(-math.pi, math.pi), lean=st.floats(-0.05, 0.05))
+def test_thesis_angle_of_a_flat_object_is_its_narrow_side_not_the_vertical_axis(yaw, lean):
+    g = thesis_grasp_angles(_box_axes(yaw, (0.16, 0.06, 0.021), lean))   # a flat chocolate bar
+    assert not g.tall
+    # roll = direction of the in-plane minor axis (the box's y) = the major axis against y
+    assert _mod_pi(g.roll - (yaw + math.pi / 2)) == pytest.approx(0.0, abs=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(yaw=st.floats(-math.pi, math.pi))
+def test_thesis_angle_of_an_object_on_edge_and_of_a_tall_one_is_the_minor_axis(yaw):
+    g = thesis_grasp_angles(_box_axes(yaw, (0.16, 0.021, 0.06)))   # on edge: minor horizontal
+    assert not g.tall and _mod_pi(g.roll - (yaw + math.pi / 2)) == pytest.approx(0.0, abs=1e-9)
+    g = thesis_grasp_angles(_box_axes(yaw, (0.19, 0.07, 0.24)))    # a standing cereal box
+    assert g.tall and g.roll == 0.0 and g.pitch == pytest.approx(-math.pi / 2)
+    assert _mod_pi(g.yaw - (yaw + math.pi / 2)) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_thesis_axis_angle_is_folded_into_0_pi():
@@ -157,6 +195,7 @@ def test_plane_basis_is_right_handed():
         (lambda: pca_axes(np.zeros((5, 2))), r"got shape \(5, 2\)"),
         (lambda: thesis_grasp_angles(np.zeros((2, 3))), r"\(3, 3\) array"),
         (lambda: thesis_grasp_angles(np.full((3, 3), np.nan)), "finite"),
+        (lambda: thesis_grasp_angles(np.diag([0.1, 0.05, 0.0])), r"non-zero vectors.*0\.0"),
         (lambda: top_height(np.array([])), "at least one height"),
         (lambda: describe(np.zeros((2, 3)), np.array([0, 0, 1.0]), 0.0), r"\(n >= 3, 3\)"),
     ],

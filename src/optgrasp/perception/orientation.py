@@ -141,12 +141,25 @@ def thesis_grasp_angles(axes: np.ndarray) -> GraspAngles:
     with the robot axis on which its projection is largest. A major axis
     labelled z means a tall object: roll 0, pitch -pi/2, yaw atan(minor.y / minor.x);
     otherwise roll atan(minor.y / minor.x), pitch 0, yaw 0.
+
+    "minor" is the object's minor axis in the table plane: the smaller of the two
+    axes left when the most vertical one (largest |z| per unit length) is set
+    aside. For a tall object or one on its edge that is the 3-D minor axis; for
+    one lying flat the 3-D minor axis is the vertical one (the camera sees its top
+    face), whose x and y are noise, so the middle axis is used. The angle is then
+    the thesis' measured orientation: the in-plane major axis against the robot's
+    y axis, modulo pi.
     """
     a = np.asarray(axes, dtype=float)
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
         raise InvalidInput(f"axes must be a finite (3, 3) array of row vectors, got shape {a.shape}")
-    order = np.argsort(np.linalg.norm(a, axis=1))[::-1]
-    major, minor = a[order[0]], a[order[2]]
+    norms = np.linalg.norm(a, axis=1)
+    if np.any(norms == 0.0):
+        raise InvalidInput(f"axes must be non-zero vectors, got lengths {norms.tolist()}")
+    order = np.argsort(norms)[::-1]
+    major = a[order[0]]
+    vertical = int(np.argmax(np.abs(a[:, 2]) / norms))
+    minor = a[[i for i in order if i != vertical][-1]]
     if int(np.argmax(np.abs(major))) == 2:
         return GraspAngles(0.0, -math.pi / 2, _atan_ratio(minor[1], minor[0]), True)
     return GraspAngles(_atan_ratio(minor[1], minor[0]), 0.0, 0.0, False)
