@@ -21,7 +21,10 @@ planner's families, bounds, margins, finger boxes, IK solvers or collision code.
   grasp that passes every check.
 * IK: TRAC-IK (``pytracik``, Speed, 4 ms) from three seeds at the grasp; the
   pre-grasp (the hand backed off ``PREGRASP_BACKOFF`` along the approach) and the
-  lift (``LIFT`` up) from the grasp solution.
+  lift (``LIFT`` up) from the grasp solution. The candidates and seeds are the same
+  on every run; TRAC-IK itself is time-bounded with two racing solvers, so the joint
+  values it returns, and for a candidate at the edge of reach whether it returns
+  one, can differ between runs.
 * Checks (:meth:`Oracle.check_configurations`, also used to grade any plan):
   joint limits; no joint moves more than ``MAX_JOINT_STEP`` between pre-grasp,
   grasp and lift; with coal signed distances, every collision primitive of the
