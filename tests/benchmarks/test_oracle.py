@@ -84,7 +84,7 @@ def test_a_standing_milk_drink_has_a_grasp_that_passes_the_checks(referee, milk)
 
 
 def test_the_search_tries_the_same_candidates_in_the_same_order(robot, referee, milk):
-    T, size, res = milk
+    T, size, _ = milk
     again = oracle.Oracle(robot).search(T, size, "cylinder", TABLE_Z)
     # TRAC-IK's joint values vary from run to run (time-bounded, racing solvers), and with
     # them which of the first candidates passes; the sampling order does not
