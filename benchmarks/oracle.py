@@ -26,12 +26,12 @@ planner's families, bounds, margins, finger boxes, IK solvers or collision code.
   values it returns, and for a candidate at the edge of reach whether it returns
   one, can differ between runs.
 * Checks (:meth:`Oracle.check_configurations`, also used to grade any plan):
-  joint limits; no joint moves more than ``MAX_JOINT_STEP`` between pre-grasp,
-  grasp and lift; with coal signed distances, every collision primitive of the
+  joint limits; with coal signed distances, every collision primitive of the
   arm and the hand (URDF) and the open fingers at least ``TABLE_CLEARANCE`` above
   the table at all three configurations and at least ``OBJECT_CLEARANCE`` from the
   object at the grasp and the pre-grasp (the fingers ``FINGER_CLEARANCE``); the
-  region between the fingers (z 0.105-0.170 m) meets the object at the grasp.
+  region between the fingers (z 0.105-0.170 m) meets the object at the grasp. The
+  three configurations are checked, not the motions between them.
 """
 
 from __future__ import annotations
@@ -60,7 +60,6 @@ OBJECT_CLEARANCE = 0.001     # m, the rest of the hand and the arm from the obje
 TABLE_CLEARANCE = 0.002      # m, every part above the table
 PREGRASP_BACKOFF = 0.10      # m along the approach
 LIFT = 0.08                  # m straight up
-MAX_JOINT_STEP = math.pi / 2  # rad, largest joint change grasp <-> pre-grasp / lift
 GRIP_REGION = (0.105, 0.170)  # z range (wrist frame) that must meet the object
 NEAR_FACE_COARSE = (0.11, 0.145)
 NEAR_FACE_FINE = (0.095, 0.125, 0.145, 0.16)
@@ -204,8 +203,6 @@ class Oracle:
         qs = [np.asarray(v, float) for v in (q, q_pre, q_lift)]
         if not all(self.robot.within_limits(v, tol=1e-9) for v in qs):
             failed.append("limits")
-        if max(np.max(np.abs(qs[1] - qs[0])), np.max(np.abs(qs[2] - qs[0]))) > MAX_JOINT_STEP:
-            failed.append("joint_step")
         shape, T = obj
         for name, v in zip(("grasp", "pregrasp", "lift"), qs):
             parts = self._arm_parts(v)

@@ -469,7 +469,7 @@ FIXED_HAND = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]).T
 
 
 #: A half turn about the tool's approach axis (z): the same grasp for the two-finger gripper,
-#: as the thesis' closed-form IK takes it (of the two, the one with the smaller |q7|).
+#: which the thesis' closed-form IK turns to when the hand as computed is out of its limits.
 HALF_TURN = np.diag([-1.0, -1.0, 1.0])
 
 
@@ -486,8 +486,8 @@ def thesis_hand(obj_axes, normal=(0.0, 0.0, 1.0)) -> tuple[NDArray[np.float64], 
     thesis_grasp_angles` is read as the direction of the fingers' closing axis in the
     table plane. A tall object (major axis along z) is taken from the side with a
     horizontal approach perpendicular to it, pointing away from the robot (+x); a lying
-    one from above. No tilt and no other choice; :func:`plan_thesis` also tries the hand
-    turned by :data:`HALF_TURN`, as the thesis' IK does.
+    one from above. No tilt and no other choice; :func:`plan_thesis` turns to the hand
+    turned by :data:`HALF_TURN` when this one is out of reach, as the thesis' IK does.
     """
     from optgrasp.perception.orientation import thesis_grasp_angles
 
@@ -546,11 +546,10 @@ def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
                 weights: CostWeights | None = None, q_current=None) -> GraspPlan:
     """The thesis' strategy: Algorithm 4 angles of the object's PCA axes
     (:func:`thesis_hand`) with the tool point (0.165 m beyond the wrist centre) at the
-    object's centroid, and the closed-form IK (any arm: NLP). The hand and its half turn
-    about the approach (:data:`HALF_TURN`) are both solved; of those whose grasp, pre-grasp
-    and lift are reachable, the one with the smaller |q7| is kept (the thesis' IK keeps
-    the smaller |q7| of the two). ``q_current`` is accepted, as :func:`plan_grasp` takes
-    it, and not used."""
+    object's centroid, and the closed-form IK (any arm: NLP). When the grasp, pre-grasp or
+    lift of that hand is out of reach, its half turn about the approach
+    (:data:`HALF_TURN`) is tried (the thesis' IK turns the wrist by pi to stay within the
+    limits). ``q_current`` is accepted, as :func:`plan_grasp` takes it, and not used."""
     t0 = time.perf_counter()
     gripper, _, settings, _ = _check_inputs(robot, gripper, None, settings, None)
     target = grasp_target(obj, scene, camera_pose)
@@ -560,8 +559,10 @@ def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
     if camera_pose is not None:
         axes = axes @ np.asarray(camera_pose, float)[:3, :3].T
     R, family = thesis_hand(axes, target.table_normal)
-    plans = [_fixed_plan(robot, target, hand, family, "thesis", gripper, settings, t0,
-                         weights or CostWeights()) for hand in (R, R @ HALF_TURN)]
-    ok = [p for p in plans if p.success]
-    best = min(ok, key=lambda p: abs(float(p.q[-1]))) if ok else plans[0]
-    return replace(best, time_s=time.perf_counter() - t0)
+    plan = _fixed_plan(robot, target, R, family, "thesis", gripper, settings, t0,
+                       weights or CostWeights())
+    if plan.success:
+        return plan
+    turned = _fixed_plan(robot, target, R @ HALF_TURN, family, "thesis", gripper, settings, t0,
+                         weights or CostWeights())
+    return turned if turned.success else replace(plan, time_s=time.perf_counter() - t0)
