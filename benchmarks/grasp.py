@@ -322,7 +322,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="short run (10 scenes per object)")
     ap.add_argument("--per-object", type=int, default=100)
     ap.add_argument("--truth", action="store_true", help="plan on ground-truth boxes")
-    ap.add_argument("--no-oracle", action="store_true", help="skip the exhaustive search")
+    ap.add_argument("--no-oracle", action="store_true",
+                    help="skip the planner-space search (the independent oracle always runs)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--only", help="comma-separated object names to run")
