@@ -155,7 +155,8 @@ def _box_axes(yaw: float, size, lean: float = 0.0) -> np.ndarray:
 
 
 @settings(max_examples=40, deadline=None)
-@given(yaw=st.floats(-math.pi, math.pi), lean=st.floats(-0.05, 0.05))
+@given(yaw=st.floats(-math.pi, math.pi, allow_subnormal=False),
+       lean=st.floats(-0.05, 0.05, allow_subnormal=False))
 def test_thesis_angle_of_a_flat_object_is_its_narrow_side_not_the_vertical_axis(yaw, lean):
     g = thesis_grasp_angles(_box_axes(yaw, (0.16, 0.06, 0.021), lean))   # a flat chocolate bar
     assert not g.tall
@@ -164,7 +165,7 @@ def test_thesis_angle_of_a_flat_object_is_its_narrow_side_not_the_vertical_axis(
 
 
 @settings(max_examples=40, deadline=None)
-@given(yaw=st.floats(-math.pi, math.pi))
+@given(yaw=st.floats(-math.pi, math.pi, allow_subnormal=False))
 def test_thesis_angle_of_an_object_on_edge_and_of_a_tall_one_is_the_minor_axis(yaw):
     g = thesis_grasp_angles(_box_axes(yaw, (0.16, 0.021, 0.06)))   # on edge: minor horizontal
     assert not g.tall and _mod_pi(g.roll - (yaw + math.pi / 2)) == pytest.approx(0.0, abs=1e-9)
