@@ -2,10 +2,13 @@
 
 :func:`optgrasp.pipeline.pick` drives it exactly as it drives the servo chain:
 ``read_state``, ``execute_samples``, ``open_gripper``, ``close_gripper``,
-``stop`` and ``wait``. Set points go to the scene's position actuators and are
-held between samples, as a servo bus holds the last goal; the physics is stepped
-in *simulated* time (never wall-clock time), so a trajectory takes the same
-simulated time however fast the machine is. Radians, seconds (simulated), metres.
+``read_gripper``, ``stop`` and ``wait``; the gripper calls and ``stop`` report what
+they did as the real driver does (:class:`~optgrasp.hardware.samples.GripperState`,
+:class:`~optgrasp.hardware.samples.StopReport`, keyed by the servo map's IDs), and
+finger faults can be injected (:class:`FingerFault`). Set points go to the scene's
+position actuators and are held between samples, as a servo bus holds the last goal;
+the physics is stepped in *simulated* time (never wall-clock time), so a trajectory
+takes the same simulated time however fast the machine is. Radians, seconds (simulated), metres.
 """
 
 from __future__ import annotations
@@ -13,22 +16,29 @@ from __future__ import annotations
 import math
 import numbers
 import time
+from enum import StrEnum
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from optgrasp.errors import InvalidInput
-from optgrasp.hardware.arm import STOP_ACTIONS
+from optgrasp.errors import BusError, InvalidInput
+from optgrasp.hardware.arm import STOP_ACTIONS, GripperError
 from optgrasp.hardware.samples import (
     ArmState,
     ExecutionReport,
+    GripperState,
+    ServoHealth,
+    ServoStatus,
+    StopReport,
     check_q,
     check_rate,
     check_samples,
     check_speed,
 )
-from optgrasp.sim.scene import SimScene, finger_angle
+from optgrasp.hardware.servo_map import FingerServo, ServoMap, load_servo_map
+from optgrasp.hardware.servos import rad_to_ticks
+from optgrasp.sim.scene import FINGER_JOINTS, SimScene, finger_angle
 
 #: widest gap (m) between the fingertips' inner faces the scene's fingers are commanded to
 MAX_WIDTH = 0.10
@@ -36,6 +46,15 @@ MAX_WIDTH = 0.10
 #: floating-point rounding only (a segment that ends exactly at a limit can sample its end
 #: a few 1e-16 rad beyond it). Anything further is refused, as ArmDriver refuses it.
 LIMIT_SLACK = 1e-9
+
+
+class FingerFault(StrEnum):
+    """Faults a finger servo of :class:`SimArm` can be told to produce (until
+    :meth:`SimArm.clear_faults`), as the servo chain's of the same names do."""
+
+    DEAD = "dead"                  # no reply, and no goal is taken: the finger stays put
+    IGNORE_GOALS = "ignore_goals"  # answers, but drops its goals: the finger stays put
+    STALL = "stall"                # takes its goals, the shaft is blocked; no error bit
 
 
 def _width(name: str, value: float) -> float:
@@ -56,6 +75,15 @@ class SimArm:
     limit. Creating the driver is its ``connect()``: actuation on, the arm's set
     points at its measured position.
 
+    ``servo_map`` (default Justina's) names the servos: its joints must be the scene's
+    arm joints (a slave is its master's actuator), its two finger servos are the
+    scene's finger joints in :data:`~optgrasp.sim.scene.FINGER_JOINTS` order. Finger
+    angles are reported in the map's finger frame: the map's ``open_rad`` is the
+    fingers' joint angle at :data:`MAX_WIDTH`, its ``closed_rad`` the angle at width 0,
+    linear between (ASSUMED, as the map's gripper angles are), so a close to width 0
+    writes the same goal ticks as :meth:`ArmDriver.close_gripper
+    <optgrasp.hardware.arm.ArmDriver.close_gripper>`.
+
     Timing is simulated: :meth:`execute_samples` reports ``duration_s`` in simulated
     seconds, ``achieved_rate_hz`` equal to the commanded rate and no deadline misses
     (nothing can be late in simulated time); ``max_lateness_s`` is only the rounding
@@ -66,12 +94,14 @@ class SimArm:
 
     def __init__(self, sim: SimScene, *, velocity_limit: ArrayLike | None = None,
                  open_width: float = MAX_WIDTH, close_width: float = 0.0,
-                 on_error: str = "hold") -> None:
+                 on_error: str = "hold", servo_map: ServoMap | None = None) -> None:
         if not isinstance(sim, SimScene):
             raise InvalidInput(f"sim must be a SimScene, got {type(sim).__name__}")
         m = sim.model
         self.sim = sim
         self.joint_names: tuple[str, ...] = tuple(sim.arm_joints)
+        self.servo_map = load_servo_map() if servo_map is None else servo_map
+        self._fingers_of_map = self._check_map(self.servo_map)
         jid = m.actuator_trnid[sim.arm_act, 0]
         self.lower = m.jnt_range[jid, 0].astype(float)
         self.upper = m.jnt_range[jid, 1].astype(float)
@@ -106,9 +136,29 @@ class SimArm:
         self.refused: str | None = None
         #: wall-clock time (s) spent stepping the physics
         self.physics_wall_s = 0.0
+        self._sim_open, self._sim_closed = finger_angle(MAX_WIDTH), finger_angle(0.0)
+        #: injected faults by finger servo ID
+        self.faults: dict[int, FingerFault] = {}
+        # the fingers' goal registers (rad, map frame): their set points when connected
+        self._goal = {f.id: self._to_map(float(a)) for f, a in
+                      zip(self._fingers_of_map, sim.data.ctrl[sim.finger_act], strict=True)}
         self._torque(True)
         sim.data.ctrl[sim.arm_act] = np.clip(sim.arm_q(), self.lower, self.upper)
         self.last_state: ArmState | None = None
+
+    def _check_map(self, smap: ServoMap) -> tuple[FingerServo, ...]:
+        """The map's finger servos, in the scene's finger joint order; InvalidInput unless
+        the map's joints are the scene's arm joints and it has one servo per finger."""
+        if not isinstance(smap, ServoMap):
+            raise InvalidInput(f"servo_map must be a ServoMap, got {type(smap).__name__}")
+        if set(smap.joint_names) != set(self.joint_names):
+            raise InvalidInput(f"the servo map {smap.source} has joints {list(smap.joint_names)}, "
+                               f"the scene's arm has {list(self.joint_names)}")
+        n = len(smap.gripper.servos) if smap.gripper else 0
+        if n != len(FINGER_JOINTS):
+            raise InvalidInput(f"the servo map {smap.source} has {n} finger servo(s), the "
+                               f"scene's gripper has {len(FINGER_JOINTS)} fingers")
+        return smap.gripper.servos
 
     # --- physics ----------------------------------------------------------------------
     def _torque(self, on: bool) -> None:
@@ -225,27 +275,119 @@ class SimArm:
             following_error_max=peak, following_error_rms=np.sqrt((ferr**2).mean(axis=0)),
         )
 
-    def stop(self, *, torque_off: bool = True) -> None:
+    def stop(self, *, torque_off: bool = True) -> StopReport:
         """Stop: every actuator's force to zero (arm and fingers; the arm falls under
         gravity; the model keeps actuation off until a new ``SimArm`` is made), or with
         ``torque_off=False`` hold the arm at its measured position (clipped into the
-        limits)."""
+        limits). Returns the stop as :meth:`ArmDriver.stop
+        <optgrasp.hardware.arm.ArmDriver.stop>` does: every servo of the map (torque off)
+        or every joint servo (hold) confirms it, except a dead finger, which does not
+        answer; BusError when none did."""
         if torque_off:
             self._torque(False)
+            ids = list(self.servo_map.models())
         else:
             self.sim.data.ctrl[self.sim.arm_act] = np.clip(self.sim.arm_q(), self.lower,
                                                            self.upper)
+            ids = [j.id for j in self.servo_map.joints]
+            ids += [j.slave.id for j in self.servo_map.joints if j.slave]
+        action = "torque_off" if torque_off else "hold"
+        servos = tuple(self._status(sid) for sid in ids)
+        ok = tuple(s.id for s in servos if s.health is ServoHealth.OK)
+        bad = tuple(s.id for s in servos if s.health is not ServoHealth.OK)
+        if not ok:
+            raise BusError("could not stop the simulated arm: no servo confirmed the stop")
+        return StopReport(action, ok, bad, servos)
 
     # --- gripper ------------------------------------------------------------------------
-    def _fingers(self, width: float) -> None:
-        a = finger_angle(width)
-        self.sim.data.ctrl[self.sim.finger_act] = np.clip(a, self._finger_lo, self._finger_hi)
+    def _role(self, sid: int) -> str:
+        for j in self.servo_map.joints:
+            if j.id == sid:
+                return j.name
+            if j.slave and j.slave.id == sid:
+                return f"{j.name} slave"
+        return "gripper"
 
-    def open_gripper(self) -> None:
-        """Set the fingers to ``open_width``; they move as the physics is stepped."""
-        self._fingers(self.open_width)
+    def _status(self, sid: int) -> ServoStatus:
+        if self.faults.get(sid) is FingerFault.DEAD:
+            return ServoStatus(sid, self._role(sid), ServoHealth.NO_REPLY, 0,
+                               f"servo ID {sid} does not answer (injected fault)")
+        return ServoStatus(sid, self._role(sid), ServoHealth.OK)
 
-    def close_gripper(self) -> None:
+    def _to_map(self, a: float) -> float:
+        """A finger joint angle of the scene (rad, positive closes) in the map's frame."""
+        g = self.servo_map.gripper
+        s = (a - self._sim_open) / (self._sim_closed - self._sim_open)
+        return g.open_rad + s * (g.closed_rad - g.open_rad)
+
+    def _ticks(self, f: FingerServo, angle: float) -> int:
+        return int(rad_to_ticks(angle, f.direction, f.zero_ticks))
+
+    def inject(self, servo_id: int, fault: FingerFault | str) -> None:
+        """Make finger servo ``servo_id`` produce ``fault`` until :meth:`clear_faults`."""
+        try:
+            fault = FingerFault(fault)
+        except ValueError:
+            known = [f.value for f in FingerFault]
+            raise InvalidInput(f"unknown finger fault {fault!r}; known: {known}") from None
+        ids = [f.id for f in self._fingers_of_map]
+        if servo_id not in ids:
+            raise InvalidInput(f"servo ID {servo_id!r} is not a finger servo; fingers: {ids}")
+        self.faults[servo_id] = fault
+
+    def clear_faults(self) -> None:
+        """Remove every injected fault (a stalled finger moves again at its next goal)."""
+        self.faults.clear()
+
+    def read_gripper(self) -> GripperState:
+        """The finger servos as :meth:`ArmDriver.read_gripper
+        <optgrasp.hardware.arm.ArmDriver.read_gripper>` reads them back: angle (rad, map
+        frame, from the MuJoCo finger joints), goal (ticks), torque on, health; a dead
+        finger answers nothing."""
+        angle, goal, torque, servos = {}, {}, {}, []
+        qpos = self.sim.data.qpos[self.sim.finger_qpos]
+        for f, a in zip(self._fingers_of_map, qpos, strict=True):
+            st = self._status(f.id)
+            servos.append(st)
+            if st.health is ServoHealth.OK:
+                angle[f.id] = self._to_map(float(a))
+                goal[f.id] = self._ticks(f, self._goal[f.id])
+                torque[f.id] = self.torque_enabled
+        return GripperState(angle, goal, torque, tuple(servos))
+
+    def _fingers(self, width: float) -> GripperState:
+        """Set each finger's goal to the angle of ``width`` (m) as its faults allow; the
+        fingers as read back right after; GripperError when one did not take the goal."""
+        a = float(np.clip(finger_angle(width), self._finger_lo.min(), self._finger_hi.max()))
+        target = self._to_map(a)
+        d = self.sim.data
+        for k, f in enumerate(self._fingers_of_map):
+            fault = self.faults.get(f.id)
+            if fault in (FingerFault.DEAD, FingerFault.IGNORE_GOALS):
+                continue
+            self._goal[f.id] = target
+            act, lo, hi = self.sim.finger_act[k], self._finger_lo[k], self._finger_hi[k]
+            held = d.qpos[self.sim.finger_qpos[k]] if fault is FingerFault.STALL else a
+            d.ctrl[act] = np.clip(held, lo, hi)
+        state = self.read_gripper()
+        wrong = [f.id for f in self._fingers_of_map if f.id in state.goal_ticks
+                 and state.goal_ticks[f.id] != self._ticks(f, target)]
+        if not state.ok or wrong:
+            why = [] if state.ok else [", ".join(f"ID {s.id} ({s.role}) {s.health.value}"
+                                                 for s in state.servos
+                                                 if s.health is not ServoHealth.OK)]
+            why += [f"servo ID(s) {wrong} answered but did not take the goal"] if wrong else []
+            raise GripperError("gripper: " + "; ".join(why), state)
+        return state
+
+    def open_gripper(self) -> GripperState:
+        """Set the fingers to ``open_width``; they move as the physics is stepped. Returns
+        the fingers as read back; GripperError when one did not take the goal."""
+        return self._fingers(self.open_width)
+
+    def close_gripper(self) -> GripperState:
         """Set the fingers toward ``close_width``; an object between them stops them and
-        is squeezed with the finger actuators' force limit."""
-        self._fingers(self.close_width)
+        is squeezed with the finger actuators' force limit. Returns the fingers as read
+        back right after the command (before the physics moves them); GripperError when
+        one did not take the goal."""
+        return self._fingers(self.close_width)
