@@ -7,6 +7,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import load_servo_map
+from optgrasp.hardware.servos import rad_to_ticks
 from optgrasp.hardware.sim import Fault, SimulatedChain, goals_outside_limits
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception import PointCloud
@@ -181,8 +182,6 @@ def test_the_object_stays_at_the_lift_pose_when_carrying_it_back_collides(robot)
 
 
 def test_the_gripper_is_opened_before_the_approach(robot, table_scene, sim_arm):
-    from optgrasp.hardware.servos import rad_to_ticks
-
     chain, arm = sim_arm
     smap = load_servo_map()
     rep = pick(robot, table_scene.cloud, driver=arm)
@@ -195,17 +194,21 @@ def test_the_gripper_is_opened_before_the_approach(robot, table_scene, sim_arm):
     assert {r.servo_id for r in log[first_open:first_open + len(fingers)]} == set(fingers)
     # joint goals before it: the hold goal of connect(), then the segments before the approach
     moving = [s.name for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
-    before = sum(e.n_sent for n, e in zip(moving, rep.executions)
+    before = sum(e.n_sent for n, e in zip(moving, rep.executions, strict=True)
                  if n in moving[:moving.index("approach")])
     j1 = smap.joints[0].id
     assert sum(r.servo_id == j1 for r in log[:first_open]) == 1 + before
 
 
 class _RecordingDriver:
-    """A driver that records the calls pick makes, and follows every goal exactly."""
+    """A driver that records the calls pick makes, and follows every goal exactly: the
+    fingers reach a gripper goal during the next wait."""
 
     def __init__(self, nq: int) -> None:
         self.q, self.calls = np.zeros(nq), []
+        self.servo_map = load_servo_map()
+        g = self.servo_map.gripper
+        self.finger, self.finger_goal = g.open_rad, g.open_rad
 
     def read_state(self):
         from optgrasp.hardware.samples import ArmState
@@ -221,17 +224,36 @@ class _RecordingDriver:
         return ExecutionReport("completed", None, None, rate_hz, len(t), len(t), 0.0, rate_hz,
                                0, 0.0, 0.0, 0.0, z, z)
 
+    def read_gripper(self):
+        from optgrasp.hardware.samples import GripperState, ServoHealth, ServoStatus
+
+        fingers = self.servo_map.gripper.servos
+        goal = {f.id: int(rad_to_ticks(self.finger_goal, f.direction, f.zero_ticks))
+                for f in fingers}
+        return GripperState({f.id: self.finger for f in fingers}, goal,
+                            {f.id: True for f in fingers},
+                            tuple(ServoStatus(f.id, "gripper", ServoHealth.OK) for f in fingers))
+
     def open_gripper(self):
         self.calls.append(("open",))
+        self.finger_goal = self.servo_map.gripper.open_rad
+        return self.read_gripper()
 
     def close_gripper(self):
         self.calls.append(("close",))
+        self.finger_goal = self.servo_map.gripper.closed_rad
+        return self.read_gripper()
 
     def wait(self, seconds):
         self.calls.append(("wait", seconds))
+        self.finger = self.finger_goal
 
     def stop(self, *, torque_off=True):
+        from optgrasp.hardware.samples import StopReport
+
         self.calls.append(("stop", torque_off))
+        ids = tuple(j.id for j in self.servo_map.joints)
+        return StopReport("torque_off" if torque_off else "hold", ids, ())
 
 
 def test_pick_opens_before_the_approach_and_waits_through_the_driver(robot, table_scene):

@@ -356,10 +356,10 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         try:
             before = driver.close_gripper()
             driver.wait(out["trajectory"].settings.gripper_time)
-            after = driver.read_gripper() if hasattr(driver, "read_gripper") else None
+            after = driver.read_gripper()
         except BusError as exc:
             raise gripper_failed("", exc) from None
-        out["gripper"] = after if after is not None else before
+        out["gripper"] = after
         why = _fingers_not_closing(driver, before, after)
         if why:
             halt()

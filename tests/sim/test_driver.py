@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -6,13 +7,21 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.hardware.arm import GripperError  # noqa: E402
+from optgrasp.hardware.samples import GripperState, ServoHealth, StopReport  # noqa: E402
+from optgrasp.hardware.servo_map import load_servo_map  # noqa: E402
+from optgrasp.hardware.servos import rad_to_ticks  # noqa: E402
+from optgrasp.pipeline import FINGER_TRAVEL  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
-from optgrasp.sim.driver import SimArm  # noqa: E402
+from optgrasp.sim.driver import FingerFault, SimArm  # noqa: E402
 from optgrasp.sim.scene import build_scene, finger_angle, place_object, reset  # noqa: E402
 from optgrasp.sim.trial import Q_REST  # noqa: E402
 
 ROBOT = load_robot()
 SIM = build_scene(ROBOT, "milk drink")
+SMAP = load_servo_map()
+G = SMAP.gripper
+FINGER_IDS = tuple(f.id for f in G.servos)
 Q_GOAL = np.array([-0.6, 0.2, 0.2, 1.2, 0.0, 0.4, 0.0])
 
 
@@ -74,20 +83,143 @@ def test_gripper_open_and_close_move_the_fingers(arm):
     np.testing.assert_allclose(SIM.data.qpos[SIM.finger_qpos], opened, atol=0.02)
 
 
+def _goal_ticks(angle: float) -> dict[int, int]:
+    return {f.id: int(rad_to_ticks(angle, f.direction, f.zero_ticks)) for f in G.servos}
+
+
+def test_the_gripper_reads_back_in_the_servo_maps_frame(arm):
+    # right after the command the fingers are still open; the goal registers hold the
+    # same ticks the real driver writes for the map's closed angle
+    before = arm.close_gripper()
+    assert isinstance(before, GripperState) and before.ok
+    assert set(before.angle) == set(FINGER_IDS)
+    assert before.goal_ticks == _goal_ticks(G.closed_rad)
+    assert all(before.torque_on.values())
+    np.testing.assert_allclose(list(before.angle.values()), G.open_rad, atol=1e-6)
+    assert [s.role for s in before.servos] == ["gripper", "gripper"]
+    arm.wait(0.5)
+    after = arm.read_gripper()
+    np.testing.assert_allclose(SIM.data.qpos[SIM.finger_qpos], finger_angle(0.0), atol=0.02)
+    np.testing.assert_allclose(list(after.angle.values()), G.closed_rad, atol=0.03)
+    opened = arm.open_gripper()
+    assert opened.goal_ticks == _goal_ticks(G.open_rad)
+    arm.wait(0.5)
+    np.testing.assert_allclose(list(arm.read_gripper().angle.values()), G.open_rad, atol=0.03)
+
+
+@pytest.fixture()
+def weightless():
+    """The scene without gravity for one test: an object left between the fingers stays."""
+    g = SIM.model.opt.gravity.copy()
+    SIM.model.opt.gravity[:] = 0.0
+    yield
+    SIM.model.opt.gravity[:] = g
+
+
+def _object_between_the_fingers() -> None:
+    """The milk drink (6.5 cm across) upright between the open fingertips, at rest."""
+    ids = [mujoco.mj_name2id(SIM.model, mujoco.mjtObj.mjOBJ_BODY, b)
+           for b in ("right_finger_a", "right_finger_b")]
+    geoms = [g for g in range(SIM.model.ngeom) if SIM.model.geom_bodyid[g] in ids]
+    mid = SIM.data.geom_xpos[geoms].mean(axis=0)
+    a = SIM.object_qpos
+    SIM.data.qpos[a:a + 3] = mid - [0.0, 0.0, 0.03]  # clear of the palm
+    SIM.data.qpos[a + 3:a + 7] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mj_forward(SIM.model, SIM.data)
+
+
+def test_fingers_blocked_by_an_object_stop_at_its_width(arm, weightless):
+    # the evidence pick needs of a grasp: every finger travelled toward closed (more than
+    # FINGER_TRAVEL) and stopped at the object's faces, far from the closed angle
+    _object_between_the_fingers()
+    before = arm.close_gripper()
+    arm.wait(0.5)
+    after = arm.read_gripper()
+    at_faces = arm._to_map(finger_angle(SIM.object_size[0]))  # 6.5 cm diameter
+    assert after.ok
+    for sid in FINGER_IDS:
+        assert after.angle[sid] == pytest.approx(at_faces, abs=0.03)
+        assert before.angle[sid] - after.angle[sid] > 4 * FINGER_TRAVEL
+        assert after.angle[sid] - G.closed_rad > 4 * FINGER_TRAVEL
+
+
+def test_a_stalled_finger_takes_its_goal_but_does_not_move(arm):
+    arm.inject(FINGER_IDS[0], "stall")
+    before = arm.close_gripper()  # no error: the goal is taken
+    assert before.ok and before.goal_ticks == _goal_ticks(G.closed_rad)
+    arm.wait(0.5)
+    after = arm.read_gripper()
+    assert after.angle[FINGER_IDS[0]] == pytest.approx(G.open_rad, abs=0.01)
+    assert after.angle[FINGER_IDS[1]] == pytest.approx(G.closed_rad, abs=0.03)
+    arm.clear_faults()
+    arm.close_gripper()
+    arm.wait(0.5)
+    assert arm.read_gripper().angle[FINGER_IDS[0]] == pytest.approx(G.closed_rad, abs=0.03)
+
+
+def test_a_finger_that_ignores_its_goals_is_a_gripper_error(arm):
+    arm.inject(FINGER_IDS[1], FingerFault.IGNORE_GOALS)
+    with pytest.raises(GripperError, match=rf"gripper: servo ID\(s\) \[{FINGER_IDS[1]}\] "
+                                           r"answered but did not take the goal") as err:
+        arm.close_gripper()
+    assert err.value.state.ok
+    assert err.value.state.goal_ticks[FINGER_IDS[1]] == _goal_ticks(G.open_rad)[FINGER_IDS[1]]
+    arm.wait(0.5)
+    assert arm.read_gripper().angle[FINGER_IDS[1]] == pytest.approx(G.open_rad, abs=0.01)
+
+
+def test_a_dead_finger_does_not_answer(arm):
+    dead, alive = FINGER_IDS
+    arm.inject(dead, FingerFault.DEAD)
+    with pytest.raises(GripperError, match=rf"gripper: ID {dead} \(gripper\) no_reply") as err:
+        arm.close_gripper()
+    state = err.value.state
+    assert not state.ok and set(state.angle) == {alive}
+    assert [s.health for s in state.servos] == [ServoHealth.NO_REPLY, ServoHealth.OK]
+    arm.wait(0.5)
+    assert arm.read_gripper().angle[alive] == pytest.approx(G.closed_rad, abs=0.03)
+    assert SIM.data.qpos[SIM.finger_qpos[0]] == pytest.approx(finger_angle(0.10), abs=0.01)
+    rep = arm.stop()  # every servo but the dead one confirms
+    assert rep.action == "torque_off" and rep.unconfirmed == (dead,)
+    assert set(rep.confirmed) == set(SMAP.models()) - {dead}
+
+
+def test_finger_faults_and_servo_maps_are_checked(arm):
+    with pytest.raises(InvalidInput, match=r"unknown finger fault 'melt'; known: \['dead', "
+                                           r"'ignore_goals', 'stall'\]"):
+        arm.inject(FINGER_IDS[0], "melt")
+    with pytest.raises(InvalidInput, match=r"servo ID 5 is not a finger servo; fingers: \[9, 10\]"):
+        arm.inject(5, "stall")
+    with pytest.raises(InvalidInput, match="servo_map must be a ServoMap, got dict"):
+        SimArm(SIM, servo_map={})
+    one = dataclasses.replace(SMAP, gripper=dataclasses.replace(G, servos=G.servos[:1]))
+    with pytest.raises(InvalidInput, match=r"has 1 finger servo\(s\), the scene's gripper "
+                                           r"has 2 fingers"):
+        SimArm(SIM, servo_map=one)
+    short = dataclasses.replace(SMAP, joints=SMAP.joints[:6])
+    with pytest.raises(InvalidInput, match=r"has joints \[.*\], the scene's arm has"):
+        SimArm(SIM, servo_map=short)
+
+
 def test_stop_holds_the_measured_position_or_drops_the_torque(arm):
     t, q, qd = smooth(SIM.arm_q(), Q_GOAL, 1.0)
     arm.execute_samples(t[:60], q[:60], qd[:60])  # stopped mid-move
-    arm.stop(torque_off=False)
+    rep = arm.stop(torque_off=False)
+    joints = {j.id for j in SMAP.joints} | {j.slave.id for j in SMAP.joints if j.slave}
+    assert isinstance(rep, StopReport) and rep.action == "hold" and rep.unconfirmed == ()
+    assert set(rep.confirmed) == joints
     held = SIM.arm_q()
     np.testing.assert_allclose(SIM.data.ctrl[SIM.arm_act], held)
     arm.wait(0.5)
     np.testing.assert_allclose(SIM.arm_q(), held, atol=0.02)
-    arm.stop()
+    rep = arm.stop()
+    assert rep.action == "torque_off" and set(rep.confirmed) == set(SMAP.models())
     assert not arm.torque_enabled
     arm.wait(0.05)
     assert np.all(SIM.data.actuator_force == 0.0)
     arm.wait(0.5)
     assert np.abs(SIM.arm_q() - held).max() > 0.05  # nothing holds the arm up
+    assert not any(arm.read_gripper().torque_on.values())
     assert SimArm(SIM).torque_enabled  # a new driver is a new connect(): actuation on again
 
 
