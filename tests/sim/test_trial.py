@@ -4,10 +4,11 @@ import pytest
 pytest.importorskip("mujoco")
 
 from optgrasp.errors import InvalidInput  # noqa: E402
-from optgrasp.pipeline import PickState, pick  # noqa: E402
+from optgrasp.hardware.samples import ServoHealth, StopReport  # noqa: E402
+from optgrasp.pipeline import FINGER_TRAVEL, PickState, pick  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.camera import Kinect  # noqa: E402
-from optgrasp.sim.driver import SimArm  # noqa: E402
+from optgrasp.sim.driver import FingerFault, SimArm  # noqa: E402
 from optgrasp.sim.plan import plan_pick, strategy_planner, tuned_options  # noqa: E402
 from optgrasp.sim.scene import build_scene, place_object, reset  # noqa: E402
 from optgrasp.sim.trial import Q_REST, TrialSettings, fingers_touching, run_trial  # noqa: E402
@@ -54,6 +55,63 @@ def test_pick_executes_the_trajectory_on_the_simulated_arm():
                                atol=0.01)
     assert arm.track_error < 0.2
     assert fingers_touching(SIM) == 2 and SIM.object_pose()[2, 3] - z0 > 0.05
+    # the fingers read back after the close: stopped by the box, not at the closed angle
+    closed = arm.servo_map.gripper.closed_rad
+    assert rep.gripper.ok and len(rep.gripper.angle) == 2
+    assert all(a - closed > FINGER_TRAVEL for a in rep.gripper.angle.values())
+
+
+class FaultAtClose(SimArm):
+    """A SimArm whose first finger servo produces ``fault`` from the close on."""
+
+    def __init__(self, sim, fault: FingerFault) -> None:
+        super().__init__(sim)
+        self.fault = fault
+
+    def close_gripper(self):
+        self.inject(self.servo_map.gripper.servos[0].id, self.fault)
+        return super().close_gripper()
+
+
+def _pick(arm, seed: int = 2):
+    place_object(SIM, *POSE)
+    reset(SIM, Q_REST)
+    CAM.look(0.0, 0.85)
+    cap = CAM.capture(rng=seed)
+    return pick(ROBOT, cap.cloud, T_base_camera=cap.T_base_camera, q_start=SIM.arm_q(),
+                planner=strategy_planner("optimised"), driver=arm)
+
+
+@pytest.mark.parametrize("fault", list(FingerFault), ids=lambda f: f.value)
+def test_a_finger_fault_at_the_close_ends_the_pick_as_gripper_failed(fault):
+    reset(SIM, Q_REST)
+    arm = FaultAtClose(SIM, fault)
+    rep = _pick(arm)
+    assert rep.state is PickState.GRIPPER_FAILED, rep.reason
+    assert rep.stages[-1].stage is PickState.CLOSE_GRIPPER and not rep.stages[-1].ok
+    sid = arm.servo_map.gripper.servos[0].id
+    why = {FingerFault.DEAD: f"gripper: ID {sid} (gripper) no_reply",
+           FingerFault.IGNORE_GOALS: f"gripper: servo ID(s) [{sid}] answered but did not take "
+                                     "the goal",
+           FingerFault.STALL: f"gripper: the fingers did not close: ID {sid} at "}[fault]
+    assert rep.reason.startswith(why)
+    # the arm is held where it is and still answers; the fingers as last read back
+    assert isinstance(rep.stop, StopReport) and rep.stop.action == "hold"
+    assert rep.arm_state is not None and rep.gripper is not None
+    health = {s.id: s.health for s in rep.gripper.servos}
+    assert health[sid] is (ServoHealth.NO_REPLY if fault is FingerFault.DEAD else ServoHealth.OK)
+    assert not any(s.stage is PickState.LIFT for s in rep.stages)
+
+
+def test_a_dead_finger_before_the_approach_ends_the_pick_as_gripper_failed():
+    reset(SIM, Q_REST)
+    arm = SimArm(SIM)
+    sid = arm.servo_map.gripper.servos[1].id
+    arm.inject(sid, "dead")
+    rep = _pick(arm)
+    assert rep.state is PickState.GRIPPER_FAILED, rep.reason
+    assert rep.stages[-1].stage is PickState.EXECUTE
+    assert rep.reason == f"approach: gripper: ID {sid} (gripper) no_reply"
 
 
 def test_tuned_options_grasp_nearer_the_centre():
