@@ -157,6 +157,18 @@ def test_a_stalled_finger_takes_its_goal_but_does_not_move(arm):
     assert arm.read_gripper().angle[FINGER_IDS[0]] == pytest.approx(G.closed_rad, abs=0.03)
 
 
+def test_a_finger_stalled_while_moving_stops_where_it_is(arm):
+    arm.close_gripper()
+    arm.wait(0.15)  # on its way
+    arm.inject(FINGER_IDS[0], FingerFault.STALL)
+    where = arm.read_gripper().angle[FINGER_IDS[0]]
+    assert G.closed_rad + 0.1 < where < G.open_rad - 0.1
+    arm.wait(0.5)
+    after = arm.read_gripper()
+    assert after.angle[FINGER_IDS[0]] == pytest.approx(where, abs=0.02)
+    assert after.angle[FINGER_IDS[1]] == pytest.approx(G.closed_rad, abs=0.03)
+
+
 def test_a_finger_that_ignores_its_goals_is_a_gripper_error(arm):
     arm.inject(FINGER_IDS[1], FingerFault.IGNORE_GOALS)
     with pytest.raises(GripperError, match=rf"gripper: servo ID\(s\) \[{FINGER_IDS[1]}\] "
@@ -220,6 +232,8 @@ def test_stop_holds_the_measured_position_or_drops_the_torque(arm):
     arm.wait(0.5)
     assert np.abs(SIM.arm_q() - held).max() > 0.05  # nothing holds the arm up
     assert not any(arm.read_gripper().torque_on.values())
+    # a hold asked of an arm without torque is not confirmed as a hold
+    assert arm.stop(torque_off=False).action == "torque_off" and not arm.torque_enabled
     assert SimArm(SIM).torque_enabled  # a new driver is a new connect(): actuation on again
 
 

@@ -282,7 +282,8 @@ class SimArm:
         limits). Returns the stop as :meth:`ArmDriver.stop
         <optgrasp.hardware.arm.ArmDriver.stop>` does: every servo of the map (torque off)
         or every joint servo (hold) confirms it, except a dead finger, which does not
-        answer; BusError when none did."""
+        answer; a hold asked after a torque off reads back as the torque off it is;
+        BusError when none confirmed."""
         if torque_off:
             self._torque(False)
             ids = list(self.servo_map.models())
@@ -291,7 +292,7 @@ class SimArm:
                                                            self.upper)
             ids = [j.id for j in self.servo_map.joints]
             ids += [j.slave.id for j in self.servo_map.joints if j.slave]
-        action = "torque_off" if torque_off else "hold"
+        action = "hold" if self.torque_enabled else "torque_off"
         servos = tuple(self._status(sid) for sid in ids)
         ok = tuple(s.id for s in servos if s.health is ServoHealth.OK)
         bad = tuple(s.id for s in servos if s.health is not ServoHealth.OK)
@@ -334,6 +335,11 @@ class SimArm:
         if servo_id not in ids:
             raise InvalidInput(f"servo ID {servo_id!r} is not a finger servo; fingers: {ids}")
         self.faults[servo_id] = fault
+        if fault is FingerFault.STALL:  # blocked where it is now
+            k = ids.index(servo_id)
+            self.sim.data.ctrl[self.sim.finger_act[k]] = np.clip(
+                self.sim.data.qpos[self.sim.finger_qpos[k]], self._finger_lo[k],
+                self._finger_hi[k])
 
     def clear_faults(self) -> None:
         """Remove every injected fault (a stalled finger moves again at its next goal)."""
