@@ -346,3 +346,35 @@ def test_the_done_report_carries_the_measured_arm_and_the_gripper(robot, table_s
     assert rep.arm_state is not None and rep.gripper is not None and rep.gripper.ok
     assert rep.stop is None
     assert all(len(e.servos) == 8 for e in rep.executions)
+
+
+def test_fingers_stopped_by_the_object_close_and_fingers_that_never_moved_do_not(robot,
+                                                                                 table_scene):
+    from optgrasp.hardware.samples import StopReport
+
+    g = load_servo_map().gripper
+
+    class OnTheObject(_RecordingDriver):
+        """The fingers stop a quarter of the way, at the object's faces."""
+
+        def wait(self, seconds):
+            super().wait(seconds)
+            if self.finger == g.closed_rad:
+                self.finger = g.open_rad + 0.25 * (g.closed_rad - g.open_rad)
+
+    class Stuck(_RecordingDriver):
+        """The fingers take the goal but stay open."""
+
+        def wait(self, seconds):
+            self.calls.append(("wait", seconds))
+
+    rep = pick(robot, table_scene.cloud, driver=OnTheObject(robot.nq))
+    assert rep.state is PickState.DONE, rep.reason
+    assert list(rep.gripper.angle.values()) == pytest.approx([0.4, 0.4])
+    drv = Stuck(robot.nq)
+    rep = pick(robot, table_scene.cloud, driver=drv)
+    assert rep.state is PickState.GRIPPER_FAILED
+    assert rep.reason == ("gripper: the fingers did not close: ID 9 at 0.600 rad, not closing "
+                          "toward -0.200 rad, ID 10 at 0.600 rad, not closing toward -0.200 rad")
+    assert drv.calls[-1] == ("stop", False) and isinstance(rep.stop, StopReport)
+    assert rep.stages[-1].stage is PickState.CLOSE_GRIPPER
