@@ -434,7 +434,7 @@ def _fingers_not_closing(driver, before, after) -> str:
     """Why the fingers read back after the close did not close ('' when they did): each
     must have moved FINGER_TRAVEL toward the closed angle or reached it."""
     if before is None or after is None:
-        return ""
+        return "the driver did not read the fingers back"
     closed = driver.servo_map.gripper.closed_rad
     stuck = [sid for sid, a in after.angle.items()
              if abs(a - closed) > FINGER_TRAVEL
