@@ -10,7 +10,12 @@ from scipy.spatial.transform import Rotation
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import (
-    KINECT, Intrinsics, PointCloud, from_depth, load_cloud, save_npz,
+    KINECT,
+    Intrinsics,
+    PointCloud,
+    from_depth,
+    load_cloud,
+    save_npz,
 )
 
 

@@ -7,7 +7,14 @@ import pytest
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.synthetic import (
-    CATALOGUE, DepthNoise, SceneObject, Table, head_camera_pose, make_scene, object_label, place,
+    CATALOGUE,
+    DepthNoise,
+    SceneObject,
+    Table,
+    head_camera_pose,
+    make_scene,
+    object_label,
+    place,
 )
 
 
