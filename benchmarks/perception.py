@@ -225,8 +225,8 @@ def fusion_study(trials: int) -> dict:
                 P[:3, 3] = rng.normal(0, 0.01, 3)
             guesses.append(T @ P)  # the error is about the camera, as from the head's encoders
         fused = fuse_views(views, guesses)
-        errs = [pose_error(p, t) for p, t in zip(fused.poses[1:], truth[1:])]
-        init = [pose_error(g, t) for g, t in zip(guesses[1:], truth[1:])]
+        errs = [pose_error(p, t) for p, t in zip(fused.poses[1:], truth[1:], strict=True)]
+        init = [pose_error(g, t) for g, t in zip(guesses[1:], truth[1:], strict=True)]
         single = perceive(views[0].transform(truth[0])).objects
         merged = perceive(fused.cloud, plane_options={"height_range": (0.3, 1.5)}).objects
         def box_err(objs, layout=layout):
@@ -433,7 +433,7 @@ def box_errors(scene, found) -> list[dict]:
     """Per true object: the best-matching detection's box centre error (m) and worst extent error (m)."""
     out = []
     masks = [o.mask(scene.labels.shape) for o in found]
-    for k, (obj, pose) in enumerate(zip(scene.objects, scene.poses)):
+    for k, (obj, pose) in enumerate(zip(scene.objects, scene.poses, strict=True)):
         gt = scene.labels == 20 + 10 * k
         if gt.sum() < 150:  # hidden: not expected
             continue

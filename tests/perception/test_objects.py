@@ -36,7 +36,7 @@ def test_two_boxes_touching_at_a_corner_are_two_objects(busy_scene, corner_pair_
     assert len(objects) == 2
     assert (best_ious(corner_pair_scene, objects) > 0.9).all()
     for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]),
-                          sorted(corner_pair_scene.objects, key=lambda o: o.y)):
+                          sorted(corner_pair_scene.objects, key=lambda o: o.y), strict=True):
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.01
 
 
@@ -131,7 +131,7 @@ def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
     scene = make_scene([a, b], rng=seed)
     objects = sorted(perceive(scene.cloud).objects, key=lambda o: o.box_centre[1])
     assert len(objects) == 2
-    for obj, truth in zip(objects, (a, b)):
+    for obj, truth in zip(objects, (a, b), strict=True):
         d = (obj.yaw - truth.yaw) % np.pi
         assert np.degrees(min(d, np.pi - d)) < 3.0
         assert abs(obj.height - truth.size[2]) < 0.005
@@ -186,7 +186,7 @@ def test_two_boxes_touching_side_by_side_are_two_objects():
     objects = perceive(scene.cloud).objects
     assert len(objects) == 2
     assert (best_ious(scene, objects) > 0.8).all()
-    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b)):
+    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b), strict=True):
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.015
         assert obj.height == pytest.approx(truth.size[2], abs=0.008)
 

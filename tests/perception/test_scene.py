@@ -24,7 +24,7 @@ def test_camera_frame_scene_matches_base_frame_scene(busy_scene):
     base = perceive(busy_scene.cloud)
     seen = perceive(cam)
     assert seen.frame == "camera" and len(seen.objects) == len(base.objects)
-    for a, b in zip(sorted(base.objects, key=lambda o: o.size), sorted(seen.objects, key=lambda o: o.size)):
+    for a, b in zip(sorted(base.objects, key=lambda o: o.size), sorted(seen.objects, key=lambda o: o.size), strict=True):
         assert b.height == pytest.approx(a.height, abs=0.003)
         centre = T[:3, :3] @ b.box_centre + T[:3, 3]
         assert np.linalg.norm(centre - a.box_centre) < 0.005

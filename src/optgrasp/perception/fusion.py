@@ -208,7 +208,7 @@ def fuse_views(
     initial_residuals: list[float] = []
     ref_normal, ref_offset = None, 0.0
     initial_overlaps: list[float] = []
-    for i, (cloud, guess) in enumerate(zip(clouds, guesses)):
+    for i, (cloud, guess) in enumerate(zip(clouds, guesses, strict=True)):
         pts, on_table, plane = _view_points(cloud, settings)
         if pts.shape[0] < 100:
             raise InvalidInput(f"view {i} has only {pts.shape[0]} valid points in range "

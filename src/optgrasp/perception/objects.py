@@ -217,7 +217,7 @@ def segment_objects(
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
     pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
         np.split(cand[order], bounds), np.split(uv[order], bounds),
-        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds))
+        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds), strict=True)
         if g.size * scale >= min_piece]
     if cells is None and len(pieces) > 1:
         pieces = _join_nested(pieces, s)
@@ -461,4 +461,4 @@ def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = 
     if method == "thesis":
         return [make_object(cloud, g, plane) for g in groups]
     return [make_object(cloud, g, plane, bottom=b, supported_by=k)
-            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed))]
+            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed), strict=True)]

@@ -280,7 +280,7 @@ def make_scene(
         merge(np.where(tw > 0, tw, np.inf), LABEL_BACKGROUND)
     merge(_hit_horizontal(o, D, table.height, table.x_range, table.y_range), LABEL_TABLE)
     poses = tuple(obj.pose(table.height) for obj in objects)
-    for k, (obj, pose) in enumerate(zip(objects, poses)):
+    for k, (obj, pose) in enumerate(zip(objects, poses, strict=True)):
         hit = _hit_box if obj.shape == "box" else _hit_cylinder
         merge(hit(o, D, pose, np.asarray(obj.size)), object_label(k))
     z = t.reshape(H, W)
