@@ -1,4 +1,5 @@
-"""Perception: point clouds, the table plane, the objects on it and their poses, multi-view fusion."""
+"""Perception: point clouds, the table plane, the objects on it and their poses, multi-view
+fusion."""
 
 from optgrasp.perception.cloud import (
     KINECT,

@@ -70,7 +70,8 @@ class PointCloud:
             raise InvalidInput(f"points must be a numpy array, got {type(pts).__name__}")
         if pts.dtype != np.float32:
             if pts.dtype.kind != "f":
-                raise InvalidInput(f"points must be floating point (float32), got dtype {pts.dtype}")
+                raise InvalidInput(
+                    f"points must be floating point (float32), got dtype {pts.dtype}")
             pts = pts.astype(np.float32)
             object.__setattr__(self, "points", pts)
         if pts.ndim not in (2, 3) or pts.shape[-1] != 3:
@@ -79,7 +80,8 @@ class PointCloud:
             raise InvalidInput(f"frame must be one of {FRAMES}, got {self.frame!r}")
         n_inf = int(np.count_nonzero(np.isinf(pts)))
         if n_inf:
-            raise InvalidInput(f"points contain {n_inf} infinite values (use NaN for invalid pixels)")
+            raise InvalidInput(
+                f"points contain {n_inf} infinite values (use NaN for invalid pixels)")
         shape = pts.shape[:-1]
         if self.colors is not None:
             colors = np.asarray(self.colors)
@@ -192,7 +194,8 @@ def from_depth(
 
 def _unpack_rgb(packed: np.ndarray) -> np.ndarray:
     """PCL's packed ``rgb``/``rgba`` (0xAARRGGBB in a uint32 or float32) -> uint8 RGB."""
-    as_u32 = np.ascontiguousarray(packed).view(np.uint32) if packed.dtype.itemsize == 4 else packed.astype(np.uint32)
+    as_u32 = (np.ascontiguousarray(packed).view(np.uint32) if packed.dtype.itemsize == 4
+              else packed.astype(np.uint32))
     rgb = np.empty(as_u32.shape + (3,), dtype=np.uint8)
     rgb[..., 0] = (as_u32 >> 16) & 0xFF
     rgb[..., 1] = (as_u32 >> 8) & 0xFF
@@ -226,7 +229,8 @@ def _from_fields(columns: dict[str, np.ndarray], shape: tuple[int, ...], path: P
     elif all(c in columns for c in ("red", "green", "blue")):
         colors = np.stack([columns[c] for c in ("red", "green", "blue")], axis=-1).astype(np.uint8)
     labels = _labels(columns["label"], path) if "label" in columns else None
-    extra = {k: v.reshape(shape + v.shape[1:]) for k, v in columns.items() if k not in ("x", "y", "z")}
+    extra = {k: v.reshape(shape + v.shape[1:]) for k, v in columns.items()
+             if k not in ("x", "y", "z")}
     return PointCloud(
         points=pts.reshape(shape + (3,)),
         frame="camera",
@@ -275,7 +279,8 @@ def _read_npz(path: Path) -> PointCloud:
         raise InvalidInput(f"{path} is not a readable .npz archive: {exc}") from exc
     with npz:
         if "points" not in npz.files:
-            raise InvalidInput(f"{path} has no 'points' array (found {npz.files}): not a point cloud")
+            raise InvalidInput(
+                f"{path} has no 'points' array (found {npz.files}): not a point cloud")
         arrays = {}
         for k in npz.files:
             try:
@@ -318,12 +323,14 @@ def load_cloud(path: str | Path, T_base_camera: np.ndarray | None = None) -> Poi
     path = Path(path)
     reader = _READERS.get(path.suffix.lower())
     if reader is None:
-        raise InvalidInput(f"unknown point cloud format {path.suffix!r} for {path} (use .pcd, .ply or .npz)")
+        raise InvalidInput(f"unknown point cloud format {path.suffix!r} for {path} "
+                           "(use .pcd, .ply or .npz)")
     if not path.is_file():
         raise InvalidInput(f"point cloud file {path} does not exist")
     cloud = reader(path)
     if T_base_camera is not None:
         if cloud.frame != "camera":
-            raise InvalidInput(f"{path} is already in the {cloud.frame!r} frame; T_base_camera not applicable")
+            raise InvalidInput(f"{path} is already in the {cloud.frame!r} frame; "
+                               "T_base_camera not applicable")
         cloud = cloud.transform(T_base_camera)
     return cloud

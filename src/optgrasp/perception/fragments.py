@@ -63,7 +63,9 @@ def merge_fragments(
             union = min_area_rectangle(np.concatenate([uv[i], uv[j]]))
             if union.area > max_area_ratio * (rects[i].area + rects[j].area):
                 continue
-            if _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels, table_pixels) >= min_hidden_fraction:
+            hidden = _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels,
+                                      table_pixels)
+            if hidden >= min_hidden_fraction:
                 parent[_find(parent, j)] = _find(parent, i)
     roots: dict[int, list[np.ndarray]] = {}
     for k in range(n):

@@ -28,7 +28,10 @@ from optgrasp.perception.plane import Plane, find_table
 
 @dataclass(frozen=True)
 class FusionSettings:
-    """Distances in metres. ``sigmas``: the ICP passes' kernel widths (correspondences up to 3 sigma)."""
+    """Distances in metres.
+
+    ``sigmas``: the ICP passes' kernel widths (correspondences up to 3 sigma).
+    """
 
     voxel_size: float = 0.01
     min_range: float = 0.4
@@ -81,8 +84,10 @@ def _kiss():
     return kiss_icp_pybind
 
 
-def _view_points(cloud: PointCloud, s: FusionSettings) -> tuple[np.ndarray, np.ndarray, Plane | None]:
-    """Valid points within the sensor's range (camera frame, float64 (N, 3)), which lie on the table, the table."""
+def _view_points(cloud: PointCloud,
+                 s: FusionSettings) -> tuple[np.ndarray, np.ndarray, Plane | None]:
+    """Valid points within the sensor's range (camera frame, float64 (N, 3)), which lie on the
+    table, the table."""
     idx = cloud.valid_indices
     pts = cloud.flat[idx].astype(np.float64)
     r = np.linalg.norm(pts, axis=1)
@@ -95,7 +100,8 @@ def _view_points(cloud: PointCloud, s: FusionSettings) -> tuple[np.ndarray, np.n
     return pts[keep], on_table[keep], plane
 
 
-def _level_on_table(T: np.ndarray, plane: Plane, ref_normal: np.ndarray, ref_offset: float) -> np.ndarray:
+def _level_on_table(T: np.ndarray, plane: Plane, ref_normal: np.ndarray,
+                    ref_offset: float) -> np.ndarray:
     """Correct a view pose so that its table plane coincides with the reference table (base frame).
 
     Fixes the two tilts about the table and the height exactly (rotating about
@@ -138,8 +144,10 @@ def _so3_exp(w: np.ndarray) -> np.ndarray:
 
 
 def refine_point_to_plane(source: np.ndarray, target: np.ndarray, pose: np.ndarray,
-                          sigmas: Sequence[float], iterations: int = 30, tol: float = 1e-5) -> np.ndarray:
-    """Gauss-Newton point-to-plane ICP with a Geman-McClure kernel, one pass per width in ``sigmas`` (m).
+                          sigmas: Sequence[float], iterations: int = 30,
+                          tol: float = 1e-5) -> np.ndarray:
+    """Gauss-Newton point-to-plane ICP with a Geman-McClure kernel, one pass per width in
+    ``sigmas`` (m).
 
     ``source`` (view frame) is moved by ``pose`` onto ``target`` (map frame);
     returns the refined pose. Target normals come from the PCA of 30
@@ -203,7 +211,8 @@ def fuse_views(
     vmap = k._VoxelHashMap(voxel_size=settings.voxel_size, max_distance=1e3,
                            max_points_per_voxel=settings.max_points_per_voxel)
     icp = k._Registration(max_num_iterations=settings.max_iterations,
-                          convergence_criterion=settings.convergence, max_num_threads=settings.threads)
+                          convergence_criterion=settings.convergence,
+                          max_num_threads=settings.threads)
     poses, corrections, residuals, overlaps, merged = [], [], [], [], []
     initial_residuals: list[float] = []
     ref_normal, ref_offset = None, 0.0
@@ -237,7 +246,8 @@ def fuse_views(
             pose = refine_point_to_plane(src, target, pose, settings.sigmas)
             tree = cKDTree(np.asarray(vmap._point_cloud()))
             probe = dense[:: max(1, dense.shape[0] // 5000)]
-            for T, res, ov in ((pose, residuals, overlaps), (guess, initial_residuals, initial_overlaps)):
+            for T, res, ov in ((pose, residuals, overlaps),
+                               (guess, initial_residuals, initial_overlaps)):
                 d, _ = tree.query(_transform(T, probe))
                 near = d < 3 * settings.sigmas[-1]
                 res.append(float(np.median(d[near])) if near.any() else float("inf"))

@@ -1,4 +1,5 @@
-"""Segmentation on the organized cloud's image grid: surfaces split at depth jumps and concave creases.
+"""Segmentation on the organized cloud's image grid: surfaces split at depth jumps and concave
+creases.
 
 The points above the table are cut, in the image, where neighbouring pixels
 are not on one surface: a depth discontinuity (the 3-D step between
@@ -34,7 +35,8 @@ def _box_mean(points: np.ndarray, valid: np.ndarray, size: int) -> np.ndarray:
     return out
 
 
-def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5, reach: int = 1) -> np.ndarray:
+def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5,
+                 reach: int = 1) -> np.ndarray:
     """Unit normals (H, W, 3) of an organized grid, pointing toward the camera; NaN where undefined.
 
     Central differences ``reach`` pixels apart of the points averaged over
@@ -69,7 +71,8 @@ def _interior(shape: tuple[int, ...], axis: int, k: int) -> tuple[slice, ...]:
     return tuple(idx)
 
 
-def crease_pixels(points: np.ndarray, normals: np.ndarray, reach: int, concave_deg: float) -> np.ndarray:
+def crease_pixels(points: np.ndarray, normals: np.ndarray, reach: int,
+                  concave_deg: float) -> np.ndarray:
     """Pixels on a concave crease: the points ``reach`` pixels either side (rows or columns)
     have normals more than ``concave_deg`` apart and a concave connection (LCCP)."""
     out = np.zeros(points.shape[:2], dtype=bool)
@@ -162,20 +165,21 @@ def grid_segments(
     pad = smooth + reach + 2  # the work is confined to the mask's bounding box and this border
     r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, m.shape[0])
     c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, m.shape[1])
-    labels, n = _segment_window(points[r0 * step:r1 * step:step, c0 * step:c1 * step:step], m[r0:r1, c0:c1],
+    labels, n = _segment_window(points[r0 * step:r1 * step:step, c0 * step:c1 * step:step],
+                                m[r0:r1, c0:c1],
                                 None if colors is None else
                                 colors[r0 * step:r1 * step:step, c0 * step:c1 * step:step],
-                                smooth, reach, concave_deg, jump_factor, jump_floor, colour_threshold,
-                                colour_turn_deg)
+                                smooth, reach, concave_deg, jump_factor, jump_floor,
+                                colour_threshold, colour_turn_deg)
     work = np.zeros(m.shape, dtype=np.int32)
     work[r0:r1, c0:c1] = labels
     full = np.repeat(np.repeat(work, step, axis=0), step, axis=1)[:H, :W]
     return np.where(mask, full, 0).astype(np.int32), n
 
 
-def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smooth: int, reach: int,
-                    concave_deg: float, jump_factor: float, jump_floor: float, colour_threshold: float,
-                    colour_turn_deg: float) -> tuple[np.ndarray, int]:
+def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smooth: int,
+                    reach: int, concave_deg: float, jump_factor: float, jump_floor: float,
+                    colour_threshold: float, colour_turn_deg: float) -> tuple[np.ndarray, int]:
     """Labels of a window of the work grid (see :func:`grid_segments`); cut pixels filled in."""
     valid = m & ~np.isnan(p[..., 0])
     pm = np.where(valid[..., None], p, np.nan).astype(np.float32)

@@ -2,8 +2,8 @@
 
 Candidates are the points between ``margin`` and ``max_height`` above the
 plane; an object is kept when most of its points project inside the convex
-hull of the table inliers (a polygonal prism). They are clustered on an occupancy grid of the table plane
-(Euclidean clustering at the grid's resolution); a cluster whose footprint
+hull of the table inliers (a polygonal prism). They are clustered on an occupancy grid of the
+table plane (Euclidean clustering at the grid's resolution); a cluster whose footprint
 has a narrow neck (two objects touching at a corner or an edge) is split
 where an erosion of the footprint separates it into substantial parts.
 """
@@ -57,7 +57,8 @@ class DetectedObject(Features):
 
     @property
     def yaw(self) -> float:
-        """Angle (rad) of the object's x axis about the table normal, from the frame's x axis projected on the table."""
+        """Angle (rad) of the object's x axis about the table normal, from the frame's x axis
+        projected on the table."""
         n = self.frame[:3, 2]
         e1, e2 = plane_basis(n)
         x = self.frame[:3, 0]
@@ -101,7 +102,8 @@ def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
                 max_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers, or None.
+    """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers,
+    or None.
 
     On an organized cloud only the table's main regions in the image count
     (:func:`optgrasp.perception.plane.main_regions`), so that a strip of a
@@ -178,9 +180,11 @@ def segment_objects(
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
         raise InvalidInput("segment_objects needs a PointCloud and its Plane")
     if plane.inliers.shape != cloud.shape:
-        raise InvalidInput(f"plane inlier mask {plane.inliers.shape} does not match cloud {cloud.shape}")
+        raise InvalidInput(
+            f"plane inlier mask {plane.inliers.shape} does not match cloud {cloud.shape}")
     if not (0 <= margin < max_height):
-        raise InvalidInput(f"need 0 <= margin < max_height, got margin={margin}, max_height={max_height}")
+        raise InvalidInput(
+            f"need 0 <= margin < max_height, got margin={margin}, max_height={max_height}")
     if cell <= 0:
         raise InvalidInput(f"cell must be a positive size in metres, got {cell!r}")
     if segmentation not in ("grid", "footprint"):
@@ -217,7 +221,8 @@ def segment_objects(
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
     pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
         np.split(cand[order], bounds), np.split(uv[order], bounds),
-        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds), strict=True)
+        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds),
+        strict=True)
         if g.size * scale >= min_piece]
     if cells is None and len(pieces) > 1:
         pieces = _join_nested(pieces, s)
@@ -328,7 +333,8 @@ def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
         if len(members) == 1:
             out.append(members[0])
             continue
-        out.append((np.concatenate([m[0] for m in members]), np.concatenate([m[1] for m in members]),
+        out.append((np.concatenate([m[0] for m in members]),
+                    np.concatenate([m[1] for m in members]),
                     members[0][2], np.concatenate([m[3] for m in members])))
     return out
 
@@ -359,7 +365,8 @@ def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> 
     on every ``k``-th pixel."""
     mask = np.zeros(cloud.size, dtype=bool)
     mask[cand] = True
-    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k, **options)
+    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k,
+                              **options)
     return labels.reshape(-1)[cand].astype(np.int64)
 
 
@@ -381,7 +388,8 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[
         src.append(node[a][ok])
         dst.append(node[b][ok])
     src_all, dst_all = np.concatenate(src), np.concatenate(dst)
-    graph = coo_matrix((np.ones(src_all.size, dtype=np.int8), (src_all, dst_all)), shape=(n_nodes, n_nodes))
+    graph = coo_matrix((np.ones(src_all.size, dtype=np.int8), (src_all, dst_all)),
+                       shape=(n_nodes, n_nodes))
     n_comp, comp = connected_components(graph, directed=False)
     labels = np.zeros(occ.shape, dtype=np.int64)
     labels[occ] = comp + 1
@@ -400,7 +408,8 @@ def _solidity(mask: np.ndarray) -> float:
 
 def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, min_cells: int,
                  min_solidity: float = 0.8) -> np.ndarray:
-    """Relabel components whose eroded footprint falls apart into several compact, substantial parts.
+    """Relabel components whose eroded footprint falls apart into several compact, substantial
+    parts.
 
     Parts must be nearly convex (``min_solidity``), so a ring (a bowl's rim) is
     not cut into crescents.
@@ -450,7 +459,8 @@ def thesis_object(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = N
 
 def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = None, *,
                    method: str = "clusters", **kwargs) -> list[DetectedObject]:
-    """All objects on the table (``method="clusters"``) or the thesis' single object (``"thesis"``)."""
+    """All objects on the table (``method="clusters"``) or the thesis' single object
+    (``"thesis"``)."""
     if method == "clusters":
         groups = segment_objects(cloud, plane, signed, **kwargs)
     elif method == "thesis":

@@ -78,7 +78,8 @@ def _check_threshold(threshold: float) -> float:
     return float(threshold)
 
 
-def resolve_up(cloud: PointCloud, up: np.ndarray | None, max_tilt_deg: float | None) -> tuple[np.ndarray, float]:
+def resolve_up(cloud: PointCloud, up: np.ndarray | None,
+               max_tilt_deg: float | None) -> tuple[np.ndarray, float]:
     """Up vector and tilt bound (degrees) of the table prior for this cloud."""
     if up is None:
         up = BASE_UP if cloud.frame == "base" else CAMERA_UP_GUESS
@@ -214,7 +215,8 @@ def ransac_table(
     seen: list = []
     if table_prior is not None and cloud.frame == "base" and height_range is None:
         if not isinstance(table_prior, TablePrior):
-            raise InvalidInput(f"table_prior must be a TablePrior, got {type(table_prior).__name__}")
+            raise InvalidInput(
+                f"table_prior must be a TablePrior, got {type(table_prior).__name__}")
         seen = judge(horizontal_planes(cloud, table_prior), table_prior)
         chosen = choose_table(seen, table_prior)
         if chosen is None:
@@ -225,8 +227,10 @@ def ransac_table(
         raise InvalidInput(f"confidence must be in (0, 1), got {confidence!r}")
     if int(max_iterations) < 1:
         raise InvalidInput(f"max_iterations must be >= 1, got {max_iterations!r}")
-    if height_range is not None and not (len(height_range) == 2 and height_range[0] < height_range[1]):
-        raise InvalidInput(f"height_range must be (low, high) with low < high, got {height_range!r}")
+    if height_range is not None and not (len(height_range) == 2
+                                         and height_range[0] < height_range[1]):
+        raise InvalidInput(
+            f"height_range must be (low, high) with low < high, got {height_range!r}")
     up, tilt = resolve_up(cloud, up, max_tilt_deg)
     rng = np.random.default_rng(rng)
     flat = cloud.flat
@@ -234,12 +238,14 @@ def ransac_table(
     n_valid = valid_idx.size
     if n_valid < 3:
         raise NoTableFound(f"no table: the cloud has only {n_valid} valid points (need at least 3)")
-    if seen:  # draw hypotheses from the chosen plane's height slab: it may be a small part of the view
+    # draw hypotheses from the chosen plane's height slab: it may be a small part of the view
+    if seen:
         z = flat[valid_idx, 2]
         slab = valid_idx[(z > height_range[0] - threshold) & (z < height_range[1] + threshold)]
         if slab.size >= 3:
             valid_idx, n_valid = slab, slab.size
-    sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]].astype(np.float64)
+    sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]]
+    sample = sample.astype(np.float64)
     m = sample.shape[0]
     cos_tilt = math.cos(math.radians(tilt))
 
@@ -350,7 +356,8 @@ def thesis_ransac(
     rng = np.random.default_rng(rng)
     valid_idx = cloud.valid_indices
     if valid_idx.size < 3:
-        raise NoTableFound(f"no table: the cloud has only {valid_idx.size} valid points (need at least 3)")
+        raise NoTableFound(
+            f"no table: the cloud has only {valid_idx.size} valid points (need at least 3)")
     pts = cloud.flat[valid_idx]
     needed = max(min_model_inliers + 1, math.ceil(min_inlier_fraction * pts.shape[0]))
     best: tuple[float, np.ndarray, float] | None = None
@@ -388,7 +395,8 @@ def thesis_ransac(
         method="thesis",
         threshold=threshold,
         frame=cloud.frame,
-        settings={"min_model_inliers": min_model_inliers, "min_inlier_fraction": min_inlier_fraction},
+        settings={"min_model_inliers": min_model_inliers,
+                  "min_inlier_fraction": min_inlier_fraction},
     )
 
 

@@ -69,7 +69,8 @@ def perceive(
     popts = dict(plane_options or {})
     oopts = dict(object_options or {})
     _check_options(popts, ransac_table if plane_method == "ransac" else thesis_ransac, "plane")
-    _check_options(oopts, segment_objects if object_method == "clusters" else thesis_object, "object")
+    _check_options(oopts, segment_objects if object_method == "clusters" else thesis_object,
+                   "object")
     if plane_method == "ransac":
         prior = resolve_prior(table_prior, table_choice) if cloud.frame == "base" else None
         if prior is not None and "table_prior" not in popts:
@@ -103,10 +104,12 @@ def resolve_prior(table_prior: TablePrior | str | None, choice: str | None) -> T
     """The table prior ``perceive`` uses for ``table_prior`` and ``table_choice``."""
     if isinstance(table_prior, str):
         if table_prior != "robot":
-            raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {table_prior!r}")
+            raise InvalidInput(
+                f"table_prior must be 'robot', a TablePrior or None, got {table_prior!r}")
         table_prior = _robot_prior()
     elif table_prior is not None and not isinstance(table_prior, TablePrior):
-        raise InvalidInput(f"table_prior must be 'robot', a TablePrior or None, got {type(table_prior).__name__}")
+        raise InvalidInput("table_prior must be 'robot', a TablePrior or None, "
+                           f"got {type(table_prior).__name__}")
     if choice is not None:
         if table_prior is None:
             raise InvalidInput("table_choice needs a table prior (table_prior is None)")
@@ -118,4 +121,5 @@ def _check_options(options: dict[str, Any], func: Any, what: str) -> None:
     allowed = {n for n, p in inspect.signature(func).parameters.items() if p.kind is p.KEYWORD_ONLY}
     unknown = sorted(set(options) - allowed)
     if unknown:
-        raise InvalidInput(f"unknown {what} option(s) {unknown} for {func.__name__} (known: {sorted(allowed)})")
+        raise InvalidInput(f"unknown {what} option(s) {unknown} for {func.__name__} "
+                           f"(known: {sorted(allowed)})")

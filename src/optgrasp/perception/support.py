@@ -1,4 +1,5 @@
-"""Relations between segments on the table plane: one object seen as several surfaces, objects on objects.
+"""Relations between segments on the table plane: one object seen as several surfaces, objects
+on objects.
 
 An image-grid segmentation cuts an object where it occludes itself (the
 front rim of a bowl hides part of its inside: the inner wall is a separate
@@ -97,7 +98,8 @@ def supports(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
         for b in range(len(layout.uv)):
             if b == a or layout.low[a] < layout.top[b] - rest_gap or layout.top[b] < rest_gap:
                 continue
-            if layout.over(a, b, margin) >= min_over and (best is None or layout.top[b] > layout.top[best]):
+            if layout.over(a, b, margin) >= min_over and (best is None
+                                                          or layout.top[b] > layout.top[best]):
                 best = b
         out.append(best)
     return out

@@ -52,7 +52,8 @@ def _justina():
 
 @dataclass(frozen=True)
 class ObjectModel:
-    """A catalogue object: ``size`` = (length x, width y, height z) metres; a cylinder has length = width = diameter."""
+    """A catalogue object: ``size`` = (length x, width y, height z) metres; a cylinder has
+    length = width = diameter."""
 
     name: str
     shape: str
@@ -129,7 +130,8 @@ class Table:
 
 @dataclass(frozen=True)
 class DepthNoise:
-    """Kinect-like depth noise: sigma_z = a + b (z - 0.4)^2 metres, disparity quantisation, edge dropout."""
+    """Kinect-like depth noise: sigma_z = a + b (z - 0.4)^2 metres, disparity quantisation,
+    edge dropout."""
 
     a: float = 0.0012
     b: float = 0.0019
@@ -199,7 +201,8 @@ def _hit_horizontal(o: np.ndarray, D: np.ndarray, z: float, xr=None, yr=None) ->
     return np.where(ok, t, np.inf)
 
 
-def apply_noise(z: np.ndarray, noise: DepthNoise, fx: float, rng: np.random.Generator) -> np.ndarray:
+def apply_noise(z: np.ndarray, noise: DepthNoise, fx: float,
+                rng: np.random.Generator) -> np.ndarray:
     """The Kinect noise model on an ``(H, W)`` depth image ``z`` (m, NaN = no return):
     distance-dependent Gaussian depth noise, disparity quantisation, and pixels lost at
     depth edges (and at random, ``noise.dropout``) set to inf; ``fx`` (px) is the focal
@@ -218,7 +221,8 @@ def apply_noise(z: np.ndarray, noise: DepthNoise, fx: float, rng: np.random.Gene
     zz = np.where(finite, z, 0.0)
     for axis in (0, 1):
         diff = np.abs(np.diff(zz, axis=axis)) > noise.edge_jump * np.maximum(1.0, np.minimum(
-            np.take(zz, range(zz.shape[axis] - 1), axis=axis), np.take(zz, range(1, zz.shape[axis]), axis=axis)))
+            np.take(zz, range(zz.shape[axis] - 1), axis=axis),
+            np.take(zz, range(1, zz.shape[axis]), axis=axis)))
         if axis == 0:
             jump[1:] |= diff
             jump[:-1] |= diff
@@ -261,7 +265,8 @@ def make_scene(
     H, W = intrinsics.height, intrinsics.width
     u = (np.arange(W) - intrinsics.cx) / intrinsics.fx
     v = (np.arange(H) - intrinsics.cy) / intrinsics.fy
-    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], np.ones((H, W))), axis=-1).reshape(-1, 3)
+    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], np.ones((H, W))),
+                    axis=-1).reshape(-1, 3)
     o = T[:3, 3]
     D = rays @ T[:3, :3].T
     t = np.full(H * W, np.inf)

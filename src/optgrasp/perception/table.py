@@ -59,7 +59,8 @@ class TablePrior:
     def __post_init__(self) -> None:
         lo, hi = (float(v) for v in self.band)
         if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            raise InvalidInput(f"table band must be (low, high) heights with low < high, got {self.band!r}")
+            raise InvalidInput("table band must be (low, high) heights with low < high, "
+                               f"got {self.band!r}")
         if self.choice not in CHOICES:
             raise InvalidInput(f"table choice must be one of {CHOICES}, got {self.choice!r}")
         if not (np.isfinite(self.reach) and self.reach > 0):
@@ -89,11 +90,12 @@ def robot_table_prior(robot=None, *, samples: int = 20000, cone_deg: float = 30.
 
         robot = load_robot()
     if not (0 <= min_grasp_height < max_grasp_height):
-        raise InvalidInput(f"need 0 <= min_grasp_height < max_grasp_height, got {min_grasp_height}, "
-                           f"{max_grasp_height}")
+        raise InvalidInput("need 0 <= min_grasp_height < max_grasp_height, "
+                           f"got {min_grasp_height}, {max_grasp_height}")
     band, origin, reach = _reach_stats(robot, int(samples), float(cone_deg), int(seed))
     return TablePrior((band[0] - max_grasp_height, band[1] - min_grasp_height), origin, reach,
-                      choice=choice, source=f"{getattr(robot, 'name', 'robot')} ({samples} samples)")
+                      choice=choice,
+                      source=f"{getattr(robot, 'name', 'robot')} ({samples} samples)")
 
 
 _REACH: dict[tuple, tuple] = {}
@@ -111,8 +113,9 @@ def _reach_stats(robot, samples: int, cone_deg: float, seed: int) -> tuple:
     c, s = math.cos(math.radians(cone_deg)), math.sin(math.radians(cone_deg))
     grasp = (p[:, 0] > 0) & ((-az >= c) | (np.abs(az) <= s))
     if np.count_nonzero(grasp) < 100:
-        raise InvalidInput(f"{getattr(robot, 'name', 'robot')}: too few grasping poses in front of the "
-                           f"arm ({np.count_nonzero(grasp)} of {samples}) to derive a table band")
+        raise InvalidInput(f"{getattr(robot, 'name', 'robot')}: too few grasping poses in front "
+                           f"of the arm ({np.count_nonzero(grasp)} of {samples}) to derive a "
+                           "table band")
     z = p[grasp, 2]
     o = robot.chain.placements[0][:3, 3]
     r = np.hypot(p[grasp, 0] - o[0], p[grasp, 1] - o[1])
@@ -146,8 +149,8 @@ class PlaneCandidate:
                 f"{self.distance:.2f} m from the arm)")
 
 
-def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4, max_tilt_deg: float = 10.0,
-                      bin_size: float = 0.01, tolerance: float = 0.02,
+def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
+                      max_tilt_deg: float = 10.0, bin_size: float = 0.01, tolerance: float = 0.02,
                       min_points: int = 200) -> list[PlaneCandidate]:
     """Horizontal planes of a base-frame cloud, largest first.
 
@@ -200,7 +203,8 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4, ma
 def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(x, y) of the pixels of ``mask``'s largest 8-connected region and those at least a quarter
     its size, and the mask of those pixels."""
-    lab, n = ndimage.label(ndimage.binary_closing(mask, np.ones((3, 3), bool)) & mask, np.ones((3, 3), int))
+    lab, n = ndimage.label(ndimage.binary_closing(mask, np.ones((3, 3), bool)) & mask,
+                           np.ones((3, 3), int))
     if n == 0:
         return np.zeros((0, 2)), np.zeros(mask.shape, dtype=bool)
     sizes = np.bincount(lab.ravel())
@@ -229,8 +233,8 @@ def _candidate(height: float, xy: np.ndarray, prior: TablePrior, objects: int,
     rect = min_area_rectangle(xy[:: max(1, xy.shape[0] // 4000)], trim=0.01)
     d = np.hypot(xy[:, 0] - prior.origin[0], xy[:, 1] - prior.origin[1])
     return PlaneCandidate(height, rect.hull_area, rect.length, rect.width,
-                          (float(rect.centre[0]), float(rect.centre[1])), float(d.min()), xy.shape[0],
-                          objects, truncated, xy=xy[:: max(1, xy.shape[0] // 2000)])
+                          (float(rect.centre[0]), float(rect.centre[1])), float(d.min()),
+                          xy.shape[0], objects, truncated, xy=xy[:: max(1, xy.shape[0] // 2000)])
 
 
 def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCandidate]:
@@ -244,10 +248,12 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
         elif c.height > hi:
             reason = f"above the reachable band {lo:.2f}-{hi:.2f} m"
         elif c.area < prior.min_area or c.width < prior.min_side or (
-                c.objects < prior.min_object_points and c.area < prior.bare_area and not c.truncated):
+                c.objects < prior.min_object_points and c.area < prior.bare_area
+                and not c.truncated):
             reason = (f"too small for a table ({c.area:.2f} m^2, {c.width:.2f} m across, "
-                      f"{'objects on it' if c.objects >= prior.min_object_points else 'bare'}; need "
-                      f"{prior.min_area:.2f} m^2 and {prior.min_side:.2f} m with objects on it, "
+                      f"{'objects on it' if c.objects >= prior.min_object_points else 'bare'}; "
+                      f"need {prior.min_area:.2f} m^2 and {prior.min_side:.2f} m with objects "
+                      "on it, "
                       f"{prior.bare_area:.2f} m^2 bare)")
         elif c.distance > prior.reach + prior.reach_margin and not c.truncated:
             reason = f"out of reach ({c.distance:.2f} m away, reach {prior.reach:.2f} m)"
@@ -267,8 +273,8 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
 
 
 def _with_reason(c: PlaneCandidate, reason: str) -> PlaneCandidate:
-    return PlaneCandidate(c.height, c.area, c.length, c.width, c.centre, c.distance, c.pixels, c.objects,
-                          c.truncated, reason, c.xy)
+    return PlaneCandidate(c.height, c.area, c.length, c.width, c.centre, c.distance, c.pixels,
+                          c.objects, c.truncated, reason, c.xy)
 
 
 def choose_table(candidates: list[PlaneCandidate], prior: TablePrior) -> PlaneCandidate | None:
@@ -287,7 +293,8 @@ def no_table_message(candidates: list[PlaneCandidate], prior: TablePrior) -> str
     """Why no table was found: the band searched and the planes seen."""
     lo, hi = prior.band
     if not candidates:
-        return f"no table: no horizontal plane in view (searched the reachable band {lo:.2f}-{hi:.2f} m)"
+        return ("no table: no horizontal plane in view "
+                f"(searched the reachable band {lo:.2f}-{hi:.2f} m)")
     first = candidates[0]
     seen = "; ".join(f"{c.describe()}: {c.reason}" for c in candidates)
     return (f"no table: largest horizontal plane at z = {first.height:.2f} m is {first.reason} "
