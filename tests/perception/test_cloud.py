@@ -128,7 +128,8 @@ def test_from_depth_back_projects_through_the_pinhole():
     c = from_depth(depth, K)
     assert c.shape == (4, 5) and c.frame == "camera"
     assert not c.valid[0, 0] and not c.valid[3, 4] and c.valid.sum() == 18
-    np.testing.assert_allclose(c.points[1, 4], [(4 - 2.0) / 100 * 2, (1 - 1.5) / 120 * 2, 2.0], rtol=1e-6)
+    np.testing.assert_allclose(c.points[1, 4], [(4 - 2.0) / 100 * 2, (1 - 1.5) / 120 * 2, 2.0],
+                               rtol=1e-6)
 
 
 def test_from_depth_with_pose_is_in_base_frame():
@@ -137,7 +138,8 @@ def test_from_depth_with_pose_is_in_base_frame():
     c = from_depth(depth, KINECT, T)
     assert c.frame == "base"
     cam = from_depth(depth, KINECT)
-    np.testing.assert_allclose(c.points[100, 200], T[:3, :3] @ cam.points[100, 200] + T[:3, 3], atol=1e-5)
+    np.testing.assert_allclose(c.points[100, 200], T[:3, :3] @ cam.points[100, 200] + T[:3, 3],
+                               atol=1e-5)
 
 
 @pytest.mark.parametrize(
@@ -188,8 +190,10 @@ def test_pcd_binary_compressed_keeps_every_field(tmp_path):
     xyz[3] = np.nan
     rgb = np.array([0x00FF8000 + i for i in range(n)], dtype=np.uint32)
     label = np.arange(n, dtype=np.uint32)
-    arr = np.empty(n, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("rgba", "u4"), ("label", "u4")])
-    arr["x"], arr["y"], arr["z"], arr["rgba"], arr["label"] = xyz[:, 0], xyz[:, 1], xyz[:, 2], rgb, label
+    arr = np.empty(n, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("rgba", "u4"),
+                             ("label", "u4")])
+    arr["x"], arr["y"], arr["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    arr["rgba"], arr["label"] = rgb, label
     pcd = Pcd.from_points([arr[f] for f in arr.dtype.names], arr.dtype.names,
                           [arr.dtype[f].type for f in arr.dtype.names])
     pcd.metadata.width, pcd.metadata.height = 4, 3
@@ -207,8 +211,10 @@ def test_pcd_binary_compressed_keeps_every_field(tmp_path):
 def test_ply_with_colors(tmp_path):
     from plyfile import PlyData, PlyElement
 
-    v = np.array([(0.0, 0.0, 1.0, 255, 0, 0), (1.0, 0.0, 1.0, 0, 255, 0), (0.0, 1.0, 1.0, 0, 0, 255)],
-                 dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")])
+    v = np.array([(0.0, 0.0, 1.0, 255, 0, 0), (1.0, 0.0, 1.0, 0, 255, 0),
+                  (0.0, 1.0, 1.0, 0, 0, 255)],
+                 dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"),
+                        ("blue", "u1")])
     path = tmp_path / "c.ply"
     PlyData([PlyElement.describe(v, "vertex")]).write(str(path))
     c = load_cloud(path)

@@ -47,7 +47,8 @@ def pcd_text(draw):
     return ("\n".join(["VERSION .7", *head, *rows]) + "\n").encode()
 
 
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=SCALE == 1, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=SCALE == 1,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(pcd_text())
 def test_ascii_pcds(data):
     cloud = _load("f.pcd", data)

@@ -16,7 +16,8 @@ from optgrasp.perception.synthetic import head_camera_pose, make_scene, place
 
 OBJECTS = [place("cereal box", 0.6, 0.0, 0.5), place("juice box", 0.7, 0.25, 1.0),
            place("milk drink", 0.55, -0.25), place("book", 0.85, -0.1, 0.3)]
-PCL_FRAMES = sorted((Path(__file__).resolve().parents[2].parent / "shared" / "data" / "pcl").glob("frame_*.pcd"))
+PCL_FRAMES = sorted((Path(__file__).resolve().parents[2].parent / "shared" / "data" / "pcl")
+                    .glob("frame_*.pcd"))
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +55,14 @@ def test_fused_cloud_gives_the_objects(head_views):
     assert abs(-scene.plane.offset - 0.75) < 0.003
     assert len(scene.objects) == len(OBJECTS)
     for obj in scene.objects:
-        truth_obj = min(OBJECTS, key=lambda o: np.hypot(o.x - obj.box_centre[0], o.y - obj.box_centre[1]))
+        truth_obj = min(OBJECTS,
+                        key=lambda o: np.hypot(o.x - obj.box_centre[0], o.y - obj.box_centre[1]))
         assert np.hypot(truth_obj.x - obj.box_centre[0], truth_obj.y - obj.box_centre[1]) < 0.01
         assert abs(obj.height - truth_obj.size[2]) < 0.005
 
 
-@pytest.mark.skipif(len(PCL_FRAMES) != 3, reason="the three consecutive PCL frames are not in ../shared/data/pcl")
+@pytest.mark.skipif(len(PCL_FRAMES) != 3,
+                    reason="the three consecutive PCL frames are not in ../shared/data/pcl")
 def test_three_real_frames_fuse_consistently():
     views = [load_cloud(p) for p in PCL_FRAMES]
     fused = fuse_views(views)

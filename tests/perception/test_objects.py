@@ -20,8 +20,8 @@ def best_ious(scene, objects):
     out = []
     for k in range(len(scene.objects)):
         gt = scene.labels == object_label(k)
-        out.append(max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum() for o in objects),
-                       default=0.0))
+        out.append(max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum()
+                        for o in objects), default=0.0))
     return np.array(out)
 
 
@@ -72,7 +72,8 @@ def test_indices_points_and_mask_agree(busy_scene):
     seen = np.zeros(busy_scene.cloud.size, dtype=bool)
     for obj in objects:
         np.testing.assert_array_equal(obj.points, busy_scene.cloud.flat[obj.indices])
-        assert obj.size == obj.points.shape[0] and obj.mask(busy_scene.cloud.shape).sum() == obj.size
+        assert obj.size == obj.points.shape[0]
+        assert obj.mask(busy_scene.cloud.shape).sum() == obj.size
         assert not seen[obj.indices].any()  # no point belongs to two objects
         seen[obj.indices] = True
     assert [o.size for o in objects] == sorted((o.size for o in objects), reverse=True)
@@ -80,7 +81,8 @@ def test_indices_points_and_mask_agree(busy_scene):
 
 def test_objects_beyond_the_table_edge_are_ignored():
     on = place("juice box", 0.6, 0.0)
-    off = SceneObject("crate", "box", (0.2, 0.2, 0.3), 0.6, 0.75, 0.0, z=0.0)  # on the floor beside the table
+    # on the floor beside the table
+    off = SceneObject("crate", "box", (0.2, 0.2, 0.3), 0.6, 0.75, 0.0, z=0.0)
     scene = make_scene([on, off], rng=6)
     objects = perceive(scene.cloud).objects
     assert len(objects) == 1
@@ -114,7 +116,8 @@ def test_bad_arguments(busy_scene):
     with pytest.raises(InvalidInput, match="cell must be a positive size"):
         segment_objects(busy_scene.cloud, plane, cell=0)
     small = PointCloud(busy_scene.cloud.points[:10])
-    with pytest.raises(InvalidInput, match=r"inlier mask \(480, 640\) does not match cloud \(10, 640\)"):
+    with pytest.raises(InvalidInput,
+                       match=r"inlier mask \(480, 640\) does not match cloud \(10, 640\)"):
         segment_objects(small, plane)
 
 
@@ -123,8 +126,10 @@ def test_perceive_on_a_cloud_with_no_table_raises():
         perceive(PointCloud(np.full((20, 30, 3), np.nan, np.float32)))
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(yaw_a=st.floats(0, np.pi), yaw_b=st.floats(0, np.pi), x=st.floats(0.5, 0.8), seed=st.integers(0, 999))
+@settings(max_examples=6, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(yaw_a=st.floats(0, np.pi), yaw_b=st.floats(0, np.pi), x=st.floats(0.5, 0.8),
+       seed=st.integers(0, 999))
 def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
     a = place("cereal box", x, -0.15, yaw_a)
     b = place("game controller", x, 0.15, yaw_b)  # 30 cm apart: no contact whatever the yaws
@@ -141,8 +146,10 @@ def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
 def test_a_wall_behind_the_table_is_not_an_object():
     from optgrasp.perception.synthetic import Table, head_camera_pose
 
-    scene = make_scene([place("cereal box", 0.85, 0.0, 0.4), place("chocolate bar", 0.75, 0.25, 1.0)],
-                       Table(x_range=(0.3, 1.0)), camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=0)
+    scene = make_scene([place("cereal box", 0.85, 0.0, 0.4),
+                        place("chocolate bar", 0.75, 0.25, 1.0)],
+                       Table(x_range=(0.3, 1.0)), camera_pose=head_camera_pose(0.0, 0.45),
+                       wall_x=1.25, rng=0)
     assert (scene.labels == 10).sum() > 2 * (scene.labels == 1).sum()
     objects = perceive(scene.cloud).objects
     assert len(objects) == 2

@@ -55,7 +55,8 @@ def test_wall_with_more_points_than_the_table_is_not_chosen():
     assert angle_deg(baseline.normal, [1, 0, 0]) < 5  # the unconstrained baseline takes the wall
     ours = find_table(scene.cloud)
     assert angle_deg(ours.normal, [0, 0, 1]) < 1
-    assert iou(ours.inliers, scene.labels == 1) > 0.9  # far, noisy table and the wall strip at its height
+    # far, noisy table and the wall strip at its height
+    assert iou(ours.inliers, scene.labels == 1) > 0.9
 
 
 def test_tops_of_flat_objects_are_not_the_table():
@@ -156,7 +157,8 @@ def test_thesis_keeps_the_lowest_error_model():
 )
 def test_recovers_random_tilted_planes(tilt, azimuth, height, outliers, seed):
     rng = np.random.default_rng(seed)
-    n = np.array([np.sin(np.radians(tilt)) * np.cos(azimuth), np.sin(np.radians(tilt)) * np.sin(azimuth),
+    n = np.array([np.sin(np.radians(tilt)) * np.cos(azimuth),
+                  np.sin(np.radians(tilt)) * np.sin(azimuth),
                   np.cos(np.radians(tilt))])
     e1 = np.cross(n, [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)

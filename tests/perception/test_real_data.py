@@ -19,7 +19,8 @@ SCENES = [MOSD / f"learn{i}.pcd" for i in range(45)]
 
 needs_mosd = pytest.mark.skipif(
     not all(p.is_file() for p in SCENES),
-    reason=f"mOSD learn scenes not found in {MOSD} (the shared data directory beside the repository)",
+    reason=f"mOSD learn scenes not found in {MOSD} "
+           "(the shared data directory beside the repository)",
 )
 
 

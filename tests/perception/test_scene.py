@@ -24,7 +24,8 @@ def test_camera_frame_scene_matches_base_frame_scene(busy_scene):
     base = perceive(busy_scene.cloud)
     seen = perceive(cam)
     assert seen.frame == "camera" and len(seen.objects) == len(base.objects)
-    for a, b in zip(sorted(base.objects, key=lambda o: o.size), sorted(seen.objects, key=lambda o: o.size), strict=True):
+    for a, b in zip(sorted(base.objects, key=lambda o: o.size),
+                    sorted(seen.objects, key=lambda o: o.size), strict=True):
         assert b.height == pytest.approx(a.height, abs=0.003)
         centre = T[:3, :3] @ b.box_centre + T[:3, 3]
         assert np.linalg.norm(centre - a.box_centre) < 0.005
@@ -52,9 +53,11 @@ def test_bad_calls(busy_scene):
         perceive(busy_scene.cloud.points)
     with pytest.raises(InvalidInput, match="unknown plane method 'hough'"):
         perceive(busy_scene.cloud, plane_method="hough")
-    with pytest.raises(InvalidInput, match=r"unknown plane option\(s\) \['bogus'\] for ransac_table"):
+    with pytest.raises(InvalidInput,
+                       match=r"unknown plane option\(s\) \['bogus'\] for ransac_table"):
         perceive(busy_scene.cloud, plane_options={"bogus": 1})
-    with pytest.raises(InvalidInput, match=r"unknown object option\(s\) \['min_points'\] for thesis_object"):
+    with pytest.raises(InvalidInput,
+                       match=r"unknown object option\(s\) \['min_points'\] for thesis_object"):
         perceive(busy_scene.cloud, object_method="thesis", object_options={"min_points": 3})
 
 

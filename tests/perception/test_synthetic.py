@@ -89,7 +89,8 @@ def test_camera_frame_output():
     base = make_scene([place("juice box", 0.6, 0.0)], rng=0)
     cam = make_scene([place("juice box", 0.6, 0.0)], rng=0, frame="camera")
     assert cam.cloud.frame == "camera"
-    np.testing.assert_allclose(cam.cloud.transform(cam.camera_pose).points, base.cloud.points, atol=1e-5)
+    np.testing.assert_allclose(cam.cloud.transform(cam.camera_pose).points, base.cloud.points,
+                               atol=1e-5)
 
 
 def test_catalogue_has_the_seven_thesis_objects():

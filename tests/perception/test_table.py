@@ -43,8 +43,9 @@ def test_floor_in_view_gives_the_table(height, tilt, pan):
 def test_floor_and_wall_only_is_no_table():
     scene = make_scene([], Table(0.75, x_range=(5.0, 5.1), y_range=(5.0, 5.1)),
                        camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.6, rng=3)
-    with pytest.raises(NoTableFound, match=r"largest horizontal plane at z = [-]?0\.00 m is below the "
-                                           r"reachable band 0\.\d\d-1\.\d\d m"):
+    with pytest.raises(NoTableFound,
+                       match=r"largest horizontal plane at z = [-]?0\.00 m is below the "
+                             r"reachable band 0\.\d\d-1\.\d\d m"):
         perceive(scene.cloud)
 
 
@@ -78,7 +79,8 @@ def test_explicit_height_range_and_choice_override():
     scene = make_scene([], Table(0.75, **SMALL), camera_pose=head_camera_pose(0.0, 0.5), rng=6)
     floor = perceive(scene.cloud, plane_options={"height_range": (-0.1, 0.1)})
     assert abs(floor.plane.offset) < 0.02
-    assert -perceive(scene.cloud, table_choice="highest").plane.offset == pytest.approx(0.75, abs=0.01)
+    highest = perceive(scene.cloud, table_choice="highest")
+    assert -highest.plane.offset == pytest.approx(0.75, abs=0.01)
 
 
 def test_bad_prior_arguments():
