@@ -1,11 +1,12 @@
-"""Table plane and objects: the thesis' Algorithm 1/2 against the table-prior pipeline, side by side.
+"""Table plane and objects: the thesis' Algorithm 1/2 against the table-prior pipeline, side by
+side.
 
 Reproduces the thesis' Table 6.1 (RANSAC, t = 0.02 m, 1000 iterations: time and
 relative error of the inlier count against a known table plane) and its
 iteration sweep, on the mOSD learn scenes (real Kinect clouds with labels) and
 on synthetic scenes (plus "wall" scenes where a wall and the floor fill
-most of the view, the case the table prior is for). For every setting and both methods: median and p95 time
-of the plane search and of the whole perception step (plane + objects +
+most of the view, the case the table prior is for). For every setting and both methods: median
+and p95 time of the plane search and of the whole perception step (plane + objects +
 features), table IoU against the labels, normal-angle error, inlier-count
 relative error, and ground-truth objects matched by a detection (IoU >= 0.5).
 
@@ -44,7 +45,8 @@ def reference_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(-n @ c)
 
 
-def random_layout(rng: np.random.Generator, count: int, x_range: tuple[float, float] = (0.45, 0.95)) -> list:
+def random_layout(rng: np.random.Generator, count: int,
+                  x_range: tuple[float, float] = (0.45, 0.95)) -> list:
     """``count`` catalogue objects at random non-overlapping places and yaws on the table."""
     names = list(CATALOGUE)
     placed: list = []
@@ -90,7 +92,8 @@ def synthetic_cases(count: int) -> list[Case]:
 
 
 def hard_cases(count: int) -> list[Case]:
-    """The head tilted up (0.45 rad): a wall at x = 1.25 m and the floor fill three quarters of the view."""
+    """The head tilted up (0.45 rad): a wall at x = 1.25 m and the floor fill three quarters of the
+    view."""
     from optgrasp.perception.synthetic import Table, head_camera_pose
 
     cases = []
@@ -100,7 +103,8 @@ def hard_cases(count: int) -> list[Case]:
         scene = make_scene(random_layout(rng, 3, (0.78, 0.92)), Table(x_range=(0.3, 1.0)),
                            camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=rng)
         lab = scene.labels
-        cases.append(Case(f"wall{i}", scene.cloud, lab == 1, [lab == 20 + 10 * k for k in range(len(scene.objects))]))
+        cases.append(Case(f"wall{i}", scene.cloud, lab == 1,
+                          [lab == 20 + 10 * k for k in range(len(scene.objects))]))
     return cases
 
 
@@ -119,7 +123,8 @@ def evaluate(case: Case, method: str, iterations: int, seed: int) -> dict:
     inl = plane.inliers
     masks = [o.mask(case.cloud.shape) for o in scene.objects]
     matched = sum(
-        max(((g & m).sum() / (g | m).sum() for m in masks), default=0.0) >= 0.5 for g in case.objects
+        max(((g & m).sum() / (g | m).sum() for m in masks), default=0.0) >= 0.5
+        for g in case.objects
     )
     ref = case.ref_count[0.02 if plane.threshold >= 0.015 else 0.01]
     return {
@@ -144,8 +149,10 @@ def summarise(rows: list[dict]) -> dict:
     tt = [r["time_total"] for r in rows]
     return {
         "runs": len(rows), "found": len(ok),
-        "plane_ms_median": 1e3 * float(np.median(tp)), "plane_ms_p95": 1e3 * float(np.percentile(tp, 95)),
-        "total_ms_median": 1e3 * float(np.median(tt)), "total_ms_p95": 1e3 * float(np.percentile(tt, 95)),
+        "plane_ms_median": 1e3 * float(np.median(tp)),
+        "plane_ms_p95": 1e3 * float(np.percentile(tp, 95)),
+        "total_ms_median": 1e3 * float(np.median(tt)),
+        "total_ms_p95": 1e3 * float(np.percentile(tt, 95)),
         "iterations_median": stat("iterations_used", np.median),
         # a scene with no plane counts as IoU 0
         "iou_mean": float(np.mean([r["iou"] if r["found"] else 0.0 for r in rows])),
@@ -160,19 +167,25 @@ def summarise(rows: list[dict]) -> dict:
 
 
 HEADER = (f"{'data':<10} {'method':<7} {'k':>5} {'found':>6} {'iters':>6} {'plane ms':>15} "
-          f"{'total ms':>15} {'IoU mean/min':>13} {'angle med/max':>14} {'inl.err%':>8} {'objects':>12}")
+          f"{'total ms':>15} {'IoU mean/min':>13} {'angle med/max':>14} {'inl.err%':>8} "
+          f"{'objects':>12}")
 
 
 def fmt(data: str, method: str, k: int, s: dict, n_obj_total: int) -> str:
-    return (f"{data:<10} {method:<7} {k:>5} {s['found']:>3}/{s['runs']:<2} {s['iterations_median']:>6.0f} "
-            f"{s['plane_ms_median']:>7.1f}/{s['plane_ms_p95']:<7.1f} {s['total_ms_median']:>7.1f}/{s['total_ms_p95']:<7.1f} "
-            f"{s['iou_mean']:>6.3f}/{s['iou_min']:<6.3f} {s['angle_deg_median']:>6.2f}/{s['angle_deg_max']:<7.2f} "
-            f"{s['inlier_rel_err_pct_mean']:>8.2f} {s['objects_matched']:>4}/{n_obj_total:<3}({s['objects_found']})")
+    return (f"{data:<10} {method:<7} {k:>5} {s['found']:>3}/{s['runs']:<2} "
+            f"{s['iterations_median']:>6.0f} "
+            f"{s['plane_ms_median']:>7.1f}/{s['plane_ms_p95']:<7.1f} "
+            f"{s['total_ms_median']:>7.1f}/{s['total_ms_p95']:<7.1f} "
+            f"{s['iou_mean']:>6.3f}/{s['iou_min']:<6.3f} "
+            f"{s['angle_deg_median']:>6.2f}/{s['angle_deg_max']:<7.2f} "
+            f"{s['inlier_rel_err_pct_mean']:>8.2f} "
+            f"{s['objects_matched']:>4}/{n_obj_total:<3}({s['objects_found']})")
 
 
 def orientation_study(captures: int) -> list[dict]:
-    """Boxes at 0, 45 and 90 deg: yaw and height error of ours (minimum-area rectangle, mean-shift top)
-    against the thesis (PCA major axis folded as in its measurement; height = highest point)."""
+    """Boxes at 0, 45 and 90 deg: yaw and height error of ours (minimum-area rectangle, mean-shift
+    top) against the thesis (PCA major axis folded as in its measurement; height = highest
+    point)."""
     out = []
     for name, model in CATALOGUE.items():
         if model.shape != "box":
@@ -194,7 +207,8 @@ def orientation_study(captures: int) -> list[dict]:
                 thesis_h.append(float(h.max()) - model.size[2])
             out.append({
                 "object": name, "yaw_deg": deg, "captures": len(ours_yaw),
-                "ours_yaw_err_deg_max": float(np.max(ours_yaw)), "thesis_yaw_err_deg_max": float(np.max(thesis_yaw)),
+                "ours_yaw_err_deg_max": float(np.max(ours_yaw)),
+                "thesis_yaw_err_deg_max": float(np.max(thesis_yaw)),
                 "ours_height_err_mm_mean": 1e3 * float(np.mean(ours_h)),
                 "thesis_height_err_mm_mean": 1e3 * float(np.mean(thesis_h)),
             })
@@ -202,9 +216,9 @@ def orientation_study(captures: int) -> list[dict]:
 
 
 def fusion_study(trials: int) -> dict:
-    """Registration of head views (pan 0, -0.3, +0.3 rad) from guesses off by ~1 cm / 1 deg, and of PCL's
-    three consecutive real frames (identity guesses): pose errors, residuals, and the boxes of the
-    fused cloud against one view."""
+    """Registration of head views (pan 0, -0.3, +0.3 rad) from guesses off by ~1 cm / 1 deg, and of
+    PCL's three consecutive real frames (identity guesses): pose errors, residuals, and the boxes
+    of the fused cloud against one view."""
     from scipy.spatial.transform import Rotation
 
     from optgrasp.perception.fusion import fuse_views, pose_error
@@ -233,17 +247,21 @@ def fusion_study(trials: int) -> dict:
             out = []
             for o in layout:
                 if objs:
-                    d = min(objs, key=lambda q: np.hypot(q.box_centre[0] - o.x, q.box_centre[1] - o.y))
+                    d = min(objs, key=lambda q: np.hypot(q.box_centre[0] - o.x,
+                                                         q.box_centre[1] - o.y))
                     out.append((np.hypot(d.box_centre[0] - o.x, d.box_centre[1] - o.y),
                                 float(np.abs(np.sort(d.extents[:2]) - np.sort(o.size[:2])).max())))
             return np.array(out)
         bs, bm = box_err(single), box_err(merged)
         rows.append({
             "trial": trial, "time_s": fused.time_s,
-            "initial_mm": [1e3 * e[0] for e in init], "initial_deg": [float(np.degrees(e[1])) for e in init],
-            "error_mm": [1e3 * e[0] for e in errs], "error_deg": [float(np.degrees(e[1])) for e in errs],
+            "initial_mm": [1e3 * e[0] for e in init],
+            "initial_deg": [float(np.degrees(e[1])) for e in init],
+            "error_mm": [1e3 * e[0] for e in errs],
+            "error_deg": [float(np.degrees(e[1])) for e in errs],
             "residual_mm": [1e3 * r for r in fused.residuals[1:]],
-            "single_view_centre_mm": 1e3 * float(bs[:, 0].mean()), "fused_centre_mm": 1e3 * float(bm[:, 0].mean()),
+            "single_view_centre_mm": 1e3 * float(bs[:, 0].mean()),
+            "fused_centre_mm": 1e3 * float(bm[:, 0].mean()),
             "single_view_footprint_err_mm": 1e3 * float(bs[:, 1].mean()),
             "fused_footprint_err_mm": 1e3 * float(bm[:, 1].mean()),
         })
@@ -256,7 +274,8 @@ def fusion_study(trials: int) -> dict:
                 "initial_residual_mm": [1e3 * r for r in fused.initial_residuals[1:]],
                 "overlap": list(fused.overlaps[1:]),
                 "motion_mm": [1e3 * pose_error(p, np.eye(4))[0] for p in fused.poses[1:]],
-                "motion_deg": [float(np.degrees(pose_error(p, np.eye(4))[1])) for p in fused.poses[1:]]}
+                "motion_deg": [float(np.degrees(pose_error(p, np.eye(4))[1]))
+                               for p in fused.poses[1:]]}
     return {"synthetic": rows, "real": real}
 
 
@@ -352,7 +371,8 @@ def mosd_comparison(cases: list[Case], repeats: int) -> dict:
                 t_o3d_total.append(tt_)
         inl = scene.plane.inliers
         rows["ours"].append({"iou": float((inl & c.table).sum() / (inl | c.table).sum()),
-                             "counts": match_counts(c.objects, [o.mask(c.cloud.shape) for o in scene.objects]),
+                             "counts": match_counts(c.objects, [o.mask(c.cloud.shape)
+                                                                for o in scene.objects]),
                              "time": float(np.median(t_ours))})
         if o3d is not None:
             rows["open3d"].append({"iou": float((table & c.table).sum() / (table | c.table).sum()),
@@ -367,21 +387,25 @@ def mosd_comparison(cases: list[Case], repeats: int) -> dict:
         p, r, f1 = prf(tp, fp, fn)
         t = np.array([x["time"] for x in rs])
         out[method] = {"scenes": len(rs), "iou_mean": float(np.mean([x["iou"] for x in rs])),
-                       "iou_min": float(np.min([x["iou"] for x in rs])), "tp": tp, "fp": fp, "fn": fn,
+                       "iou_min": float(np.min([x["iou"] for x in rs])),
+                       "tp": tp, "fp": fp, "fn": fn,
                        "precision": p, "recall": r, "f1": f1,
-                       "ms_median": 1e3 * float(np.median(t)), "ms_p95": 1e3 * float(np.percentile(t, 95)),
+                       "ms_median": 1e3 * float(np.median(t)),
+                       "ms_p95": 1e3 * float(np.percentile(t, 95)),
                        "per_scene": rs}
     if "open3d" in out:
         tpl = np.array([x["time_plane"] for x in rows["open3d"]])
         out["open3d_plane_ms_median"] = 1e3 * float(np.median(tpl))
         out["open3d_plane_ms_p95"] = 1e3 * float(np.percentile(tpl, 95))
         for method in ("ours", "open3d"):
-            out[method]["ratio_to_open3d_plane"] = out[method]["ms_median"] / out["open3d_plane_ms_median"]
+            out[method]["ratio_to_open3d_plane"] = (out[method]["ms_median"]
+                                                    / out["open3d_plane_ms_median"])
     return out
 
 
 def room_scenes(count: int) -> list:
-    """A 0.6 x 0.9 m table at 0.6-0.9 m with the floor around it in view (head tilted up, panned)."""
+    """A 0.6 x 0.9 m table at 0.6-0.9 m with the floor around it in view (head tilted up,
+    panned)."""
     from optgrasp.perception.synthetic import Table, head_camera_pose
 
     out = []
@@ -391,14 +415,15 @@ def room_scenes(count: int) -> list:
         tilt, pan = float(rng.uniform(0.4, 0.6)), float(rng.uniform(-0.3, 0.3))
         objs = random_layout(rng, int(rng.integers(1, 3)), (0.72, 0.9))
         objs = [o for o in objs if abs(o.y) < 0.3]
-        scene = make_scene(objs, Table(h, (0.45, 1.05), (-0.45, 0.45)), camera_pose=head_camera_pose(pan, tilt),
-                           rng=rng)
+        scene = make_scene(objs, Table(h, (0.45, 1.05), (-0.45, 0.45)),
+                           camera_pose=head_camera_pose(pan, tilt), rng=rng)
         out.append(("floor-in-view", scene))
     return out
 
 
 def clutter_scenes(count: int) -> list:
-    """Tall objects in front hiding the table, rows of touching boxes, stacks (box on box, book on box)."""
+    """Tall objects in front hiding the table, rows of touching boxes, stacks (box on box, book on
+    box)."""
     from optgrasp.perception.synthetic import SceneObject
 
     out = []
@@ -406,7 +431,8 @@ def clutter_scenes(count: int) -> list:
         rng = np.random.default_rng(400 + i)
         kind = ("tall-front", "touching-row", "stack")[i % 3]
         if kind == "tall-front":
-            objs = [place("cereal box", 0.50, -0.15 + 0.3 * k, float(rng.uniform(-0.3, 0.3))) for k in range(2)]
+            objs = [place("cereal box", 0.50, -0.15 + 0.3 * k, float(rng.uniform(-0.3, 0.3)))
+                    for k in range(2)]
             objs += [place(str(rng.choice(["juice box", "milk drink", "game controller"])), 0.72,
                            -0.25 + 0.2 * k, float(rng.uniform(0, np.pi))) for k in range(3)]
         elif kind == "touching-row":
@@ -423,14 +449,15 @@ def clutter_scenes(count: int) -> list:
                 objs.append(SceneObject(f"base{k}", "box", (L, W, H), 0.62, y, yaw))
                 l2, w2, h2 = (rng.uniform(0.08, 0.7 * L), rng.uniform(0.05, 0.8 * W),
                               rng.uniform(0.02, 0.12))
-                objs.append(SceneObject(f"top{k}", "box", (l2, w2, h2), 0.62, y, yaw + float(rng.uniform(-0.4, 0.4)),
-                                        z=0.75 + H))
+                objs.append(SceneObject(f"top{k}", "box", (l2, w2, h2), 0.62, y,
+                                        yaw + float(rng.uniform(-0.4, 0.4)), z=0.75 + H))
         out.append((kind, make_scene(objs, rng=rng)))
     return out
 
 
 def box_errors(scene, found) -> list[dict]:
-    """Per true object: the best-matching detection's box centre error (m) and worst extent error (m)."""
+    """Per true object: the best-matching detection's box centre error (m) and worst extent error
+    (m)."""
     out = []
     masks = [o.mask(scene.labels.shape) for o in found]
     for k, (obj, pose) in enumerate(zip(scene.objects, scene.poses, strict=True)):
@@ -453,8 +480,8 @@ def synthetic_study(count: int) -> dict:
     """Floor-in-view and clutter scenes: table chosen, boxes against the truth, ours and Open3D."""
     res: dict = {}
     for kind, scene in room_scenes(count) + clutter_scenes(count):
-        r = res.setdefault(kind, {"scenes": 0, "table_ok": 0, "objects": 0, "boxes_ok": 0, "found": 0,
-                                  "centre_mm": [], "extent_mm": []})
+        r = res.setdefault(kind, {"scenes": 0, "table_ok": 0, "objects": 0, "boxes_ok": 0,
+                                  "found": 0, "centre_mm": [], "extent_mm": []})
         r["scenes"] += 1
         try:
             found = perceive(scene.cloud)
@@ -473,26 +500,31 @@ def synthetic_study(count: int) -> dict:
 
 def print_clutter(mosd: dict | None, synth: dict) -> None:
     if mosd:
-        print("\nmOSD learn: ours (perceive) against Open3D segment_plane(0.02, 3, 1000) + cluster_dbscan"
-              "(0.02, 10), same run; times are medians of interleaved repeats per scene")
+        print("\nmOSD learn: ours (perceive) against Open3D segment_plane(0.02, 3, 1000) + "
+              "cluster_dbscan(0.02, 10), same run; times are medians of interleaved repeats per "
+              "scene")
         print(f"{'method':<8} {'scenes':>6} {'table IoU mean/min':>19} {'P':>6} {'R':>6} {'F1':>6} "
               f"{'TP/FP/FN':>11} {'ms med/p95':>13} {'/ O3D plane':>11}")
         for m in ("ours", "open3d"):
             if m not in mosd:
                 continue
             s = mosd[m]
-            print(f"{m:<8} {s['scenes']:>6} {s['iou_mean']:>10.3f}/{s['iou_min']:<8.3f} {s['precision']:>6.3f} "
+            print(f"{m:<8} {s['scenes']:>6} {s['iou_mean']:>10.3f}/{s['iou_min']:<8.3f} "
+                  f"{s['precision']:>6.3f} "
                   f"{s['recall']:>6.3f} {s['f1']:>6.3f} {s['tp']:>4}/{s['fp']:>2}/{s['fn']:<3} "
-                  f"{s['ms_median']:>6.1f}/{s['ms_p95']:<6.1f} {s.get('ratio_to_open3d_plane', float('nan')):>10.2f}x")
+                  f"{s['ms_median']:>6.1f}/{s['ms_p95']:<6.1f} "
+                  f"{s.get('ratio_to_open3d_plane', float('nan')):>10.2f}x")
         if "open3d_plane_ms_median" in mosd:
             print(f"Open3D segment_plane alone: {mosd['open3d_plane_ms_median']:.1f}/"
                   f"{mosd['open3d_plane_ms_p95']:.1f} ms med/p95")
-    print("\nsynthetic rooms and clutter (ours): table chosen; boxes with centre <= 20 mm and extents <= 15 mm")
+    print("\nsynthetic rooms and clutter (ours): table chosen; boxes with centre <= 20 mm and "
+          "extents <= 15 mm")
     print(f"{'scenes':<14} {'n':>3} {'table':>7} {'objects found':>14} {'boxes ok':>10} "
           f"{'centre mm med/max':>18} {'extent mm med/max':>18}")
     for kind, r in synth.items():
         c, e = np.array(r["centre_mm"] or [np.nan]), np.array(r["extent_mm"] or [np.nan])
-        print(f"{kind:<14} {r['scenes']:>3} {r['table_ok']:>3}/{r['scenes']:<3} {r['found']:>6}/{r['objects']:<7} "
+        print(f"{kind:<14} {r['scenes']:>3} {r['table_ok']:>3}/{r['scenes']:<3} "
+              f"{r['found']:>6}/{r['objects']:<7} "
               f"{r['boxes_ok']:>4}/{r['objects']:<5} {np.median(c):>8.1f}/{np.max(c):<9.1f} "
               f"{np.median(e):>8.1f}/{np.max(e):<9.1f}")
     tot = sum(r["objects"] for k, r in synth.items() if k != "floor-in-view")
@@ -511,19 +543,24 @@ def clutter_section(quick: bool) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="8 mOSD scenes, 3 synthetic scenes")
-    ap.add_argument("--skip-sweep", action="store_true", help="only the budget and orientation sections")
+    ap.add_argument("--skip-sweep", action="store_true",
+                    help="only the budget and orientation sections")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception.json")
     ap.add_argument("--clutter-only", action="store_true",
-                    help="only the clutter section (mOSD against Open3D, synthetic rooms and clutter)")
+                    help="only the clutter section (mOSD against Open3D, synthetic rooms and "
+                         "clutter)")
     args = ap.parse_args(argv)
     if args.clutter_only:
         clutter = clutter_section(args.quick)
-        out = args.out.with_name("perception_clutter.json") if args.out.name == "perception.json" else args.out
+        out = (args.out.with_name("perception_clutter.json") if args.out.name == "perception.json"
+               else args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"benchmark": "perception clutter", "quick": args.quick,
-                                   "machine": _machine(), "clutter": clutter}, indent=1, default=_jsonable))
+                                   "machine": _machine(), "clutter": clutter},
+                                  indent=1, default=_jsonable))
         print(f"wrote {out}")
         return 0
 
@@ -548,7 +585,8 @@ def main(argv: list[str] | None = None) -> int:
                 s = summarise(rows)
                 print(fmt(data, method, k, s, n_obj), flush=True)
                 results.append({"data": data, "method": method, "iterations": k, **s,
-                                "objects_total": n_obj, "scenes": [c.name for c in cases], "rows": rows})
+                                "objects_total": n_obj, "scenes": [c.name for c in cases],
+                                "rows": rows})
     budget = {}
     print("\nbudget: perceive (ours, defaults), every scene 5 times after a warm-up run")
     print(f"{'data':<10} {'runs':>5} {'plane ms':>15} {'objects ms':>15} {'total ms':>15}")
@@ -564,33 +602,43 @@ def main(argv: list[str] | None = None) -> int:
         budget[data] = {"runs": len(runs), "plane_ms_median": med[0], "plane_ms_p95": p95[0],
                         "objects_ms_median": med[1], "objects_ms_p95": p95[1],
                         "total_ms_median": med[2], "total_ms_p95": p95[2], "budget_ms_median": 20.0}
-        print(f"{data:<10} {len(runs):>5} {med[0]:>7.1f}/{p95[0]:<7.1f} {med[1]:>7.1f}/{p95[1]:<7.1f} "
+        print(f"{data:<10} {len(runs):>5} {med[0]:>7.1f}/{p95[0]:<7.1f} "
+              f"{med[1]:>7.1f}/{p95[1]:<7.1f} "
               f"{med[2]:>7.1f}/{p95[2]:<7.1f}  (budget 20 ms median)")
     print("\norientation and height on synthetic boxes (max yaw error, mean height error)")
-    print(f"{'object':<16} {'yaw':>4} {'n':>3} {'ours deg':>9} {'thesis deg':>11} {'ours mm':>8} {'thesis mm':>10}")
+    print(f"{'object':<16} {'yaw':>4} {'n':>3} {'ours deg':>9} {'thesis deg':>11} {'ours mm':>8} "
+          f"{'thesis mm':>10}")
     orient = orientation_study(2 if args.quick else 10)
     for r in orient:
-        print(f"{r['object']:<16} {r['yaw_deg']:>4} {r['captures']:>3} {r['ours_yaw_err_deg_max']:>9.2f} "
+        print(f"{r['object']:<16} {r['yaw_deg']:>4} {r['captures']:>3} "
+              f"{r['ours_yaw_err_deg_max']:>9.2f} "
               f"{r['thesis_yaw_err_deg_max']:>11.2f} {r['ours_height_err_mm_mean']:>8.1f} "
               f"{r['thesis_height_err_mm_mean']:>10.1f}")
     fusion = fusion_study(1 if args.quick else 4)
-    print("\nfusion of three head views (guesses ~1 cm / 1 deg off at the camera): pose error after registration")
+    print("\nfusion of three head views (guesses ~1 cm / 1 deg off at the camera): pose error "
+          "after registration")
     print(f"{'trial':>5} {'guess mm':>14} {'error mm':>12} {'error deg':>12} {'resid mm':>11} "
           f"{'centre mm 1 view/fused':>23} {'footprint mm 1 view/fused':>26} {'time s':>7}")
     for r in fusion["synthetic"]:
         print(f"{r['trial']:>5} {r['initial_mm'][0]:>6.1f} {r['initial_mm'][1]:>6.1f} "
-              f"{r['error_mm'][0]:>5.2f} {r['error_mm'][1]:>5.2f} {r['error_deg'][0]:>5.2f} {r['error_deg'][1]:>5.2f} "
+              f"{r['error_mm'][0]:>5.2f} {r['error_mm'][1]:>5.2f} "
+              f"{r['error_deg'][0]:>5.2f} {r['error_deg'][1]:>5.2f} "
               f"{r['residual_mm'][0]:>5.2f} {r['residual_mm'][1]:>5.2f} "
               f"{r['single_view_centre_mm']:>11.1f}/{r['fused_centre_mm']:<11.1f} "
-              f"{r['single_view_footprint_err_mm']:>12.1f}/{r['fused_footprint_err_mm']:<13.1f} {r['time_s']:>7.2f}")
+              f"{r['single_view_footprint_err_mm']:>12.1f}/{r['fused_footprint_err_mm']:<13.1f} "
+              f"{r['time_s']:>7.2f}")
     if fusion["real"]:
         r = fusion["real"]
-        print(f"PCL frames: residual {', '.join(f'{v:.2f}' for v in r['residual_mm'])} mm after registration "
-              f"(identity guess: {', '.join(f'{v:.2f}' for v in r['initial_residual_mm'])} mm), overlap "
-              f"{', '.join(f'{v:.3f}' for v in r['overlap'])}, motion {', '.join(f'{v:.1f}' for v in r['motion_mm'])} mm "
+        print(f"PCL frames: residual {', '.join(f'{v:.2f}' for v in r['residual_mm'])} mm after "
+              "registration "
+              f"(identity guess: {', '.join(f'{v:.2f}' for v in r['initial_residual_mm'])} mm), "
+              "overlap "
+              f"{', '.join(f'{v:.3f}' for v in r['overlap'])}, "
+              f"motion {', '.join(f'{v:.1f}' for v in r['motion_mm'])} mm "
               f"/ {', '.join(f'{v:.2f}' for v in r['motion_deg'])} deg")
     print(f"thesis Table 6.1 (its own data): {THESIS['time_ms']} ms, inlier-count error "
-          f"{THESIS['inlier_rel_error_pct']} % (previous Justina system {THESIS['previous_time_ms']} ms, "
+          f"{THESIS['inlier_rel_error_pct']} % "
+          f"(previous Justina system {THESIS['previous_time_ms']} ms, "
           f"{THESIS['previous_inlier_rel_error_pct']} %)")
     clutter = clutter_section(args.quick)
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -602,7 +650,8 @@ def main(argv: list[str] | None = None) -> int:
             "k": "thesis: iterations; ours: cap on the adaptive iteration count",
             "plane ms": "median/p95 of the plane search",
             "total ms": "median/p95 of plane + objects + features (perceive)",
-            "inl.err%": "mean |inliers - inliers of the reference plane| / reference (the thesis' metric)",
+            "inl.err%": "mean |inliers - inliers of the reference plane| / reference "
+                        "(the thesis' metric)",
             "objects": "ground-truth objects matched by a detection with IoU >= 0.5 (detections)",
         },
         "thesis_table_6_1": THESIS,
