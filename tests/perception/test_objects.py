@@ -20,8 +20,8 @@ def best_ious(scene, objects):
     out = []
     for k in range(len(scene.objects)):
         gt = scene.labels == object_label(k)
-        out.append(max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum() for o in objects),
-                       default=0.0))
+        out.append(max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum()
+                        for o in objects), default=0.0))
     return np.array(out)
 
 
@@ -36,7 +36,7 @@ def test_two_boxes_touching_at_a_corner_are_two_objects(busy_scene, corner_pair_
     assert len(objects) == 2
     assert (best_ious(corner_pair_scene, objects) > 0.9).all()
     for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]),
-                          sorted(corner_pair_scene.objects, key=lambda o: o.y)):
+                          sorted(corner_pair_scene.objects, key=lambda o: o.y), strict=True):
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.01
 
 
@@ -72,7 +72,8 @@ def test_indices_points_and_mask_agree(busy_scene):
     seen = np.zeros(busy_scene.cloud.size, dtype=bool)
     for obj in objects:
         np.testing.assert_array_equal(obj.points, busy_scene.cloud.flat[obj.indices])
-        assert obj.size == obj.points.shape[0] and obj.mask(busy_scene.cloud.shape).sum() == obj.size
+        assert obj.size == obj.points.shape[0]
+        assert obj.mask(busy_scene.cloud.shape).sum() == obj.size
         assert not seen[obj.indices].any()  # no point belongs to two objects
         seen[obj.indices] = True
     assert [o.size for o in objects] == sorted((o.size for o in objects), reverse=True)
@@ -80,7 +81,8 @@ def test_indices_points_and_mask_agree(busy_scene):
 
 def test_objects_beyond_the_table_edge_are_ignored():
     on = place("juice box", 0.6, 0.0)
-    off = SceneObject("crate", "box", (0.2, 0.2, 0.3), 0.6, 0.75, 0.0, z=0.0)  # on the floor beside the table
+    # on the floor beside the table
+    off = SceneObject("crate", "box", (0.2, 0.2, 0.3), 0.6, 0.75, 0.0, z=0.0)
     scene = make_scene([on, off], rng=6)
     objects = perceive(scene.cloud).objects
     assert len(objects) == 1
@@ -114,7 +116,8 @@ def test_bad_arguments(busy_scene):
     with pytest.raises(InvalidInput, match="cell must be a positive size"):
         segment_objects(busy_scene.cloud, plane, cell=0)
     small = PointCloud(busy_scene.cloud.points[:10])
-    with pytest.raises(InvalidInput, match=r"inlier mask \(480, 640\) does not match cloud \(10, 640\)"):
+    with pytest.raises(InvalidInput,
+                       match=r"inlier mask \(480, 640\) does not match cloud \(10, 640\)"):
         segment_objects(small, plane)
 
 
@@ -123,15 +126,17 @@ def test_perceive_on_a_cloud_with_no_table_raises():
         perceive(PointCloud(np.full((20, 30, 3), np.nan, np.float32)))
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(yaw_a=st.floats(0, np.pi), yaw_b=st.floats(0, np.pi), x=st.floats(0.5, 0.8), seed=st.integers(0, 999))
+@settings(max_examples=6, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(yaw_a=st.floats(0, np.pi), yaw_b=st.floats(0, np.pi), x=st.floats(0.5, 0.8),
+       seed=st.integers(0, 999))
 def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
     a = place("cereal box", x, -0.15, yaw_a)
     b = place("game controller", x, 0.15, yaw_b)  # 30 cm apart: no contact whatever the yaws
     scene = make_scene([a, b], rng=seed)
     objects = sorted(perceive(scene.cloud).objects, key=lambda o: o.box_centre[1])
     assert len(objects) == 2
-    for obj, truth in zip(objects, (a, b)):
+    for obj, truth in zip(objects, (a, b), strict=True):
         d = (obj.yaw - truth.yaw) % np.pi
         assert np.degrees(min(d, np.pi - d)) < 3.0
         assert abs(obj.height - truth.size[2]) < 0.005
@@ -141,8 +146,10 @@ def test_two_boxes_at_random_yaws(yaw_a, yaw_b, x, seed):
 def test_a_wall_behind_the_table_is_not_an_object():
     from optgrasp.perception.synthetic import Table, head_camera_pose
 
-    scene = make_scene([place("cereal box", 0.85, 0.0, 0.4), place("chocolate bar", 0.75, 0.25, 1.0)],
-                       Table(x_range=(0.3, 1.0)), camera_pose=head_camera_pose(0.0, 0.45), wall_x=1.25, rng=0)
+    scene = make_scene([place("cereal box", 0.85, 0.0, 0.4),
+                        place("chocolate bar", 0.75, 0.25, 1.0)],
+                       Table(x_range=(0.3, 1.0)), camera_pose=head_camera_pose(0.0, 0.45),
+                       wall_x=1.25, rng=0)
     assert (scene.labels == 10).sum() > 2 * (scene.labels == 1).sum()
     objects = perceive(scene.cloud).objects
     assert len(objects) == 2
@@ -186,7 +193,7 @@ def test_two_boxes_touching_side_by_side_are_two_objects():
     objects = perceive(scene.cloud).objects
     assert len(objects) == 2
     assert (best_ious(scene, objects) > 0.8).all()
-    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b)):
+    for obj, truth in zip(sorted(objects, key=lambda o: o.box_centre[1]), (a, b), strict=True):
         assert np.linalg.norm(obj.box_centre[:2] - [truth.x, truth.y]) < 0.015
         assert obj.height == pytest.approx(truth.size[2], abs=0.008)
 
