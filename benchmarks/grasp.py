@@ -224,7 +224,7 @@ def run(args) -> dict:
     rows = run_trials(scene_row, list(enumerate(scenes)), runner, workers=args.workers,
                       ray_address=args.ray, progress=not args.verbose, description="scenes")
     if args.verbose:
-        for i, (o, row) in enumerate(zip(scenes, rows)):
+        for i, (o, row) in enumerate(zip(scenes, rows, strict=True)):
             print(i, o.name, {s: row[s]["ok"] for s in STRATEGIES}, row["grasp_exists"])
     return {"rows": rows, "wall_s": time.perf_counter() - t_start}
 
@@ -269,7 +269,8 @@ def summarise(rows: list[dict]) -> dict:
         both = [r for r in rs if r["optimised"]["ok"] and r["thesis"]["ok"]]
         entry["vs_thesis"] = {
             "both_solved": len(both),
-            "optimised_cost": float(np.mean([r["optimised"]["cost"] for r in both])) if both else None,
+            "optimised_cost": (float(np.mean([r["optimised"]["cost"] for r in both]))
+                               if both else None),
             "thesis_cost": float(np.mean([r["thesis"]["cost"] for r in both])) if both else None,
             "optimised_not_dearer": sum(r["optimised"]["cost"] <= r["thesis"]["cost"] + 1e-9
                                         for r in both),

@@ -155,7 +155,7 @@ class Oracle:
             self.ik = pytracik.TRAC_IK("base_link", "right_tool", text, timeout, 1e-5,
                                        pytracik.SolveType.Speed)
         finally:
-            for fd, saved_fd in zip((1, 2), saved):
+            for fd, saved_fd in zip((1, 2), saved, strict=True):
                 os.dup2(saved_fd, fd)
                 os.close(saved_fd)
             os.close(null)
@@ -204,7 +204,7 @@ class Oracle:
         if not all(self.robot.within_limits(v, tol=1e-9) for v in qs):
             failed.append("limits")
         shape, T = obj
-        for name, v in zip(("grasp", "pregrasp", "lift"), qs):
+        for name, v in zip(("grasp", "pregrasp", "lift"), qs, strict=True):
             parts = self._arm_parts(v)
             if min(self._table_dist(s, P, table_z) for s, P, _ in parts) < TABLE_CLEARANCE:
                 failed.append(f"table_{name}")

@@ -536,7 +536,8 @@ def _sample_segment(seg, dt: float, lower, upper):
 
 def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict) -> PickReport:
     return PickReport(state=state, reason=reason, stages=tuple(run.stages),
-                      cloud=out.get("cloud"), scene=out.get("scene"), object_index=out.get("object_index"),
+                      cloud=out.get("cloud"), scene=out.get("scene"),
+                      object_index=out.get("object_index"),
                       plan=out.get("plan"), grasp_index=out.get("grasp_index"),
                       trajectory=out.get("trajectory"),
                       executions=tuple(out.get("executions", ())), settings=settings,

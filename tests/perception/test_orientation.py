@@ -62,14 +62,14 @@ def test_box_centre_error_below_1_cm(measured):
 
 
 def test_box_centre_beats_the_centroid_on_a_tall_box(measured):
-    for name, yaw, scene, obj in measured:
+    for name, _yaw, scene, obj in measured:
         if name == "cereal box":
             truth = scene.poses[0][:3, 3]
             assert np.linalg.norm(obj.box_centre - truth) < np.linalg.norm(obj.centroid - truth)
 
 
 def test_extents_and_object_frame(measured):
-    for name, yaw, scene, obj in measured:
+    for _name, _yaw, scene, obj in measured:
         L, W, H = scene.objects[0].size
         np.testing.assert_allclose(obj.extents, [L, W, H], atol=0.008)
         R = obj.frame[:3, :3]
@@ -109,7 +109,8 @@ def test_min_area_rectangle_recovers_random_rectangles(length, ratio, angle, cx,
 def test_min_area_rectangle_of_collinear_points():
     pts = np.c_[np.linspace(0, 1, 50), np.linspace(0, 1, 50)]
     rect = min_area_rectangle(pts)
-    assert rect.width == pytest.approx(0.0, abs=1e-9) and yaw_error_deg(rect.angle, np.pi / 4) < 1e-6
+    assert rect.width == pytest.approx(0.0, abs=1e-9)
+    assert yaw_error_deg(rect.angle, np.pi / 4) < 1e-6
 
 
 def test_top_height_is_unbiased_on_a_noisy_top_face():

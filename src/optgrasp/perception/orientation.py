@@ -29,7 +29,8 @@ def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class Rectangle:
-    """A rectangle in plane coordinates: centre (2,), angle (rad) of its long side, length >= width."""
+    """A rectangle in plane coordinates: centre (2,), angle (rad) of its long side,
+    length >= width."""
 
     centre: np.ndarray
     angle: float
@@ -76,11 +77,13 @@ def min_area_rectangle(uv: np.ndarray, trim: float = 0.005) -> Rectangle:
         theta += math.pi / 2
         l1, l2 = l2, l1
     theta = math.atan2(math.sin(theta), math.cos(theta))
-    return Rectangle(centre=centre, angle=theta, length=float(l1), width=float(l2), hull_area=hull_area)
+    return Rectangle(centre=centre, angle=theta, length=float(l1), width=float(l2),
+                     hull_area=hull_area)
 
 
 def top_height(h: np.ndarray, bandwidth: float = 0.003) -> float:
-    """Robust top of a set of heights (m): mean-shift from the 99th percentile to the top face's mode.
+    """Robust top of a set of heights (m): mean-shift from the 99th percentile to the top
+    face's mode.
 
     Noise of a flat top face is symmetric about its true height, so the mode is
     unbiased; on an object with no flat top the estimate is at most
@@ -121,7 +124,8 @@ def pca_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class GraspAngles:
-    """End-effector roll, pitch, yaw (rad) of the thesis' Algorithm 4; ``tall`` when the major axis is z."""
+    """End-effector roll, pitch, yaw (rad) of the thesis' Algorithm 4; ``tall`` when the major
+    axis is z."""
 
     roll: float
     pitch: float
@@ -152,7 +156,8 @@ def thesis_grasp_angles(axes: np.ndarray) -> GraspAngles:
     """
     a = np.asarray(axes, dtype=float)
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise InvalidInput(f"axes must be a finite (3, 3) array of row vectors, got shape {a.shape}")
+        raise InvalidInput("axes must be a finite (3, 3) array of row vectors, "
+                           f"got shape {a.shape}")
     norms = np.linalg.norm(a, axis=1)
     if np.any(norms == 0.0):
         raise InvalidInput(f"axes must be non-zero vectors, got lengths {norms.tolist()}")
@@ -169,7 +174,8 @@ _UP = np.array([0.0, 0.0, 1.0])
 
 
 def thesis_axis_angle(axes: np.ndarray, normal: np.ndarray = _UP) -> float:
-    """The thesis' measured orientation: angle (rad) of the in-plane major axis to the robot's y axis, in [0, pi).
+    """The thesis' measured orientation: angle (rad) of the in-plane major axis to the robot's
+    y axis, in [0, pi).
 
     The largest axis once projected on the plane of ``normal`` is used.
     """
