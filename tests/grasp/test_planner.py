@@ -7,8 +7,15 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.candidates import FAMILIES
 from optgrasp.grasp.checks import check_grasp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
-from optgrasp.grasp.planner import (FIXED_HAND, GraspWeights, PlannerSettings, plan_grasp,
-                                    plan_position_only, plan_thesis, thesis_hand)
+from optgrasp.grasp.planner import (
+    FIXED_HAND,
+    GraspWeights,
+    PlannerSettings,
+    plan_grasp,
+    plan_position_only,
+    plan_thesis,
+    thesis_hand,
+)
 from optgrasp.ik.cost import thesis_cost
 from optgrasp.perception.synthetic import CATALOGUE
 
@@ -239,7 +246,7 @@ def test_planner_and_trajectory_margins_are_consistent():
 
 
 def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, monkeypatch):
-    import optgrasp.grasp.planner as planner
+    from optgrasp.grasp import planner
 
     size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
     obj = make_object(size, 0.342, -0.31, 3.047)
@@ -247,10 +254,17 @@ def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, mon
     plan = plan_grasp(robot, obj, settings=full_lift)
     assert plan.success and plan.family == "side"
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    # one start per family: the cheapest side start (whose NLP result dips) has no
+    # stand-in from a dearer start of the family's grid
+    one = PlannerSettings(min_lift_height=0.10, starts_per_family=1)
+    assert plan_grasp(robot, obj, settings=one).label == plan.label
     monkeypatch.setattr(planner, "_RAISES", 0)
-    low = plan_grasp(robot, obj, settings=full_lift)
+    low = plan_grasp(robot, obj, settings=one)
     assert not low.success
     assert low.reasons["side"].startswith("collides with the table: right_arm_link6_0 is")
+    # with every start: without the raise only a dearer grasp, if any
+    other = plan_grasp(robot, obj, settings=full_lift)
+    assert not other.success or (other.label != plan.label and other.cost > plan.cost)
 
 
 def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_object):

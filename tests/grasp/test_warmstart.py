@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
@@ -19,8 +20,8 @@ def test_a_start_switches_branch_when_the_cheapest_grasp_ik_cannot_back_off(robo
     T[:3, 3] = (0.381, -0.332, 0.7605)
     target = box_target(T, (0.16, 0.06, 0.021), "box", 0.75)
     settings = PlannerSettings()
-    v = [v for v in cand.variants(target, JUSTINA_GRIPPER, families=("top",),
-                                  object_margin=0.01)[0] if v.label == "top@pi"][0]
+    v = next(v for v in cand.variants(target, JUSTINA_GRIPPER, families=("top",),
+                                      object_margin=0.01)[0] if v.label == "top@pi")
     warm = WarmStarter(robot, settings, CostWeights())
     cheapest = warm.grasp(target, v, v.nominal)
     G = cand.grasp_pose(target, v.family, v.nominal, v.flipped)
@@ -33,3 +34,48 @@ def test_a_start_switches_branch_when_the_cheapest_grasp_ik_cannot_back_off(robo
     for q in (start.q_pre, start.q_lift):
         assert np.max(np.abs(q - start.q)) <= settings.max_posture_change
     np.testing.assert_allclose(robot.fk(start.q_pre)[:3, 3], P[:3, 3], atol=1e-4)
+
+
+def _cereal_box_variants():
+    c, s = math.cos(0.7), math.sin(0.7)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = (0.36, -0.25, 0.87)
+    target = box_target(T, (0.19, 0.07, 0.24), "box", 0.75)
+    return target, cand.variants(target, JUSTINA_GRIPPER, object_margin=0.01)[0]
+
+
+def test_batched_golden_starts_equal_the_single_solves(robot):
+    target, vs = _cereal_box_variants()
+    settings = PlannerSettings()
+    warm = WarmStarter(robot, settings, CostWeights(), search="golden")
+    single = warm.solver
+    assert single.settings["search"] == "golden"
+    poses = [cand.grasp_pose(target, v.family, v.nominal, v.flipped) for v in vs]
+    got = warm.ik_many(poses)
+    assert warm.calls == len(poses)
+    assert any(r.success for r in got) and not all(r.success for r in got)
+    for T, r in zip(poses, got):
+        ref = single.solve(T, validate=False)
+        assert r.success == ref.success
+        if r.success:
+            np.testing.assert_allclose(r.q, ref.q, rtol=0.0, atol=1e-9)
+            assert r.cost == pytest.approx(ref.cost, abs=1e-9)
+    q = next(r.q for r in got if r.success)
+    near = warm.ik_many(poses, np.tile(q, (len(poses), 1)))
+    for T, r in zip(poses, near):
+        ref = single.solve(T, q, warm.near, validate=False)
+        assert r.success == ref.success
+        if r.success:
+            np.testing.assert_allclose(r.q, ref.q, rtol=0.0, atol=1e-9)
+
+
+def test_a_grid_search_counts_the_poses_it_tries_against_its_budget(robot):
+    target, vs = _cereal_box_variants()
+    warm = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")
+    for budget in (1, 5, 17):
+        warm.calls = 0
+        out = warm.grid_search(target, vs, "top", [], budget=budget)
+        # a found start may finish its pre-grasp and lift past the budget
+        assert warm.calls <= budget + (6 if out else 0)
+        assert all(st.variant.family == "top" for st in out)

@@ -130,6 +130,24 @@ def grasp_pose(target: GraspTarget, family: str, theta, flipped: bool = False
     return target.frame @ local_pose(family, theta, flipped)
 
 
+def grasp_poses(target: GraspTarget, family: str, thetas, flipped: bool = False
+                ) -> NDArray[np.float64]:
+    """:func:`grasp_pose` of every row of ``thetas`` (K, 4): poses (K, 4, 4), base frame."""
+    th = np.asarray(thetas, float).reshape(-1, 4)
+    c, s = np.cos(th[:, 0]), np.sin(th[:, 0])
+    Rz = np.zeros((th.shape[0], 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    R = Rz @ R_FAMILY[family] @ _rot_y_stack(th[:, 1])
+    if flipped:
+        R = R @ FLIP
+    T = np.zeros((th.shape[0], 4, 4))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = Rz[:, :, 0] * th[:, 2:3]
+    T[:, 2, 3] += th[:, 3]
+    T[:, 3, 3] = 1.0
+    return target.frame @ T
+
+
 def _support(target: GraspTarget, d: NDArray[np.float64]) -> float:
     """Largest extent (m) of the object from its centre along the object-frame direction ``d``."""
     half = target.extents / 2

@@ -275,7 +275,7 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors,
                                        settings.object_margin)
-    warm = WarmStarter(robot, settings, weights.joint)
+    warm = WarmStarter(robot, settings, weights.joint, search="golden")
     return _plan(robot, target, weights, gripper, q_current, settings, t0, variants, rejected,
                  warm, time.perf_counter())
 

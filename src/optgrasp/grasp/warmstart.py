@@ -4,7 +4,10 @@ For each variant the nominal grasp is tried first (closed-form IK of the
 grasp pose, then of the pre-grasp and lift poses seeded near it); when the
 NLP finds no grasp from those, a family searches a small grid of its
 parameters (tilts, yaw, grasp heights, offsets), a bounded number of IK
-calls per family. A complete
+calls per family. With ``search="golden"`` (what the planner uses) the closed
+form runs the compiled golden-section search, and poses known together (every
+variant's nominal grasp, a pre-grasp with its lift, a stretch of a variant's
+grid) are solved in one mapped call of the compiled search. A complete
 start is itself a feasible grasp: the planner keeps it when the NLP does not
 improve on it. Poses are 4x4 in the base frame, joint values in rad.
 """
@@ -12,6 +15,7 @@ improve on it. Poses are 4x4 in the base frame, joint values in rad.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,8 +23,14 @@ from numpy.typing import NDArray
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
+from optgrasp.ik.batch import pose_errors_batch
 from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.justina_search import INFEASIBLE
 from optgrasp.ik.solve import get_solver, has_geometric
+
+#: grid poses solved together in one batch (the search stops at the first complete start,
+#: so a batch solves at most this many poses the sequential order would not have reached)
+GRID_CHUNK = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,18 +57,33 @@ def offset_poses(target: GraspTarget, G: NDArray, backoff: float, lift: float):
     return P, L
 
 
-class WarmStarter:
-    """Closed-form IK (Justina) or a few NLP IK starts (other arms) for grasp triples."""
+@dataclass(frozen=True)
+class _Solved:
+    """What the starter keeps of one IK answer: ``q`` (rad), its thesis ``cost``."""
 
-    def __init__(self, robot, settings, weights: CostWeights) -> None:
+    success: bool
+    q: NDArray[np.float64] | None
+    cost: float
+
+
+class WarmStarter:
+    """Closed-form IK (Justina) or a few NLP IK starts (other arms) for grasp triples.
+
+    ``search`` is the geometric solver's search: ``"grid"`` (the sampled one, the default)
+    or ``"golden"`` (compiled, with batches of poses solved in one call)."""
+
+    def __init__(self, robot, settings, weights: CostWeights, search: str = "grid") -> None:
         tol = {"position_tolerance": settings.position_tolerance,
                "orientation_tolerance": settings.orientation_tolerance}
+        self.robot, self._tol = robot, tol
+        self.batched = has_geometric(robot) and search == "golden"
         if has_geometric(robot):
-            self.solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=4, **tol)
+            self._options = {"search": search, "n_samples": 32, "rescue_levels": 4}
             # the grid's many out-of-limit poses: one rescue level instead of four (the same
             # result whenever it finds one; it misses about 0.3 % of the feasible grid poses)
-            self.grid_solver = get_solver(robot, "geometric", n_samples=32, rescue_levels=1,
-                                          **tol)
+            self._grid_options = {**self._options, "rescue_levels": 1}
+            self.solver = get_solver(robot, "geometric", **self._options, **tol)
+            self.grid_solver = get_solver(robot, "geometric", **self._grid_options, **tol)
         else:
             self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
             self.grid_solver = self.solver
@@ -90,6 +115,60 @@ class WarmStarter:
                 T, seed, self.near if seed is not None else self.weights, validate=False)
         return res
 
+    def ik_many(self, poses, seeds=None, grid: bool = False, count: bool = True) -> list:
+        """:meth:`ik` of each pose of ``poses`` (N, 4, 4), near the matching row of
+        ``seeds`` (N, nq) when given; the poses not solved yet go in one batch (with the
+        golden search; else one by one). ``count``: add N to ``calls`` (else the caller
+        counts the ones it uses)."""
+        poses = np.asarray(poses, float)
+        if count:
+            self.calls += len(poses)
+        keys = [(T.tobytes(), None if seeds is None else np.asarray(seeds[i], float).tobytes(),
+                 grid) for i, T in enumerate(poses)]
+        todo = [i for i, k in enumerate(keys) if k not in self._memo]
+        if not self.batched:
+            for i in todo:
+                solver = self.grid_solver if grid else self.solver
+                self._memo[keys[i]] = solver.solve(
+                    poses[i], None if seeds is None else seeds[i],
+                    self.near if seeds is not None else self.weights, validate=False)
+        elif todo:
+            sub = None if seeds is None else np.asarray(seeds, float)[todo]
+            for i, r in zip(todo, self._golden(poses[todo], sub, fallback=not grid)):
+                self._memo[keys[i]] = r
+        return [self._memo[k] for k in keys]
+
+    def _golden(self, poses, seeds, fallback: bool) -> list[_Solved]:
+        """The compiled golden-section search of ``poses`` (N, 4, 4) in one mapped call,
+        only on those whose wrist centre may be in reach; with ``fallback`` the poses it
+        finds no in-limit branch for go to the solver's grid search one by one (as
+        ``solve_ik`` does). Without, they fail: on the grid of a family's parameters the
+        fall-back found none of several hundred such poses on the grasp benchmark."""
+        geo = self.solver
+        weights = self.near if seeds is not None else self.weights
+        n = len(poses)
+        out = [_Solved(False, None, math.inf)] * n
+        T_dh = geo.to_dh_batch(poses)
+        idx = np.flatnonzero(geo.may_reach_batch(T_dh))
+        if idx.size == 0:
+            return out
+        w, r = geo.search_inputs(weights)
+        sc = np.zeros((7, idx.size)) if seeds is None else seeds[idx].T
+        sw = weights.seed_weight if seeds is not None else 0.0
+        Q, score, length = geo.search_batch(T_dh[idx], w, r, sc, sw)
+        Q = np.clip(Q, self.robot.lower, self.robot.upper)
+        pe, oe = pose_errors_batch(self.robot.fk_batch(Q), poses[idx])
+        good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
+            (oe <= geo.orientation_tolerance)
+        for j, i in enumerate(idx):
+            if good[j]:
+                out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - r) @ w))
+            elif fallback and length[j] > 0.0 and score[j] >= INFEASIBLE:
+                res = geo.solve(poses[i], None if seeds is None else seeds[i], weights,
+                                validate=False)
+                out[i] = _Solved(res.success, res.q, res.cost)
+        return out
+
     def grasp(self, target: GraspTarget, v: cand.Variant, theta, grid: bool = False):
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
         return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped), grid=grid)
@@ -97,8 +176,8 @@ class WarmStarter:
     def _near(self, poses, q) -> list:
         """IK of each pose near ``q``, None where it fails or needs a posture change."""
         out = []
-        for T in poses:
-            r = self.ik(T, q)
+        q = np.asarray(q, float)
+        for r in self.ik_many(np.stack(poses), np.broadcast_to(q, (len(poses), q.size))):
             ok = r.success and float(np.max(np.abs(r.q - q))) <= self.settings.max_posture_change
             out.append(r.q if ok else None)
         return out
@@ -134,8 +213,8 @@ class WarmStarter:
         cheapest first: every variant's grasp pose is solved, and the cheapest are completed
         (pre-grasp and lift) until one is complete (``every``: all of them)."""
         solved: dict[str, list] = {f: [] for f in families}
-        for v in variants:
-            res = self.grasp(target, v, v.nominal)
+        poses = [cand.grasp_pose(target, v.family, v.nominal, v.flipped) for v in variants]
+        for v, res in zip(variants, self.ik_many(poses) if poses else []):
             if res.success:
                 solved[v.family].append((res.cost, v, res))
         starts: dict[str, list[Start]] = {f: [] for f in families}
@@ -158,11 +237,22 @@ class WarmStarter:
         mine.sort(key=lambda v: not any(s.variant is v for s in tried))
         out: list[Start] = []
         for v in mine:
-            for theta in _grid(v):
-                if self.calls - used >= budget:
+            thetas = list(_grid(v))
+            for k0 in range(0, len(thetas), GRID_CHUNK):
+                chunk = thetas[k0:k0 + GRID_CHUNK]
+                room = budget - (self.calls - used)
+                if room <= 0:
                     return out
-                st = self.triple(target, v, theta, grid=True)
-                if st is not None:
+                chunk = chunk[:room]     # at most the poses the budget lets it try
+                solved = self.ik_many(cand.grasp_poses(target, v.family, np.array(chunk),
+                                                       v.flipped), grid=True, count=False)
+                for theta, res in zip(chunk, solved):
+                    if self.calls - used >= budget:
+                        return out
+                    self.calls += 1
+                    if not res.success:
+                        continue
+                    st = self.complete(target, v, theta, res)
                     out.append(st)
                     if st.complete:
                         return out
