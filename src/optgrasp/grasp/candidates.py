@@ -210,11 +210,12 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
     if target.shape == "cylinder":
         return half
     depth = depth_extent(target, psi0)
-    for d in np.linspace(half, 0.0, 16):
-        if all(_width(target, psi0 + e) + depth * abs(math.sin(e)) <= usable
-               for e in np.linspace(-d, d, 9)):
-            return float(d)
-    return 0.0
+    ds = np.linspace(half, 0.0, 16)
+    e = np.stack([np.linspace(-d, d, 9) for d in ds])                 # (16, 9)
+    L, W = target.extents[:2]
+    width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
+    fits = np.all(width + depth * np.abs(np.sin(e)) <= usable, axis=1)
+    return float(ds[np.argmax(fits)]) if fits.any() else 0.0
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,

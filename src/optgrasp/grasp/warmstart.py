@@ -31,6 +31,10 @@ from optgrasp.ik.solve import get_solver, has_geometric
 #: grid poses solved together in one batch (the search stops at the first complete start,
 #: so a batch solves at most this many poses the sequential order would not have reached)
 GRID_CHUNK = 16
+#: least limit violation (rad) of the golden search's best configuration below which a
+#: nominal pose goes to the grid search's fall-back: on the grasp benchmark the fall-back
+#: found an in-limit configuration for 7 of 312 such poses, all below 0.09 rad
+FALLBACK_VIOLATION = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,9 +145,10 @@ class WarmStarter:
     def _golden(self, poses, seeds, fallback: bool) -> list[_Solved]:
         """The compiled golden-section search of ``poses`` (N, 4, 4) in one mapped call,
         only on those whose wrist centre may be in reach; with ``fallback`` the poses it
-        finds no in-limit branch for go to the solver's grid search one by one (as
-        ``solve_ik`` does). Without, they fail: on the grid of a family's parameters the
-        fall-back found none of several hundred such poses on the grasp benchmark."""
+        finds no in-limit branch for, within :data:`FALLBACK_VIOLATION` of the limits, go to
+        the solver's grid search one by one (as ``solve_ik`` does). Without, they fail: on
+        the grid of a family's parameters the fall-back found none of several hundred such
+        poses on the grasp benchmark."""
         geo = self.solver
         weights = self.near if seeds is not None else self.weights
         n = len(poses)
@@ -163,7 +168,8 @@ class WarmStarter:
         for j, i in enumerate(idx):
             if good[j]:
                 out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - r) @ w))
-            elif fallback and length[j] > 0.0 and score[j] >= INFEASIBLE:
+            elif fallback and length[j] > 0.0 and \
+                    INFEASIBLE <= score[j] < INFEASIBLE + FALLBACK_VIOLATION:
                 res = geo.solve(poses[i], None if seeds is None else seeds[i], weights,
                                 validate=False)
                 out[i] = _Solved(res.success, res.q, res.cost)
