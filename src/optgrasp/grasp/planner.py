@@ -387,7 +387,8 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
                         max_iter=settings.max_iter)
         c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
-    if st.complete:
+    # the start's own checks only when it could be kept (its cost is that of a candidate)
+    if st.complete and (c is None or sum(cost.terms(x0, n).values()) < c.cost):
         c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0)
         if c0 is not None and (c is None or c0.cost < c.cost):
             return c0, ""

@@ -14,6 +14,7 @@ improve on it. Poses are 4x4 in the base frame, joint values in rad.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from numpy.typing import NDArray
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
-from optgrasp.ik.batch import pose_errors_batch
+from optgrasp.ik.batch import chunk_size, pose_errors_batch
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_search import INFEASIBLE
 from optgrasp.ik.solve import get_solver, has_geometric
@@ -31,10 +32,6 @@ from optgrasp.ik.solve import get_solver, has_geometric
 #: grid poses solved together in one batch (the search stops at the first complete start,
 #: so a batch solves at most this many poses the sequential order would not have reached)
 GRID_CHUNK = 16
-#: least limit violation (rad) of the golden search's best configuration below which a
-#: nominal pose goes to the grid search's fall-back: on the grasp benchmark the fall-back
-#: found an in-limit configuration for 7 of 312 such poses, all below 0.09 rad
-FALLBACK_VIOLATION = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,17 +135,17 @@ class WarmStarter:
                     self.near if seeds is not None else self.weights, validate=False)
         elif todo:
             sub = None if seeds is None else np.asarray(seeds, float)[todo]
-            for i, r in zip(todo, self._golden(poses[todo], sub, fallback=not grid)):
+            for i, r in zip(todo, self._golden(poses[todo], sub)):
                 self._memo[keys[i]] = r
         return [self._memo[k] for k in keys]
 
-    def _golden(self, poses, seeds, fallback: bool) -> list[_Solved]:
-        """The compiled golden-section search of ``poses`` (N, 4, 4) in one mapped call,
-        only on those whose wrist centre may be in reach; with ``fallback`` the poses it
-        finds no in-limit branch for, within :data:`FALLBACK_VIOLATION` of the limits, go to
-        the solver's grid search one by one (as ``solve_ik`` does). Without, they fail: on
-        the grid of a family's parameters the fall-back found none of several hundred such
-        poses on the grasp benchmark."""
+    def _golden(self, poses, seeds) -> list[_Solved]:
+        """The compiled golden-section search of ``poses`` (N, 4, 4) in a few mapped calls,
+        only on those whose wrist centre may be in reach. A pose it finds no in-limit
+        configuration for fails: unlike ``solve_ik`` it does not go on to the grid search
+        (on the grasp benchmark that found one for 7 of 624 such poses and changed none of
+        the plans; the planner searches a grid of the grasp parameters when no start
+        exists)."""
         geo = self.solver
         weights = self.near if seeds is not None else self.weights
         n = len(poses)
@@ -160,7 +157,12 @@ class WarmStarter:
         w, r = geo.search_inputs(weights)
         sc = np.zeros((7, idx.size)) if seeds is None else seeds[idx].T
         sw = weights.seed_weight if seeds is not None else 0.0
-        Q, score, length = geo.search_batch(T_dh[idx], w, r, sc, sw)
+        parts, s0 = [], 0
+        for size in _pieces(idx.size):
+            parts.append(geo.search_batch(T_dh[idx[s0:s0 + size]], w, r,
+                                          sc[:, s0:s0 + size], sw))
+            s0 += size
+        Q, score, length = (np.concatenate(a) for a in zip(*parts))
         Q = np.clip(Q, self.robot.lower, self.robot.upper)
         pe, oe = pose_errors_batch(self.robot.fk_batch(Q), poses[idx])
         good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
@@ -168,11 +170,6 @@ class WarmStarter:
         for j, i in enumerate(idx):
             if good[j]:
                 out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - r) @ w))
-            elif fallback and length[j] > 0.0 and \
-                    INFEASIBLE <= score[j] < INFEASIBLE + FALLBACK_VIOLATION:
-                res = geo.solve(poses[i], None if seeds is None else seeds[i], weights,
-                                validate=False)
-                out[i] = _Solved(res.success, res.q, res.cost)
         return out
 
     def grasp(self, target: GraspTarget, v: cand.Variant, theta, grid: bool = False):
@@ -197,8 +194,8 @@ class WarmStarter:
         P, L = offset_poses(target, G, s.backoff(v), s.lift_height)
         out = self._near((P, L), res.q)
         if any(q is None for q in out):
-            pre = self.ik(P)
-            again = self.ik(G, pre.q) if pre.success else None
+            pre = self.ik_many([P])[0]
+            again = self.ik_many([G], [pre.q])[0] if pre.success else None
             if again is not None and again.success:
                 other = self._near((P, L), again.q)
                 if all(q is not None for q in other):
@@ -263,6 +260,35 @@ class WarmStarter:
                     if st.complete:
                         return out
         return out
+
+
+#: time of one more target in a mapped search call, in units of one call's own overhead
+_EVAL_PER_CALL = 3.0
+
+
+@functools.cache
+def _plan_pieces(n: int) -> tuple[float, tuple[int, ...]]:
+    """(cost, sizes) of the cheapest split of ``n`` targets into mapped calls: the batch
+    pads a call up to a power of 4 (:func:`~optgrasp.ik.batch.chunk_size`), so 18 targets
+    go as 16 + 1 + 1 rather than as one call of 64."""
+    if n == 0:
+        return 0.0, ()
+    best = (1.0 + _EVAL_PER_CALL * chunk_size(n), (n,))
+    if n > 64:
+        return best
+    c = 1
+    while c < n:
+        rest = _plan_pieces(n - c)
+        cost = 1.0 + _EVAL_PER_CALL * c + rest[0]
+        if cost < best[0]:
+            best = (cost, (c, *rest[1]))
+        c *= 4
+    return best
+
+
+def _pieces(n: int) -> tuple[int, ...]:
+    """Sizes of the mapped calls for ``n`` targets (see :func:`_plan_pieces`)."""
+    return _plan_pieces(n)[1]
 
 
 def _grid(v: cand.Variant):
