@@ -7,7 +7,7 @@ parameters (tilts, yaw, grasp heights, offsets), a bounded number of IK
 calls per family. With ``search="golden"`` (what the planner uses) the closed
 form runs the compiled golden-section search, and poses known together (every
 variant's nominal grasp, a pre-grasp with its lift, a stretch of a variant's
-grid) are solved in one mapped call of the compiled search. A complete
+grid) are solved together in a few mapped calls of the compiled search. A complete
 start is itself a feasible grasp: the planner keeps it when the NLP does not
 improve on it. Poses are 4x4 in the base frame, joint values in rad.
 """
@@ -143,9 +143,9 @@ class WarmStarter:
         """The compiled golden-section search of ``poses`` (N, 4, 4) in a few mapped calls,
         only on those whose wrist centre may be in reach. A pose it finds no in-limit
         configuration for fails: unlike ``solve_ik`` it does not go on to the grid search
-        (on the grasp benchmark that found one for 7 of 624 such poses and changed none of
-        the plans; the planner searches a grid of the grasp parameters when no start
-        exists)."""
+        (that found one for 7 of 624 such poses on 70 benchmark scenes, and leaving it out
+        changed none of the 700 plans of the grasp benchmark; the planner searches a grid
+        of the grasp parameters when no start exists)."""
         geo = self.solver
         weights = self.near if seeds is not None else self.weights
         n = len(poses)
