@@ -3,7 +3,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
@@ -74,7 +75,7 @@ def test_symmetries_box_flips_and_cylinder_sectors(make_box_pose):
     assert len(vs) == 4
     spans = sorted((v.lower[0], v.upper[0]) for v in vs)
     assert spans[0][0] == pytest.approx(-math.pi / 4 - math.pi / 2)
-    for (_, hi), (lo, _) in zip(spans, spans[1:]):
+    for (_, hi), (lo, _) in zip(spans, spans[1:], strict=False):
         assert hi == pytest.approx(lo)                                  # sectors tile the circle
 
 

@@ -1,6 +1,8 @@
-import numpy as np
-from hypothesis import given, settings, strategies as st
 from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from optgrasp.grasp.checks import boxes_intersect, check_grasp, check_hand, segment_hits_box
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER

@@ -2,7 +2,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
@@ -34,7 +35,7 @@ def test_hand_points_are_the_corners_of_fingers_and_palm():
 def test_finger_boxes_open_to_the_opening(opening, length, tip):
     g = Gripper(max_opening=opening, base_opening=min(opening, 0.078), finger_length=length,
                 tip_offset=min(tip, length / 2), opening_margin=0.0)
-    for (c, h), sign in zip(g.finger_boxes(), (1, -1)):
+    for (c, h), sign in zip(g.finger_boxes(), (1, -1), strict=True):
         assert sign * (c[1] - sign * h[1]) == pytest.approx(opening / 2)
         assert c[2] + h[2] == pytest.approx(g.tip_offset)
 
@@ -55,7 +56,8 @@ def test_bad_gripper_sizes_are_named(kwargs, match):
 
 def test_from_dict_rejects_unknown_keys():
     assert Gripper.from_dict({"max_opening": 0.12}).max_opening == 0.12
-    with pytest.raises(InvalidInput, match=r"problem.toml \[gripper\]: unknown key\(s\) \['fingers'\]"):
+    with pytest.raises(InvalidInput,
+                       match=r"problem.toml \[gripper\]: unknown key\(s\) \['fingers'\]"):
         Gripper.from_dict({"fingers": 2}, where="problem.toml [gripper]")
 
 

@@ -55,7 +55,7 @@ def test_batched_golden_starts_equal_the_single_solves(robot):
     got = warm.ik_many(poses)
     assert warm.calls == len(poses)
     assert any(r.success for r in got) and not all(r.success for r in got)
-    for T, r in zip(poses, got):
+    for T, r in zip(poses, got, strict=True):
         ref = single.solve(T, validate=False)
         assert r.success == ref.success
         if r.success:
@@ -63,7 +63,7 @@ def test_batched_golden_starts_equal_the_single_solves(robot):
             assert r.cost == pytest.approx(ref.cost, abs=1e-9)
     q = next(r.q for r in got if r.success)
     near = warm.ik_many(poses, np.tile(q, (len(poses), 1)))
-    for T, r in zip(poses, near):
+    for T, r in zip(poses, near, strict=True):
         ref = single.solve(T, q, warm.near, validate=False)
         assert r.success == ref.success
         if r.success:

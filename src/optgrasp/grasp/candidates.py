@@ -244,9 +244,9 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
         h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
         if h_lo > h_hi:
             if h_table >= h_palm:
+                need = gripper.table_clearance + gripper.tip_offset + gripper.min_contact
                 return (f"too flat for a top grasp: {H * 1e3:.1f} mm high, the fingertips need "
-                        f"{(gripper.table_clearance + gripper.tip_offset + gripper.min_contact) * 1e3:.1f} mm "
-                        "to clear the table")
+                        f"{need * 1e3:.1f} mm to clear the table")
             return "the palm would hit the object in a top grasp"
         s_lo, s_hi = -s_max, s_max
     else:

@@ -118,9 +118,10 @@ def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
     hand does not at the pre-grasp; every hand corner is above the table; the fingers'
     closing segment through the grasp point meets the box; all configurations are within
     the joint limits and ``fk(q)`` is the grasp pose; no collision shape of the arm (the
-    URDF's wrist servos, forearm...) dips below the table at the grasp, pre-grasp or lift. An upright cylinder (``shape``
-    "cylinder", ``box_size`` = (diameter, diameter, height)) is checked as its bounding box
-    turned to face the approach, which holds the cylinder whatever its yaw.
+    URDF's wrist servos, forearm...) dips below the table at the grasp, pre-grasp or lift.
+    An upright cylinder (``shape`` "cylinder", ``box_size`` = (diameter, diameter, height))
+    is checked as its bounding box turned to face the approach, which holds the cylinder
+    whatever its yaw.
     """
     if not getattr(plan, "success", False) or plan.grasp_pose is None:
         return GraspCheck(False, ("planned",))

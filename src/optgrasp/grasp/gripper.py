@@ -11,8 +11,9 @@ and the three margins are ASSUMED until measured (thesis facts, section 2).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,7 +88,7 @@ class Gripper:
                                f"finger_length {self.finger_length} m")
 
     @classmethod
-    def from_dict(cls, values: Mapping[str, Any], where: str = "gripper") -> "Gripper":
+    def from_dict(cls, values: Mapping[str, Any], where: str = "gripper") -> Gripper:
         """A gripper from a mapping of field names (e.g. a problem file's ``[gripper]`` table);
         unknown keys raise :class:`InvalidInput` naming ``where``."""
         known = {f.name for f in fields(cls)}

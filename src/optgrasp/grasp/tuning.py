@@ -133,7 +133,8 @@ def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=Non
         ref = np.zeros(robot.nq) if p.q_current is None else np.asarray(p.q_current, float)
         prepared.append((p, scene, objs[0] if objs else None, ref))
     names = list(grid)
-    combos = [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
+    combos = [dict(zip(names, values, strict=True))
+              for values in itertools.product(*(grid[n] for n in names))]
     rows = run_trials(_combo_row, combos, _Prepared(robot, tuple(prepared)), workers=workers,
                       ray_address=ray_address, progress=progress,
                       description="weight combinations")

@@ -135,7 +135,7 @@ class WarmStarter:
                     self.near if seeds is not None else self.weights, validate=False)
         elif todo:
             sub = None if seeds is None else np.asarray(seeds, float)[todo]
-            for i, r in zip(todo, self._golden(poses[todo], sub)):
+            for i, r in zip(todo, self._golden(poses[todo], sub), strict=True):
                 self._memo[keys[i]] = r
         return [self._memo[k] for k in keys]
 
@@ -162,7 +162,7 @@ class WarmStarter:
             parts.append(geo.search_batch(T_dh[idx[s0:s0 + size]], w, r,
                                           sc[:, s0:s0 + size], sw))
             s0 += size
-        Q, score, length = (np.concatenate(a) for a in zip(*parts))
+        Q, score, length = (np.concatenate(a) for a in zip(*parts, strict=True))
         Q = np.clip(Q, self.robot.lower, self.robot.upper)
         pe, oe = pose_errors_batch(self.robot.fk_batch(Q), poses[idx])
         good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
@@ -217,7 +217,7 @@ class WarmStarter:
         (pre-grasp and lift) until one is complete (``every``: all of them)."""
         solved: dict[str, list] = {f: [] for f in families}
         poses = [cand.grasp_pose(target, v.family, v.nominal, v.flipped) for v in variants]
-        for v, res in zip(variants, self.ik_many(poses) if poses else []):
+        for v, res in zip(variants, self.ik_many(poses) if poses else [], strict=True):
             if res.success:
                 solved[v.family].append((res.cost, v, res))
         starts: dict[str, list[Start]] = {f: [] for f in families}
@@ -249,7 +249,7 @@ class WarmStarter:
                 chunk = chunk[:room]     # at most the poses the budget lets it try
                 solved = self.ik_many(cand.grasp_poses(target, v.family, np.array(chunk),
                                                        v.flipped), grid=True, count=False)
-                for theta, res in zip(chunk, solved):
+                for theta, res in zip(chunk, solved, strict=True):
                     if self.calls - used >= budget:
                         return out
                     self.calls += 1
