@@ -214,7 +214,8 @@ def apply_noise(z: np.ndarray, noise: DepthNoise, fx: float,
     if noise.quantise:
         disparity = fx * noise.baseline / zf
         disparity = np.round(disparity / noise.subpixel) * noise.subpixel
-        zf = fx * noise.baseline / disparity
+        with np.errstate(divide="ignore"):  # a disparity rounded to 0 is out of range: inf
+            zf = fx * noise.baseline / disparity
     zn[finite] = zf
     # the sensor loses pixels at depth discontinuities (shadow and mixed pixels)
     jump = np.zeros(z.shape, dtype=bool)
