@@ -240,7 +240,9 @@ def tracik_protocol(robot, urdf, base, tip, n, rng, qp_max, label) -> dict:
 
 
 # -- part 3: unreachable targets -----------------------------------------------------------
-def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
+def far_targets(robot, n, rng) -> list:
+    """``n`` tool poses (base frame) 1.5-3 m beyond the mid-limit pose, in random directions:
+    out of reach of any arm here."""
     T0 = robot.fk(robot.mid)
     targets = []
     for _ in range(n):
@@ -248,6 +250,11 @@ def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
         T = T0.copy()
         T[:3, 3] = T0[:3, 3] + d / np.linalg.norm(d) * rng.uniform(1.5, 3.0)
         targets.append(T)
+    return targets
+
+
+def unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
+    targets = far_targets(robot, n, rng)
     quats = [Rotation.from_matrix(T[:3, :3]).as_quat() for T in targets]
     out = {}
     for method in ("auto", "nlp", "qp"):
@@ -371,13 +378,7 @@ def _row(label, kind, name, qs, times) -> dict:
 
 
 def speed_unreachable(robot, urdf, base, tip, n, rng, label) -> dict:
-    T0 = robot.fk(robot.mid)
-    targets = []
-    for _ in range(n):
-        d = rng.normal(size=3)
-        T = T0.copy()
-        T[:3, 3] += d / np.linalg.norm(d) * rng.uniform(1.5, 3.0)
-        targets.append(T)
+    targets = far_targets(robot, n, rng)
     rows = {}
     for method in (["auto", "nlp"] if label == "Justina" else ["nlp"]):
         solve_ik(robot, targets[0], method)
