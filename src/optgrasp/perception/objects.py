@@ -177,6 +177,64 @@ def segment_objects(
     it (:func:`~optgrasp.perception.support.nested_pieces`). ``"footprint"``
     keeps the footprint clusters alone.
     """
+    _check_segmentation(cloud, plane, margin, max_height, cell, segmentation, stride)
+    flat = cloud.flat
+    s = plane.signed_distance(flat) if signed is None else signed
+    above = (s > margin) & (s < max_height)
+    grid = segmentation == "grid" and cloud.organized
+    k = int(stride) if grid else 1
+    scale = k * k  # full-resolution points per work pixel
+    cand = _work_pixels(above, cloud.shape, k)
+    if cand.size * scale < min_points:
+        return []
+    e1, e2 = plane_basis(plane.normal)
+    pts = flat[cand]
+    uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
+    cand, uv, inside, box = _near_table(_table_hull(flat, plane, e1, e2, hull_points), cand, uv,
+                                        hull_reach, hull_margin)
+    if cand.size * scale < min_points:
+        return []
+    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
+                                           (cell, height_step, neck_cells, min_part_cells),
+                                           grid_options or {})
+    pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
+    if cells is None and len(pieces) > 1:
+        pieces = _join_nested(pieces, s)
+    keep = [(g, u) for g, u, lab, ins in pieces
+            if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
+                          min_inside, margin)]
+    return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
+
+
+def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
+                  merge_occluded: bool) -> list[np.ndarray]:
+    """The kept pieces' flat indices at full resolution, the pieces of an object cut in two
+    by a nearer one re-joined (``merge_occluded``), largest first."""
+    groups = [g for g, _ in keep]
+    if merge_occluded and cloud.organized and len(groups) > 1:
+        heights = np.array([np.percentile(s[g], 98) for g in groups])
+        groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
+                                 plane.inliers.reshape(-1))
+    if k > 1:
+        groups = _full_resolution(groups, above, cloud.points, k)
+    groups.sort(key=lambda g: -g.size)
+    return groups
+
+
+def _pieces(cand, uv, point_label, inside, scale: int, min_piece: int) -> list:
+    """(indices, plane coordinates, label, over-the-table flags) of each label's candidates,
+    those of at least ``min_piece`` full-resolution points (``scale`` per work pixel)."""
+    order = np.argsort(point_label, kind="stable")
+    bounds = np.flatnonzero(np.diff(point_label[order])) + 1
+    share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
+    return [(g, u, lab, ins) for g, u, lab, ins in zip(
+        np.split(cand[order], bounds), np.split(uv[order], bounds),
+        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds),
+        strict=True)
+        if g.size * scale >= min_piece]
+
+
+def _check_segmentation(cloud, plane, margin, max_height, cell, segmentation, stride) -> None:
     if not isinstance(cloud, PointCloud) or not isinstance(plane, Plane):
         raise InvalidInput("segment_objects needs a PointCloud and its Plane")
     if plane.inliers.shape != cloud.shape:
@@ -191,58 +249,28 @@ def segment_objects(
         raise InvalidInput(f"segmentation must be 'grid' or 'footprint', got {segmentation!r}")
     if int(stride) < 1:
         raise InvalidInput(f"stride must be a positive integer, got {stride!r}")
-    flat = cloud.flat
-    s = plane.signed_distance(flat) if signed is None else signed
-    above = (s > margin) & (s < max_height)
-    grid = segmentation == "grid" and cloud.organized
-    k = int(stride) if grid else 1
-    scale = k * k  # full-resolution points per work pixel
-    cand = _work_pixels(above, cloud.shape, k)
-    if cand.size * scale < min_points:
-        return []
-    e1, e2 = plane_basis(plane.normal)
-    pts = flat[cand]
-    uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
-    hull = _table_hull(flat, plane, e1, e2, hull_points)
-    inside = None
-    if hull is not None:
-        eq, lo_box, hi_box = hull
-        in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
-        cand, uv = cand[in_box], uv[in_box]
-        inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
-    if cand.size * scale < min_points:
-        return []
-    box = None if hull is None else (hull[1] - hull_reach, hull[2] + hull_reach)
-    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
-                                           (cell, height_step, neck_cells, min_part_cells),
-                                           grid_options or {})
-    order = np.argsort(point_label, kind="stable")
-    bounds = np.flatnonzero(np.diff(point_label[order])) + 1
-    share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
-    pieces = [(g, u, lab, ins) for g, u, lab, ins in zip(
-        np.split(cand[order], bounds), np.split(uv[order], bounds),
-        point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds),
-        strict=True)
-        if g.size * scale >= min_piece]
-    if cells is None and len(pieces) > 1:
-        pieces = _join_nested(pieces, s)
-    keep = []
-    for g, u, lab, ins in pieces:
-        if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
-                or np.ptp(u, axis=0).max() > max_length:
-            continue
-        # over the visible table, or standing on it just beyond the visible part
-        if ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02:
-            keep.append((g, u))
-    groups = [g for g, _ in keep]
-    if merge_occluded and cloud.organized and len(groups) > 1:
-        heights = np.array([np.percentile(s[g], 98) for g in groups])
-        groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1))
-    if k > 1:
-        groups = _full_resolution(groups, above, cloud.points, k)
-    groups.sort(key=lambda g: -g.size)
-    return groups
+
+
+def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
+    """The candidates within ``hull_reach`` (m) of the table hull's bounding box, whether each
+    is over the table (None without a hull) and that box, in plane coordinates."""
+    if hull is None:
+        return cand, uv, None, None
+    eq, lo_box, hi_box = hull
+    in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
+    cand, uv = cand[in_box], uv[in_box]
+    inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
+    return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
+
+
+def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length, min_inside,
+               margin) -> bool:
+    """Whether a piece is large enough, not longer than ``max_length`` and over the visible
+    table, or standing on it just beyond the visible part."""
+    if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
+            or np.ptp(u, axis=0).max() > max_length:
+        return False
+    return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
 
 
 def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,

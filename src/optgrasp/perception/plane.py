@@ -212,17 +212,81 @@ def ransac_table(
     """
     t0 = time.perf_counter()
     cloud = _check_cloud(cloud)
-    seen: list = []
-    if table_prior is not None and cloud.frame == "base" and height_range is None:
-        if not isinstance(table_prior, TablePrior):
-            raise InvalidInput(
-                f"table_prior must be a TablePrior, got {type(table_prior).__name__}")
-        seen = judge(horizontal_planes(cloud, table_prior), table_prior)
-        chosen = choose_table(seen, table_prior)
-        if chosen is None:
-            raise NoTableFound(no_table_message(seen, table_prior))
-        height_range = (chosen.height - 0.03, chosen.height + 0.03)
+    seen, height_range = _prior_band(cloud, table_prior, height_range)
     threshold = _check_threshold(threshold)
+    _check_search(confidence, max_iterations, height_range)
+    up, tilt = resolve_up(cloud, up, max_tilt_deg)
+    rng = np.random.default_rng(rng)
+    flat, valid_idx = cloud.flat, cloud.valid_indices
+    n_valid = valid_idx.size
+    if n_valid < 3:
+        raise NoTableFound(f"no table: the cloud has only {n_valid} valid points (need at least 3)")
+    if seen:
+        valid_idx = _height_slab(flat, valid_idx, height_range, threshold)
+        n_valid = valid_idx.size
+    sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]]
+    sample = sample.astype(np.float64)
+    cos_tilt = math.cos(math.radians(tilt))
+
+    top, drawn, accepted = _hypotheses(sample, up, cos_tilt, height_range, threshold,
+                                       confidence, max_iterations, rescore, rng)
+    if not top or top[0][0] == 0:
+        raise NoTableFound(_no_hypothesis_message(drawn, tilt, up, height_range, n_valid))
+
+    n, d, support = _best_refitted(cloud, valid_idx, top, up, cos_tilt, threshold, rng,
+                                   rescore_points, refine_points)
+    s = _distances(flat, n, d)
+    inliers = np.abs(s) < threshold
+    return Plane(
+        normal=n,
+        offset=d,
+        inliers=inliers.reshape(cloud.shape),
+        inlier_count=int(np.count_nonzero(inliers)),
+        support=(support & inliers).reshape(cloud.shape),
+        iterations=drawn,
+        time_s=time.perf_counter() - t0,
+        method="ransac",
+        threshold=threshold,
+        frame=cloud.frame,
+        settings={
+            "up": up.tolist(), "max_tilt_deg": tilt, "height_range": height_range,
+            "confidence": confidence, "max_iterations": int(max_iterations),
+            "sample_size": sample_size, "rescore": rescore, "accepted_hypotheses": accepted,
+            "table_prior": table_prior, "planes_seen": seen,
+        },
+    ), s
+
+
+def _prior_band(cloud: PointCloud, table_prior, height_range):
+    """The planes the table prior judged and the height band (m) it confines the search to
+    (``height_range`` unchanged when the prior does not apply)."""
+    if table_prior is None or cloud.frame != "base" or height_range is not None:
+        return [], height_range
+    if not isinstance(table_prior, TablePrior):
+        raise InvalidInput(f"table_prior must be a TablePrior, got {type(table_prior).__name__}")
+    seen = judge(horizontal_planes(cloud, table_prior), table_prior)
+    chosen = choose_table(seen, table_prior)
+    if chosen is None:
+        raise NoTableFound(no_table_message(seen, table_prior))
+    return seen, (chosen.height - 0.03, chosen.height + 0.03)
+
+
+def _height_slab(flat, valid_idx, height_range, threshold):
+    """The valid points within the chosen plane's height band (the hypotheses are drawn from
+    them: the table may be a small part of the view), or all of them when fewer than 3."""
+    z = flat[valid_idx, 2]
+    slab = valid_idx[(z > height_range[0] - threshold) & (z < height_range[1] + threshold)]
+    return slab if slab.size >= 3 else valid_idx
+
+
+def _no_hypothesis_message(drawn: int, tilt: float, up, height_range, n_valid: int) -> str:
+    return (f"no table: none of {drawn} plane hypotheses is within {tilt:.0f} deg of up "
+            f"{np.round(up, 3).tolist()}"
+            + ("" if height_range is None else f" at a height in {tuple(height_range)}")
+            + f" with any inlier ({n_valid} valid points)")
+
+
+def _check_search(confidence, max_iterations, height_range) -> None:
     if not (0.0 < confidence < 1.0):
         raise InvalidInput(f"confidence must be in (0, 1), got {confidence!r}")
     if int(max_iterations) < 1:
@@ -231,24 +295,13 @@ def ransac_table(
                                          and height_range[0] < height_range[1]):
         raise InvalidInput(
             f"height_range must be (low, high) with low < high, got {height_range!r}")
-    up, tilt = resolve_up(cloud, up, max_tilt_deg)
-    rng = np.random.default_rng(rng)
-    flat = cloud.flat
-    valid_idx = cloud.valid_indices
-    n_valid = valid_idx.size
-    if n_valid < 3:
-        raise NoTableFound(f"no table: the cloud has only {n_valid} valid points (need at least 3)")
-    # draw hypotheses from the chosen plane's height slab: it may be a small part of the view
-    if seen:
-        z = flat[valid_idx, 2]
-        slab = valid_idx[(z > height_range[0] - threshold) & (z < height_range[1] + threshold)]
-        if slab.size >= 3:
-            valid_idx, n_valid = slab, slab.size
-    sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]]
-    sample = sample.astype(np.float64)
-    m = sample.shape[0]
-    cos_tilt = math.cos(math.radians(tilt))
 
+
+def _hypotheses(sample, up, cos_tilt, height_range, threshold, confidence, max_iterations,
+                rescore, rng):
+    """Adaptive RANSAC over ``sample``: the ``rescore`` best (count, normal, offset) that meet
+    the prior, the hypotheses drawn and how many met the prior."""
+    m = sample.shape[0]
     batch = 64
     best_count = 0
     top: list[tuple[int, np.ndarray, float]] = []
@@ -282,14 +335,15 @@ def ransac_table(
         drawn += used
         if used < b:
             break
-    if not top or top[0][0] == 0:
-        raise NoTableFound(
-            f"no table: none of {drawn} plane hypotheses is within {tilt:.0f} deg of up "
-            f"{np.round(up, 3).tolist()}"
-            + ("" if height_range is None else f" at a height in {tuple(height_range)}")
-            + f" with any inlier ({n_valid} valid points)"
-        )
+    return top, drawn, accepted
 
+
+def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, rng,
+                   rescore_points, refine_points):
+    """The best of ``top`` re-scored on evenly spread valid points, refitted by least squares
+    on its main inlier regions: (normal, offset, support mask)."""
+    flat = cloud.flat
+    n_valid = valid_idx.size
     best = None
     # the best few are re-scored on a larger subset (every k-th valid point), then the winner on all
     check = flat[valid_idx[:: max(1, n_valid // rescore_points)]]
@@ -304,27 +358,7 @@ def ransac_table(
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
-    s = _distances(flat, n, d)
-    inliers = np.abs(s) < threshold
-    plane = Plane(
-        normal=n,
-        offset=d,
-        inliers=inliers.reshape(cloud.shape),
-        inlier_count=int(np.count_nonzero(inliers)),
-        support=(support & inliers).reshape(cloud.shape),
-        iterations=drawn,
-        time_s=time.perf_counter() - t0,
-        method="ransac",
-        threshold=threshold,
-        frame=cloud.frame,
-        settings={
-            "up": up.tolist(), "max_tilt_deg": tilt, "height_range": height_range,
-            "confidence": confidence, "max_iterations": int(max_iterations),
-            "sample_size": sample_size, "rescore": rescore, "accepted_hypotheses": accepted,
-            "table_prior": table_prior, "planes_seen": seen,
-        },
-    )
-    return plane, s
+    return n, d, support
 
 
 def thesis_ransac(
