@@ -193,19 +193,7 @@ def fuse_views(
     The first view's pose is kept as given.
     """
     t0 = time.perf_counter()
-    clouds = list(clouds)
-    if len(clouds) < 1:
-        raise InvalidInput("fuse_views needs at least one view")
-    for i, c in enumerate(clouds):
-        if not isinstance(c, PointCloud):
-            raise InvalidInput(f"view {i} must be a PointCloud, got {type(c).__name__}")
-        if c.frame != "camera":
-            raise InvalidInput(f"view {i} must be in the camera frame, got {c.frame!r}")
-    if initial_poses is None:
-        initial_poses = [np.eye(4)] * len(clouds)
-    if len(initial_poses) != len(clouds):
-        raise InvalidInput(f"{len(initial_poses)} initial poses for {len(clouds)} views")
-    guesses = [check_pose(T, f"initial_poses[{i}]") for i, T in enumerate(initial_poses)]
+    clouds, guesses = _check_views(clouds, initial_poses)
 
     k = _kiss()
     vmap = k._VoxelHashMap(voxel_size=settings.voxel_size, max_distance=1e3,
@@ -248,10 +236,9 @@ def fuse_views(
             probe = dense[:: max(1, dense.shape[0] // 5000)]
             for T, res, ov in ((pose, residuals, overlaps),
                                (guess, initial_residuals, initial_overlaps)):
-                d, _ = tree.query(_transform(T, probe))
-                near = d < 3 * settings.sigmas[-1]
-                res.append(float(np.median(d[near])) if near.any() else float("inf"))
-                ov.append(float(near.mean()))
+                r, o = _fit_quality(tree, _transform(T, probe), 3 * settings.sigmas[-1])
+                res.append(r)
+                ov.append(o)
         else:
             residuals.append(0.0)
             overlaps.append(1.0)
@@ -269,6 +256,31 @@ def fuse_views(
         initial_residuals=tuple(initial_residuals), initial_overlaps=tuple(initial_overlaps),
         time_s=time.perf_counter() - t0, settings=settings,
     )
+
+
+def _check_views(clouds, initial_poses) -> tuple[list[PointCloud], list[np.ndarray]]:
+    """The camera-frame views and their checked initial poses (identity when None)."""
+    clouds = list(clouds)
+    if len(clouds) < 1:
+        raise InvalidInput("fuse_views needs at least one view")
+    for i, c in enumerate(clouds):
+        if not isinstance(c, PointCloud):
+            raise InvalidInput(f"view {i} must be a PointCloud, got {type(c).__name__}")
+        if c.frame != "camera":
+            raise InvalidInput(f"view {i} must be in the camera frame, got {c.frame!r}")
+    if initial_poses is None:
+        initial_poses = [np.eye(4)] * len(clouds)
+    if len(initial_poses) != len(clouds):
+        raise InvalidInput(f"{len(initial_poses)} initial poses for {len(clouds)} views")
+    return clouds, [check_pose(T, f"initial_poses[{i}]") for i, T in enumerate(initial_poses)]
+
+
+def _fit_quality(tree: cKDTree, points: np.ndarray, reach: float) -> tuple[float, float]:
+    """Median distance (m) of ``points`` to the map within ``reach`` (inf when none is) and
+    the share of them within it."""
+    d, _ = tree.query(points)
+    near = d < reach
+    return (float(np.median(d[near])) if near.any() else float("inf")), float(near.mean())
 
 
 def pose_error(T_est: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
