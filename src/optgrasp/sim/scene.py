@@ -175,43 +175,9 @@ def build_scene(robot, object_name: str, table: Table = DEFAULT_TABLE,
     tool = spec.body(f"{robot.arm or 'right'}_tool")
     tool.add_site(name=TOOL_SITE, size=[0.005, 0.005, 0.005])
 
-    world = spec.worldbody
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
-                   contype=_WORLD_TYPE, conaffinity=_WORLD_AFFINITY)
-    thick = 0.04
-    (x0, x1), (y0, y1) = table.x_range, table.y_range
-    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
-                   size=[(x1 - x0) / 2, (y1 - y0) / 2, thick / 2],
-                   pos=[(x0 + x1) / 2, (y0 + y1) / 2, table.height - thick / 2],
-                   contype=_WORLD_TYPE, conaffinity=_WORLD_AFFINITY, friction=[0.6, 0.005, 0.0001])
-
-    m, phys = CATALOGUE[object_name], PHYSICAL[object_name]
-    body = world.add_body(name=OBJECT_BODY, pos=[x1 - 0.2, y1 - 0.2, table.height + m.size[2] / 2])
-    body.add_freejoint(name="object_free")
-    if m.shape == "cylinder":
-        kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [m.size[0] / 2, m.size[2] / 2, 0]
-    else:
-        kind, size = mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in m.size]
-    body.add_geom(name="object_geom", type=kind, size=size, mass=phys.mass, condim=4,
-                  friction=[phys.friction, 0.01, 0.0001],
-                  contype=_OBJECT_TYPE, conaffinity=_OBJECT_AFFINITY)
-
-    fingers = set(FINGER_JOINTS)
-    for j in spec.joints:
-        if j.type != mujoco.mjtJoint.mjJNT_HINGE:
-            continue
-        jid = robot.full_model.getJointId(j.name)
-        effort = float(robot.full_model.effortLimit[robot.full_model.joints[jid].idx_v])
-        if j.name in fingers:
-            kp, fmax = gains.finger_kp, min(gains.finger_torque, effort)
-        else:
-            kp, fmax = gains.kp_per_nm * effort, effort
-        j.armature = gains.armature
-        act = spec.add_actuator(name=j.name, target=j.name,
-                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=kp, kv=gains.kv_ratio * kp)
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = [-fmax, fmax]
+    _add_table(spec.worldbody, table)
+    _add_object(spec.worldbody, table, object_name)
+    _add_servos(spec, robot, gains)
 
     model = spec.compile()
     data = mujoco.MjData(model)
@@ -233,11 +199,59 @@ def build_scene(robot, object_name: str, table: Table = DEFAULT_TABLE,
         finger_act=np.array([act_id(n) for n in FINGER_JOINTS]),
         object_name=object_name, object_qpos=int(model.jnt_qposadr[free]),
         object_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY),
-        object_size=tuple(m.size), table=table,
+        object_size=tuple(CATALOGUE[object_name].size), table=table,
         tool_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TOOL_SITE),
     )
     mujoco.mj_forward(model, data)
     return sim
+
+
+def _add_table(world, table: Table) -> None:
+    """The floor and the table top (a 4 cm slab whose top is at ``table.height``)."""
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
+                   contype=_WORLD_TYPE, conaffinity=_WORLD_AFFINITY)
+    thick = 0.04
+    (x0, x1), (y0, y1) = table.x_range, table.y_range
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
+                   size=[(x1 - x0) / 2, (y1 - y0) / 2, thick / 2],
+                   pos=[(x0 + x1) / 2, (y0 + y1) / 2, table.height - thick / 2],
+                   contype=_WORLD_TYPE, conaffinity=_WORLD_AFFINITY, friction=[0.6, 0.005, 0.0001])
+
+
+def _add_object(world, table: Table, object_name: str) -> None:
+    """The catalogue object on a free joint, at the table's far corner."""
+    m, phys = CATALOGUE[object_name], PHYSICAL[object_name]
+    x1, y1 = table.x_range[1], table.y_range[1]
+    body = world.add_body(name=OBJECT_BODY, pos=[x1 - 0.2, y1 - 0.2, table.height + m.size[2] / 2])
+    body.add_freejoint(name="object_free")
+    if m.shape == "cylinder":
+        kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [m.size[0] / 2, m.size[2] / 2, 0]
+    else:
+        kind, size = mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in m.size]
+    body.add_geom(name="object_geom", type=kind, size=size, mass=phys.mass, condim=4,
+                  friction=[phys.friction, 0.01, 0.0001],
+                  contype=_OBJECT_TYPE, conaffinity=_OBJECT_AFFINITY)
+
+
+def _add_servos(spec, robot, gains: ServoGains) -> None:
+    """A position servo on every hinge: the arm's at their stall torques, the fingers' at
+    ``gains.finger_torque``."""
+    fingers = set(FINGER_JOINTS)
+    for j in spec.joints:
+        if j.type != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        jid = robot.full_model.getJointId(j.name)
+        effort = float(robot.full_model.effortLimit[robot.full_model.joints[jid].idx_v])
+        if j.name in fingers:
+            kp, fmax = gains.finger_kp, min(gains.finger_torque, effort)
+        else:
+            kp, fmax = gains.kp_per_nm * effort, effort
+        j.armature = gains.armature
+        act = spec.add_actuator(name=j.name, target=j.name,
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=kp, kv=gains.kv_ratio * kp)
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-fmax, fmax]
 
 
 def place_object(sim: SimScene, x: float, y: float, yaw: float) -> None:
