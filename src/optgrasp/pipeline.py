@@ -222,7 +222,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     (rad) bounds the final tracking error.
     """
     from optgrasp.grasp.planner import plan_grasp
-    from optgrasp.motion.trajectory import Waypoint, plan_motion
+    from optgrasp.motion.trajectory import Waypoint
     from optgrasp.perception import PointCloud, perceive
     from optgrasp.perception.table import robot_table_prior
 
@@ -266,122 +266,10 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         return plan
 
     def do_plan_motion(scene, obj, plan):
-        table = table_box(scene.plane, cloud)
-        failures = []
-        for k, grasp in enumerate((plan, *plan.alternatives)):
-            q_retreat = retreat_configuration(robot, grasp, retreat)
-            q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
-            routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
-            transit_blocked = False
-            while routes:
-                route = routes.pop(0)
-                for q_ret in (q_retreat, grasp.q_lift):
-                    traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
-                                       q_retreat=q_ret, via=route, settings=motion_settings)
-                    if traj.success:
-                        out["grasp_index"] = k
-                        return traj
-                    failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}"
-                                    f"{'' if q_ret is q_retreat else ' without the retreat'}: "
-                                    f"{traj.status}: {traj.message}")
-                    if _failed_segment(traj) != "retreat":
-                        break  # staying at the lift pose cannot help
-                transit_blocked |= _blocked_in_transit(traj, route)
-                if not routes and transit_blocked:
-                    searched = _searched_route(robot, q_start, via, grasp, table, obj,
-                                               motion_settings)
-                    if isinstance(searched, str):
-                        failures.append(f"{grasp.label} via a searched route: {searched}")
-                    else:
-                        routes.append(searched)
-                        transit_blocked = False
-        raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
+        return _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat, above,
+                                 motion_settings, out)
 
-    def halt() -> None:
-        """Hold the arm after a failure and keep the driver's stop report."""
-        try:
-            out["stop"] = driver.stop(torque_off=False)
-        except BusError as exc:
-            out["stop"] = f"stop failed: {exc}"
-
-    def gripper_failed(what: str, exc: BusError, reports=None):
-        """The _Fail of a gripper fault: gripper_failed while the arm still answers."""
-        out["gripper"] = getattr(exc, "state", out.get("gripper"))
-        halt()
-        alive = isinstance(exc, GripperError) and _measured(driver) is not None
-        text = str(exc) if isinstance(exc, GripperError) else f"gripper: {exc}"
-        return _Fail(f"{what}{text}", reports,
-                     PickState.GRIPPER_FAILED if alive else PickState.BUS_ERROR)
-
-    def stream(names: tuple[str, ...]):
-        reports = []
-        for seg in out["trajectory"].segments:
-            if seg.name not in names:
-                continue
-            if seg.gripper is not None and seg.gripper.action == "open":
-                try:  # issued at the segment's start, before it moves
-                    out["gripper"] = driver.open_gripper()
-                except BusError as exc:
-                    raise gripper_failed(f"{seg.name}: ", exc, tuple(reports)) from None
-            if seg.is_hold or seg.duration <= 0.0:
-                continue
-            t, q, qd = _sample_segment(seg, 1.0 / rate_hz, robot.lower, robot.upper)
-            try:
-                measured = driver.read_state().q
-            except BusError as exc:
-                halt()
-                raise _Fail(f"{seg.name}: state read: {exc}", tuple(reports)) from None
-            gap = np.abs(measured - q[0])
-            if gap.max() > START_TOLERANCE:
-                j = int(np.argmax(gap))
-                halt()
-                raise _Fail(f"{seg.name}: the arm is {gap[j]:.3f} rad behind the trajectory on "
-                            f"{robot.joint_names[j]} (tolerance {START_TOLERANCE} rad): it was "
-                            "held back, by the table or the object?", tuple(reports),
-                            PickState.TRACKING_FAILED)
-            try:
-                rep = driver.execute_samples(t, q, qd, rate_hz=rate_hz)
-            except BusError as exc:
-                halt()
-                raise _Fail(f"{seg.name}: {exc}", tuple(reports)) from None
-            except InvalidInput as exc:  # the arm moved off the start between the two reads
-                halt()
-                raise _Fail(f"{seg.name}: {exc}", tuple(reports),
-                            PickState.TRACKING_FAILED) from None
-            reports.append(rep)
-            if not rep.ok:
-                out["stop"] = _stop_of(rep)
-                raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports),
-                            PickState.TRACKING_FAILED if rep.status == "tracking_error" else None)
-        return tuple(reports)
-
-    def do_close():
-        try:
-            before = driver.close_gripper()
-            driver.wait(out["trajectory"].settings.gripper_time)
-            after = driver.read_gripper()
-        except BusError as exc:
-            raise gripper_failed("", exc) from None
-        out["gripper"] = after
-        why = _fingers_not_closing(driver, before, after)
-        if why:
-            halt()
-            raise _Fail(f"gripper: {why}", after, PickState.GRIPPER_FAILED)
-        return after
-
-    def do_verify():
-        q_goal = out["trajectory"].segments[-1].q_to
-        try:
-            state = driver.read_state()
-        except BusError as exc:
-            raise _Fail(f"state read: {exc}") from None
-        err = np.abs(state.q - q_goal)
-        if err.max() > verify_tolerance:
-            j = int(np.argmax(err))
-            raise _Fail(f"arm at {state.q[j]:.3f} rad on {robot.joint_names[j]}, "
-                        f"{err[j]:.3f} rad from the planned {q_goal[j]:.3f}", state)
-        return state
-
+    ex = _Execution(robot, driver, rate_hz, verify_tolerance, out)
     try:
         out["scene"] = scene = run(PickState.PERCEIVE, do_perceive)
         out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
@@ -392,10 +280,10 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         if driver is None:
             return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
                            settings)
-        out["executions"] = run(PickState.EXECUTE, stream, _before_close(out["trajectory"]))
-        run(PickState.CLOSE_GRIPPER, do_close)
-        out["executions"] += run(PickState.LIFT, stream, _after_close(out["trajectory"]))
-        run(PickState.VERIFY, do_verify)
+        out["executions"] = run(PickState.EXECUTE, ex.stream, _before_close(out["trajectory"]))
+        run(PickState.CLOSE_GRIPPER, ex.close)
+        out["executions"] += run(PickState.LIFT, ex.stream, _after_close(out["trajectory"]))
+        run(PickState.VERIFY, ex.verify)
     except _Fail as exc:
         failed = run.stages[-1].stage
         if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
@@ -412,6 +300,140 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         return _report(state, reason, run, out, settings)
     out["arm_state"] = run.stages[-1].result
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+
+
+def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: float, above: float,
+                      motion_settings, out: dict):
+    """The pick's trajectory: for each grasp (the plan's best, then its alternatives) the
+    route through ``via``, then through the pre-grasp raised by ``above`` m, then a searched
+    one, each with the retreat and else without it; ``out["grasp_index"]`` says which grasp."""
+    from optgrasp.motion.trajectory import Waypoint, plan_motion
+
+    table = table_box(scene.plane, cloud)
+    failures = []
+    for k, grasp in enumerate((plan, *plan.alternatives)):
+        q_retreat = retreat_configuration(robot, grasp, retreat)
+        q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
+        routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
+        transit_blocked = False
+        while routes:
+            route = routes.pop(0)
+            for q_ret in (q_retreat, grasp.q_lift):
+                traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
+                                   q_retreat=q_ret, via=route, settings=motion_settings)
+                if traj.success:
+                    out["grasp_index"] = k
+                    return traj
+                failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}"
+                                f"{'' if q_ret is q_retreat else ' without the retreat'}: "
+                                f"{traj.status}: {traj.message}")
+                if _failed_segment(traj) != "retreat":
+                    break  # staying at the lift pose cannot help
+            transit_blocked |= _blocked_in_transit(traj, route)
+            if not routes and transit_blocked:
+                searched = _searched_route(robot, q_start, via, grasp, table, obj,
+                                           motion_settings)
+                if isinstance(searched, str):
+                    failures.append(f"{grasp.label} via a searched route: {searched}")
+                else:
+                    routes.append(searched)
+                    transit_blocked = False
+    raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
+
+
+class _Execution:
+    """The pick's steps on the arm: stream segments, close the gripper, verify; a failure
+    holds the arm and keeps what the driver reported in ``out``."""
+
+    def __init__(self, robot, driver, rate_hz: float, verify_tolerance: float,
+                 out: dict) -> None:
+        self.robot, self.driver, self.out = robot, driver, out
+        self.rate_hz, self.verify_tolerance = rate_hz, verify_tolerance
+
+    def halt(self) -> None:
+        """Hold the arm after a failure and keep the driver's stop report."""
+        try:
+            self.out["stop"] = self.driver.stop(torque_off=False)
+        except BusError as exc:
+            self.out["stop"] = f"stop failed: {exc}"
+
+    def gripper_failed(self, what: str, exc: BusError, reports=None):
+        """The _Fail of a gripper fault: gripper_failed while the arm still answers."""
+        self.out["gripper"] = getattr(exc, "state", self.out.get("gripper"))
+        self.halt()
+        alive = isinstance(exc, GripperError) and _measured(self.driver) is not None
+        text = str(exc) if isinstance(exc, GripperError) else f"gripper: {exc}"
+        return _Fail(f"{what}{text}", reports,
+                     PickState.GRIPPER_FAILED if alive else PickState.BUS_ERROR)
+
+    def stream(self, names: tuple[str, ...]):
+        reports = []
+        for seg in self.out["trajectory"].segments:
+            if seg.name not in names:
+                continue
+            if seg.gripper is not None and seg.gripper.action == "open":
+                try:  # issued at the segment's start, before it moves
+                    self.out["gripper"] = self.driver.open_gripper()
+                except BusError as exc:
+                    raise self.gripper_failed(f"{seg.name}: ", exc, tuple(reports)) from None
+            if seg.is_hold or seg.duration <= 0.0:
+                continue
+            t, q, qd = _sample_segment(seg, 1.0 / self.rate_hz, self.robot.lower, self.robot.upper)
+            try:
+                measured = self.driver.read_state().q
+            except BusError as exc:
+                self.halt()
+                raise _Fail(f"{seg.name}: state read: {exc}", tuple(reports)) from None
+            gap = np.abs(measured - q[0])
+            if gap.max() > START_TOLERANCE:
+                j = int(np.argmax(gap))
+                self.halt()
+                raise _Fail(f"{seg.name}: the arm is {gap[j]:.3f} rad behind the trajectory on "
+                            f"{self.robot.joint_names[j]} (tolerance {START_TOLERANCE} rad): it "
+                            "was held back, by the table or the object?", tuple(reports),
+                            PickState.TRACKING_FAILED)
+            try:
+                rep = self.driver.execute_samples(t, q, qd, rate_hz=self.rate_hz)
+            except BusError as exc:
+                self.halt()
+                raise _Fail(f"{seg.name}: {exc}", tuple(reports)) from None
+            except InvalidInput as exc:  # the arm moved off the start between the two reads
+                self.halt()
+                raise _Fail(f"{seg.name}: {exc}", tuple(reports),
+                            PickState.TRACKING_FAILED) from None
+            reports.append(rep)
+            if not rep.ok:
+                self.out["stop"] = _stop_of(rep)
+                raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports),
+                            PickState.TRACKING_FAILED if rep.status == "tracking_error" else None)
+        return tuple(reports)
+
+    def close(self):
+        try:
+            before = self.driver.close_gripper()
+            self.driver.wait(self.out["trajectory"].settings.gripper_time)
+            after = self.driver.read_gripper()
+        except BusError as exc:
+            raise self.gripper_failed("", exc) from None
+        self.out["gripper"] = after
+        why = _fingers_not_closing(self.driver, before, after)
+        if why:
+            self.halt()
+            raise _Fail(f"gripper: {why}", after, PickState.GRIPPER_FAILED)
+        return after
+
+    def verify(self):
+        q_goal = self.out["trajectory"].segments[-1].q_to
+        try:
+            state = self.driver.read_state()
+        except BusError as exc:
+            raise _Fail(f"state read: {exc}") from None
+        err = np.abs(state.q - q_goal)
+        if err.max() > self.verify_tolerance:
+            j = int(np.argmax(err))
+            raise _Fail(f"arm at {state.q[j]:.3f} rad on {self.robot.joint_names[j]}, "
+                        f"{err[j]:.3f} rad from the planned {q_goal[j]:.3f}", state)
+        return state
 
 
 def _stop_of(rep):
