@@ -228,11 +228,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
 
     if not isinstance(cloud, PointCloud):
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
-    if cloud.frame != "base":
-        if T_base_camera is None:
-            raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera "
-                               "(e.g. robot.camera_pose(pan, tilt))")
-        cloud = cloud.transform(T_base_camera)
+    cloud = _in_base_frame(cloud, T_base_camera)
     rate_hz = check_rate(rate_hz)
     settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
                 "executed": driver is not None}
@@ -258,16 +254,8 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             raise _Fail(str(exc)) from None
 
     def do_plan_grasp(scene, obj):
-        plan = (planner or plan_grasp)(robot, obj, scene, weights=weights, gripper=gripper,
-                                       q_current=q_start, settings=planner_settings)
-        if not plan.success:
-            why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items()) or "no feasible grasp"
-            raise _Fail(f"no feasible grasp ({why})", plan)
-        return plan
-
-    def do_plan_motion(scene, obj, plan):
-        return _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat, above,
-                                 motion_settings, out)
+        return _feasible(planner or plan_grasp, robot, obj, scene, weights=weights,
+                         gripper=gripper, q_current=q_start, settings=planner_settings)
 
     ex = _Execution(robot, driver, rate_hz, verify_tolerance, out)
     try:
@@ -276,7 +264,8 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
                                       robot.dh_base_pose[:3, 3] if robot.arm else None)
         obj = scene.objects[k]
         out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
-        out["trajectory"] = run(PickState.PLAN_MOTION, do_plan_motion, scene, obj, plan)
+        out["trajectory"] = run(PickState.PLAN_MOTION, _plan_pick_motion, robot, q_start, via,
+                                plan, scene, obj, cloud, retreat, above, motion_settings, out)
         if driver is None:
             return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
                            settings)
@@ -285,21 +274,47 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         out["executions"] += run(PickState.LIFT, ex.stream, _after_close(out["trajectory"]))
         run(PickState.VERIFY, ex.verify)
     except _Fail as exc:
-        failed = run.stages[-1].stage
-        if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
-            out["executions"] = tuple(out.get("executions", ())) + tuple(exc.result)
-        elif failed is PickState.PLAN_GRASP:
-            out["plan"] = exc.result  # the infeasible plan, with its reasons
-        elif failed is PickState.PLAN_MOTION:
-            out["trajectory"] = exc.result  # the last route tried, with its collision
-        state, reason = exc.state or _FAILS[failed], str(exc)
-        if driver is not None and failed in _MOVING:
-            out["arm_state"] = _measured(driver)
-            if out["arm_state"] is None:
-                reason += "; the arm does not answer: its state is unknown"
-        return _report(state, reason, run, out, settings)
+        return _failure_report(exc, run, out, driver, settings)
     out["arm_state"] = run.stages[-1].result
     return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+
+
+def _feasible(planner, robot, obj, scene, **options):
+    """``planner``'s grasp plan of ``obj``; a _Fail with the planner's reasons when it has
+    none."""
+    plan = planner(robot, obj, scene, **options)
+    if not plan.success:
+        why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items()) or "no feasible grasp"
+        raise _Fail(f"no feasible grasp ({why})", plan)
+    return plan
+
+
+def _in_base_frame(cloud, T_base_camera):
+    """``cloud`` in the base frame (a camera-frame cloud needs ``T_base_camera``, 4x4)."""
+    if cloud.frame == "base":
+        return cloud
+    if T_base_camera is None:
+        raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera "
+                           "(e.g. robot.camera_pose(pan, tilt))")
+    return cloud.transform(T_base_camera)
+
+
+def _failure_report(exc: _Fail, run: _Run, out: dict, driver, settings: dict) -> PickReport:
+    """The report of a pick that failed in its last stage, with what that stage left and,
+    once the arm may have moved, the arm's state as measured now."""
+    failed = run.stages[-1].stage
+    if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
+        out["executions"] = tuple(out.get("executions", ())) + tuple(exc.result)
+    elif failed is PickState.PLAN_GRASP:
+        out["plan"] = exc.result  # the infeasible plan, with its reasons
+    elif failed is PickState.PLAN_MOTION:
+        out["trajectory"] = exc.result  # the last route tried, with its collision
+    state, reason = exc.state or _FAILS[failed], str(exc)
+    if driver is not None and failed in _MOVING:
+        out["arm_state"] = _measured(driver)
+        if out["arm_state"] is None:
+            reason += "; the arm does not answer: its state is unknown"
+    return _report(state, reason, run, out, settings)
 
 
 def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: float, above: float,
