@@ -25,7 +25,7 @@
 Every table and key is optional except ``[scene]``; unknown keys, wrong
 types and impossible values raise :class:`ProblemError` naming the key and
 the file. ``optgrasp plan`` is :func:`load_problem`, :func:`solve_problem` and
-:func:`plan_report` (tuning over problems: :mod:`optgrasp.grasp.tuning`).
+:func:`plan_report` (tuning over problems: :mod:`optgrasp.tuning`).
 """
 
 from __future__ import annotations

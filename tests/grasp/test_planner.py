@@ -237,8 +237,7 @@ def test_tall_objects_pay_for_a_top_grasp(robot, make_object):
 
 
 def test_every_planned_configuration_keeps_the_arm_above_the_table(robot, juice_plan):
-    from optgrasp.motion.collision import HalfSpace, plane_clearance
-    from optgrasp.motion.trajectory import arm_geometry
+    from optgrasp.collision.geometry import HalfSpace, arm_geometry, plane_clearance
 
     geom = arm_geometry(robot)
     table = HalfSpace(np.array([0.0, 0.0, 1.0]), -0.75)

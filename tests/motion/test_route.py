@@ -3,11 +3,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from optgrasp.collision import geometry as col
+from optgrasp.collision.geometry import arm_geometry
 from optgrasp.errors import InvalidInput
-from optgrasp.motion import collision as col
 from optgrasp.motion.route import RouteSettings, find_route
 from optgrasp.motion.settings import MotionSettings
-from optgrasp.motion.trajectory import arm_geometry, plan_motion
+from optgrasp.motion.trajectory import plan_motion
 from optgrasp.pipeline import JUSTINA_READY
 
 # A table top 0.75 m up as a box, and a top-down pre-grasp over it whose straight

@@ -25,7 +25,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """Evaluate every combination of a grid of grasp-cost weights over problem files and
     print the trade-off per combination (feasible rate, mean thesis cost, mean joint
     travel, planning time), to pick the weights for a task."""
-    from optgrasp.grasp.tuning import parse_grid, tune, tune_table
+    from optgrasp.tuning import parse_grid, tune, tune_table
 
     console().print(tune_table(tune(list(args.problems), parse_grid(args.grid),
                                     workers=args.workers, ray_address=args.ray,

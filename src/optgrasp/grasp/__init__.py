@@ -20,7 +20,6 @@ _LAZY = {
     "plan_thesis": "optgrasp.grasp.planner",
     "plan_position_only": "optgrasp.grasp.planner",
     "check_grasp": "optgrasp.grasp.checks",
-    "tune": "optgrasp.grasp.tuning",
 }
 
 __all__ = sorted(_LAZY)

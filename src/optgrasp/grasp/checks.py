@@ -14,6 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.geometry import (
+    HalfSpace,
+    arm_geometry,
+    arm_geometry_unavailable,
+    plane_clearance,
+)
 from optgrasp.grasp.gripper import Gripper
 from optgrasp.ik.result import pose_errors
 
@@ -143,11 +149,7 @@ def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
 def _arm_penetrates(robot, configurations, table_normal, table_offset) -> bool:
     """Whether a collision shape of the arm (from its URDF) dips below the table plane at one
     of ``configurations``; False for robots without primitive collision geometry."""
-    from optgrasp.grasp.planner import arm_table_check
-    from optgrasp.motion.collision import HalfSpace, plane_clearance
-    from optgrasp.motion.trajectory import arm_geometry
-
-    if arm_table_check(robot):
+    if arm_geometry_unavailable(robot):
         return False
     geom = arm_geometry(robot)
     plane = HalfSpace(np.asarray(table_normal, float), float(table_offset))

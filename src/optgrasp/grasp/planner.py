@@ -27,12 +27,20 @@ from __future__ import annotations
 
 import math
 import time
-import weakref
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.geometry import (
+    ARM_TABLE_MARGIN,
+    FINGER_TABLE_MARGIN,
+    HalfSpace,
+    arm_geometry,
+    arm_geometry_unavailable,
+    table_margins,
+    worst_clearance,
+)
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
@@ -41,7 +49,6 @@ from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.ik.result import pose_errors
-from optgrasp.motion.settings import MotionSettings
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
 
@@ -114,7 +121,7 @@ class PlannerSettings:
     lift_height: float = 0.10
     min_lift_height: float = 0.08
     max_posture_change: float = 1.2
-    arm_table_margin: float = MotionSettings.arm_table_margin
+    arm_table_margin: float = ARM_TABLE_MARGIN
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
@@ -291,7 +298,7 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
     """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
     the retry with a lower lift)."""
     info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
-            "arm_table_check": arm_table_check(robot) or "on"}
+            "arm_table_check": _arm_check_setting(robot)}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
@@ -429,36 +436,21 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
                           theta, iterations), ""
 
 
-#: robots whose collision geometry the arm-table check cannot use, with the reason
-_NO_ARM_GEOMETRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def arm_table_check(robot) -> str:
-    """"" when :func:`plan_grasp` checks the arm's collision shapes against the table for
-    ``robot``, else why not (e.g. mesh-only collision geometry)."""
-    from optgrasp.motion.trajectory import arm_geometry
-
-    if robot not in _NO_ARM_GEOMETRY:
-        try:
-            arm_geometry(robot)
-            return ""
-        except (InvalidInput, ValueError, RuntimeError) as exc:
-            _NO_ARM_GEOMETRY[robot] = f"skipped: {' '.join(str(exc).split())}"
-    return _NO_ARM_GEOMETRY[robot]
+def _arm_check_setting(robot) -> str:
+    """The arm-table check as recorded in a plan's settings: "on" or why it is skipped."""
+    why = arm_geometry_unavailable(robot)
+    return "on" if why is None else f"skipped: {why}"
 
 
 def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) -> str:
     """Why an arm link comes closer than ``margin`` (m; the fingers: the trajectory check's
     ``table_margin``) to the table plane at one of ``configurations`` (grasp, pre-grasp,
     lift), or "" when none does (or when the robot's geometry cannot be checked, see
-    :func:`arm_table_check`)."""
-    from optgrasp.motion.collision import HalfSpace, worst_clearance
-    from optgrasp.motion.trajectory import arm_geometry, table_margins
-
-    if arm_table_check(robot):
+    :func:`~optgrasp.collision.geometry.arm_geometry_unavailable`)."""
+    if arm_geometry_unavailable(robot):
         return ""
     geom = arm_geometry(robot)
-    margins = table_margins(geom, MotionSettings(arm_table_margin=margin))
+    margins = table_margins(geom, FINGER_TABLE_MARGIN, margin)
     slack, d, k, j = worst_clearance(HalfSpace(target.table_normal, target.table_offset),
                                      geom.shapes, geom.poses(np.array(configurations)), margins)
     if slack >= 0.0:

@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optgrasp.collision import geometry as col
+from optgrasp.collision.geometry import arm_geometry, table_margins
 from optgrasp.errors import InvalidInput
-from optgrasp.motion import collision as col
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.robot import Robot
 
@@ -76,9 +77,7 @@ class _Checker:
     def __init__(self, geometry: col.ArmGeometry, table: col.Obstacle | None,
                  target: col.BoxObstacle | None, motion: MotionSettings, resolution: float):
         self.geometry, self.table, self.target = geometry, table, target
-        from optgrasp.motion.trajectory import table_margins
-
-        self.table_margins = table_margins(geometry, motion)
+        self.table_margins = table_margins(geometry, motion.table_margin, motion.arm_table_margin)
         self.object_margin = motion.object_margin
         self.reach = geometry.reach()
         self.resolution = resolution
@@ -179,7 +178,6 @@ def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any =
     kept off the object, fingers included. Bad input raises
     :class:`~optgrasp.errors.InvalidInput`; an end in collision or a search that runs out
     of nodes gives ``success`` False with the reason."""
-    from optgrasp.motion.trajectory import arm_geometry
 
     t0 = time.perf_counter()
     motion = MotionSettings() if motion is None else motion

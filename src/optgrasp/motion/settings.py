@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.geometry import ARM_TABLE_MARGIN, FINGER_TABLE_MARGIN, OBJECT_MARGIN
 from optgrasp.errors import InvalidInput
 
 #: MX goal-acceleration register: rad/s^2 per unit (8.583 deg/s^2).
@@ -122,9 +123,9 @@ class MotionSettings:
 
     limits: MotionLimits = field(default_factory=MotionLimits)
     check_step: float = 0.02
-    table_margin: float = 0.003
-    arm_table_margin: float = 0.01
-    object_margin: float = 0.01
+    table_margin: float = FINGER_TABLE_MARGIN
+    arm_table_margin: float = ARM_TABLE_MARGIN
+    object_margin: float = OBJECT_MARGIN
     gripper_time: float = 1.0
     open_width: float = 0.10
     close_width: float = 0.0

@@ -9,14 +9,13 @@ offline ``Ruckig(dofs)`` calculation; no waypoints are ever given to ruckig.
 Phase synchronisation makes a segment from rest follow the straight line in
 joint space, the path that :mod:`optgrasp.motion.route` checks.
 Each segment is checked against the joint limits (ruckig's position extrema)
-and, sampled, against the table and the object (``motion.collision``). Scene
+and, sampled, against the table and the object (``optgrasp.collision``). Scene
 inputs are in the robot's base frame.
 """
 
 from __future__ import annotations
 
 import time
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -26,8 +25,9 @@ from numpy.typing import ArrayLike, NDArray
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
+from optgrasp.collision import geometry as col
+from optgrasp.collision.geometry import arm_geometry, table_margins
 from optgrasp.errors import InvalidInput
-from optgrasp.motion import collision as col
 from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Trajectory
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.robot import Robot
@@ -56,17 +56,6 @@ class Waypoint:
     gripper: GripperCommand | None = None
     object_shapes: str = OBJECT_ALL
     carry: bool = False
-
-
-_GEOMETRY: weakref.WeakKeyDictionary[Robot, col.ArmGeometry] = weakref.WeakKeyDictionary()
-
-
-def arm_geometry(robot: Robot) -> col.ArmGeometry:
-    """The collision primitives of ``robot``'s arm, built once per robot."""
-    geom = _GEOMETRY.get(robot)
-    if geom is None:
-        geom = _GEOMETRY[robot] = col.ArmGeometry(robot)
-    return geom
 
 
 def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
@@ -247,16 +236,6 @@ def _check_extrema(robot: Robot, traj: RuckigTrajectory, name: str) -> tuple[str
     return OK, ""
 
 
-def table_margins(geometry: col.ArmGeometry, settings: MotionSettings,
-                  n_shapes: int | None = None) -> NDArray[np.float64]:
-    """Table margin (m) of each shape: ``table_margin`` for the fingers and for shapes
-    past the arm's own (a carried object), ``arm_table_margin`` for the other links."""
-    n = len(geometry.shapes) if n_shapes is None else n_shapes
-    out = np.full(n, settings.table_margin)
-    out[:len(geometry.shapes)][~geometry.is_finger] = settings.arm_table_margin
-    return out
-
-
 def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoint],
                       table: col.Obstacle | None, target: col.BoxObstacle | None,
                       settings: MotionSettings) -> list[Segment]:
@@ -289,8 +268,9 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             c["resolution"] = 0.5 * float(np.max(motion))
         status, message = seg.status, seg.message
         if table is not None:
-            groups = col.clearance_by_margin(table, seg_shapes, poses,
-                                             table_margins(geom, settings, len(seg_shapes)))
+            margins = table_margins(geom, settings.table_margin, settings.arm_table_margin,
+                                    len(seg_shapes))
+            groups = col.clearance_by_margin(table, seg_shapes, poses, margins)
             _, d, i, k = min(groups, key=lambda g: g[1])  # the closest shape, for the record
             c.update(table=d, table_shape=seg_shapes[k].name, table_time=float(t[i]))
             m, d, i, k = min(groups, key=lambda g: g[1] - g[0])  # the nearest to its margin

@@ -5,9 +5,9 @@ import pytest
 
 from optgrasp.cli import main
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.tuning import parse_grid, tune, tune_table
+from optgrasp.tuning import parse_grid, tune, tune_table
 
-PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
 def test_parse_grid():

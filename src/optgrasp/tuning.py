@@ -20,6 +20,8 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.planner import GraspWeights, plan_grasp
 from optgrasp.ik.cost import CostWeights
 from optgrasp.parallel import check_workers, run_trials
+from optgrasp.problems import Problem, build_scene, load_problem
+from optgrasp.robot import load_robot
 
 #: Weight names a grid may vary (``joint_alpha`` is the thesis cost's alpha).
 TUNABLE = tuple(f.name for f in fields(GraspWeights) if f.name != "joint") + ("joint_alpha",)
@@ -118,9 +120,6 @@ def tune(problems: Sequence[Any], grid: Mapping[str, Sequence[float]], robot=Non
     combinations run on ``workers`` local processes or a Ray cluster at ``ray_address``
     (:func:`~optgrasp.parallel.run_trials`); the rows come in grid order and, but for the
     planning times, do not depend on either. ``progress`` shows a bar of combinations."""
-    from optgrasp.problems import Problem, build_scene, load_problem
-    from optgrasp.robot import load_robot
-
     grid = check_grid(grid)
     check_workers(workers, ray_address)
     if not problems:

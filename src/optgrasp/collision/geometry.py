@@ -12,6 +12,7 @@ a negative clearance is a penetration depth.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,13 @@ class BoxObstacle:
 
 
 Obstacle = HalfSpace | BoxObstacle
+
+#: smallest clearances (m) the checks accept by default: the fingers to the table, the other
+#: arm links to the table (a link brushing the table top drags it), any shape to an object;
+#: chosen above the simulated contact tolerance (a few mm), not measured on the robot
+FINGER_TABLE_MARGIN = 0.003
+ARM_TABLE_MARGIN = 0.01
+OBJECT_MARGIN = 0.01
 
 
 def as_plane(plane: Any, name: str = "table") -> HalfSpace:
@@ -320,3 +328,40 @@ def worst_clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArra
         return float("inf"), float("inf"), -1, -1
     m, d, i, k = min(groups, key=lambda g: g[1] - g[0])
     return d - m, d, i, k
+
+
+_GEOMETRY: weakref.WeakKeyDictionary[Robot, ArmGeometry] = weakref.WeakKeyDictionary()
+
+
+def arm_geometry(robot: Robot) -> ArmGeometry:
+    """The collision primitives of ``robot``'s arm, built once per robot."""
+    geom = _GEOMETRY.get(robot)
+    if geom is None:
+        geom = _GEOMETRY[robot] = ArmGeometry(robot)
+    return geom
+
+
+def table_margins(geometry: ArmGeometry, finger_margin: float, arm_margin: float,
+                  n_shapes: int | None = None) -> NDArray[np.float64]:
+    """Table margin (m) of each shape: ``finger_margin`` for the fingers and for shapes
+    past the arm's own (a carried object), ``arm_margin`` for the other links."""
+    n = len(geometry.shapes) if n_shapes is None else n_shapes
+    out = np.full(n, float(finger_margin))
+    out[:len(geometry.shapes)][~geometry.is_finger] = arm_margin
+    return out
+
+
+#: robots whose collision geometry cannot be built, with the reason
+_NO_ARM_GEOMETRY: weakref.WeakKeyDictionary[Robot, str] = weakref.WeakKeyDictionary()
+
+
+def arm_geometry_unavailable(robot: Robot) -> str | None:
+    """Why ``robot``'s arm has no usable collision primitives (e.g. mesh-only collision
+    geometry), or None when :func:`arm_geometry` works for it."""
+    if robot not in _NO_ARM_GEOMETRY:
+        try:
+            arm_geometry(robot)
+            return None
+        except (InvalidInput, ValueError, RuntimeError) as exc:
+            _NO_ARM_GEOMETRY[robot] = " ".join(str(exc).split())
+    return _NO_ARM_GEOMETRY[robot]

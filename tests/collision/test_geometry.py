@@ -6,11 +6,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from optgrasp.collision import geometry as col
+from optgrasp.collision.geometry import arm_geometry
 from optgrasp.errors import InvalidInput
-from optgrasp.motion import collision as col
-from optgrasp.motion.trajectory import arm_geometry
 
-from .conftest import FakeObject, FakePlane
+from ..motion.conftest import FakeObject, FakePlane
 
 SEEDS = st.integers(0, 2**32 - 1)
 
