@@ -22,7 +22,8 @@ from optgrasp.hardware.sim import (
 )
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception.synthetic import make_scene, place
-from optgrasp.pipeline import JUSTINA_READY, PickReport, PickState, pick
+from optgrasp.pipeline import PickReport, PickState, pick
+from optgrasp.profile import JUSTINA_READY
 
 PHASES = ("approach", "close", "lift")
 ARM_SERVO, FINGERS = 5, (9, 10)     # joint 4; both finger servos

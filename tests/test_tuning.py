@@ -22,8 +22,8 @@ def test_parse_grid():
 def test_tune_trades_travel_against_cost(robot):
     from dataclasses import replace
 
-    from optgrasp.pipeline import JUSTINA_READY
     from optgrasp.problems import load_problem
+    from optgrasp.profile import JUSTINA_READY
 
     paths = [PROBLEMS / "milk_drink.toml", PROBLEMS / "juice_box.toml"]
     # the arm starts at the ready posture (the zero posture hangs below the table, where

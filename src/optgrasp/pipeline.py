@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.hardware.arm import GripperError
-from optgrasp.hardware.samples import StopReport, check_rate
+from optgrasp.hardware.samples import START_TOLERANCE, StopReport, check_rate
+from optgrasp.profile import profile_of
 
 
 class PickState(StrEnum):
@@ -62,10 +63,6 @@ _MOVING = (PickState.EXECUTE, PickState.CLOSE_GRIPPER, PickState.LIFT, PickState
 
 SELECTIONS = ("nearest", "largest")
 
-#: Justina's ready posture (rad): the hand raised in front of the chest, above table
-#: height and behind the table's edge, approach forward. Moving there first from the
-#: hanging rest posture lifts the hand over the edge instead of through it.
-JUSTINA_READY = (-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0)
 
 
 @dataclass(frozen=True)
@@ -134,9 +131,6 @@ class _Fail(Exception):
         self.state = state  # overrides the stage's failure state of _FAILS
 
 
-#: largest gap (rad) between the measured arm and the start of the next segment: further
-#: behind, the arm was stopped by something (the table, the object) and the pick ends
-START_TOLERANCE = 0.1
 #: least finger travel (rad) toward the closed angle that counts as a closing gripper
 FINGER_TRAVEL = 0.05
 
@@ -213,7 +207,8 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     driver's measured position, else zero. ``planner`` chooses the grasp (default
     :func:`~optgrasp.grasp.planner.plan_grasp`; the baselines ``plan_thesis`` and
     ``plan_position_only`` take the same arguments). The arm passes through ``q_ready``
-    (default: :data:`JUSTINA_READY` on Justina, none elsewhere) on its way to the
+    (default: the robot profile's ready posture, :data:`~optgrasp.profile.JUSTINA_READY` on
+    Justina, none elsewhere) on its way to the
     pre-grasp; when that straight route collides, the motion is tried again through
     the pre-grasp pose raised by ``above`` m, then along a searched collision-free
     route (:func:`~optgrasp.motion.route.find_route`), and then with the plan's
@@ -241,8 +236,8 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
             return _report(PickState.BUS_ERROR, f"reading the arm's start position: {exc}", run,
                            out, settings)
     q_start = robot.check_q(q_start, "q_start")
-    if q_ready is None and robot.arm is not None:
-        q_ready = JUSTINA_READY
+    if q_ready is None:
+        q_ready = profile_of(robot).ready
     via = () if q_ready is None else (Waypoint(robot.check_q(q_ready, "q_ready"), "ready"),)
 
     def do_perceive():

@@ -103,3 +103,25 @@ def test_vectorised_conversions() -> None:
     assert ticks.shape == (3,)
     np.testing.assert_allclose(sv.ticks_to_rad(ticks, [1, -1, 1], [2048, 2000, 1900]), q,
                                atol=sv.RAD_PER_TICK)
+
+
+def test_shared_registers_are_looked_up_by_name_in_the_control_tables():
+    from optgrasp.hardware.servos import MODELS, shared_register
+
+    goal = shared_register("goal_position")
+    assert (goal.address, goal.size) == (30, 2)
+    assert all(m.register("goal_position").address == goal.address for m in MODELS.values())
+    assert shared_register("drive_mode").address == 10  # only the models that have one
+    with pytest.raises(InvalidInput, match="no servo model has a register 'goal_speed'"):
+        shared_register("goal_speed")
+
+
+def test_shared_register_refuses_models_that_disagree(monkeypatch):
+    from dataclasses import replace
+
+    base = sv.MODELS[next(iter(sv.MODELS))]
+    odd_table = dict(base.table, goal_position=sv.Register("goal_position", 31, 2, True, False))
+    odd = replace(base, name="odd", model_number=9999, table=odd_table)
+    monkeypatch.setitem(sv.MODELS, "odd", odd)
+    with pytest.raises(InvalidInput, match="disagree on the address of 'goal_position'"):
+        sv.shared_register("goal_position")

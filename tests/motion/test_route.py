@@ -9,7 +9,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.motion.route import RouteSettings, find_route
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import plan_motion
-from optgrasp.pipeline import JUSTINA_READY
+from optgrasp.profile import JUSTINA_READY
 
 # A table top 0.75 m up as a box, and a top-down pre-grasp over it whose straight
 # joint-space line from the ready posture sweeps the hand ~65 mm under the top.

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from optgrasp.errors import BusError, BusTimeout, InvalidInput, ServoError
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.samples import (
+    START_TOLERANCE,
     ArmState,
     ExecutionReport,
     GripperState,
@@ -42,14 +43,21 @@ from optgrasp.hardware.servos import (
     load_to_fraction,
     model_name,
     rad_to_ticks,
+    shared_register,
     speed_to_rad_s,
     ticks_to_rad,
 )
 
 log = logging.getLogger(__name__)
 
-A_MODEL, A_RETURN_DELAY, A_CW_LIMIT, A_DRIVE_MODE = 0, 5, 6, 10
-A_TORQUE_ENABLE, A_GOAL, A_TORQUE_LIMIT, A_PRESENT = 24, 30, 34, 36
+A_MODEL = shared_register("model_number").address
+A_RETURN_DELAY = shared_register("return_delay_time").address
+A_CW_LIMIT = shared_register("cw_angle_limit").address  # read with the CCW limit after it
+A_DRIVE_MODE = shared_register("drive_mode").address
+A_TORQUE_ENABLE = shared_register("torque_enable").address
+A_GOAL = shared_register("goal_position").address
+A_TORQUE_LIMIT = shared_register("torque_limit").address
+A_PRESENT = shared_register("present_position").address  # read with speed and load after it
 STOP_ACTIONS = ("hold", "torque_off")
 #: bytes 24 (torque enable) .. 37 (present position) of the MX control table
 _PROBE_LEN = 14
@@ -276,7 +284,8 @@ class ArmDriver:
 
     # --- streaming ----------------------------------------------------------------------
     def execute(self, trajectory: SampledTrajectory, rate_hz: float = 100.0, *,
-                on_error: str | None = None, start_tolerance: float = 0.1) -> ExecutionReport:
+                on_error: str | None = None,
+                start_tolerance: float = START_TOLERANCE) -> ExecutionReport:
         """Stream ``trajectory.sample(1 / rate_hz)`` to the arm; see :meth:`execute_samples`."""
         rate = check_rate(rate_hz)
         t, q, qd = trajectory.sample(1.0 / rate)
@@ -285,7 +294,7 @@ class ArmDriver:
 
     def execute_samples(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike | None = None, *,
                         on_error: str | None = None, rate_hz: float | None = None,
-                        start_tolerance: float = 0.1) -> ExecutionReport:
+                        start_tolerance: float = START_TOLERANCE) -> ExecutionReport:
         """Stream joint samples ``q[k]`` (rad) at times ``t[k]`` (s, strictly increasing).
 
         The whole trajectory is validated first (shapes, NaN, time steps, limits,

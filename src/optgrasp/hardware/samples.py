@@ -21,6 +21,11 @@ class SampledTrajectory(Protocol):
     def sample(self, dt: float) -> tuple[ArrayLike, ArrayLike, ArrayLike]: ...
 
 
+#: largest gap (rad) between a joint's measured position and the first sample streamed to
+#: it: further away, the arm is not where the trajectory starts (it was stopped, or the
+#: plan is stale) and streaming is refused; about 6 deg, above the servos' settling error
+START_TOLERANCE = 0.1
+
 #: highest streaming rate (Hz): a Protocol 1.0 control cycle of 8 servos takes about
 #: 0.3 ms at best, so faster rates only queue goals
 MAX_RATE_HZ = 1000.0

@@ -16,6 +16,7 @@ from typing import Any
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware.protocol import MAX_ID
 from optgrasp.hardware.servos import MAX_TICK, MODELS
+from optgrasp.profile import JUSTINA
 
 
 class ServoMapError(InvalidInput):
@@ -97,13 +98,13 @@ class ServoMap:
 
 
 def default_servo_map_path() -> Path:
-    """Path of Justina's servo map (``models/justina_servos.toml``)."""
+    """Path of Justina's servo map (:data:`~optgrasp.profile.JUSTINA`'s, under ``models/``)."""
     here = Path(__file__).resolve()
     for candidate in (here.parents[3] / "models", here.parents[1] / "_models"):
-        path = candidate / "justina_servos.toml"
+        path = candidate / JUSTINA.servo_map
         if path.is_file():
             return path
-    return here.parents[3] / "models" / "justina_servos.toml"
+    return here.parents[3] / "models" / JUSTINA.servo_map
 
 
 _SCHEMA: dict[str, dict[str, tuple[type, ...]]] = {

@@ -220,3 +220,14 @@ def fraction_to_torque_limit(fraction: float) -> int:
     if not (number and math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
         raise InvalidInput(f"torque limit must be a fraction in [0, 1], got {fraction!r}")
     return int(round(fraction * 1023))
+
+
+def shared_register(name: str) -> Register:
+    """The register ``name`` of every model in :data:`MODELS` that has it; InvalidInput when
+    no model has it or the models disagree on its address or size."""
+    regs = [m.table[name] for m in MODELS.values() if name in m.table]
+    if not regs:
+        raise InvalidInput(f"no servo model has a register {name!r}")
+    if len({(r.address, r.size) for r in regs}) > 1:
+        raise InvalidInput(f"servo models disagree on the address of {name!r}")
+    return regs[0]

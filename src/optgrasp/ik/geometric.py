@@ -49,6 +49,7 @@ from optgrasp.ik.result import (
     IKStatus,
     SolverBase,
 )
+from optgrasp.profile import profile_of
 
 _LO = np.asarray(dh.JUSTINA_ARM.lower)
 _HI = np.asarray(dh.JUSTINA_ARM.upper)
@@ -139,7 +140,7 @@ class GeometricIK(SolverBase):
                  coarse: int = 32, top: int = 4, golden: int = 12,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
-        if getattr(robot, "arm", None) not in ("right", "left") or robot.nq != 7:
+        if not profile_of(robot).closed_form_ik:
             raise InvalidInput(f"the geometric solver needs Justina's arm, got {robot!r}")
         for name, v in (("n_samples", n_samples), ("n_refine", n_refine)):
             if int(v) != v or v < 3:

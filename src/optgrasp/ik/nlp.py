@@ -46,6 +46,7 @@ from optgrasp.ik.result import (
     pose_errors,
 )
 from optgrasp.ik.symbolic import fk_sx
+from optgrasp.profile import profile_of
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")
 
@@ -104,7 +105,7 @@ class NlpIK(SolverBase):
         rng = np.random.default_rng(seed)
         self._starts = rng.uniform(self.lo, self.hi, size=(max(self.restarts, 1), self.n))
         self._geometric = None
-        if getattr(robot, "arm", None) in ("right", "left") and self.n == 7:
+        if profile_of(robot).closed_form_ik:
             from optgrasp.ik.geometric import GeometricIK
             self._geometric = GeometricIK(robot, compile=compile, search="golden",
                                           position_tolerance=position_tolerance,

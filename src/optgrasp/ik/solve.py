@@ -22,6 +22,7 @@ from optgrasp.ik.result import (
     IKStatus,
     check_target,
 )
+from optgrasp.profile import profile_of
 
 METHODS = ("auto", "geometric", "nlp", "qp")
 #: the geometric search of ``solve_ik`` unless its options name one
@@ -31,8 +32,8 @@ _SOLVERS: weakref.WeakKeyDictionary[Any, dict] = weakref.WeakKeyDictionary()
 
 
 def has_geometric(robot) -> bool:
-    """True when the closed-form solver applies (Justina's 7-DOF arm)."""
-    return getattr(robot, "arm", None) in ("right", "left") and robot.nq == 7
+    """True when the closed-form solver applies (the robot's profile says so)."""
+    return profile_of(robot).closed_form_ik
 
 
 def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANCE,

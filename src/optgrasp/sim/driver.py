@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 from optgrasp.errors import BusError, InvalidInput
 from optgrasp.hardware.arm import STOP_ACTIONS, GripperError
 from optgrasp.hardware.samples import (
+    START_TOLERANCE,
     ArmState,
     ExecutionReport,
     GripperState,
@@ -221,7 +222,7 @@ class SimArm:
     # --- streaming ------------------------------------------------------------------------
     def execute_samples(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike | None = None, *,
                         on_error: str | None = None, rate_hz: float | None = None,
-                        start_tolerance: float = 0.1) -> ExecutionReport:
+                        start_tolerance: float = START_TOLERANCE) -> ExecutionReport:
         """Stream joint samples ``q[k]`` (rad) at times ``t[k]`` (s, strictly increasing)
         to the position actuators, validated as :meth:`ArmDriver.execute_samples
         <optgrasp.hardware.arm.ArmDriver.execute_samples>` does (shapes, NaN, time steps,

@@ -111,7 +111,7 @@ def run_trial(robot, sim: SimScene, camera: Kinect, strategy: str, x: float, y: 
     ``settings.hold_s`` and judged: "lifted" or "dropped"; a verify failure is kept in
     ``reason`` even when the object was lifted. Any other final state of the pick is the
     status, with pick's reason ("tracking_failed" when the arm fell more than
-    :data:`~optgrasp.pipeline.START_TOLERANCE` behind the trajectory).
+    :data:`~optgrasp.hardware.samples.START_TOLERANCE` behind the trajectory).
 
     ``plan_time_s`` is the wall-clock time of the pick outside the physics (planning,
     mostly), ``physics_time_s`` that of the physics steps (execution and hold)."""
