@@ -41,3 +41,33 @@ def test_tolerance():
     assert check_pose(T, "T", tol=1e-4) is not T
     with pytest.raises(InvalidInput, match="not orthonormal"):
         check_pose(T, "T", tol=1e-6)
+
+
+def _random_pose(rng):
+    import pinocchio as pin
+
+    T = pin.SE3.Random().homogeneous
+    T[:3, 3] = rng.uniform(-1, 1, 3)
+    return T
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_one_pose_error_is_pinocchios_log_and_its_norms_agree(seed):
+    import pinocchio as pin
+
+    from optgrasp.poses import pose_error, pose_errors, pose_errors_batch
+
+    rng = np.random.default_rng(seed)
+    pin.seed(seed % (2**31))
+    T, G = _random_pose(rng), _random_pose(rng)
+    e = pose_error(T, G)
+    # the error moves T onto G: exp of the rotation part applied to T's rotation gives G's
+    assert np.allclose(pin.exp3(e[3:]) @ T[:3, :3], G[:3, :3], atol=1e-9)
+    assert np.allclose(T[:3, 3] + e[:3], G[:3, 3])
+    pe, oe = pose_errors(T, G)
+    assert pe == pytest.approx(np.linalg.norm(e[:3])) and oe == pytest.approx(
+        np.linalg.norm(e[3:]), abs=1e-9)
+    pb, ob = pose_errors_batch(np.stack([T, G]), np.stack([G, G]))
+    assert pb[0] == pytest.approx(pe) and ob[0] == pytest.approx(oe, abs=1e-9)
+    assert pb[1] == 0.0 and ob[1] == pytest.approx(0.0, abs=1e-7)

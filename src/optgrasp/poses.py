@@ -1,8 +1,16 @@
-"""Checking 4x4 rigid transforms given by callers."""
+"""4x4 rigid transforms: checking those given by callers, and the one pose error.
+
+Every solver, check and benchmark measures how far a pose is from a target with
+:func:`pose_error` (or its norms, :func:`pose_errors` and :func:`pose_errors_batch`):
+the translation and pinocchio's rotation logarithm that take the pose onto the target.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.errors import InvalidInput
@@ -35,3 +43,39 @@ def check_pose(T: ArrayLike, name: str = "pose", tol: float = 1e-4) -> NDArray[n
     if np.linalg.det(R) < 0:
         raise InvalidInput(f"{name} rotation is a reflection (det < 0): {_fmt(R)}")
     return arr
+
+
+def pose_error(T: NDArray[np.float64], target: NDArray[np.float64]) -> NDArray[np.float64]:
+    """6-vector taking pose ``T`` onto ``target`` (both 4x4, same frame), in that frame's
+    axes: translation ``p_target - p`` (m), then ``log3(R_target R^T)`` (rotation vector,
+    rad)."""
+    e = np.empty(6)
+    e[:3] = target[:3, 3] - T[:3, 3]
+    e[3:] = pin.log3(target[:3, :3] @ T[:3, :3].T)
+    return e
+
+
+def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:
+    """Angle (rad) of the rotation ``Ra^T Rb``, the norm of its logarithm; accurate near
+    zero (from the skew part, not the trace alone)."""
+    E = Ra.T @ Rb
+    s = 0.5 * math.sqrt((E[2, 1] - E[1, 2]) ** 2 + (E[0, 2] - E[2, 0]) ** 2
+                        + (E[1, 0] - E[0, 1]) ** 2)
+    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    return math.atan2(s, c)
+
+
+def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[float, float]:
+    """The norms of :func:`pose_error`: (position error in m, orientation error in rad)."""
+    d = T[:3, 3] - target[:3, 3]
+    return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])
+
+
+def pose_errors_batch(T: NDArray[np.float64], targets: NDArray[np.float64]):
+    """:func:`pose_errors` of two pose stacks ``(N, 4, 4)``: two arrays ``(N,)``."""
+    d = T[:, :3, 3] - targets[:, :3, 3]
+    E = np.swapaxes(T[:, :3, :3], 1, 2) @ targets[:, :3, :3]
+    s = 0.5 * np.sqrt((E[:, 2, 1] - E[:, 1, 2]) ** 2 + (E[:, 0, 2] - E[:, 2, 0]) ** 2
+                      + (E[:, 1, 0] - E[:, 0, 1]) ** 2)
+    c = 0.5 * (E[:, 0, 0] + E[:, 1, 1] + E[:, 2, 2] - 1.0)
+    return np.sqrt(np.einsum("ij,ij->i", d, d)), np.arctan2(s, c)

@@ -9,7 +9,8 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik import solve_ik
 from optgrasp.ik.batch import IKBatchResult, chunk_size, fk_batch, solve_ik_batch
 from optgrasp.ik.cost import CostWeights
-from optgrasp.ik.result import IKStatus, pose_errors
+from optgrasp.ik.result import IKStatus
+from optgrasp.poses import pose_errors
 
 LO, HI = np.asarray(dh.JUSTINA_ARM.lower), np.asarray(dh.JUSTINA_ARM.upper)
 unit = st.floats(1e-3, 1.0 - 1e-3)

@@ -6,7 +6,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
-from optgrasp.ik.result import IKResult, IKStatus, check_target, pose_errors, rotation_angle
+from optgrasp.ik.result import IKResult, IKStatus, check_target
+from optgrasp.poses import pose_errors, rotation_angle
 
 
 def rot_z(a):

@@ -21,7 +21,7 @@ from optgrasp.collision.geometry import (
     plane_clearance,
 )
 from optgrasp.grasp.gripper import Gripper
-from optgrasp.ik.result import pose_errors
+from optgrasp.poses import pose_errors
 
 
 def boxes_intersect(c1, R1, h1, c2, R2, h2, eps: float = 1e-12) -> bool:

@@ -48,7 +48,7 @@ from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
-from optgrasp.ik.result import pose_errors
+from optgrasp.poses import pose_errors
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
 

@@ -24,10 +24,11 @@ from numpy.typing import NDArray
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
-from optgrasp.ik.batch import chunk_size, pose_errors_batch
+from optgrasp.ik.batch import chunk_size
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_search import INFEASIBLE
 from optgrasp.ik.solve import get_solver, has_geometric
+from optgrasp.poses import pose_errors_batch
 
 #: grid poses solved together in one batch (the search stops at the first complete start,
 #: so a batch solves at most this many poses the sequential order would not have reached)

@@ -35,6 +35,7 @@ from optgrasp.ik.solve import (
     has_geometric,
     solve_ik,
 )
+from optgrasp.poses import pose_errors_batch
 
 #: most targets per mapped call
 CHUNK = 256
@@ -159,16 +160,6 @@ def fk_batch(robot, Q: ArrayLike) -> NDArray[np.float64]:
         i = int(np.flatnonzero(bad)[0])
         raise InvalidInput(f"configurations[{i}] contains NaN or inf: {Q[i].tolist()}")
     return robot.fk_batch(Q)
-
-
-def pose_errors_batch(T: NDArray[np.float64], targets: NDArray[np.float64]):
-    """Position (m) and orientation (rad) errors ``(N,)`` between two pose stacks."""
-    d = T[:, :3, 3] - targets[:, :3, 3]
-    E = np.swapaxes(T[:, :3, :3], 1, 2) @ targets[:, :3, :3]
-    s = 0.5 * np.sqrt((E[:, 2, 1] - E[:, 1, 2]) ** 2 + (E[:, 0, 2] - E[:, 2, 0]) ** 2
-                      + (E[:, 1, 0] - E[:, 0, 1]) ** 2)
-    c = 0.5 * (E[:, 0, 0] + E[:, 1, 1] + E[:, 2, 2] - 1.0)
-    return np.sqrt(np.einsum("ij,ij->i", d, d)), np.arctan2(s, c)
 
 
 def solve_ik_batch(robot, targets: ArrayLike, method: str = "auto",

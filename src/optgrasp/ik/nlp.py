@@ -43,9 +43,9 @@ from optgrasp.ik.result import (
     IKResult,
     IKStatus,
     SolverBase,
-    pose_errors,
 )
 from optgrasp.ik.symbolic import fk_sx
+from optgrasp.poses import pose_errors
 from optgrasp.profile import profile_of
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")

@@ -14,6 +14,7 @@ import numpy as np
 
 from optgrasp.ik.cost import DEFAULT_WEIGHTS
 from optgrasp.ik.result import IKStatus
+from optgrasp.poses import pose_errors_batch
 
 
 def solve_nlp_batch(nlp, targets, seeds, weights, threads: int, out) -> None:
@@ -165,7 +166,6 @@ def _polish(nlp, step, Q, rows, w, r, seeds, beta, targets, P):
 
 
 def _fill(nlp, out, targets, weights, solved, Q_final, best_q, active, n_starts):
-    from optgrasp.ik.batch import pose_errors_batch
 
     has_best = np.isfinite(best_q).all(axis=1)
     unsolved = active & ~solved

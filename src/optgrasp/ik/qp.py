@@ -17,7 +17,6 @@ import math
 import time
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from qpsolvers import solve_qp
 
@@ -32,6 +31,7 @@ from optgrasp.ik.result import (
     SolverBase,
     check_target,
 )
+from optgrasp.poses import pose_error
 
 
 class QpIK(SolverBase):
@@ -78,12 +78,8 @@ class QpIK(SolverBase):
                          "solver": solver}
 
     def pose_error(self, q: NDArray[np.float64], target: NDArray[np.float64]) -> NDArray:
-        """6-D error (target minus current): position (m), rotation vector (rad), base axes."""
-        T = self.robot.fk(q)
-        e = np.empty(6)
-        e[:3] = target[:3, 3] - T[:3, 3]
-        e[3:] = pin.log3(target[:3, :3] @ T[:3, :3].T)
-        return e
+        """6-D error (target minus current, base axes): :func:`optgrasp.poses.pose_error`."""
+        return pose_error(self.robot.fk(q), target)
 
     def step(self, q: ArrayLike, target: ArrayLike, weights: CostWeights | None = None,
              *, validate: bool = True) -> NDArray[np.float64]:

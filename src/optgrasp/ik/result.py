@@ -10,7 +10,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.poses import check_pose
+from optgrasp.poses import check_pose, pose_errors
 
 #: Default tolerances: tool position (m) and orientation (rad).
 POSITION_TOLERANCE = 1e-4
@@ -82,21 +82,6 @@ def _is_rigid(rows: list[list[float]], tol: float) -> bool:
     if max(abs(x) for x in gram) > tol:
         return False
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
-
-
-def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:
-    """Angle (rad) of the rotation ``Ra^T Rb``, accurate near zero."""
-    E = Ra.T @ Rb
-    s = 0.5 * math.sqrt((E[2, 1] - E[1, 2]) ** 2 + (E[0, 2] - E[2, 0]) ** 2
-                        + (E[1, 0] - E[0, 1]) ** 2)
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
-    return math.atan2(s, c)
-
-
-def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[float, float]:
-    """(position error in m, orientation error in rad) between two poses."""
-    d = T[:3, 3] - target[:3, 3]
-    return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])
 
 
 class SolverBase:

@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception.cloud import PointCloud, check_pose
 from optgrasp.perception.plane import Plane, find_table
+from optgrasp.poses import pose_errors
 
 
 @dataclass(frozen=True)
@@ -284,7 +285,6 @@ def _fit_quality(tree: cKDTree, points: np.ndarray, reach: float) -> tuple[float
 
 
 def pose_error(T_est: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
-    """Translation (m) and rotation (rad) difference of two 4x4 poses."""
-    D = np.linalg.inv(T_true) @ T_est
-    angle = float(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1.0, 1.0)))
-    return float(np.linalg.norm(D[:3, 3])), angle
+    """Translation (m) and rotation (rad) difference of two 4x4 poses
+    (:func:`optgrasp.poses.pose_errors`)."""
+    return pose_errors(T_est, T_true)
