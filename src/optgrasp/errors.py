@@ -31,10 +31,6 @@ class NoTableFound(OptgraspError):
     """Perception found no plane that satisfies the table prior."""
 
 
-class Unreachable(OptgraspError):
-    """A pose that the arm cannot reach (raised only where a result cannot carry it)."""
-
-
 class BusError(OptgraspError):
     """Communication with the servo bus failed."""
 

@@ -63,6 +63,10 @@ _MOVING = (PickState.EXECUTE, PickState.CLOSE_GRIPPER, PickState.LIFT, PickState
 
 SELECTIONS = ("nearest", "largest")
 
+#: thickness (m) of the slab below the perceived table top that the motion checks treat as
+#: the table when it is modelled as a box (ASSUMED: table tops are 2-4 cm thick)
+TABLE_THICKNESS = 0.04
+
 
 
 @dataclass(frozen=True)
@@ -173,7 +177,7 @@ def select_object(scene, how: str | int = "nearest", reference: NDArray | None =
     return int(np.argmin(d))
 
 
-def table_box(plane, cloud, thickness: float = 0.04) -> tuple[NDArray[np.float64],
+def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray[np.float64],
                                                               NDArray[np.float64]]:
     """The table top as a box (4x4 frame at its centre, full extents in m) from the
     plane's inliers in ``cloud``: their minimum-area rectangle in the plane, ``thickness``

@@ -208,3 +208,13 @@ def test_rejects_other_robots(panda):
 def test_bad_settings(justina, kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         GeometricIK(justina, **kwargs)
+
+
+def test_a_dh_table_of_another_structure_is_refused_when_the_solver_is_built(robot, monkeypatch):
+    from dataclasses import replace
+
+    rows = list(dh.JUSTINA_ARM.rows)
+    rows[2] = replace(rows[2], d=rows[2].d + 0.01)  # a longer upper arm than the closed form's
+    monkeypatch.setattr(dh, "JUSTINA_ARM", replace(dh.JUSTINA_ARM, rows=tuple(rows)))
+    with pytest.raises(InvalidInput, match="assumes Justina's DH structure"):
+        GeometricIK(robot, compile=False)

@@ -266,19 +266,6 @@ def box_clearance(shapes: tuple[Shape, ...], poses: NDArray[np.float64], box: Bo
     return best, where[0], where[1]
 
 
-def carried_box(box: BoxObstacle, tool_pose: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Pose of ``box`` in the tool frame at ``tool_pose`` (4x4), to carry it after the grasp."""
-    return np.linalg.inv(tool_pose) @ box.frame
-
-
-def box_plane_clearance(frames: NDArray[np.float64], extents: NDArray[np.float64],
-                        plane: HalfSpace) -> NDArray[np.float64]:
-    """Signed distance (m) of boxes with poses ``frames`` (N, 4, 4) above ``plane``: (N,)."""
-    R, c = frames[:, :3, :3], frames[:, :3, 3]
-    proj = np.abs(np.einsum("nij,i->nj", R, plane.normal))
-    return c @ plane.normal + plane.offset - proj @ (0.5 * np.asarray(extents))
-
-
 def attached_box(geometry: ArmGeometry, box: BoxObstacle, q: ArrayLike,
                  name: str = "carried_object") -> Shape:
     """``box`` as a shape rigidly attached to the arm's last joint at configuration ``q``

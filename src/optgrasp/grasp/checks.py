@@ -71,12 +71,16 @@ class GraspCheck:
     failed: tuple[str, ...]
 
 
+#: height (m) of the default table top above the base (the synthetic scenes' and the
+#: MuJoCo trial's table, inside the tabletop region of the design's workspace study)
+DEFAULT_TABLE_HEIGHT = 0.75
+
 CHECKS = ("planned", "fk", "limits", "fingers_clear", "palm_clear", "pregrasp_clear",
           "above_table", "contact", "arm_above_table")
 
 
 def check_hand(G: NDArray, P: NDArray, box_pose: NDArray, box_size, gripper: Gripper,
-               table_normal=(0.0, 0.0, 1.0), table_offset: float = -0.75,
+               table_normal=(0.0, 0.0, 1.0), table_offset: float = -DEFAULT_TABLE_HEIGHT,
                shape: str = "box") -> list[str]:
     """Names of the failed geometric checks of the hand at the grasp pose ``G`` and the
     pre-grasp pose ``P`` (4x4, base frame) against the true box (see :func:`check_grasp`)."""
@@ -114,7 +118,7 @@ def check_hand(G: NDArray, P: NDArray, box_pose: NDArray, box_size, gripper: Gri
 
 
 def check_grasp(robot, plan, box_pose: NDArray, box_size, gripper: Gripper,
-                table_normal=(0.0, 0.0, 1.0), table_offset: float = -0.75,
+                table_normal=(0.0, 0.0, 1.0), table_offset: float = -DEFAULT_TABLE_HEIGHT,
                 pose_tol: tuple[float, float] = (1e-3, 1e-2), shape: str = "box") -> GraspCheck:
     """Check ``plan`` (anything with ``success``, ``grasp_pose``, ``pregrasp_pose``, ``q``,
     ``q_pregrasp``, ``q_lift``) against the true object box ``box_pose`` (4x4 centre pose,

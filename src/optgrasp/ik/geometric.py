@@ -65,15 +65,13 @@ _LIMIT_SLACK = 1e-7
 
 
 def _check_table() -> None:
+    """InvalidInput unless ``dh.JUSTINA_ARM`` has the structure the closed form assumes."""
     expected = [(0.0, _A, 1, 0.0), (0.0, 0.0, 1, 1), (_L1, 0.0, -1, -1), (0.0, 0.0, 1, 0.0),
                 (_L2, 0.0, -1, 0.0), (0.0, 0.0, 1, 0.0), (_L3, 0.0, 0, 0.0)]
     for row, (d, a, alpha, off) in zip(dh.JUSTINA_ARM.rows, expected, strict=True):
         if not (row.d == d and row.a == a and math.isclose(row.alpha, alpha * math.pi / 2)
                 and math.isclose(row.offset, off * math.pi / 2, abs_tol=0.0)):
             raise InvalidInput(f"the geometric solver assumes Justina's DH structure, got {row}")
-
-
-_check_table()
 
 
 def reach_intervals(wrist: NDArray[np.float64]) -> list[tuple[float, float]]:
@@ -142,6 +140,7 @@ class GeometricIK(SolverBase):
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if not profile_of(robot).closed_form_ik:
             raise InvalidInput(f"the geometric solver needs Justina's arm, got {robot!r}")
+        _check_table()
         for name, v in (("n_samples", n_samples), ("n_refine", n_refine)):
             if int(v) != v or v < 3:
                 raise InvalidInput(f"{name} must be an integer >= 3, got {v!r}")

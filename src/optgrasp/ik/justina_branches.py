@@ -35,17 +35,13 @@ _EPS = 1e-12
 class NumpyOps:
     """The array functions :func:`branches` needs, from numpy."""
 
-    cos, sin, acos, atan2, sqrt, fabs, floor = (np.cos, np.sin, np.arccos, np.arctan2, np.sqrt,
-                                                np.abs, np.floor)
+    cos, sin, acos, atan2, sqrt, fabs = (np.cos, np.sin, np.arccos, np.arctan2, np.sqrt,
+                                         np.abs)
     where = staticmethod(np.where)
 
     @staticmethod
     def clip(x, lo, hi):
         return np.minimum(np.maximum(x, lo), hi)
-
-    @staticmethod
-    def pos(x):
-        return np.maximum(x, 0.0)
 
 
 def _dot(u, v):
@@ -144,7 +140,7 @@ class CasadiOps:
     def __init__(self) -> None:
         import casadi as ca
         self.cos, self.sin, self.acos, self.atan2 = ca.cos, ca.sin, ca.acos, ca.atan2
-        self.sqrt, self.fabs, self.floor, self.where = ca.sqrt, ca.fabs, ca.floor, ca.if_else
+        self.sqrt, self.fabs, self.where = ca.sqrt, ca.fabs, ca.if_else
         self._ca = ca
 
     def clip(self, x, lo, hi):

@@ -49,6 +49,9 @@ from optgrasp.poses import pose_errors
 from optgrasp.profile import profile_of
 
 BACKENDS = ("dls", "sqpmethod", "ipopt")
+#: pose error (m, or rad / sqrt 2 for the orientation part) at which the DLS iteration's
+#: cost descent in the null space has half its gain: it fades as the pose converges
+NULL_FADE_ERROR = 0.01
 
 
 def _pose_error_sx(T, Rt, pt):
@@ -159,7 +162,7 @@ class NlpIK(SolverBase):
             # the (damped) null space: g - (J^T J + l I)^-1 J^T J g
             dq = -ca.solve(A, ca.mtimes(Jk.T, ek))
             if k < self.inner:      # the last step is a pure pose correction
-                gain = self.null_gain / (1.0 + 1e4 * e2)
+                gain = self.null_gain / (1.0 + e2 / NULL_FADE_ERROR ** 2)
                 dq = dq - gain * (gk - ca.solve(A, ca.mtimes(JtJ, gk)))
             scale = ca.fmin(1.0, self.max_step / ca.fmax(ca.norm_inf(dq), 1e-12))
             qk = ca.fmin(ca.fmax(qk + scale * dq, lo), hi)

@@ -33,6 +33,12 @@ from optgrasp.ik.result import (
 )
 from optgrasp.poses import pose_error
 
+#: pose errors (m, rad) below which the cost step fades out, so the iteration settles on the
+#: target; and the joint offset (rad) over which the thesis cost's |q| slope is smoothed
+#: (tanh) near its reference posture. Tuned on the IK benchmark's targets.
+COST_FADE_POSITION = 0.01
+COST_FADE_ROTATION = 0.1
+COST_SMOOTHING = 0.05
 
 class QpIK(SolverBase):
     """QP differential IK for ``robot``; targets are 4x4 tool poses in the base frame.
@@ -102,9 +108,10 @@ class QpIK(SolverBase):
         if self.cost_step > 0.0:
             # preferred step down the (smoothed) thesis cost, fading near the target so the
             # iteration settles; the damping term carries it into the null space
-            fade = min(1.0, math.sqrt(e[:3] @ e[:3]) / 0.01 + math.sqrt(e[3:] @ e[3:]) / 0.1)
+            fade = min(1.0, math.sqrt(e[:3] @ e[:3]) / COST_FADE_POSITION
+                       + math.sqrt(e[3:] @ e[3:]) / COST_FADE_ROTATION)
             slope = weights.joint_weights(self.n) * np.tanh(
-                (q - weights.reference_posture(self.n)) / 0.05)
+                (q - weights.reference_posture(self.n)) / COST_SMOOTHING)
             c += self.damping * self.cost_step * fade * slope / max(slope.max(initial=0), 1e-12)
         lb = np.maximum(self.lo - q, -self.max_step)
         ub = np.minimum(self.hi - q, self.max_step)
