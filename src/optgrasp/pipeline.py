@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.hardware.arm import GripperError
 from optgrasp.hardware.samples import START_TOLERANCE, StopReport, check_rate
+from optgrasp.perception.scene import rank_objects
 from optgrasp.profile import profile_of
 
 
@@ -61,7 +62,6 @@ _FAILS = {
 #: the stages after which the arm may have moved
 _MOVING = (PickState.EXECUTE, PickState.CLOSE_GRIPPER, PickState.LIFT, PickState.VERIFY)
 
-SELECTIONS = ("nearest", "largest")
 
 #: thickness (m) of the slab below the perceived table top that the motion checks treat as
 #: the table when it is modelled as a box (ASSUMED: table tops are 2-4 cm thick)
@@ -158,23 +158,18 @@ class _Run:
 
 
 def select_object(scene, how: str | int = "nearest", reference: NDArray | None = None) -> int:
-    """Index of the object to pick: ``"nearest"`` to ``reference`` (base frame, horizontal
-    distance; default the base origin), ``"largest"`` (most points), or an index."""
+    """Index of the object to pick: an index, or the first of
+    :func:`~optgrasp.perception.scene.rank_objects` (``"nearest"`` to ``reference``, base
+    frame, or ``"largest"``)."""
     n = len(scene.objects)
     if isinstance(how, (int, np.integer)) and not isinstance(how, bool):
         if not 0 <= how < n:
             raise _Fail(f"object index {how} out of range: the scene has {n} objects")
         return int(how)
-    if how not in SELECTIONS:
-        raise InvalidInput(f"object selection must be an index or one of {SELECTIONS}, "
-                           f"got {how!r}")
+    order = rank_objects(scene.objects, how, reference)
     if n == 0:
         raise _Fail("the table holds no object")
-    if how == "largest":
-        return int(np.argmax([len(o.indices) for o in scene.objects]))
-    ref = np.zeros(3) if reference is None else np.asarray(reference, float)
-    d = [np.hypot(*(o.box_centre[:2] - ref[:2])) for o in scene.objects]
-    return int(np.argmin(d))
+    return order[0]
 
 
 def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray[np.float64],
@@ -260,7 +255,7 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     try:
         out["scene"] = scene = run(PickState.PERCEIVE, do_perceive)
         out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
-                                      robot.dh_base_pose[:3, 3] if robot.arm else None)
+                                      robot.arm_origin)
         obj = scene.objects[k]
         out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
         out["trajectory"] = run(PickState.PLAN_MOTION, _plan_pick_motion, robot, q_start, via,

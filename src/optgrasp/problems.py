@@ -42,8 +42,9 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import Gripper
 from optgrasp.grasp.planner import GraspPlan, GraspWeights, PlannerSettings, plan_grasp
 from optgrasp.ik.cost import CostWeights
+from optgrasp.perception.scene import SELECTIONS, rank_objects
 
-SELECT = ("nearest", "largest", "index")
+SELECT = (*SELECTIONS, "index")
 _TOP = {"description", "q_current", "scene", "object", "gripper", "weights", "solver"}
 _SCENE = {"kind", "objects", "head", "camera_pose", "noise", "seed", "path"}
 _OBJ = {"name", "shape", "size", "x", "y", "yaw"}
@@ -272,7 +273,8 @@ def _camera_pose(problem: Problem, robot) -> np.ndarray:
 
 def build_scene(problem: Problem, robot):
     """Render (or load) and perceive the problem's scene: ``(Scene, objects)`` in the base
-    frame, ``objects`` ordered by the problem's selection (the chosen one first)."""
+    frame, ``objects`` ordered by the problem's selection (the chosen one first; the same
+    ranking as :func:`~optgrasp.pipeline.select_object`)."""
     from optgrasp.perception import load_cloud, make_scene, perceive
     from optgrasp.perception.synthetic import CATALOGUE, DepthNoise, SceneObject
     from optgrasp.perception.table import robot_table_prior
@@ -295,10 +297,8 @@ def build_scene(problem: Problem, robot):
     found = list(scene.objects)
     if not found:
         return scene, []
-    if problem.select == "largest":
-        found.sort(key=lambda o: -float(np.prod(o.extents)))
-    elif problem.select == "nearest":
-        found.sort(key=lambda o: float(np.linalg.norm(o.box_centre[:2])))
+    if problem.select in SELECTIONS:
+        found = [found[i] for i in rank_objects(found, problem.select, robot.arm_origin)]
     else:
         if problem.index >= len(found):
             raise _err(problem.path, "object.index",

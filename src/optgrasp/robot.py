@@ -198,6 +198,11 @@ class Robot:
         return self.chain.fk(Q)
 
     @property
+    def arm_origin(self) -> NDArray[np.float64]:
+        """Position (m, base frame) of the arm's first joint: where "nearest" is measured from."""
+        return self.chain.placements[0][:3, 3].copy()
+
+    @property
     def dh_base_pose(self) -> NDArray[np.float64]:
         """Pose of the DH base frame (arm base, DH frame 0) in the base frame (Justina only)."""
         if self.arm is None:

@@ -65,3 +65,21 @@ def test_public_names():
     for name in ("PointCloud", "load_cloud", "find_table", "perceive", "Scene", "Plane",
                  "DetectedObject", "make_scene", "CATALOGUE"):
         assert hasattr(perception, name), name
+
+
+def test_objects_are_ranked_by_distance_from_the_reference_or_by_volume():
+    from types import SimpleNamespace
+
+    from optgrasp.perception.scene import rank_objects
+
+    def box(x, y, size):
+        return SimpleNamespace(box_centre=np.array([x, y, 0.8]), extents=np.array(size))
+
+    objs = [box(0.5, 0.0, (0.1, 0.1, 0.1)), box(0.3, -0.2, (0.05, 0.05, 0.1)),
+            box(0.4, 0.0, (0.2, 0.1, 0.1)), box(0.3, 0.2, (0.05, 0.05, 0.1))]
+    assert rank_objects(objs) == [1, 3, 2, 0]  # ties (1 and 3) keep the detection order
+    assert rank_objects(objs, "nearest", reference=(0.3, -0.2, 1.2))[0] == 1
+    assert rank_objects(objs, "largest") == [2, 0, 1, 3]
+    assert rank_objects([], "largest") == []
+    with pytest.raises(InvalidInput, match=r"one of \('nearest', 'largest'\), got 'heaviest'"):
+        rank_objects(objs, "heaviest")

@@ -8,6 +8,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.objects import (
@@ -123,3 +125,23 @@ def _check_options(options: dict[str, Any], func: Any, what: str) -> None:
     if unknown:
         raise InvalidInput(f"unknown {what} option(s) {unknown} for {func.__name__} "
                            f"(known: {sorted(allowed)})")
+
+
+SELECTIONS = ("nearest", "largest")
+
+
+def rank_objects(objects, how: str = "nearest", reference=None) -> list[int]:
+    """Indices of ``objects`` (detected objects, one frame) in order of preference:
+    ``"nearest"`` first by the horizontal distance (x, y) of the box centre from
+    ``reference`` (a point in the objects' frame, default its origin), ``"largest"`` first
+    by box volume (m^3; unlike a point count, independent of the distance to the camera).
+    Ties keep the detection order."""
+    if how not in SELECTIONS:
+        raise InvalidInput(f"object selection must be an index or one of {SELECTIONS}, "
+                           f"got {how!r}")
+    if how == "largest":
+        key = [-float(np.prod(o.extents)) for o in objects]
+    else:
+        ref = np.zeros(3) if reference is None else np.asarray(reference, float)
+        key = [float(np.hypot(*(o.box_centre[:2] - ref[:2]))) for o in objects]
+    return sorted(range(len(key)), key=key.__getitem__)
