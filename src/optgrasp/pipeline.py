@@ -18,9 +18,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
 from optgrasp.hardware.samples import START_TOLERANCE, StopReport, check_rate
+from optgrasp.ik.solve import solve_ik
+from optgrasp.motion.route import find_route
+from optgrasp.motion.trajectory import Waypoint, plan_motion
+from optgrasp.perception import PointCloud, perceive
+from optgrasp.perception.orientation import min_area_rectangle, plane_basis
 from optgrasp.perception.scene import rank_objects
+from optgrasp.perception.table import robot_table_prior
 from optgrasp.profile import profile_of
 
 
@@ -177,7 +184,6 @@ def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray
     """The table top as a box (4x4 frame at its centre, full extents in m) from the
     plane's inliers in ``cloud``: their minimum-area rectangle in the plane, ``thickness``
     below it (the cloud's frame)."""
-    from optgrasp.perception.orientation import min_area_rectangle, plane_basis
 
     pts = cloud.flat[plane.inliers.reshape(-1)]
     n = np.asarray(plane.normal, float)
@@ -215,10 +221,6 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
     the body (or stays at the lift pose when that move collides). ``verify_tolerance``
     (rad) bounds the final tracking error.
     """
-    from optgrasp.grasp.planner import plan_grasp
-    from optgrasp.motion.trajectory import Waypoint
-    from optgrasp.perception import PointCloud, perceive
-    from optgrasp.perception.table import robot_table_prior
 
     if not isinstance(cloud, PointCloud):
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
@@ -316,7 +318,6 @@ def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: flo
     """The pick's trajectory: for each grasp (the plan's best, then its alternatives) the
     route through ``via``, then through the pre-grasp raised by ``above`` m, then a searched
     one, each with the retreat and else without it; ``out["grasp_index"]`` says which grasp."""
-    from optgrasp.motion.trajectory import Waypoint, plan_motion
 
     table = table_box(scene.plane, cloud)
     failures = []
@@ -494,8 +495,6 @@ def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
     """``via`` followed by the via points of a collision-free route (RRT-Connect) from its
     last configuration (or ``q_start``) to the grasp's pre-grasp; the reason as a string
     when there is none."""
-    from optgrasp.motion.route import find_route
-    from optgrasp.motion.trajectory import Waypoint
 
     q_from = via[-1].q if via else q_start
     found = find_route(robot, q_from, grasp.q_pregrasp, table=table, target=obj,
@@ -511,7 +510,6 @@ def _shifted_configuration(robot, pose, q_seed, offset) -> NDArray[np.float64] |
     """A configuration for ``pose`` translated by ``offset`` (m, base frame): followed
     from ``q_seed`` by the differential solver, else the lowest-cost one; None when the
     pose has no solution."""
-    from optgrasp.ik.solve import solve_ik
 
     T = np.array(pose, dtype=float)
     T[:3, 3] += offset

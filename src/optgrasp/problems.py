@@ -42,7 +42,12 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import Gripper
 from optgrasp.grasp.planner import GraspPlan, GraspWeights, PlannerSettings, plan_grasp
 from optgrasp.ik.cost import CostWeights
+from optgrasp.perception import load_cloud, make_scene, perceive
+from optgrasp.perception.cloud import check_pose
 from optgrasp.perception.scene import SELECTIONS, rank_objects
+from optgrasp.perception.synthetic import CATALOGUE, DepthNoise, SceneObject
+from optgrasp.perception.table import robot_table_prior
+from optgrasp.robot import load_robot
 
 SELECT = (*SELECTIONS, "index")
 _TOP = {"description", "q_current", "scene", "object", "gripper", "weights", "solver"}
@@ -143,7 +148,6 @@ def _dataclass_from(path: Path, cls, table: Any, where: str):
 
 
 def _check_scene(path: Path, table: Any) -> dict:
-    from optgrasp.perception.synthetic import CATALOGUE
 
     table = _keys(path, table, _SCENE, "scene")
     kind = table.get("kind", "synthetic")
@@ -259,7 +263,6 @@ def load_problem(path: str | Path) -> Problem:
 def _camera_pose(problem: Problem, robot) -> np.ndarray:
     sc = problem.scene
     if "camera_pose" in sc:
-        from optgrasp.perception.cloud import check_pose
         try:
             return check_pose(np.array(sc["camera_pose"], float).reshape(4, 4), "camera_pose")
         except InvalidInput as exc:
@@ -275,9 +278,6 @@ def build_scene(problem: Problem, robot):
     """Render (or load) and perceive the problem's scene: ``(Scene, objects)`` in the base
     frame, ``objects`` ordered by the problem's selection (the chosen one first; the same
     ranking as :func:`~optgrasp.pipeline.select_object`)."""
-    from optgrasp.perception import load_cloud, make_scene, perceive
-    from optgrasp.perception.synthetic import CATALOGUE, DepthNoise, SceneObject
-    from optgrasp.perception.table import robot_table_prior
 
     sc = problem.scene
     T = _camera_pose(problem, robot)
@@ -309,7 +309,6 @@ def build_scene(problem: Problem, robot):
 
 def solve_problem(problem: Problem, robot=None) -> tuple[GraspPlan | None, Any, Any]:
     """Plan the problem: ``(plan or None when no object was found, scene, object)``."""
-    from optgrasp.robot import load_robot
 
     robot = robot or load_robot()
     scene, objs = build_scene(problem, robot)

@@ -7,8 +7,9 @@ import optgrasp as og
 from optgrasp import dh
 from optgrasp.errors import InvalidInput
 from optgrasp.ik import solve_ik
-from optgrasp.ik.batch import IKBatchResult, chunk_size, fk_batch, solve_ik_batch
+from optgrasp.ik.batch import IKBatchResult, fk_batch, solve_ik_batch
 from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.mapped import chunk_size
 from optgrasp.ik.result import IKStatus
 from optgrasp.poses import pose_errors
 

@@ -48,6 +48,7 @@ from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
+from optgrasp.perception.orientation import thesis_grasp_angles
 from optgrasp.poses import pose_errors
 
 TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
@@ -487,7 +488,6 @@ def thesis_hand(obj_axes, normal=(0.0, 0.0, 1.0)) -> tuple[NDArray[np.float64], 
     one from above. No tilt and no other choice; :func:`plan_thesis` turns to the hand
     turned by :data:`HALF_TURN` when this one is out of reach, as the thesis' IK does.
     """
-    from optgrasp.perception.orientation import thesis_grasp_angles
 
     ang = thesis_grasp_angles(np.asarray(obj_axes, dtype=float))
     up = np.asarray(normal, float)

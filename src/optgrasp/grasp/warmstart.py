@@ -24,9 +24,9 @@ from numpy.typing import NDArray
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
-from optgrasp.ik.batch import chunk_size
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_search import INFEASIBLE
+from optgrasp.ik.mapped import chunk_size
 from optgrasp.ik.solve import get_solver, has_geometric
 from optgrasp.poses import pose_errors_batch
 
@@ -270,7 +270,7 @@ _EVAL_PER_CALL = 3.0
 @functools.cache
 def _plan_pieces(n: int) -> tuple[float, tuple[int, ...]]:
     """(cost, sizes) of the cheapest split of ``n`` targets into mapped calls: the batch
-    pads a call up to a power of 4 (:func:`~optgrasp.ik.batch.chunk_size`), so 18 targets
+    pads a call up to a power of 4 (:func:`~optgrasp.ik.mapped.chunk_size`), so 18 targets
     go as 16 + 1 + 1 rather than as one call of 64."""
     if n == 0:
         return 0.0, ()

@@ -41,7 +41,8 @@ from optgrasp.ik.justina_branches import L1 as _L1
 from optgrasp.ik.justina_branches import L2 as _L2
 from optgrasp.ik.justina_branches import L3 as _L3
 from optgrasp.ik.justina_branches import A as _A
-from optgrasp.ik.justina_branches import all_branches_np
+from optgrasp.ik.justina_branches import all_branches_np, scored_branches_function
+from optgrasp.ik.mapped import MappedCall, chunk_size
 from optgrasp.ik.result import (
     ORIENTATION_TOLERANCE,
     POSITION_TOLERANCE,
@@ -204,7 +205,6 @@ class GeometricIK(SolverBase):
         return wr
 
     def _setup_compiled(self) -> None:
-        from optgrasp.ik.justina_branches import scored_branches_function
         m = self._batch = max(self.n_samples + 4, self.windows * self.n_refine, self.n_refine)
         self._compiled = compiled(scored_branches_function(m))
         self._T_in, self._q1_in = np.zeros(12), np.zeros(m)
@@ -242,7 +242,6 @@ class GeometricIK(SolverBase):
         as :func:`~optgrasp.ik.justina_search.search_function` defines them."""
         if self.search != "golden":
             raise InvalidInput("search_batch needs the golden search")
-        from optgrasp.ik.batch import MappedCall, chunk_size
         n = T_dh.shape[0]
         c = chunk_size(n)
         th = threads if self.settings["compiled"] else 1

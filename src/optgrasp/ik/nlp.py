@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.geometric import GeometricIK
 from optgrasp.ik.reach import ReachSphere
 from optgrasp.ik.result import (
     ORIENTATION_TOLERANCE,
@@ -109,7 +110,6 @@ class NlpIK(SolverBase):
         self._starts = rng.uniform(self.lo, self.hi, size=(max(self.restarts, 1), self.n))
         self._geometric = None
         if profile_of(robot).closed_form_ik:
-            from optgrasp.ik.geometric import GeometricIK
             self._geometric = GeometricIK(robot, compile=compile, search="golden",
                                           position_tolerance=position_tolerance,
                                           orientation_tolerance=orientation_tolerance)

@@ -13,13 +13,13 @@ import math
 import numpy as np
 
 from optgrasp.ik.cost import DEFAULT_WEIGHTS
+from optgrasp.ik.mapped import CHUNK, BatchAnswers, MappedCall, chunk_size, geometric_batch
 from optgrasp.ik.result import IKStatus
 from optgrasp.poses import pose_errors_batch
 
 
 def solve_nlp_batch(nlp, targets, seeds, weights, threads: int, out) -> None:
     """Fill ``out`` (the batch's arrays) with ``nlp``'s answers for ``targets`` ``(N, 4, 4)``."""
-    from optgrasp.ik.batch import CHUNK, _Answers, _geometric
 
     weights = weights or DEFAULT_WEIGHTS
     n, nq = targets.shape[0], nlp.n
@@ -35,8 +35,8 @@ def solve_nlp_batch(nlp, targets, seeds, weights, threads: int, out) -> None:
     starts = []                               # (q (N, nq), known feasible (N,))
     active = reach.copy()
     if nlp._geometric is not None:
-        geo = _Answers(nlp.robot, n)
-        _geometric(nlp._geometric, targets, seeds, weights, threads, geo)
+        geo = BatchAnswers(nlp.robot, n)
+        geometric_batch(nlp._geometric, targets, seeds, weights, threads, geo)
         lost = geo.status_is(IKStatus.UNREACHABLE)
         for i in np.flatnonzero(active & lost):
             out.detail[i] = "wrist centre out of reach"
@@ -103,7 +103,6 @@ class _Stepper:
         self.nlp, self.P, self.chunk, self.threads = nlp, P, chunk, threads
 
     def __call__(self, Q, rows):
-        from optgrasp.ik.batch import MappedCall, chunk_size
 
         n = Q.shape[0]
         Qn, E = np.empty_like(Q), np.empty((n, 12))

@@ -10,6 +10,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optgrasp.ik.cost import DEFAULT_WEIGHTS, thesis_cost
 from optgrasp.poses import check_pose, pose_errors
 
 #: Default tolerances: tool position (m) and orientation (rad).
@@ -96,7 +97,6 @@ class SolverBase:
 
     def _inputs(self, target, seed, weights, validate: bool):
         """(target, seed, weights): checked unless ``validate`` is False, default weights."""
-        from optgrasp.ik.cost import DEFAULT_WEIGHTS
 
         if validate:
             target = check_target(target)
@@ -108,7 +108,6 @@ class SolverBase:
                 cost: float | None = None) -> IKResult:
         """The result of a solve; ``cost``, when given, is ``thesis_cost(q, weights)``
         computed already, and ``q`` a float64 array of shape ``(nq,)``."""
-        from optgrasp.ik.cost import thesis_cost
 
         if q is None:
             pe = oe = cost = math.inf

@@ -15,6 +15,9 @@ from numpy.typing import ArrayLike
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights
+from optgrasp.ik.geometric import GeometricIK
+from optgrasp.ik.nlp import NlpIK
+from optgrasp.ik.qp import QpIK
 from optgrasp.ik.result import (
     ORIENTATION_TOLERANCE,
     POSITION_TOLERANCE,
@@ -49,13 +52,10 @@ def get_solver(robot, method: str, position_tolerance: float = POSITION_TOLERANC
         tol = {"position_tolerance": position_tolerance,
                "orientation_tolerance": orientation_tolerance}
         if method == "geometric":
-            from optgrasp.ik.geometric import GeometricIK
             solver = GeometricIK(robot, **tol, **options)
         elif method == "nlp":
-            from optgrasp.ik.nlp import NlpIK
             solver = NlpIK(robot, **tol, **options)
         else:
-            from optgrasp.ik.qp import QpIK
             solver = QpIK(robot, **tol, **options)
         cache[key] = solver
     return solver

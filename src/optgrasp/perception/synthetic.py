@@ -14,6 +14,7 @@ import numpy as np
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import KINECT, Intrinsics, PointCloud, check_pose
+from optgrasp.robot import load_robot
 
 LABEL_INVALID = 0
 LABEL_TABLE = 1
@@ -45,7 +46,6 @@ def head_camera_pose(pan: float = 0.0, tilt: float = 0.85) -> np.ndarray:
 
 @functools.lru_cache(maxsize=1)
 def _justina():
-    from optgrasp.robot import load_robot
 
     return load_robot()
 

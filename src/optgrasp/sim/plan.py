@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp.planner import GraspWeights, plan_grasp, plan_position_only, plan_thesis
+from optgrasp.pipeline import pick
 
 STRATEGIES = ("position_only", "thesis", "optimised")
 
@@ -27,7 +29,6 @@ def tuned_options() -> dict[str, Any]:
     """:func:`~optgrasp.pipeline.pick` options of the experiment's "tuned" column: the
     grasp point pulled harder to the object's centre (``centring`` 1.0 instead of 0.02),
     an example of weights tuned for a task."""
-    from optgrasp.grasp.planner import GraspWeights
 
     return {"weights": GraspWeights(centring=1.0)}
 
@@ -56,7 +57,6 @@ def strategy_planner(strategy: str, pick_options: dict[str, Any] | None = None):
     """The grasp planner of ``strategy`` (one of :data:`STRATEGIES`) for
     :func:`~optgrasp.pipeline.pick`; InvalidInput for an unknown strategy or for
     ``pick_options`` given to another strategy than the optimised one."""
-    from optgrasp.grasp.planner import plan_grasp, plan_position_only, plan_thesis
 
     if strategy not in STRATEGIES:
         raise InvalidInput(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
@@ -73,7 +73,6 @@ def plan_pick(robot, cloud, T_base_camera: NDArray[np.float64], strategy: str,
     :data:`STRATEGIES`), through :func:`~optgrasp.pipeline.pick` as a dry run with the
     strategy's grasp planner; ``pick_options`` (e.g. ``weights``, ``gripper``) go to
     ``pick`` for the optimised strategy."""
-    from optgrasp.pipeline import pick
 
     planner = strategy_planner(strategy, pick_options)
     t0 = time.perf_counter()

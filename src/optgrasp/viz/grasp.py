@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.viz import checks, shapes
 from optgrasp.viz.colors import CHOSEN, cost_colors
 
@@ -78,7 +79,6 @@ class GripperShape:
 
 
 def _justina_shape() -> GripperShape:
-    from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 
     return GripperShape.from_gripper(JUSTINA_GRIPPER)
 
