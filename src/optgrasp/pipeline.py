@@ -20,7 +20,13 @@ from numpy.typing import NDArray
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
-from optgrasp.hardware.samples import START_TOLERANCE, StopReport, check_rate
+from optgrasp.hardware.samples import (
+    START_TOLERANCE,
+    ExecutionStatus,
+    StopAction,
+    StopReport,
+    check_rate,
+)
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion.route import find_route
 from optgrasp.motion.trajectory import Waypoint, plan_motion
@@ -415,7 +421,8 @@ class _Execution:
             if not rep.ok:
                 self.out["stop"] = _stop_of(rep)
                 raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports),
-                            PickState.TRACKING_FAILED if rep.status == "tracking_error" else None)
+                            PickState.TRACKING_FAILED
+                            if rep.status is ExecutionStatus.TRACKING_ERROR else None)
         return tuple(reports)
 
     def close(self):
@@ -451,7 +458,8 @@ def _stop_of(rep):
     unconfirmed = tuple(getattr(rep, "stop_unconfirmed", ()))
     servos = tuple(getattr(rep, "servos", ()))
     confirmed = tuple(s.id for s in servos if s.id not in unconfirmed)
-    return StopReport(rep.stop_action or "none", confirmed, unconfirmed, servos)
+    action = StopAction(rep.stop_action) if rep.stop_action else StopAction.NONE
+    return StopReport(action, confirmed, unconfirmed, servos)
 
 
 def _measured(driver):

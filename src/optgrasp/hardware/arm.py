@@ -23,10 +23,12 @@ from optgrasp.hardware.samples import (
     START_TOLERANCE,
     ArmState,
     ExecutionReport,
+    ExecutionStatus,
     GripperState,
     SampledTrajectory,
     ServoHealth,
     ServoStatus,
+    StopAction,
     StopReport,
     check_q,
     check_rate,
@@ -58,7 +60,7 @@ A_TORQUE_ENABLE = shared_register("torque_enable").address
 A_GOAL = shared_register("goal_position").address
 A_TORQUE_LIMIT = shared_register("torque_limit").address
 A_PRESENT = shared_register("present_position").address  # read with speed and load after it
-STOP_ACTIONS = ("hold", "torque_off")
+STOP_ACTIONS = (StopAction.HOLD.value, StopAction.TORQUE_OFF.value)
 #: bytes 24 (torque enable) .. 37 (present position) of the MX control table
 _PROBE_LEN = 14
 #: default bound (rad) of how far a joint may lag its goals while streaming
@@ -331,11 +333,12 @@ class ArmDriver:
             except BusError as exc:
                 run.fail(exc)
             except _Behind as exc:
-                run.status, run.error, run.behind = "tracking_error", exc.args[0], exc.args[1]
+                run.status, run.error, run.behind = (ExecutionStatus.TRACKING_ERROR, exc.args[0],
+                                                     exc.args[1])
             except BaseException:
                 self._safe_stop(action)
                 raise
-        if run.status == "completed":
+        if run.status is ExecutionStatus.COMPLETED:
             servos = tuple(ServoStatus(sid, self._role(sid), ServoHealth.OK)
                            for sid in self._state_ids)
             return run.report(float(rate_hz), None, servos, ())
@@ -400,7 +403,7 @@ class ArmDriver:
         for sid in ids:
             st, raw = self._probe(sid)
             good = raw is not None
-            if good and action == "torque_off":
+            if good and action == StopAction.TORQUE_OFF:
                 good = raw[0] == 0
             elif good:
                 goal = int.from_bytes(raw[6:8], "little")
@@ -410,7 +413,8 @@ class ArmDriver:
                                  f"answered, but did not take the {action}")
             statuses.append(st)
             (ok if good else bad).append(sid)
-        return StopReport(action if ok else "failed", tuple(ok), tuple(bad), tuple(statuses))
+        return StopReport(StopAction(action) if ok else StopAction.FAILED, tuple(ok), tuple(bad),
+                          tuple(statuses))
 
     def _safe_stop(self, action: str) -> StopReport:
         """Stop after an error: hold at the measured position (clipped into the limits), or
@@ -437,7 +441,7 @@ class ArmDriver:
             self._torque_off(self._state_ids)
             return self._confirm(self._state_ids, "torque_off")
         except BusError as exc:
-            return StopReport("failed", (), tuple(self._state_ids), tuple(
+            return StopReport(StopAction.FAILED, (), tuple(self._state_ids), tuple(
                 ServoStatus(sid, self._role(sid), ServoHealth.UNKNOWN, 0, str(exc))
                 for sid in self._state_ids))
 
@@ -458,7 +462,7 @@ class ArmDriver:
             rep = self._confirm(ids, "torque_off")
         else:
             rep = self._safe_stop("hold")
-        if rep.action == "failed":
+        if rep.action is StopAction.FAILED:
             raise BusError(f"could not stop the arm: no servo on {self.bus.port} confirmed the "
                            f"stop ({_health_summary(rep.servos)})")
         if rep.unconfirmed:
@@ -549,11 +553,12 @@ class _Run:
         self.sent = self.completed = self.misses = 0
         self.lateness = 0.0
         self.start = time.monotonic()
-        self.status, self.error = "completed", None
+        self.status, self.error = ExecutionStatus.COMPLETED, None
         self.behind: int | None = None
 
     def fail(self, exc: BusError) -> None:
-        self.status = "servo_error" if isinstance(exc, ServoError) else "bus_error"
+        self.status = (ExecutionStatus.SERVO_ERROR if isinstance(exc, ServoError)
+                       else ExecutionStatus.BUS_ERROR)
         self.error = str(exc)
 
     def report(self, rate_hz: float, stopped: str | None, servos: tuple[ServoStatus, ...],

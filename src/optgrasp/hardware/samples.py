@@ -163,15 +163,37 @@ class ServoStatus:
     detail: str = ""
 
 
+class StopAction(StrEnum):
+    """How the arm was stopped: holding the measured position, with torque off, or not at
+    all because no servo confirmed either (``FAILED``); ``NONE`` when nothing was stopped."""
+
+    HOLD = "hold"
+    TORQUE_OFF = "torque_off"
+    FAILED = "failed"
+    NONE = "none"
+
+
+class ExecutionStatus(StrEnum):
+    """How a streamed run ended."""
+
+    COMPLETED = "completed"
+    BUS_ERROR = "bus_error"            # a packet was lost or garbled
+    SERVO_ERROR = "servo_error"        # a servo reported error bits
+    TRACKING_ERROR = "tracking_error"  # a joint lagged its goal beyond the bound
+
+
 @dataclass(frozen=True)
 class StopReport:
-    """A stop: ``action`` ("hold", "torque_off", or "failed" when no servo confirmed it),
-    the IDs that read back the stop (``confirmed``) and those that did not."""
+    """A stop: its :class:`StopAction` (``FAILED`` when no servo confirmed it), the IDs
+    that read back the stop (``confirmed``) and those that did not."""
 
-    action: str
+    action: StopAction
     confirmed: tuple[int, ...]
     unconfirmed: tuple[int, ...]
     servos: tuple[ServoStatus, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "action", StopAction(self.action))
 
 
 @dataclass(frozen=True)
@@ -203,9 +225,9 @@ class ExecutionReport:
     Following error = measured - commanded position (rad), per joint.
     """
 
-    status: str
+    status: ExecutionStatus
     error: str | None
-    stop_action: str | None
+    stop_action: StopAction | None
     rate_hz: float
     n_samples: int
     n_sent: int
@@ -220,6 +242,11 @@ class ExecutionReport:
     servos: tuple[ServoStatus, ...] = ()
     stop_unconfirmed: tuple[int, ...] = ()
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", ExecutionStatus(self.status))
+        if self.stop_action is not None:
+            object.__setattr__(self, "stop_action", StopAction(self.stop_action))
+
     @property
     def ok(self) -> bool:
-        return self.status == "completed"
+        return self.status is ExecutionStatus.COMPLETED

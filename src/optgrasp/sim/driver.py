@@ -28,9 +28,11 @@ from optgrasp.hardware.samples import (
     START_TOLERANCE,
     ArmState,
     ExecutionReport,
+    ExecutionStatus,
     GripperState,
     ServoHealth,
     ServoStatus,
+    StopAction,
     StopReport,
     check_q,
     check_rate,
@@ -267,7 +269,8 @@ class SimArm:
         peak = np.abs(ferr).max(axis=0)
         self.track_error = max(self.track_error, float(peak.max()))
         return ExecutionReport(
-            status="completed", error=None, stop_action=None, rate_hz=float(rate_hz),
+            status=ExecutionStatus.COMPLETED, error=None, stop_action=None,
+            rate_hz=float(rate_hz),
             n_samples=n, n_sent=n, duration_s=float(at[-1] * self.timestep),
             achieved_rate_hz=float(rate_hz) if n > 1 else 0.0, deadline_misses=0,
             max_lateness_s=float(lateness.max()),
@@ -293,7 +296,7 @@ class SimArm:
                                                            self.upper)
             ids = [j.id for j in self.servo_map.joints]
             ids += [j.slave.id for j in self.servo_map.joints if j.slave]
-        action = "hold" if self.torque_enabled else "torque_off"
+        action = StopAction.HOLD if self.torque_enabled else StopAction.TORQUE_OFF
         servos = tuple(self._status(sid) for sid in ids)
         ok = tuple(s.id for s in servos if s.health is ServoHealth.OK)
         bad = tuple(s.id for s in servos if s.health is not ServoHealth.OK)
