@@ -6,13 +6,16 @@ import pytest
 from optgrasp.errors import InvalidInput
 from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
+from optgrasp.hardware.driver import Command, RecordingDriver
+from optgrasp.hardware.samples import StopAction
 from optgrasp.hardware.servo_map import load_servo_map
 from optgrasp.hardware.servos import rad_to_ticks
 from optgrasp.hardware.sim import Fault, SimulatedChain, goals_outside_limits
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception import PointCloud
 from optgrasp.perception.synthetic import make_scene, place
-from optgrasp.pipeline import PickState, pick, select_object, table_box
+from optgrasp.perception.table import table_box
+from optgrasp.pipeline import PickState, pick, select_object
 
 
 @pytest.fixture(scope="module")
@@ -200,140 +203,103 @@ def test_the_gripper_is_opened_before_the_approach(robot, table_scene, sim_arm):
     assert sum(r.servo_id == j1 for r in log[:first_open]) == 1 + before
 
 
-class _RecordingDriver:
-    """A driver that records the calls pick makes, and follows every goal exactly: the
-    fingers reach a gripper goal during the next wait."""
+def _recording(robot, cls=RecordingDriver):
+    """A recording driver of ``cls`` starting at the zero posture."""
+    return cls(robot.lower, robot.upper, np.zeros(robot.nq))
 
-    def __init__(self, nq: int) -> None:
-        self.q, self.calls = np.zeros(nq), []
-        self.servo_map = load_servo_map()
-        g = self.servo_map.gripper
-        self.finger, self.finger_goal = g.open_rad, g.open_rad
 
-    def read_state(self):
-        from optgrasp.hardware.samples import ArmState
-
-        return ArmState(0.0, self.q.copy(), np.zeros_like(self.q), np.zeros_like(self.q), {})
-
-    def execute_samples(self, t, q, qd, rate_hz=None):
-        from optgrasp.hardware.samples import ExecutionReport
-
-        self.calls.append(("execute", len(t)))
-        self.q = np.asarray(q[-1], float)
-        z = np.zeros_like(self.q)
-        return ExecutionReport("completed", None, None, rate_hz, len(t), len(t), 0.0, rate_hz,
-                               0, 0.0, 0.0, 0.0, z, z)
-
-    def read_gripper(self):
-        from optgrasp.hardware.samples import GripperState, ServoHealth, ServoStatus
-
-        fingers = self.servo_map.gripper.servos
-        goal = {f.id: int(rad_to_ticks(self.finger_goal, f.direction, f.zero_ticks))
-                for f in fingers}
-        return GripperState({f.id: self.finger for f in fingers}, goal,
-                            {f.id: True for f in fingers},
-                            tuple(ServoStatus(f.id, "gripper", ServoHealth.OK) for f in fingers))
-
-    def open_gripper(self):
-        self.calls.append(("open",))
-        self.finger_goal = self.servo_map.gripper.open_rad
-        return self.read_gripper()
-
-    def close_gripper(self):
-        self.calls.append(("close",))
-        self.finger_goal = self.servo_map.gripper.closed_rad
-        return self.read_gripper()
-
-    def wait(self, seconds):
-        self.calls.append(("wait", seconds))
-        self.finger = self.finger_goal
-
-    def stop(self, *, torque_off=True):
-        from optgrasp.hardware.samples import StopReport
-
-        self.calls.append(("stop", torque_off))
-        ids = tuple(j.id for j in self.servo_map.joints)
-        return StopReport("torque_off" if torque_off else "hold", ids, ())
+def _calls(drv) -> list[tuple]:
+    """The driver's commands as (kind,) or (kind, value) tuples."""
+    out = []
+    for c in drv.commands:
+        if c.kind == "execute":
+            out.append(("execute", len(c.data[0])))
+        elif c.kind in ("wait", "stop"):
+            out.append((c.kind, c.data))
+        else:
+            out.append((c.kind,))
+    return out
 
 
 def test_pick_opens_before_the_approach_and_waits_through_the_driver(robot, table_scene):
-    drv = _RecordingDriver(robot.nq)
+    drv = _recording(robot)
     rep = pick(robot, table_scene.cloud, driver=drv)
     assert rep.state is PickState.DONE, rep.reason
     moving = [s.name for s in rep.trajectory.segments if not s.is_hold and s.duration > 0]
-    kinds = [c[0] for c in drv.calls]
-    assert kinds.count("open") == 1 and kinds.count("close") == 1
+    calls = _calls(drv)
+    kinds = [c[0] for c in calls]
+    assert kinds.count("open_gripper") == 1 and kinds.count("close_gripper") == 1
     # open right before the approach is streamed; the close is followed by the driver's
     # wait of the trajectory's gripper time (not a sleep of the caller's)
-    assert kinds.index("open") == moving.index("approach")
-    k = kinds.index("close")
-    assert drv.calls[k + 1] == ("wait", rep.trajectory.settings.gripper_time)
+    assert kinds.index("open_gripper") == moving.index("approach")
+    k = kinds.index("close_gripper")
+    assert calls[k + 1] == ("wait", rep.trajectory.settings.gripper_time)
     assert kinds[k + 2:] == ["execute"] * (len(moving) - moving.index("grasp") - 1)
-    assert ("stop", False) not in drv.calls
+    assert "stop" not in kinds
 
 
 def test_a_gripper_bus_error_before_the_approach_stops_the_arm(robot, table_scene):
     from optgrasp.errors import BusError
 
-    class Failing(_RecordingDriver):
+    class Failing(RecordingDriver):
         def open_gripper(self):
             raise BusError("no reply from the gripper servos")
 
-    drv = Failing(robot.nq)
+    drv = _recording(robot, Failing)
     rep = pick(robot, table_scene.cloud, driver=drv)
     assert rep.state is PickState.BUS_ERROR
     assert rep.reason == "approach: gripper: no reply from the gripper servos"
-    assert drv.calls[-1] == ("stop", False)
-    assert len(rep.executions) == [c[0] for c in drv.calls].count("execute")
+    assert _calls(drv)[-1] == ("stop", StopAction.HOLD)
+    assert len(rep.executions) == drv.kinds().count("execute")
 
 
 def test_an_arm_held_back_ends_the_pick_as_a_tracking_failure(robot, table_scene):
-    class Blocked(_RecordingDriver):
+    class Blocked(RecordingDriver):
         """Stops 0.3 rad short on joint 4 in the approach, as if the hand hit something."""
 
-        def execute_samples(self, t, q, qd, rate_hz=None):
-            rep = super().execute_samples(t, q, qd, rate_hz)
-            if len([c for c in self.calls if c[0] == "execute"]) == 2:
+        def execute_samples(self, t, q, qd=None, *, rate_hz=100.0):
+            rep = super().execute_samples(t, q, qd, rate_hz=rate_hz)
+            if self.kinds().count("execute") == 2:
                 self.q[3] -= 0.3
             return rep
 
-    drv = Blocked(robot.nq)
+    drv = _recording(robot, Blocked)
     rep = pick(robot, table_scene.cloud, driver=drv)
     assert rep.state is PickState.TRACKING_FAILED
     assert rep.reason.startswith(f"{rep.trajectory.segments[2].name}: the arm is 0.300 rad "
                                  "behind the trajectory on right_arm_j4 (tolerance 0.1 rad)")
-    assert drv.calls[-1] == ("stop", False)
-    assert [c[0] for c in drv.calls].count("execute") == 2
+    assert _calls(drv)[-1] == ("stop", StopAction.HOLD)
+    assert drv.kinds().count("execute") == 2
 
 
 def test_a_dead_bus_ends_every_pick_in_a_report(robot, table_scene):
     from optgrasp.errors import BusError
 
-    class DeadAtClose(_RecordingDriver):
+    class DeadAtClose(RecordingDriver):
         def close_gripper(self):
             raise BusError("serial port closed")
 
         def stop(self, *, torque_off=True):
             raise BusError("serial port closed")
 
-    rep = pick(robot, table_scene.cloud, driver=DeadAtClose(robot.nq))
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, DeadAtClose))
     assert rep.state is PickState.BUS_ERROR
     assert rep.reason.startswith("gripper: serial port closed")
     assert str(rep.stop).startswith("stop failed")
 
-    class DeadFromTheStart(_RecordingDriver):
+    class DeadFromTheStart(RecordingDriver):
         def read_state(self):
             raise BusError("no status packet from servo ID 1")
 
-    rep = pick(robot, table_scene.cloud, driver=DeadFromTheStart(robot.nq))
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, DeadFromTheStart))
     assert rep.state is PickState.BUS_ERROR and rep.stages == ()
     assert rep.reason == "reading the arm's start position: no status packet from servo ID 1"
 
-    class Raising(_RecordingDriver):
-        def execute_samples(self, t, q, qd, rate_hz=None):
+    class Raising(RecordingDriver):
+        def execute_samples(self, t, q, qd=None, *, rate_hz=100.0):
             raise BusError("writing to serial port '/dev/ttyUSB0' failed")
 
-    rep = pick(robot, table_scene.cloud, driver=Raising(robot.nq))
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, Raising))
     assert rep.state is PickState.BUS_ERROR and "writing to serial port" in rep.reason
     assert rep.arm_state is not None  # the state reads still answer
 
@@ -354,27 +320,46 @@ def test_fingers_stopped_by_the_object_close_and_fingers_that_never_moved_do_not
 
     g = load_servo_map().gripper
 
-    class OnTheObject(_RecordingDriver):
+    class OnTheObject(RecordingDriver):
         """The fingers stop a quarter of the way, at the object's faces."""
 
         def wait(self, seconds):
             super().wait(seconds)
-            if self.finger == g.closed_rad:
-                self.finger = g.open_rad + 0.25 * (g.closed_rad - g.open_rad)
+            if all(a == g.closed_rad for a in self.finger.values()):
+                self.finger = {sid: g.open_rad + 0.25 * (g.closed_rad - g.open_rad)
+                               for sid in self.finger}
 
-    class Stuck(_RecordingDriver):
+    class Stuck(RecordingDriver):
         """The fingers take the goal but stay open."""
 
         def wait(self, seconds):
-            self.calls.append(("wait", seconds))
+            self.commands.append(Command("wait", seconds))
 
-    rep = pick(robot, table_scene.cloud, driver=OnTheObject(robot.nq))
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, OnTheObject))
     assert rep.state is PickState.DONE, rep.reason
     assert list(rep.gripper.angle.values()) == pytest.approx([0.4, 0.4])
-    drv = Stuck(robot.nq)
+    drv = _recording(robot, Stuck)
     rep = pick(robot, table_scene.cloud, driver=drv)
     assert rep.state is PickState.GRIPPER_FAILED
     assert rep.reason == ("gripper: the fingers did not close: ID 9 at 0.600 rad, not closing "
                           "toward -0.200 rad, ID 10 at 0.600 rad, not closing toward -0.200 rad")
-    assert drv.calls[-1] == ("stop", False) and isinstance(rep.stop, StopReport)
+    assert _calls(drv)[-1] == ("stop", StopAction.HOLD) and isinstance(rep.stop, StopReport)
     assert rep.stages[-1].stage is PickState.CLOSE_GRIPPER
+
+
+def test_pick_settings_are_one_config_that_keyword_options_replace(robot, table_scene):
+    from optgrasp.pipeline import PickConfig
+
+    cfg = PickConfig(select="largest", retreat=0.05)
+    assert PickConfig.of(cfg, {"retreat": 0.0}) == PickConfig(select="largest", retreat=0.0)
+    assert PickConfig.of(None, {}) == PickConfig()
+    with pytest.raises(InvalidInput, match=r"unknown pick option\(s\) \['speed'\]"):
+        pick(robot, table_scene.cloud, speed=2.0)
+    with pytest.raises(InvalidInput, match="retreat must be a finite number >= 0, got -0.1"):
+        PickConfig(retreat=-0.1)
+    with pytest.raises(InvalidInput, match="verify_tolerance must be a finite number > 0"):
+        PickConfig(verify_tolerance=0.0)
+    with pytest.raises(InvalidInput, match="config must be a PickConfig, got dict"):
+        pick(robot, table_scene.cloud, config={"select": 1})
+    rep = pick(robot, table_scene.cloud, config=PickConfig(select=1))
+    assert rep.object_index == 1 and rep.settings["select"] == 1

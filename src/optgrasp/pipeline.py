@@ -9,8 +9,10 @@ can happen to valid input ends in a :class:`PickReport`.
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
 from enum import StrEnum
 from typing import Any
 
@@ -20,6 +22,7 @@ from numpy.typing import NDArray
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
+from optgrasp.hardware.driver import Driver
 from optgrasp.hardware.samples import (
     START_TOLERANCE,
     ExecutionStatus,
@@ -27,13 +30,12 @@ from optgrasp.hardware.samples import (
     StopReport,
     check_rate,
 )
-from optgrasp.ik.solve import solve_ik
-from optgrasp.motion.route import find_route
-from optgrasp.motion.trajectory import Waypoint, plan_motion
+from optgrasp.motion.pick_motion import plan_pick_motion
+from optgrasp.motion.settings import MotionSettings
+from optgrasp.motion.trajectory import Waypoint
 from optgrasp.perception import PointCloud, perceive
-from optgrasp.perception.orientation import min_area_rectangle, plane_basis
 from optgrasp.perception.scene import rank_objects
-from optgrasp.perception.table import robot_table_prior
+from optgrasp.perception.table import robot_table_prior, table_box
 from optgrasp.profile import profile_of
 
 
@@ -74,11 +76,6 @@ _FAILS = {
 
 #: the stages after which the arm may have moved
 _MOVING = (PickState.EXECUTE, PickState.CLOSE_GRIPPER, PickState.LIFT, PickState.VERIFY)
-
-
-#: thickness (m) of the slab below the perceived table top that the motion checks treat as
-#: the table when it is modelled as a box (ASSUMED: table tops are 2-4 cm thick)
-TABLE_THICKNESS = 0.04
 
 
 
@@ -185,100 +182,155 @@ def select_object(scene, how: str | int = "nearest", reference: NDArray | None =
     return order[0]
 
 
-def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray[np.float64],
-                                                              NDArray[np.float64]]:
-    """The table top as a box (4x4 frame at its centre, full extents in m) from the
-    plane's inliers in ``cloud``: their minimum-area rectangle in the plane, ``thickness``
-    below it (the cloud's frame)."""
+@dataclass(frozen=True)
+class PickConfig:
+    """Settings of :func:`pick`.
 
-    pts = cloud.flat[plane.inliers.reshape(-1)]
-    n = np.asarray(plane.normal, float)
-    e1, e2 = plane_basis(n)
-    rect = min_area_rectangle(np.stack([pts @ e1, pts @ e2], axis=1))
-    c, s = np.cos(rect.angle), np.sin(rect.angle)
-    x = c * e1 + s * e2
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(n, x), n])
-    on_plane = rect.centre[0] * e1 + rect.centre[1] * e2 - plane.offset * n
-    T[:3, 3] = on_plane - 0.5 * thickness * n
-    return T, np.array([rect.length, rect.width, thickness])
-
-
-def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
-         select: str | int = "nearest", q_start=None, q_ready=None, planner=None, weights=None,
-         gripper=None, planner_settings=None, motion_settings=None, rate_hz: float = 100.0,
-         verify_tolerance: float = 0.05, retreat: float = 0.10, above: float = 0.10,
-         perceive_options: dict | None = None) -> PickReport:
-    """Run the pick task on ``cloud`` with ``robot``.
-
-    A camera-frame cloud needs ``T_base_camera`` (4x4, e.g. ``robot.camera_pose(pan,
-    tilt)``). ``driver`` is a connected :class:`~optgrasp.hardware.arm.ArmDriver`
-    (real or simulated chain); without one the task stops after motion planning
-    in state ``plan_motion`` (nothing to execute). ``q_start`` defaults to the
-    driver's measured position, else zero. ``planner`` chooses the grasp (default
+    ``select``: the object (an index, or a ranking of
+    :func:`~optgrasp.perception.scene.rank_objects`); ``q_ready`` (rad): the posture passed
+    on the way to the pre-grasp (None: the robot profile's, :data:`~optgrasp.profile.JUSTINA_READY`
+    on Justina, none elsewhere); ``planner``: chooses the grasp (default
     :func:`~optgrasp.grasp.planner.plan_grasp`; the baselines ``plan_thesis`` and
-    ``plan_position_only`` take the same arguments). The arm passes through ``q_ready``
-    (default: the robot profile's ready posture, :data:`~optgrasp.profile.JUSTINA_READY` on
-    Justina, none elsewhere) on its way to the
-    pre-grasp; when that straight route collides, the motion is tried again through
-    the pre-grasp pose raised by ``above`` m, then along a searched collision-free
-    route (:func:`~optgrasp.motion.route.find_route`), and then with the plan's
-    alternative grasps. After the lift the object is carried ``retreat`` m back toward
-    the body (or stays at the lift pose when that move collides). ``verify_tolerance``
-    (rad) bounds the final tracking error.
+    ``plan_position_only`` take the same arguments) with ``weights``, ``gripper`` and
+    ``planner_settings``; ``motion_settings`` for the trajectory; ``rate_hz`` of the streamed
+    samples; ``verify_tolerance`` (rad) bounds the final tracking error; ``retreat`` and
+    ``above`` (m): see :func:`~optgrasp.motion.pick_motion.plan_pick_motion`;
+    ``perceive_options`` go to :func:`~optgrasp.perception.perceive`.
     """
 
+    select: str | int = "nearest"
+    q_ready: Any = None
+    planner: Callable[..., Any] | None = None
+    weights: Any = None
+    gripper: Any = None
+    planner_settings: Any = None
+    motion_settings: MotionSettings | None = None
+    rate_hz: float = 100.0
+    verify_tolerance: float = 0.05
+    retreat: float = 0.10
+    above: float = 0.10
+    perceive_options: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rate_hz", check_rate(self.rate_hz))
+        for name in ("verify_tolerance", "retreat", "above"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v < 0 or (name == "verify_tolerance" and v == 0):
+                low = "> 0" if name == "verify_tolerance" else ">= 0"
+                raise InvalidInput(f"{name} must be a finite number {low}, got {v!r}")
+
+    @classmethod
+    def of(cls, config: PickConfig | None, options: dict[str, Any]) -> PickConfig:
+        """``config`` (default settings when None) with ``options`` replacing its fields;
+        InvalidInput naming an unknown option."""
+        base = config if config is not None else cls()
+        if not isinstance(base, cls):
+            raise InvalidInput(f"config must be a PickConfig, got {type(base).__name__}")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise InvalidInput(f"unknown pick option(s) {unknown}; the options are "
+                               f"{sorted(names)}")
+        return replace(base, **options) if options else base
+
+
+@dataclass
+class _Record:
+    """What the pick's stages produced so far (the fields of its report)."""
+
+    cloud: Any = None
+    scene: Any = None
+    object_index: int | None = None
+    plan: Any = None
+    grasp_index: int | None = None
+    trajectory: Any = None
+    executions: tuple[Any, ...] = ()
+    arm_state: Any = None
+    stop: Any = None
+    gripper: Any = None
+
+
+def pick(robot, cloud, *, driver: Driver | None = None, T_base_camera: NDArray | None = None,
+         q_start=None, config: PickConfig | None = None, **options) -> PickReport:
+    """Run the pick task on ``cloud`` with ``robot``: perceive, select, plan the grasp and
+    the motion, and on a ``driver`` (any :class:`~optgrasp.hardware.driver.Driver`: the
+    servo chain, the MuJoCo arm, a recording one) execute, close, lift and verify.
+
+    A camera-frame cloud needs ``T_base_camera`` (4x4, e.g. ``robot.camera_pose(pan,
+    tilt)``). Without a driver the task ends ``planned`` after motion planning.
+    ``q_start`` defaults to the driver's measured position, else zero. ``config`` (a
+    :class:`PickConfig`) holds the settings; keyword ``options`` replace its fields
+    (``pick(robot, cloud, select="largest")``).
+    """
+    cfg = PickConfig.of(config, options)
     if not isinstance(cloud, PointCloud):
         raise InvalidInput(f"cloud must be a PointCloud, got {type(cloud).__name__}")
-    cloud = _in_base_frame(cloud, T_base_camera)
-    rate_hz = check_rate(rate_hz)
-    settings = {"select": select, "rate_hz": rate_hz, "verify_tolerance": verify_tolerance,
-                "executed": driver is not None}
+    record = _Record(cloud=_in_base_frame(cloud, T_base_camera))
+    settings = {"select": cfg.select, "rate_hz": cfg.rate_hz,
+                "verify_tolerance": cfg.verify_tolerance, "executed": driver is not None}
     run = _Run()
-    out: dict[str, Any] = {"cloud": cloud}
     if q_start is None:
         try:
             q_start = driver.read_state().q if driver is not None else np.zeros(robot.nq)
         except BusError as exc:
             return _report(PickState.BUS_ERROR, f"reading the arm's start position: {exc}", run,
-                           out, settings)
+                           record, settings)
     q_start = robot.check_q(q_start, "q_start")
-    if q_ready is None:
-        q_ready = profile_of(robot).ready
+    q_ready = profile_of(robot).ready if cfg.q_ready is None else cfg.q_ready
     via = () if q_ready is None else (Waypoint(robot.check_q(q_ready, "q_ready"), "ready"),)
+    stages = _Stages(robot, cfg, q_start, via, record)
+    ex = _Execution(robot, driver, cfg.rate_hz, cfg.verify_tolerance, record)
+    try:
+        record.scene = scene = run(PickState.PERCEIVE, stages.perceive)
+        record.object_index = k = run(PickState.SELECT_OBJECT, select_object, scene, cfg.select,
+                                      robot.arm_origin)
+        record.plan = run(PickState.PLAN_GRASP, stages.plan_grasp, scene.objects[k])
+        record.trajectory = run(PickState.PLAN_MOTION, stages.plan_motion, scene.objects[k])
+        if driver is None:
+            return _report(PickState.PLANNED, "planned; no driver to execute on", run, record,
+                           settings)
+        record.executions = run(PickState.EXECUTE, ex.stream, _before_close(record.trajectory))
+        run(PickState.CLOSE_GRIPPER, ex.close)
+        record.executions += run(PickState.LIFT, ex.stream, _after_close(record.trajectory))
+        run(PickState.VERIFY, ex.verify)
+    except _Fail as exc:
+        return _failure_report(exc, run, record, driver, settings)
+    record.arm_state = run.stages[-1].result
+    return _report(PickState.DONE, "object picked and lifted", run, record, settings)
 
-    def do_perceive():
+
+class _Stages:
+    """The planning stages of a pick, each one call that returns its result or raises _Fail."""
+
+    def __init__(self, robot, cfg: PickConfig, q_start, via, record: _Record) -> None:
+        self.robot, self.cfg, self.q_start, self.via, self.record = robot, cfg, q_start, via, \
+            record
+
+    def perceive(self):
         try:
             # the table is looked for where this robot's arm can work (its table prior)
-            options = {"table_prior": robot_table_prior(robot), **(perceive_options or {})}
-            return perceive(cloud, **options)
+            options = {"table_prior": robot_table_prior(self.robot),
+                       **(self.cfg.perceive_options or {})}
+            return perceive(self.record.cloud, **options)
         except NoTableFound as exc:
             raise _Fail(str(exc)) from None
 
-    def do_plan_grasp(scene, obj):
-        return _feasible(planner or plan_grasp, robot, obj, scene, weights=weights,
-                         gripper=gripper, q_current=q_start, settings=planner_settings)
+    def plan_grasp(self, obj):
+        cfg = self.cfg
+        return _feasible(cfg.planner or plan_grasp, self.robot, obj, self.record.scene,
+                         weights=cfg.weights, gripper=cfg.gripper, q_current=self.q_start,
+                         settings=cfg.planner_settings)
 
-    ex = _Execution(robot, driver, rate_hz, verify_tolerance, out)
-    try:
-        out["scene"] = scene = run(PickState.PERCEIVE, do_perceive)
-        out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
-                                      robot.arm_origin)
-        obj = scene.objects[k]
-        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
-        out["trajectory"] = run(PickState.PLAN_MOTION, _plan_pick_motion, robot, q_start, via,
-                                plan, scene, obj, cloud, retreat, above, motion_settings, out)
-        if driver is None:
-            return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
-                           settings)
-        out["executions"] = run(PickState.EXECUTE, ex.stream, _before_close(out["trajectory"]))
-        run(PickState.CLOSE_GRIPPER, ex.close)
-        out["executions"] += run(PickState.LIFT, ex.stream, _after_close(out["trajectory"]))
-        run(PickState.VERIFY, ex.verify)
-    except _Fail as exc:
-        return _failure_report(exc, run, out, driver, settings)
-    out["arm_state"] = run.stages[-1].result
-    return _report(PickState.DONE, "object picked and lifted", run, out, settings)
+    def plan_motion(self, obj):
+        table = table_box(self.record.scene.plane, self.record.cloud)
+        found = plan_pick_motion(self.robot, self.q_start, self.record.plan, table=table,
+                                 target=obj, via=self.via, retreat=self.cfg.retreat,
+                                 above=self.cfg.above, settings=self.cfg.motion_settings)
+        if not found.success:
+            raise _Fail(found.reason, found.trajectory)
+        self.record.grasp_index = found.grasp_index
+        return found.trajectory
 
 
 def _feasible(planner, robot, obj, scene, **options):
@@ -301,81 +353,44 @@ def _in_base_frame(cloud, T_base_camera):
     return cloud.transform(T_base_camera)
 
 
-def _failure_report(exc: _Fail, run: _Run, out: dict, driver, settings: dict) -> PickReport:
+def _failure_report(exc: _Fail, run: _Run, record: _Record, driver,
+                    settings: dict) -> PickReport:
     """The report of a pick that failed in its last stage, with what that stage left and,
     once the arm may have moved, the arm's state as measured now."""
     failed = run.stages[-1].stage
     if failed in (PickState.EXECUTE, PickState.LIFT) and exc.result:
-        out["executions"] = tuple(out.get("executions", ())) + tuple(exc.result)
+        record.executions = tuple(record.executions) + tuple(exc.result)
     elif failed is PickState.PLAN_GRASP:
-        out["plan"] = exc.result  # the infeasible plan, with its reasons
+        record.plan = exc.result  # the infeasible plan, with its reasons
     elif failed is PickState.PLAN_MOTION:
-        out["trajectory"] = exc.result  # the last route tried, with its collision
+        record.trajectory = exc.result  # the last route tried, with its collision
     state, reason = exc.state or _FAILS[failed], str(exc)
     if driver is not None and failed in _MOVING:
-        out["arm_state"] = _measured(driver)
-        if out["arm_state"] is None:
+        record.arm_state = _measured(driver)
+        if record.arm_state is None:
             reason += "; the arm does not answer: its state is unknown"
-    return _report(state, reason, run, out, settings)
-
-
-def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: float, above: float,
-                      motion_settings, out: dict):
-    """The pick's trajectory: for each grasp (the plan's best, then its alternatives) the
-    route through ``via``, then through the pre-grasp raised by ``above`` m, then a searched
-    one, each with the retreat and else without it; ``out["grasp_index"]`` says which grasp."""
-
-    table = table_box(scene.plane, cloud)
-    failures = []
-    for k, grasp in enumerate((plan, *plan.alternatives)):
-        q_retreat = retreat_configuration(robot, grasp, retreat)
-        q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
-        routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
-        transit_blocked = False
-        while routes:
-            route = routes.pop(0)
-            for q_ret in (q_retreat, grasp.q_lift):
-                traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
-                                   q_retreat=q_ret, via=route, settings=motion_settings)
-                if traj.success:
-                    out["grasp_index"] = k
-                    return traj
-                failures.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}"
-                                f"{'' if q_ret is q_retreat else ' without the retreat'}: "
-                                f"{traj.status}: {traj.message}")
-                if _failed_segment(traj) != "retreat":
-                    break  # staying at the lift pose cannot help
-            transit_blocked |= _blocked_in_transit(traj, route)
-            if not routes and transit_blocked:
-                searched = _searched_route(robot, q_start, via, grasp, table, obj,
-                                           motion_settings)
-                if isinstance(searched, str):
-                    failures.append(f"{grasp.label} via a searched route: {searched}")
-                else:
-                    routes.append(searched)
-                    transit_blocked = False
-    raise _Fail("no collision-free motion for any grasp (" + "; ".join(failures) + ")", traj)
+    return _report(state, reason, run, record, settings)
 
 
 class _Execution:
     """The pick's steps on the arm: stream segments, close the gripper, verify; a failure
-    holds the arm and keeps what the driver reported in ``out``."""
+    holds the arm and keeps what the driver reported in the record."""
 
-    def __init__(self, robot, driver, rate_hz: float, verify_tolerance: float,
-                 out: dict) -> None:
-        self.robot, self.driver, self.out = robot, driver, out
+    def __init__(self, robot, driver: Driver | None, rate_hz: float, verify_tolerance: float,
+                 record: _Record) -> None:
+        self.robot, self.driver, self.out = robot, driver, record
         self.rate_hz, self.verify_tolerance = rate_hz, verify_tolerance
 
     def halt(self) -> None:
         """Hold the arm after a failure and keep the driver's stop report."""
         try:
-            self.out["stop"] = self.driver.stop(torque_off=False)
+            self.out.stop = self.driver.stop(torque_off=False)
         except BusError as exc:
-            self.out["stop"] = f"stop failed: {exc}"
+            self.out.stop = f"stop failed: {exc}"
 
     def gripper_failed(self, what: str, exc: BusError, reports=None):
         """The _Fail of a gripper fault: gripper_failed while the arm still answers."""
-        self.out["gripper"] = getattr(exc, "state", self.out.get("gripper"))
+        self.out.gripper = getattr(exc, "state", self.out.gripper)
         self.halt()
         alive = isinstance(exc, GripperError) and _measured(self.driver) is not None
         text = str(exc) if isinstance(exc, GripperError) else f"gripper: {exc}"
@@ -384,12 +399,12 @@ class _Execution:
 
     def stream(self, names: tuple[str, ...]):
         reports = []
-        for seg in self.out["trajectory"].segments:
+        for seg in self.out.trajectory.segments:
             if seg.name not in names:
                 continue
             if seg.gripper is not None and seg.gripper.action == "open":
                 try:  # issued at the segment's start, before it moves
-                    self.out["gripper"] = self.driver.open_gripper()
+                    self.out.gripper = self.driver.open_gripper()
                 except BusError as exc:
                     raise self.gripper_failed(f"{seg.name}: ", exc, tuple(reports)) from None
             if seg.is_hold or seg.duration <= 0.0:
@@ -419,7 +434,7 @@ class _Execution:
                             PickState.TRACKING_FAILED) from None
             reports.append(rep)
             if not rep.ok:
-                self.out["stop"] = _stop_of(rep)
+                self.out.stop = _stop_of(rep)
                 raise _Fail(f"{seg.name}: {rep.status}: {rep.error}", tuple(reports),
                             PickState.TRACKING_FAILED
                             if rep.status is ExecutionStatus.TRACKING_ERROR else None)
@@ -428,11 +443,11 @@ class _Execution:
     def close(self):
         try:
             before = self.driver.close_gripper()
-            self.driver.wait(self.out["trajectory"].settings.gripper_time)
+            self.driver.wait(self.out.trajectory.settings.gripper_time)
             after = self.driver.read_gripper()
         except BusError as exc:
             raise self.gripper_failed("", exc) from None
-        self.out["gripper"] = after
+        self.out.gripper = after
         why = _fingers_not_closing(self.driver, before, after)
         if why:
             self.halt()
@@ -440,7 +455,7 @@ class _Execution:
         return after
 
     def verify(self):
-        q_goal = self.out["trajectory"].segments[-1].q_to
+        q_goal = self.out.trajectory.segments[-1].q_to
         try:
             state = self.driver.read_state()
         except BusError as exc:
@@ -487,69 +502,6 @@ def _fingers_not_closing(driver, before, after) -> str:
     return ""
 
 
-def _failed_segment(traj) -> str | None:
-    """Name of the first segment of ``traj`` that failed its checks, if any."""
-    return next((seg.name for seg in traj.segments if seg.status != "ok"), None)
-
-
-def _blocked_in_transit(traj, route) -> bool:
-    """Whether ``traj`` collides on its way to the pre-grasp (a via segment or the approach)."""
-    names = {w.name for w in route} | {"approach"}
-    return any(seg.status in ("table_collision", "object_collision") and seg.name in names
-               for seg in traj.segments)
-
-
-def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
-    """``via`` followed by the via points of a collision-free route (RRT-Connect) from its
-    last configuration (or ``q_start``) to the grasp's pre-grasp; the reason as a string
-    when there is none."""
-
-    q_from = via[-1].q if via else q_start
-    found = find_route(robot, q_from, grasp.q_pregrasp, table=table, target=obj,
-                       motion=motion_settings)
-    if not found.success:
-        return found.message
-    if len(found.vias) == 0:
-        return "the straight move to the pre-grasp is clear; the collision is in a later segment"
-    return tuple(via) + tuple(Waypoint(q, f"route{i + 1}") for i, q in enumerate(found.vias))
-
-
-def _shifted_configuration(robot, pose, q_seed, offset) -> NDArray[np.float64] | None:
-    """A configuration for ``pose`` translated by ``offset`` (m, base frame): followed
-    from ``q_seed`` by the differential solver, else the lowest-cost one; None when the
-    pose has no solution."""
-
-    T = np.array(pose, dtype=float)
-    T[:3, 3] += offset
-    for method in ("qp", "auto"):
-        res = solve_ik(robot, T, method=method, seed=q_seed)
-        if res.success:
-            return res.q
-    return None
-
-
-def retreat_configuration(robot, grasp, distance: float = 0.10) -> NDArray[np.float64]:
-    """Where to carry the lifted object: the lift pose drawn ``distance`` (m) back toward
-    the robot's body (base -x, height kept), or half as far when that has no solution;
-    the lift configuration itself when neither has."""
-    for d in (distance, distance / 2):
-        q = _shifted_configuration(robot, grasp.lift_pose, grasp.q_lift, (-d, 0.0, 0.0))
-        if q is not None:
-            return q
-    return np.array(grasp.q_lift, dtype=float)
-
-
-def raised_configuration(robot, pose, q_seed, height: float = 0.10) -> NDArray[np.float64] | None:
-    """``pose`` raised by ``height`` (m, base z), or half as much when that is out of
-    reach, solved near ``q_seed``: a via point that brings the hand down onto the
-    pre-grasp from above; None when neither has a solution."""
-    for h in (height, height / 2):
-        q = _shifted_configuration(robot, pose, q_seed, (0.0, 0.0, h))
-        if q is not None:
-            return q
-    return None
-
-
 def _before_close(traj) -> tuple[str, ...]:
     names = [s.name for s in traj.segments]
     k = next(i for i, s in enumerate(traj.segments) if s.gripper is not None
@@ -571,12 +523,11 @@ def _sample_segment(seg, dt: float, lower, upper):
     return t, np.clip(q, lower, upper), qd
 
 
-def _report(state: PickState, reason: str, run: _Run, out: dict, settings: dict) -> PickReport:
+def _report(state: PickState, reason: str, run: _Run, record: _Record,
+            settings: dict) -> PickReport:
     return PickReport(state=state, reason=reason, stages=tuple(run.stages),
-                      cloud=out.get("cloud"), scene=out.get("scene"),
-                      object_index=out.get("object_index"),
-                      plan=out.get("plan"), grasp_index=out.get("grasp_index"),
-                      trajectory=out.get("trajectory"),
-                      executions=tuple(out.get("executions", ())), settings=settings,
-                      arm_state=out.get("arm_state"), stop=out.get("stop"),
-                      gripper=out.get("gripper"))
+                      cloud=record.cloud, scene=record.scene, object_index=record.object_index,
+                      plan=record.plan, grasp_index=record.grasp_index,
+                      trajectory=record.trajectory, executions=tuple(record.executions),
+                      settings=settings, arm_state=record.arm_state, stop=record.stop,
+                      gripper=record.gripper)

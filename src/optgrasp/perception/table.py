@@ -18,12 +18,13 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.grid import grid_normals
-from optgrasp.perception.orientation import min_area_rectangle
+from optgrasp.perception.orientation import min_area_rectangle, plane_basis
 from optgrasp.perception.support import hull_equations, inside_share
 
 CHOICES = ("nearest", "highest", "largest")
@@ -299,3 +300,27 @@ def no_table_message(candidates: list[PlaneCandidate], prior: TablePrior) -> str
     seen = "; ".join(f"{c.describe()}: {c.reason}" for c in candidates)
     return (f"no table: largest horizontal plane at z = {first.height:.2f} m is {first.reason} "
             f"(planes seen: {seen})")
+
+
+#: thickness (m) of the slab below the perceived table top that the motion checks treat as
+#: the table when it is modelled as a box (ASSUMED: table tops are 2-4 cm thick)
+TABLE_THICKNESS = 0.04
+
+
+def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray[np.float64],
+                                                              NDArray[np.float64]]:
+    """The table top as a box (4x4 frame at its centre, full extents in m) from the
+    plane's inliers in ``cloud``: their minimum-area rectangle in the plane, ``thickness``
+    below it (the cloud's frame)."""
+
+    pts = cloud.flat[plane.inliers.reshape(-1)]
+    n = np.asarray(plane.normal, float)
+    e1, e2 = plane_basis(n)
+    rect = min_area_rectangle(np.stack([pts @ e1, pts @ e2], axis=1))
+    c, s = np.cos(rect.angle), np.sin(rect.angle)
+    x = c * e1 + s * e2
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+    on_plane = rect.centre[0] * e1 + rect.centre[1] * e2 - plane.offset * n
+    T[:3, 3] = on_plane - 0.5 * thickness * n
+    return T, np.array([rect.length, rect.width, thickness])
