@@ -16,7 +16,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "optgrasp"
 #: the layers of the design, lowest first; a unit imports only from lower layers, or from
 #: its own layer where that layer's units build on each other (``SIBLINGS_MAY_IMPORT``)
 LAYERS = {
-    "errors": 1, "poses": 1, "outcome": 1, "parallel": 1,
+    "errors": 1, "poses": 1, "outcome": 1, "protocols": 1, "parallel": 1,
     "profile": 2, "dh": 2, "chain": 2, "robot": 2, "workspace": 2,
     "perception": 3, "ik": 3, "hardware": 3,
     "collision": 4,
