@@ -1,4 +1,5 @@
-"""Collision-free joint-space routes past the table and the object (RRT-Connect, then shortcuts).
+"""Collision-free joint-space routes past the table, the object and the other obstacles
+(RRT-Connect, then shortcuts).
 
 A rest-to-rest ruckig segment with phase synchronisation moves along the straight
 line in joint space (:func:`~optgrasp.motion.trajectory.plan_motion` uses it), so
@@ -19,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.collision import geometry as col
-from optgrasp.collision.geometry import arm_geometry, table_margins
+from optgrasp.collision.checker import ArmChecker
+from optgrasp.collision.geometry import arm_geometry
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.robot import Robot
@@ -71,48 +72,8 @@ class Route:
     time_s: float
 
 
-class _Checker:
-    """Clearance tests of configurations and straight joint-space lines."""
-
-    def __init__(self, geometry: col.ArmGeometry, table: col.Obstacle | None,
-                 target: col.BoxObstacle | None, motion: MotionSettings, resolution: float):
-        self.geometry, self.table, self.target = geometry, table, target
-        self.table_margins = table_margins(geometry, motion.table_margin, motion.arm_table_margin)
-        self.object_margin = motion.object_margin
-        self.reach = geometry.reach()
-        self.resolution = resolution
-        self.lines = 0
-
-    def clear(self, Q: NDArray[np.float64]) -> bool:
-        poses = self.geometry.poses(Q)
-        shapes = self.geometry.shapes
-        if self.table is not None and col.worst_clearance(self.table, shapes, poses,
-                                                          self.table_margins)[0] < 0.0:
-            return False
-        if self.target is not None and col.clearance(self.target, shapes, poses)[0] \
-                < self.object_margin:
-            return False
-        return True
-
-    def line(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
-        self.lines += 1
-        n = int(math.ceil(float(np.abs(qb - qa) @ self.reach) / self.resolution))
-        s = np.linspace(0.0, 1.0, max(n, 1) + 1)[1:, None]
-        return self.clear(qa + s * (qb - qa))
-
-    def why(self, q: NDArray[np.float64]) -> str:
-        poses = self.geometry.poses(q[None])
-        shapes = self.geometry.shapes
-        for obstacle, margins, what in (
-                (self.table, self.table_margins, "table"),
-                (self.target, np.full(len(shapes), self.object_margin), "object")):
-            if obstacle is None:
-                continue
-            slack, d, _, k = col.worst_clearance(obstacle, shapes, poses, margins)
-            if slack < 0.0:
-                return (f"{shapes[k].name} is {d * 1e3:.1f} mm from the {what} "
-                        f"(margin {margins[k] * 1e3:.1f} mm)")
-        return ""
+#: the checker the search functions below use
+_Checker = ArmChecker
 
 
 class _Tree:
@@ -170,12 +131,14 @@ def _shortcut(path: list[NDArray[np.float64]], checker: _Checker) -> list[NDArra
 
 
 def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any = None,
-               target: Any = None, motion: MotionSettings | None = None,
+               target: Any = None, obstacles: Any = None, motion: MotionSettings | None = None,
                settings: RouteSettings | None = None) -> Route:
     """Via configurations (rad) that take the arm from ``q_from`` to ``q_to`` along straight
     joint-space lines that keep ``motion``'s table and object margins (m) to ``table`` (a
-    plane or a box) and ``target`` (the object's box), base frame. Every arm shape is
-    kept off the object, fingers included. Bad input raises
+    plane or a box) and ``target`` (the object's box), and its obstacle margin to
+    ``obstacles`` (:class:`~optgrasp.collision.obstacles.Obstacles`: the other objects and
+    unexplained points), base frame. Every arm shape is kept off the object, fingers
+    included. Bad input raises
     :class:`~optgrasp.errors.InvalidInput`; an end in collision or a search that runs out
     of nodes gives ``success`` False with the reason."""
 
@@ -193,9 +156,11 @@ def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any =
             raise InvalidInput(f"{name} is outside the joint limits: {np.round(q, 4).tolist()}")
         ends.append(q)
     a, b = ends
-    checker = _Checker(arm_geometry(robot), None if table is None else col.as_obstacle(table),
-                       None if target is None else col.as_box(target, "target"), motion,
-                       settings.resolution)
+    checker = ArmChecker(arm_geometry(robot), table=table, target=target, obstacles=obstacles,
+                         table_margin=motion.table_margin,
+                         arm_table_margin=motion.arm_table_margin,
+                         object_margin=motion.object_margin,
+                         obstacle_margin=motion.obstacle_margin, resolution=settings.resolution)
 
     def done(vias, ok, message, nodes=0):
         vias = np.asarray(vias, dtype=float).reshape(-1, robot.nq)

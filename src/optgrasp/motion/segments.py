@@ -20,7 +20,8 @@ from optgrasp.motion.settings import MotionSettings
 
 OK = "ok"
 #: Status values: a segment's, and a trajectory's (its first failing segment's).
-STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "ruckig_error")
+STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "obstacle_collision",
+            "ruckig_error")
 #: Largest number of samples ``sample`` returns.
 MAX_SAMPLES = 10_000_000
 
@@ -36,11 +37,13 @@ class GripperCommand:
 
 @dataclass(frozen=True)
 class Clearance:
-    """Smallest sampled clearance (m, negative = penetration) of a segment to the table
-    and to the object, the shape and the time (s, from the segment's start) where it
-    occurs; ``None`` where that obstacle was not checked. ``resolution`` (m) bounds how
-    far below the sampled values the clearance can dip between two samples (half the
-    largest motion of any point of the arm between them, joints moving monotonically)."""
+    """Smallest sampled clearance (m, negative = penetration) of a segment to the table,
+    to the object and to the other obstacles (``obstacle_name`` says which; a conservative
+    value, see :mod:`optgrasp.collision.obstacles`), the shape and the time (s, from the
+    segment's start) where it occurs; ``None`` where that obstacle was not checked.
+    ``resolution`` (m) bounds how far below the sampled values the clearance can dip
+    between two samples (half the largest motion of any point of the arm between them,
+    joints moving monotonically)."""
 
     resolution: float = 0.0
     table: float | None = None
@@ -49,6 +52,10 @@ class Clearance:
     target: float | None = None
     target_shape: str = ""
     target_time: float | None = None
+    obstacle: float | None = None
+    obstacle_shape: str = ""
+    obstacle_name: str = ""
+    obstacle_time: float | None = None
 
 
 @dataclass(frozen=True, eq=False)

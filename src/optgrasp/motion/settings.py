@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.collision.geometry import ARM_TABLE_MARGIN, FINGER_TABLE_MARGIN, OBJECT_MARGIN
+from optgrasp.collision.obstacles import OBSTACLE_MARGIN
 from optgrasp.errors import InvalidInput
 
 #: MX goal-acceleration register: rad/s^2 per unit (8.583 deg/s^2).
@@ -114,7 +115,10 @@ class MotionSettings:
     keeps between the hand and the table, so that a grasp it plans passes), to
     the table for the other links (10 mm: position servos trail their set points
     by about 0.01 rad, 5-10 mm at the wrist) and to the object (arm links;
-    fingers too before the final approach);
+    fingers too before the final approach); ``obstacle_margin`` (m) the smallest clearance
+    of every shape (fingers and a carried object included) to the other objects and to the
+    unexplained points (:mod:`optgrasp.collision.obstacles`, whose clearances are
+    conservative by up to a voxel's diagonal);
     ``gripper_time`` (s) the duration of the close-gripper segment;
     ``open_width`` and ``close_width`` (m, between the fingertips' inner faces) the gripper
     commands of the approach and the close segments (0.10 m is the assumed
@@ -126,6 +130,7 @@ class MotionSettings:
     table_margin: float = FINGER_TABLE_MARGIN
     arm_table_margin: float = ARM_TABLE_MARGIN
     object_margin: float = OBJECT_MARGIN
+    obstacle_margin: float = OBSTACLE_MARGIN
     gripper_time: float = 1.0
     open_width: float = 0.10
     close_width: float = 0.0
@@ -136,7 +141,8 @@ class MotionSettings:
         step = self.check_step
         if not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
             raise InvalidInput(f"check_step must be a finite angle > 0 (rad), got {step!r}")
-        for name in ("table_margin", "arm_table_margin", "object_margin", "gripper_time",
+        for name in ("table_margin", "arm_table_margin", "object_margin", "obstacle_margin",
+                     "gripper_time",
                      "open_width", "close_width"):
             object.__setattr__(self, name, _non_negative(name, getattr(self, name)))
         if self.close_width > self.open_width:

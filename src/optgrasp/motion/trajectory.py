@@ -9,8 +9,8 @@ offline ``Ruckig(dofs)`` calculation; no waypoints are ever given to ruckig.
 Phase synchronisation makes a segment from rest follow the straight line in
 joint space, the path that :mod:`optgrasp.motion.route` checks.
 Each segment is checked against the joint limits (ruckig's position extrema)
-and, sampled, against the table and the object (``optgrasp.collision``). Scene
-inputs are in the robot's base frame.
+and, sampled, against the table, the object and the other obstacles
+(``optgrasp.collision``). Scene inputs are in the robot's base frame.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from ruckig import Trajectory as RuckigTrajectory
 
 from optgrasp.collision import geometry as col
 from optgrasp.collision.geometry import arm_geometry, table_margins
+from optgrasp.collision.obstacles import Obstacles, as_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Trajectory
 from optgrasp.motion.settings import MotionSettings
@@ -60,14 +61,18 @@ class Waypoint:
 
 def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
                 qd_start: ArrayLike | None = None, table: Any = None, target: Any = None,
-                q_retreat: ArrayLike | None = None, via: Sequence[Any] = (),
+                obstacles: Any = None, q_retreat: ArrayLike | None = None, via: Sequence[Any] = (),
                 settings: MotionSettings | None = None) -> Trajectory:
     """Plan the motion from ``q_start`` (rad, at rest unless ``qd_start`` rad/s) through
     a grasp ``plan`` or a sequence of configurations / :class:`Waypoint`.
 
     ``table``: a plane (``.normal``/``.offset`` or a tuple, normal up) or a box
     (``.frame``/``.extents``); ``target``: the object's box (``.frame``/``.extents``
-    or a tuple); both in the base frame, both optional (no check without them).
+    or a tuple); ``obstacles``: the other objects and unexplained points
+    (:class:`~optgrasp.collision.obstacles.Obstacles`), which every shape, fingers and a
+    carried object included, keeps ``settings.obstacle_margin`` off on every segment
+    (status "obstacle_collision" naming the obstacle); all in the base frame, all
+    optional (no check without them).
     ``q_retreat`` overrides the plan's retreat configuration (default: its
     ``q_retreat``, else its pre-grasp). ``via`` (configurations or
     :class:`Waypoint`) are passed through, at rest, before the plan's first
@@ -84,16 +89,17 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
                                                                     settings)
     scene_table = None if table is None else col.as_obstacle(table)
     scene_target = None if target is None else col.as_box(target, "target")
+    scene_obstacles = as_obstacles(obstacles)
 
     t0 = time.perf_counter()
     segments, failure = _plan_segments(robot, q0, qd0, steps, settings)
     plan_time = time.perf_counter() - t0
 
     check_time = 0.0
-    if scene_table is not None or scene_target is not None:
+    if scene_table is not None or scene_target is not None or len(scene_obstacles):
         t0 = time.perf_counter()
         segments = _check_collisions(robot, segments, steps, scene_table, scene_target,
-                                     settings)
+                                     scene_obstacles, settings)
         check_time = time.perf_counter() - t0
 
     status, message = OK, ""
@@ -238,7 +244,7 @@ def _check_extrema(robot: Robot, traj: RuckigTrajectory, name: str) -> tuple[str
 
 def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoint],
                       table: col.Obstacle | None, target: col.BoxObstacle | None,
-                      settings: MotionSettings) -> list[Segment]:
+                      obstacles: Obstacles, settings: MotionSettings) -> list[Segment]:
     geom = arm_geometry(robot)
     shapes = geom.shapes
     carried: col.Shape | None = None
@@ -248,12 +254,7 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
     for seg, step in zip(segments, steps, strict=False):
         if seg.gripper is not None and seg.gripper.action == "close":
             q_closed = seg.q_to
-        if seg.is_hold or seg.duration == 0.0:
-            t = np.zeros(1)
-        else:
-            dt = settings.check_step / float(np.max(seg.velocity_limit))
-            t = np.linspace(0.0, seg.duration, int(np.ceil(seg.duration / dt)) + 1)
-        Q = seg.states(t)[0]
+        t, Q = _samples(seg, settings)
         poses = geom.poses(Q)
         seg_shapes = shapes
         if step.carry and carried is None and target is not None:
@@ -267,28 +268,85 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             motion = np.abs(np.diff(Q, axis=0)) @ geom.reach(seg_shapes)
             c["resolution"] = 0.5 * float(np.max(motion))
         status, message = seg.status, seg.message
+        checks = []
         if table is not None:
-            margins = table_margins(geom, settings.table_margin, settings.arm_table_margin,
-                                    len(seg_shapes))
-            groups = col.clearance_by_margin(table, seg_shapes, poses, margins)
-            _, d, i, k = min(groups, key=lambda g: g[1])  # the closest shape, for the record
-            c.update(table=d, table_shape=seg_shapes[k].name, table_time=float(t[i]))
-            m, d, i, k = min(groups, key=lambda g: g[1] - g[0])  # the nearest to its margin
-            if d < m and status == OK:
-                status = "table_collision"
-                message = (f"segment {seg.name!r}: {seg_shapes[k].name} is {d * 1e3:.1f} mm "
-                           f"from the table at t = {t[i]:.3f} s (margin {m * 1e3:.1f} mm)")
+            checks.append(_table_check(geom, table, seg_shapes, poses, t, seg.name, settings))
         if target is not None and step.object_shapes != OBJECT_NONE:
             mask = ~geom.is_finger if step.object_shapes == OBJECT_ARM else None
-            d, i, k = col.clearance(target, shapes, poses[:, :len(shapes)], mask)
-            if k >= 0:
-                c.update(target=d, target_shape=shapes[k].name, target_time=float(t[i]))
-                if d < settings.object_margin and status == OK:
-                    status = "object_collision"
-                    message = (f"segment {seg.name!r}: {shapes[k].name} is {d * 1e3:.1f} mm "
-                               f"from the object at t = {t[i]:.3f} s (margin "
-                               f"{settings.object_margin * 1e3:.1f} mm)")
+            checks.append(_target_check(target, shapes, poses[:, :len(shapes)], mask, t,
+                                        seg.name, settings))
+        if len(obstacles):
+            checks.append(_obstacle_check(obstacles, seg_shapes, poses, t, seg.name, settings))
+        for record, failed in checks:
+            c.update(record)
+            if failed is not None and status == OK:
+                status, message = failed
         out.append(Segment(seg.name, seg.t_start, seg.duration, seg.q_from, seg.q_to,
                            seg.velocity_limit, seg.acceleration_limit, seg.jerk_limit,
                            seg.near, seg.gripper, Clearance(**c), status, message, seg.ruckig))
     return out
+
+
+def _samples(seg: Segment, settings: MotionSettings
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Times (s, from the segment's start) and configurations a segment is checked at."""
+    if seg.is_hold or seg.duration == 0.0:
+        t = np.zeros(1)
+    else:
+        dt = settings.check_step / float(np.max(seg.velocity_limit))
+        t = np.linspace(0.0, seg.duration, int(np.ceil(seg.duration / dt)) + 1)
+    return t, seg.states(t)[0]
+
+
+#: a check's clearance record and, when its margin is broken, (status, message)
+Check = tuple[dict[str, Any], tuple[str, str] | None]
+
+
+def _table_check(geom: col.ArmGeometry, table: col.Obstacle, shapes: tuple[col.Shape, ...],
+                 poses: NDArray[np.float64], t: NDArray[np.float64], name: str,
+                 settings: MotionSettings) -> Check:
+    """The segment's clearance record to the table and, when a shape breaks its margin,
+    (status, message)."""
+    margins = table_margins(geom, settings.table_margin, settings.arm_table_margin, len(shapes))
+    groups = col.clearance_by_margin(table, shapes, poses, margins)
+    _, d, i, k = min(groups, key=lambda g: g[1])  # the closest shape, for the record
+    record = {"table": d, "table_shape": shapes[k].name, "table_time": float(t[i])}
+    m, d, i, k = min(groups, key=lambda g: g[1] - g[0])  # the nearest to its margin
+    if d >= m:
+        return record, None
+    return record, ("table_collision", f"segment {name!r}: {shapes[k].name} is {d * 1e3:.1f} "
+                                       f"mm from the table at t = {t[i]:.3f} s (margin "
+                                       f"{m * 1e3:.1f} mm)")
+
+
+def _target_check(target: col.BoxObstacle, shapes: tuple[col.Shape, ...],
+                  poses: NDArray[np.float64], mask: NDArray[np.bool_] | None,
+                  t: NDArray[np.float64], name: str, settings: MotionSettings) -> Check:
+    """The segment's clearance record to the object and (status, message) on a breach."""
+    d, i, k = col.clearance(target, shapes, poses, mask)
+    if k < 0:
+        return {}, None
+    record = {"target": d, "target_shape": shapes[k].name, "target_time": float(t[i])}
+    if d >= settings.object_margin:
+        return record, None
+    return record, ("object_collision", f"segment {name!r}: {shapes[k].name} is "
+                                        f"{d * 1e3:.1f} mm from the object at t = {t[i]:.3f} "
+                                        f"s (margin {settings.object_margin * 1e3:.1f} mm)")
+
+
+def _obstacle_check(obstacles: Obstacles, shapes: tuple[col.Shape, ...],
+                    poses: NDArray[np.float64], t: NDArray[np.float64], name: str,
+                    settings: MotionSettings) -> Check:
+    """The segment's clearance record to the nearest other obstacle and (status, message)
+    when a shape (fingers and a carried object included) comes within the margin."""
+    d, i, k, j = obstacles.clearance(shapes, poses)
+    if k < 0:
+        return {}, None
+    what = obstacles.name(j)
+    record = {"obstacle": d, "obstacle_shape": shapes[k].name, "obstacle_name": what,
+              "obstacle_time": float(t[i])}
+    if d >= settings.obstacle_margin:
+        return record, None
+    return record, ("obstacle_collision", f"segment {name!r}: {shapes[k].name} is "
+                                          f"{d * 1e3:.1f} mm from {what} at t = {t[i]:.3f} s "
+                                          f"(margin {settings.obstacle_margin * 1e3:.1f} mm)")
