@@ -41,10 +41,12 @@ from optgrasp.collision.geometry import (
     table_margins,
     worst_clearance,
 )
+from optgrasp.collision.obstacles import OBSTACLE_MARGIN, as_obstacles, scene_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+from optgrasp.grasp.neighbours import NeighbourCheck
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
@@ -98,7 +100,11 @@ class PlannerSettings:
     servos, forearm) keeps this height (m) above the table at the grasp, pre-grasp
     and lift, the margin the trajectory check applies
     (:class:`~optgrasp.motion.settings.MotionSettings`; the fingers keep its
-    ``table_margin``);
+    ``table_margin``); ``obstacle_margin``: the open fingers, the palm and every arm
+    shape keep this clearance (m) to the other objects and unexplained points
+    (:mod:`optgrasp.collision.obstacles`) at the grasp, the pre-grasp, the lift and
+    on the joint-space lines between them, checked on configurations where no point
+    moves more than ``obstacle_step`` (m), half of which is added to the margin;
     ``starts_per_family``: most variants refined per family, cheapest warm start
     first, stopping at the first feasible one unless ``refine_all`` (then every
     one is refined and becomes an alternative); ``max_iter`` of the SQP;
@@ -122,6 +128,8 @@ class PlannerSettings:
     min_lift_height: float = 0.08
     max_posture_change: float = 1.2
     arm_table_margin: float = ARM_TABLE_MARGIN
+    obstacle_margin: float = OBSTACLE_MARGIN
+    obstacle_step: float = 0.01
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
@@ -149,13 +157,18 @@ class PlannerSettings:
             raise InvalidInput(f"PlannerSettings.object_margin must be a finite length >= 0 m, "
                                f"got {self.object_margin!r}")
         for name in ("pregrasp_distance", "pregrasp_clearance", "lift_height", "min_lift_height",
-                     "max_posture_change", "arm_table_margin",
+                     "max_posture_change", "arm_table_margin", "obstacle_step",
                      "position_tolerance", "orientation_tolerance", "offset_position_tolerance",
                      "offset_orientation_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInput(f"PlannerSettings.{name} must be a finite number > 0, "
                                    f"got {v!r}")
+        om = self.obstacle_margin
+        if isinstance(om, bool) or not isinstance(om, (int, float)) or not math.isfinite(om) \
+                or om < 0:
+            raise InvalidInput(f"PlannerSettings.obstacle_margin must be a finite length >= 0 m, "
+                               f"got {om!r}")
         if self.min_lift_height > self.lift_height:
             raise InvalidInput(f"PlannerSettings.min_lift_height {self.min_lift_height!r} m must "
                                f"not exceed lift_height {self.lift_height!r} m")
@@ -262,14 +275,18 @@ def _check_inputs(robot, gripper, weights, settings, q_current):
 
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
                gripper: Gripper | None = None, q_current=None, *,
-               settings: PlannerSettings | None = None, camera_pose=None) -> GraspPlan:
+               settings: PlannerSettings | None = None, camera_pose=None,
+               obstacles=None) -> GraspPlan:
     """The cheapest feasible grasp of ``obj`` (a ``DetectedObject``) for ``robot``.
 
     ``scene`` gives the table plane (and the frame: a camera-frame scene needs
     ``camera_pose``, the camera optical frame's 4x4 pose in the base frame);
-    ``q_current`` (rad) the arm's present configuration. Bad input raises
-    :class:`InvalidInput`; an object nothing can grasp gives a plan with
-    ``success=False`` and ``reasons`` per family.
+    ``q_current`` (rad) the arm's present configuration; ``obstacles``
+    (:class:`~optgrasp.collision.obstacles.Obstacles`, base frame) what the hand and the
+    arm keep ``settings.obstacle_margin`` from; None takes the scene's other objects
+    (:func:`~optgrasp.collision.obstacles.scene_obstacles` without the cloud: no
+    unexplained points). Bad input raises :class:`InvalidInput`; an object nothing can
+    grasp gives a plan with ``success=False`` and ``reasons`` per family.
     """
     t0 = time.perf_counter()
     if scene is not None and not hasattr(scene, "plane"):
@@ -277,28 +294,36 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
     gripper, weights, settings, q_current = _check_inputs(robot, gripper, weights, settings,
                                                           q_current)
     target = grasp_target(obj, scene, camera_pose)
-    return plan_for_target(robot, target, weights, gripper, q_current, settings, t0)
+    if obstacles is None and scene is not None and getattr(scene, "objects", None):
+        obstacles = scene_obstacles(scene, None, obj, camera_pose=camera_pose)
+    return plan_for_target(robot, target, weights, gripper, q_current, settings, t0,
+                           obstacles=obstacles)
 
 
 def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper,
-                    q_current, settings: PlannerSettings, t0: float | None = None) -> GraspPlan:
-    """:func:`plan_grasp` on an already checked :class:`GraspTarget` (base frame)."""
+                    q_current, settings: PlannerSettings, t0: float | None = None, *,
+                    obstacles=None) -> GraspPlan:
+    """:func:`plan_grasp` on an already checked :class:`GraspTarget` (base frame), with
+    ``obstacles`` (base frame) or none."""
     t0 = time.perf_counter() if t0 is None else t0
+    neighbours = NeighbourCheck(robot, gripper, as_obstacles(obstacles),
+                                settings.obstacle_margin, settings.obstacle_step)
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors,
                                        settings.object_margin)
     warm = WarmStarter(robot, settings, weights.joint, search="golden")
     return _plan(robot, target, weights, gripper, q_current, settings, t0, variants, rejected,
-                 warm, time.perf_counter())
+                 warm, time.perf_counter(), neighbours)
 
 
 def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q_current,
           settings: PlannerSettings, t0: float, variants, rejected, warm: WarmStarter,
-          t_var: float) -> GraspPlan:
+          t_var: float, neighbours: NeighbourCheck) -> GraspPlan:
     """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
     the retry with a lower lift)."""
     info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
-            "arm_table_check": _arm_check_setting(robot)}
+            "arm_table_check": _arm_check_setting(robot),
+            "obstacles": list(neighbours.obstacles.names)}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
@@ -308,7 +333,7 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
 
     def refine(family: str, family_starts: list[Start]) -> None:
         for st in family_starts[: settings.starts_per_family]:
-            c, why = _refine(robot, fn, target, st, weights, q_current, settings, n)
+            c, why = _refine(robot, fn, target, st, weights, q_current, settings, n, neighbours)
             if c is not None:
                 found.append(c)
                 if not settings.refine_all:
@@ -336,7 +361,7 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
     if not found and variants and settings.min_lift_height < settings.lift_height:
         lower = replace(settings, lift_height=settings.min_lift_height)
         plan = _plan(robot, target, weights, gripper, q_current, lower, t0, variants, rejected,
-                     warm.with_settings(lower), time.perf_counter())
+                     warm.with_settings(lower), time.perf_counter(), neighbours)
         if plan.success:
             return plan
     if not found:
@@ -367,7 +392,8 @@ _RAISES, _RAISE_STEP = 3, 0.02
 
 
 def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
-            settings: PlannerSettings, n: int) -> tuple[GraspCandidate | None, str]:
+            settings: PlannerSettings, n: int, neighbours: NeighbourCheck
+            ) -> tuple[GraspCandidate | None, str]:
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
     or costs more."""
     v = st.variant
@@ -387,7 +413,8 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     p = nlp.pack_params(target.frame, v.rotation, v.post, settings.backoff(v),
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
-    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
+    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations,
+                        neighbours)
     k = 3 * n + 3  # the grasp height h: the NLP does not see the arm's links, so when one
     for _ in range(_RAISES):  # dips to the table, the grasp is raised and solved again
         if c is not None or not why.startswith("collides with the table"):
@@ -398,17 +425,20 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
             break
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
                         max_iter=settings.max_iter)
-        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
+        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale,
+                            sol.iterations, neighbours)
     # the start's own checks only when it could be kept (its cost is that of a candidate)
     if st.complete and (c is None or sum(cost.terms(x0, n).values()) < c.cost):
-        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0)
+        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0, neighbours)
         if c0 is not None and (c is None or c0.cost < c.cost):
             return c0, ""
     return c, why
 
 
-def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
-    """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
+def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations,
+                neighbours: NeighbourCheck):
+    """The grasp at ``x`` if every pose is met within tolerance, the posture holds and the
+    hand and the arm keep clear of the table and of ``neighbours``' obstacles."""
     q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
@@ -428,6 +458,9 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
     why = _arm_below_table(robot, target, (q, q_pre, q_lift), settings.arm_table_margin)
+    if why:
+        return None, why
+    why = neighbours.why(q, q_pre, q_lift)
     if why:
         return None, why
     terms = cost.terms(x, n)

@@ -1,0 +1,111 @@
+"""Whether a grasp keeps its distance from the other objects: the hand and the arm against
+the scene's obstacles (:mod:`optgrasp.collision.obstacles`).
+
+The open fingers and the palm of the :class:`~optgrasp.grasp.gripper.Gripper`
+are checked on the joint-space line from the pre-grasp to the grasp
+configuration (the path of the approach segment, a rest-to-rest motion), the
+arm's collision shapes on that line and on the one from the grasp to the lift
+configuration. The lines are sampled so that no point of the hand (or of an arm
+shape) moves more than ``step`` m between two samples; half of the largest
+motion between two samples is added to the margin, so the check is never
+optimistic between samples either. Poses in the robot's base frame, metres,
+joint values in rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgrasp.collision.geometry import arm_geometry, arm_geometry_unavailable
+from optgrasp.collision.obstacles import Obstacles
+from optgrasp.grasp.gripper import Gripper
+
+#: names of the hand's boxes in reports, in the order of :func:`hand_boxes`
+HAND_BOXES = ("palm", "open finger", "open finger")
+
+
+def hand_boxes(gripper: Gripper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Poses in the tool frame (3, 4, 4) and full extents (3, 3) (m) of the palm and the
+    two fingers open at the gripper's maximum opening."""
+    frames = np.tile(np.eye(4), (3, 1, 1))
+    extents = np.empty((3, 3))
+    for k, (centre, half) in enumerate([gripper.palm_box()] + gripper.finger_boxes()):
+        frames[k, :3, 3] = centre
+        extents[k] = 2.0 * half
+    return frames, extents
+
+
+def tool_reach(robot, extent: float) -> NDArray[np.float64]:
+    """Upper bound (m) of the distance from each joint's origin to any point within
+    ``extent`` m of the tool point (nq,): the chain's link lengths up to the tool."""
+    c = robot.chain
+    link = np.array([np.linalg.norm(P[:3, 3]) for P in c.placements[1:]])
+    return np.array([link[j:].sum() for j in range(c.n)]) + extent
+
+
+def _line(qa: NDArray[np.float64], qb: NDArray[np.float64], reach: NDArray[np.float64],
+          step: float) -> tuple[NDArray[np.float64], float]:
+    """Configurations from ``qa`` to ``qb`` (both included) no point moves more than ``step``
+    between, and half the largest such motion (m)."""
+    motion = float(np.abs(qb - qa) @ reach)
+    n = max(1, math.ceil(motion / step))
+    s = np.linspace(0.0, 1.0, n + 1)[:, None]
+    return qa + s * (qb - qa), 0.5 * motion / n
+
+
+def _where(i: int, n: int, ends: tuple[str, str], between: str) -> str:
+    if i == 0:
+        return f"at the {ends[0]}"
+    if i == n - 1:
+        return f"at the {ends[1]}"
+    return f"on the {between} ({100.0 * i / (n - 1):.0f} % of the way)"
+
+
+class NeighbourCheck:
+    """The grasp's clearance to ``obstacles`` (base frame): hand boxes of ``gripper`` and
+    the arm's shapes (when the robot has primitive collision geometry) keep ``margin`` (m)."""
+
+    def __init__(self, robot, gripper: Gripper, obstacles: Obstacles, margin: float,
+                 step: float) -> None:
+        self.robot, self.obstacles = robot, obstacles
+        self.margin, self.step = float(margin), float(step)
+        self.frames, self.extents = hand_boxes(gripper)
+        extent = float(np.max(np.linalg.norm(gripper.hand_points(), axis=1)))
+        self.hand_reach = tool_reach(robot, extent)
+        self.geometry = None if arm_geometry_unavailable(robot) else arm_geometry(robot)
+        self.arm_reach = None if self.geometry is None else self.geometry.reach()
+
+    def why(self, q: NDArray[np.float64], q_pre: NDArray[np.float64],
+            q_lift: NDArray[np.float64]) -> str:
+        """Why the grasp at ``q`` (pre-grasp ``q_pre``, lift ``q_lift``) comes too near an
+        obstacle, naming it; "" when it keeps the margin."""
+        if not len(self.obstacles):
+            return ""
+        Q, dip = _line(q_pre, q, self.hand_reach, self.step)
+        T = self.robot.fk_batch(Q)
+        frames = (T[:, None] @ self.frames[None]).reshape(-1, 4, 4)
+        D, J = self.obstacles.box_clearances(frames, np.tile(self.extents, (len(Q), 1)))
+        k = int(np.argmin(D))
+        if D[k] < self.margin + dip:
+            i, b = divmod(k, len(HAND_BOXES))
+            return self._message(J[k], HAND_BOXES[b], D[k], dip,
+                                 _where(i, len(Q), ("pre-grasp", "grasp"), "approach"))
+        if self.geometry is None:
+            return ""
+        shapes = self.geometry.shapes
+        for (qa, qb), ends, between in (((q_pre, q), ("pre-grasp", "grasp"), "approach"),
+                                        ((q, q_lift), ("grasp", "lift"), "lift")):
+            Q, dip = _line(qa, qb, self.arm_reach, self.step)
+            d, i, s, j = self.obstacles.clearance(shapes, self.geometry.poses(Q))
+            if d < self.margin + dip:
+                return self._message(j, shapes[s].name, d, dip,
+                                     _where(i, len(Q), ends, between))
+        return ""
+
+    def _message(self, j: int, what: str, d: float, dip: float, where: str) -> str:
+        return (f"blocked by {self.obstacles.name(int(j))}: the {what} is {d * 1e3:.1f} mm "
+                f"from it {where} (margin {self.margin * 1e3:.1f} mm + {dip * 1e3:.1f} mm "
+                "between samples)")
