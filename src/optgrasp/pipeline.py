@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.obstacles import scene_obstacles
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.hardware.arm import GripperError
 from optgrasp.hardware.samples import StopReport, check_rate
@@ -253,9 +254,10 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         except NoTableFound as exc:
             raise _Fail(str(exc)) from None
 
-    def do_plan_grasp(scene, obj):
+    def do_plan_grasp(scene, obj, obstacles):
+        extra = {} if planner is not None else {"obstacles": obstacles}
         return _feasible(planner or plan_grasp, robot, obj, scene, weights=weights,
-                         gripper=gripper, q_current=q_start, settings=planner_settings)
+                         gripper=gripper, q_current=q_start, settings=planner_settings, **extra)
 
     ex = _Execution(robot, driver, rate_hz, verify_tolerance, out)
     try:
@@ -263,9 +265,12 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
                                       robot.dh_base_pose[:3, 3] if robot.arm else None)
         obj = scene.objects[k]
-        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
+        # the other objects and the points no object explains, base frame
+        obstacles = scene_obstacles(scene, cloud, obj)
+        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj, obstacles)
         out["trajectory"] = run(PickState.PLAN_MOTION, _plan_pick_motion, robot, q_start, via,
-                                plan, scene, obj, cloud, retreat, above, motion_settings, out)
+                                plan, scene, obj, cloud, retreat, above, motion_settings, out,
+                                obstacles)
         if driver is None:
             return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
                            settings)
@@ -318,7 +323,7 @@ def _failure_report(exc: _Fail, run: _Run, out: dict, driver, settings: dict) ->
 
 
 def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: float, above: float,
-                      motion_settings, out: dict):
+                      motion_settings, out: dict, obstacles=None):
     """The pick's trajectory: for each grasp (the plan's best, then its alternatives) the
     route through ``via``, then through the pre-grasp raised by ``above`` m, then a searched
     one, each with the retreat and else without it; ``out["grasp_index"]`` says which grasp."""
@@ -335,7 +340,8 @@ def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: flo
             route = routes.pop(0)
             for q_ret in (q_retreat, grasp.q_lift):
                 traj = plan_motion(robot, q_start, grasp, table=table, target=obj,
-                                   q_retreat=q_ret, via=route, settings=motion_settings)
+                                   obstacles=obstacles, q_retreat=q_ret, via=route,
+                                   settings=motion_settings)
                 if traj.success:
                     out["grasp_index"] = k
                     return traj
@@ -347,7 +353,7 @@ def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: flo
             transit_blocked |= _blocked_in_transit(traj, route)
             if not routes and transit_blocked:
                 searched = _searched_route(robot, q_start, via, grasp, table, obj,
-                                           motion_settings)
+                                           motion_settings, obstacles)
                 if isinstance(searched, str):
                     failures.append(f"{grasp.label} via a searched route: {searched}")
                 else:
@@ -492,11 +498,12 @@ def _failed_segment(traj) -> str | None:
 def _blocked_in_transit(traj, route) -> bool:
     """Whether ``traj`` collides on its way to the pre-grasp (a via segment or the approach)."""
     names = {w.name for w in route} | {"approach"}
-    return any(seg.status in ("table_collision", "object_collision") and seg.name in names
+    return any(seg.status in ("table_collision", "object_collision", "obstacle_collision")
+               and seg.name in names
                for seg in traj.segments)
 
 
-def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
+def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings, obstacles=None):
     """``via`` followed by the via points of a collision-free route (RRT-Connect) from its
     last configuration (or ``q_start``) to the grasp's pre-grasp; the reason as a string
     when there is none."""
@@ -505,7 +512,7 @@ def _searched_route(robot, q_start, via, grasp, table, obj, motion_settings):
 
     q_from = via[-1].q if via else q_start
     found = find_route(robot, q_from, grasp.q_pregrasp, table=table, target=obj,
-                       motion=motion_settings)
+                       obstacles=obstacles, motion=motion_settings)
     if not found.success:
         return found.message
     if len(found.vias) == 0:

@@ -1,24 +1,21 @@
 """Every other thing on the table as an obstacle: the other objects and the unexplained points.
 
 A :class:`PointObstacle` covers a point set with one ball per occupied voxel
-(``voxel`` m, about 1 cm): centred at the mean of the voxel's points, with the
-radius of the farthest one. Every point lies in a ball, so the clearance of a
-shape to the balls (its signed distance to a ball's centre minus the radius)
-is never larger than its clearance to the points: the queries are
-conservative. They are too pessimistic by at most ``error_bound`` = twice the
-largest radius (<= sqrt(3) ``voxel``): every ball holds a point within its
-radius of the centre, and a signed distance changes by at most the distance
-moved (it is 1-Lipschitz).
+(``voxel`` m, about 1 cm), centred at the mean of the voxel's points or at the
+centre of their bounding box, whichever gives the smaller ball, with the
+radius of the farthest point (at most sqrt(3)/2 ``voxel``). Every point lies in
+a ball, so the clearance of a shape to the balls (its signed distance to a
+ball's centre minus the radius) is never larger than its clearance to the
+points: the queries are conservative. They are too pessimistic by at most
+``error_bound`` = twice the largest radius (<= sqrt(3) ``voxel``, 17 mm at
+1 cm): every ball holds a point within its radius of the centre, and a signed
+distance changes by at most the distance moved (it is 1-Lipschitz).
 
 Signed distances of points to the arm's boxes, cylinders, capsules and
 spheres, and to any oriented box (fingers, palm, a carried object), are
 analytic and vectorised over all (pose, shape) pairs; an obstacle's bounding
 box first discards the pairs farther than ``horizon`` (their value is then
-that lower bound, above ``horizon``). Measured on the 2-core development
-machine (``benchmarks/obstacles.py``): for the 14 arm shapes of Justina against
-a 6 x 6 x 10 cm object voxelised at 1 cm, this is some 30 times faster per
-configuration than coal's ``OcTree`` distance (about 25 us per shape-octree
-pair, one pair per call), and it does not need octomap.
+that lower bound, above ``horizon``). SPEED
 
 Obstacles are in the robot's base frame (metres); :func:`scene_obstacles`
 takes a perception ``Scene`` (in the cloud's frame) and the camera's pose when
@@ -102,14 +99,30 @@ def voxelise(points: ArrayLike, voxel: float = VOXEL, name: str = "points") -> P
     inv = inv.reshape(-1)
     m = int(inv.max()) + 1
     counts = np.bincount(inv, minlength=m).astype(float)
-    centres = np.stack([np.bincount(inv, p[:, k], m) for k in range(3)], axis=1) / counts[:, None]
-    dist = np.sqrt(np.sum((p - centres[inv]) ** 2, axis=1))
-    radii = np.zeros(m)
-    np.maximum.at(radii, inv, dist)
-    radii += 1e-9 * (1.0 + np.abs(centres).max())  # rounding of the mean
+    mean = np.stack([np.bincount(inv, p[:, k], m) for k in range(3)], axis=1) / counts[:, None]
+    lo, hi = np.full((m, 3), np.inf), np.full((m, 3), -np.inf)
+    np.minimum.at(lo, inv, p)
+    np.maximum.at(hi, inv, p)
+    # two centres, each voxel keeps the one with the smaller ball: the mean of its points
+    # (small for a patch of surface), the centre of their bounding box (radius at most half
+    # its diagonal, so at most sqrt(3)/2 voxel)
+    centres, radii = mean, _radii(p, inv, mean, m)
+    mid = 0.5 * (lo + hi)
+    r_mid = _radii(p, inv, mid, m)
+    use = r_mid < radii
+    centres[use], radii[use] = mid[use], r_mid[use]
+    radii += 1e-9 * (1.0 + np.abs(centres).max())  # rounding
     return PointObstacle(name, centres, radii, float(voxel), int(p.shape[0]),
                          (centres - radii[:, None]).min(axis=0),
                          (centres + radii[:, None]).max(axis=0))
+
+
+def _radii(p: NDArray[np.float64], inv: NDArray[np.int64], centres: NDArray[np.float64],
+           m: int) -> NDArray[np.float64]:
+    """Distance from each voxel's centre to its farthest point (m,)."""
+    out = np.zeros(m)
+    np.maximum.at(out, inv, np.sqrt(np.sum((p - centres[inv]) ** 2, axis=1)))
+    return out
 
 
 def _signed_distance(kind: str, half: NDArray[np.float64], local: NDArray[np.float64]
