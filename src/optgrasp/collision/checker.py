@@ -29,6 +29,9 @@ from optgrasp.collision.geometry import (
 from optgrasp.collision.obstacles import OBSTACLE_MARGIN, Obstacles, as_obstacles
 from optgrasp.errors import InvalidInput
 
+#: configurations checked together by :meth:`ArmChecker.clear`
+_BATCH = 16
+
 
 def _margin(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
@@ -108,7 +111,8 @@ class ArmChecker:
                 if first:
                     return out
         if len(self.obstacles):
-            d, _, k, j = self.obstacles.clearance(shapes, poses)
+            # only whether a shape is within the margin counts: pairs farther are not refined
+            d, _, k, j = self.obstacles.clearance(shapes, poses, horizon=self.obstacle_margin)
             if d < self.obstacle_margin:
                 out.append(f"{shapes[k].name} is {d * 1e3:.1f} mm from "
                            f"{self.obstacles.name(j)} (margin {self.obstacle_margin * 1e3:.1f} "
@@ -116,8 +120,11 @@ class ArmChecker:
         return out
 
     def clear(self, Q: NDArray[np.float64]) -> bool:
-        """Whether every configuration of ``Q`` (N, nq) or (nq,) keeps every margin."""
-        return not self._violations(self.poses(Q), first=True)
+        """Whether every configuration of ``Q`` (N, nq) or (nq,) keeps every margin; checked
+        in order, a few at a time, up to the first that does not."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        return all(not self._violations(self.poses(Q[i:i + _BATCH]), first=True)
+                   for i in range(0, Q.shape[0], _BATCH))
 
     def line(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
         """Whether the straight joint-space line from ``qa`` to ``qb`` (rad) keeps every

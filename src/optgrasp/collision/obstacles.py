@@ -46,6 +46,8 @@ HORIZON = 0.10
 MIN_HEIGHT, MAX_HEIGHT = 0.01, 0.50
 #: unexplained points within this distance (m) of the target's box belong to the target
 TARGET_PAD = 0.02
+#: blocks of balls are this many voxels a side
+BLOCK = 3
 #: most (pair, ball) distances evaluated in one numpy call
 _CHUNK = 200_000
 _KINDS = ("box", "cylinder", "capsule", "sphere")
@@ -55,7 +57,10 @@ _KINDS = ("box", "cylinder", "capsule", "sphere")
 class PointObstacle:
     """A point set covered by balls (base frame, m): ``centres`` (M, 3), ``radii`` (M,);
     ``name`` for reports, ``voxel`` the voxel size, ``count`` the number of points,
-    ``lower``/``upper`` the corners of the balls' bounding box."""
+    ``lower``/``upper`` the corners of the balls' bounding box; the balls grouped in blocks
+    of :data:`BLOCK` voxels a side, each with a ball around its balls (``block_centres``
+    (B, 3), ``block_radii`` (B,)) and the indices of its balls (``block_balls`` (B, K),
+    padded by repeating one)."""
 
     name: str
     centres: NDArray[np.float64]
@@ -64,6 +69,9 @@ class PointObstacle:
     count: int
     lower: NDArray[np.float64]
     upper: NDArray[np.float64]
+    block_centres: NDArray[np.float64]
+    block_radii: NDArray[np.float64]
+    block_balls: NDArray[np.int64]
 
     @property
     def error_bound(self) -> float:
@@ -114,7 +122,27 @@ def voxelise(points: ArrayLike, voxel: float = VOXEL, name: str = "points") -> P
     radii += 1e-9 * (1.0 + np.abs(centres).max())  # rounding
     return PointObstacle(name, centres, radii, float(voxel), int(p.shape[0]),
                          (centres - radii[:, None]).min(axis=0),
-                         (centres + radii[:, None]).max(axis=0))
+                         (centres + radii[:, None]).max(axis=0),
+                         *_blocks(centres, radii, BLOCK * voxel))
+
+
+def _blocks(centres: NDArray[np.float64], radii: NDArray[np.float64], size: float
+            ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The balls grouped by cubes of ``size`` m: each group's bounding ball (centre, radius)
+    and its ball indices (B, K), short groups padded with their last ball."""
+    _, inv = np.unique(np.floor(centres / size).astype(np.int64), axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    counts = np.bincount(inv)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    k = int(counts.max())
+    offs = np.minimum(np.arange(k)[None], counts[:, None] - 1)  # repeat the last: padding
+    balls = order[starts[:, None] + offs]
+    lo = (centres[balls] - radii[balls][..., None]).min(axis=1)
+    hi = (centres[balls] + radii[balls][..., None]).max(axis=1)
+    mid = 0.5 * (lo + hi)
+    reach = np.linalg.norm(centres[balls] - mid[:, None], axis=2) + radii[balls]
+    return mid, reach.max(axis=1) * (1.0 + 1e-12) + 1e-12, balls
 
 
 def _radii(p: NDArray[np.float64], inv: NDArray[np.int64], centres: NDArray[np.float64],
@@ -127,13 +155,17 @@ def _radii(p: NDArray[np.float64], inv: NDArray[np.int64], centres: NDArray[np.f
 
 def _signed_distance(kind: str, half: NDArray[np.float64], local: NDArray[np.float64]
                      ) -> NDArray[np.float64]:
-    """Signed distance (P, M) of points ``local`` (P, M, 3), each row in its shape's frame, to
-    shapes of ``kind`` with ``half`` (P, 3): box half sizes, else (radius, half length, 0)."""
-    x, y, z = local[..., 0], local[..., 1], local[..., 2]
+    """Signed distance (P, K) of points ``local`` (P, K, 3), each row in its shape's frame,
+    to shapes of ``kind`` with ``half`` (P, 3): box half sizes, else (radius, half length,
+    0)."""
     if kind == "box":
-        q = np.abs(local) - half[:, None, :]
-        out = np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=-1))
-        return out + np.minimum(q.max(axis=-1), 0.0)
+        q = np.abs(local)
+        q -= half[:, None, :]
+        inside = np.minimum(q.max(axis=-1), 0.0)
+        np.maximum(q, 0.0, out=q)
+        q *= q
+        return np.sqrt(q[..., 0] + q[..., 1] + q[..., 2]) + inside
+    x, y, z = local[..., 0], local[..., 1], local[..., 2]
     r, hl = half[:, None, 0], half[:, None, 1]
     if kind == "sphere":
         return np.sqrt(x * x + y * y + z * z) - r
@@ -143,6 +175,37 @@ def _signed_distance(kind: str, half: NDArray[np.float64], local: NDArray[np.flo
     dr, dz = np.sqrt(x * x + y * y) - r, np.abs(z) - hl
     out = np.sqrt(np.maximum(dr, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2)
     return out + np.minimum(np.maximum(dr, dz), 0.0)
+
+
+def _shape_distance(kinds: NDArray[np.int64], half: NDArray[np.float64],
+                    R: NDArray[np.float64], t: NDArray[np.float64],
+                    points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Signed distance (P, K) of ``points`` (P, K, 3), base frame, to shape ``p`` of the
+    kinds (P,), half sizes (P, 3) and poses ``R`` (P, 3, 3), ``t`` (P, 3) for each row."""
+    local = np.matmul(points - t[:, None], R)  # (points - t) @ R: in each shape's frame
+    out = np.empty(local.shape[:2])
+    for code in np.unique(kinds):
+        m = kinds == code
+        out[m] = _signed_distance(_KINDS[code], half[m], local[m])
+    return out
+
+
+def _ball_clearance(ob: PointObstacle, kinds: NDArray[np.int64], half: NDArray[np.float64],
+                    R: NDArray[np.float64], t: NDArray[np.float64],
+                    sel: NDArray[np.int64], horizon: float) -> NDArray[np.float64]:
+    """Clearance (len(sel),) of the pairs ``sel`` to the balls of ``ob``: exact signed
+    distances to the balls of the blocks whose bound (the shape's signed distance to the
+    block's centre minus its radius) is within ``horizon``, that bound for the others (a
+    lower bound above it)."""
+    lb = _shape_distance(kinds[sel], half[sel], R[sel], t[sel],
+                         np.broadcast_to(ob.block_centres, (sel.size,) + ob.block_centres.shape))
+    lb -= ob.block_radii
+    pi, bi = np.nonzero(lb <= horizon)
+    if pi.size:
+        rows, balls = sel[pi], ob.block_balls[bi]  # balls (S, K)
+        exact = _shape_distance(kinds[rows], half[rows], R[rows], t[rows], ob.centres[balls])
+        lb[pi, bi] = (exact - ob.radii[balls]).min(axis=1)
+    return lb.min(axis=1)
 
 
 def _check_poses(poses: ArrayLike, n_shapes: int) -> NDArray[np.float64]:
@@ -192,20 +255,18 @@ class Obstacles:
         D = np.full(t.shape[0], np.inf)
         J = np.full(t.shape[0], -1, dtype=np.int64)
         for j, ob in enumerate(self.items):
+            # a lower bound per pair: the shape's bounding sphere to the obstacle's box
             gap = np.sqrt(np.sum(np.maximum(np.maximum(ob.lower - t, t - ob.upper), 0.0) ** 2,
                                  axis=1)) - bound
             far = (gap > horizon) & (gap < D)
             D[far], J[far] = gap[far], j
-            near = (gap <= horizon) & (gap < D)
-            step = max(1, _CHUNK // ob.radii.size)
-            for code in np.unique(kinds[near]):
-                idx = np.flatnonzero(near & (kinds == code))
-                for s in range(0, idx.size, step):
-                    sel = idx[s:s + step]
-                    local = np.einsum("pji,pmj->pmi", R[sel], ob.centres[None] - t[sel, None])
-                    d = (_signed_distance(_KINDS[code], half[sel], local) - ob.radii).min(axis=1)
-                    better = d < D[sel]
-                    D[sel[better]], J[sel[better]] = d[better], j
+            near = np.flatnonzero((gap <= horizon) & (gap < D))
+            step = max(1, _CHUNK // ob.block_radii.size)
+            for s in range(0, near.size, step):
+                d = _ball_clearance(ob, kinds, half, R, t, near[s:s + step], horizon)
+                better = d < D[near[s:s + step]]
+                sel = near[s:s + step][better]
+                D[sel], J[sel] = d[better], j
         return D, J
 
     def shape_clearances(self, shapes: Sequence[Shape], poses: ArrayLike,
