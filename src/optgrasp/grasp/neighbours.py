@@ -87,7 +87,9 @@ class NeighbourCheck:
         Q, dip = _line(q_pre, q, self.hand_reach, self.step)
         T = self.robot.fk_batch(Q)
         frames = (T[:, None] @ self.frames[None]).reshape(-1, 4, 4)
-        D, J = self.obstacles.box_clearances(frames, np.tile(self.extents, (len(Q), 1)))
+        # only whether the margin holds counts: farther pairs are not refined (horizon)
+        D, J = self.obstacles.box_clearances(frames, np.tile(self.extents, (len(Q), 1)),
+                                             horizon=self.margin + dip)
         k = int(np.argmin(D))
         if D[k] < self.margin + dip:
             i, b = divmod(k, len(HAND_BOXES))
@@ -99,7 +101,8 @@ class NeighbourCheck:
         for (qa, qb), ends, between in (((q_pre, q), ("pre-grasp", "grasp"), "approach"),
                                         ((q, q_lift), ("grasp", "lift"), "lift")):
             Q, dip = _line(qa, qb, self.arm_reach, self.step)
-            d, i, s, j = self.obstacles.clearance(shapes, self.geometry.poses(Q))
+            d, i, s, j = self.obstacles.clearance(shapes, self.geometry.poses(Q),
+                                                  horizon=self.margin + dip)
             if d < self.margin + dip:
                 return self._message(j, shapes[s].name, d, dip,
                                      _where(i, len(Q), ends, between))

@@ -129,7 +129,7 @@ class PlannerSettings:
     max_posture_change: float = 1.2
     arm_table_margin: float = ARM_TABLE_MARGIN
     obstacle_margin: float = OBSTACLE_MARGIN
-    obstacle_step: float = 0.01
+    obstacle_step: float = 0.005
     starts_per_family: int = 3
     refine_all: bool = False
     max_iter: int = 30
