@@ -378,3 +378,14 @@ def test_fingers_stopped_by_the_object_close_and_fingers_that_never_moved_do_not
                           "toward -0.200 rad, ID 10 at 0.600 rad, not closing toward -0.200 rad")
     assert drv.calls[-1] == ("stop", False) and isinstance(rep.stop, StopReport)
     assert rep.stages[-1].stage is PickState.CLOSE_GRIPPER
+
+
+def test_the_other_object_is_an_obstacle_of_the_grasp_and_the_motion(robot, table_scene):
+    rep = pick(robot, table_scene.cloud)
+    assert rep.state is PickState.PLANNED, rep.reason
+    neighbour = rep.plan.settings["obstacles"][0]
+    assert neighbour.startswith("object 1 (")
+    margin = MotionSettings().obstacle_margin
+    for seg in rep.trajectory.segments:
+        assert seg.clearance.obstacle_name in rep.plan.settings["obstacles"]
+        assert seg.clearance.obstacle >= margin

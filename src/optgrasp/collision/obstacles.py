@@ -15,7 +15,18 @@ Signed distances of points to the arm's boxes, cylinders, capsules and
 spheres, and to any oriented box (fingers, palm, a carried object), are
 analytic and vectorised over all (pose, shape) pairs; an obstacle's bounding
 box first discards the pairs farther than ``horizon`` (their value is then
-that lower bound, above ``horizon``). SPEED
+that lower bound, above ``horizon``); the balls are grouped in blocks of
+:data:`BLOCK` voxels, and only the blocks within ``horizon`` of a shape (by its
+signed distance to the block's centre) are refined ball by ball.
+
+Faster than a coal ``OcTree`` of the same points and resolution
+(``benchmarks/obstacles.py``, a perceived three-object scene, 15 arm shapes,
+the 2-core development machine under load): about 0.2 ms per configuration
+for clearances to the balls exact up to 0.10 m and 0.01 ms when only the 10 mm margin is
+asked (``horizon`` = margin), against 3.5 ms for coal's shape-to-octree
+distance (one call per shape and obstacle). coal's octree distance is tighter
+(its cells are cubes, not balls) but gives no penetration depth (0 for any
+overlap).
 
 Obstacles are in the robot's base frame (metres); :func:`scene_obstacles`
 takes a perception ``Scene`` (in the cloud's frame) and the camera's pose when
@@ -102,9 +113,7 @@ def voxelise(points: ArrayLike, voxel: float = VOXEL, name: str = "points") -> P
             math.isfinite(voxel) and voxel > 0):
         raise InvalidInput(f"voxel must be a finite size > 0 (m), got {voxel!r}")
     p = _check_points(points, name)
-    keys = np.floor(p / voxel).astype(np.int64)
-    _, inv = np.unique(keys, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    inv = _cells(p, voxel)
     m = int(inv.max()) + 1
     counts = np.bincount(inv, minlength=m).astype(float)
     mean = np.stack([np.bincount(inv, p[:, k], m) for k in range(3)], axis=1) / counts[:, None]
@@ -130,8 +139,7 @@ def _blocks(centres: NDArray[np.float64], radii: NDArray[np.float64], size: floa
             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
     """The balls grouped by cubes of ``size`` m: each group's bounding ball (centre, radius)
     and its ball indices (B, K), short groups padded with their last ball."""
-    _, inv = np.unique(np.floor(centres / size).astype(np.int64), axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    inv = _cells(centres, size)
     order = np.argsort(inv, kind="stable")
     counts = np.bincount(inv)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -143,6 +151,15 @@ def _blocks(centres: NDArray[np.float64], radii: NDArray[np.float64], size: floa
     mid = 0.5 * (lo + hi)
     reach = np.linalg.norm(centres[balls] - mid[:, None], axis=2) + radii[balls]
     return mid, reach.max(axis=1) * (1.0 + 1e-12) + 1e-12, balls
+
+
+def _cells(p: NDArray[np.float64], size: float) -> NDArray[np.int64]:
+    """Index (N,) of the cube of ``size`` m that holds each point, numbered 0, 1, ..."""
+    keys = np.floor(p / size).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    return np.unique(flat, return_inverse=True)[1].reshape(-1)
 
 
 def _radii(p: NDArray[np.float64], inv: NDArray[np.int64], centres: NDArray[np.float64],
