@@ -17,7 +17,10 @@ put the hand next to the objects:
 Reported: time per configuration (median and p95 over the lines), and how far
 each method's smallest clearance lies below the true clearance to the points
 (both are conservative: balls by up to ``error_bound``, octree cells by up to a
-cell's diagonal).
+cell's diagonal; coal's octree distance is 0 for any overlap, so it comes out
+above a negative true clearance). Then the juice box's pick in the same scene:
+``plan_grasp`` and the sampled checks of ``plan_motion`` without obstacles
+(baseline) and with the scene's obstacles.
 
     PYTHONPATH=src python benchmarks/obstacles.py [--quick] [--out PATH]
 """
@@ -35,10 +38,13 @@ import numpy as np
 
 from optgrasp.collision.geometry import arm_geometry
 from optgrasp.collision.obstacles import OBSTACLE_MARGIN, Obstacles, scene_obstacles
+from optgrasp.grasp.planner import plan_grasp
 from optgrasp.ik.solve import solve_ik
+from optgrasp.motion.trajectory import Waypoint, plan_motion
 from optgrasp.perception import perceive
 from optgrasp.perception.synthetic import make_scene, place
 from optgrasp.perception.table import robot_table_prior
+from optgrasp.pipeline import JUSTINA_READY, table_box
 from optgrasp.robot import load_robot
 
 
@@ -106,13 +112,36 @@ def _true_clearance(geom, poses, pts):
     return best
 
 
+def _pick(robot, scene, cloud, k, obstacles, repeats):
+    """Planning and check times (s) of the target's pick without and with ``obstacles``, from
+    zero through the ready posture as ``pick`` does."""
+    obj = scene.objects[k]
+    table = table_box(scene.plane, cloud)
+    ready = (Waypoint(np.array(JUSTINA_READY), "ready"),)
+    plan_grasp(robot, obj, scene)  # warm: the compiled NLP
+    out = {}
+    for name, obs in (("none", Obstacles()), ("scene", obstacles)):
+        grasp, check = [], []
+        for _ in range(repeats):
+            plan = plan_grasp(robot, obj, scene, obstacles=obs)
+            grasp.append(plan.time_s)
+            if plan.success:
+                traj = plan_motion(robot, np.zeros(robot.nq), plan, table=table, target=obj,
+                                   obstacles=obs, via=ready)
+                check.append(traj.check_time_s)
+        out[name] = {"plan_grasp_s": _stats(grasp), "success": bool(plan.success),
+                     "label": plan.label, "trajectory": traj.status if plan.success else "",
+                     "check_s": _stats(check) if check else None}
+    return out
+
+
 def _stats(x):
     x = np.asarray(x, float)
     return {"median": float(np.median(x)), "p95": float(np.percentile(x, 95)),
             "min": float(x.min()), "n": int(x.size)}
 
 
-def run(lines: int, seed: int):
+def run(lines: int, seed: int, repeats: int):
     robot = load_robot()
     geom = arm_geometry(robot)
     scene, cloud, k = _scene(robot)
@@ -141,7 +170,8 @@ def run(lines: int, seed: int):
         if true < 0.10:
             below["balls"].append(true - d_balls)
             below["octree"].append(true - d_tree)
-    return {"obstacles": list(obstacles.names), "balls": [o.centres.shape[0] for o in
+    pick = _pick(robot, scene, cloud, k, obstacles, repeats)
+    return {"pick": pick, "obstacles": list(obstacles.names), "balls": [o.centres.shape[0] for o in
                                                           obstacles.items],
             "error_bound_m": obstacles.error_bound, "build_s": build,
             "time_per_configuration_s": {m: _stats(v) for m, v in times.items()},
@@ -155,7 +185,7 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="benchmarks/results/obstacles.json")
     args = ap.parse_args()
-    out = run(10 if args.quick else args.lines, args.seed)
+    out = run(10 if args.quick else args.lines, args.seed, 3 if args.quick else 10)
     print(f"obstacles: {out['obstacles']} ({out['balls']} balls, error bound "
           f"{out['error_bound_m'] * 1e3:.1f} mm, built in {out['build_s'] * 1e3:.1f} ms)")
     print(f"{'method':<14}{'median us/config':>18}{'p95 us/config':>16}"
@@ -168,6 +198,13 @@ def main():
     t = out["time_per_configuration_s"]
     print(f"octree / balls (median): {t['octree']['median'] / t['balls']['median']:.1f}x; "
           f"octree / balls_margin: {t['octree']['median'] / t['balls_margin']['median']:.1f}x")
+    print(f"\n{'pick of the juice box':<22}{'plan_grasp med ms':>18}{'p95':>8}"
+          f"{'motion checks med ms':>22}{'p95':>8}  grasp, trajectory")
+    for name, r in out["pick"].items():
+        g, c = r["plan_grasp_s"], r["check_s"]
+        checks = f"{c['median'] * 1e3:>22.2f}{c['p95'] * 1e3:>8.2f}" if c else f"{'-':>30}"
+        print(f"{'obstacles: ' + name:<22}{g['median'] * 1e3:>18.2f}{g['p95'] * 1e3:>8.2f}"
+              f"{checks}  {r['label'] or 'none'}, {r['trajectory'] or '-'}")
     out["machine"] = platform.processor() or platform.machine()
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -2,14 +2,14 @@
 the scene's obstacles (:mod:`optgrasp.collision.obstacles`).
 
 The open fingers and the palm of the :class:`~optgrasp.grasp.gripper.Gripper`
-are checked on the joint-space line from the pre-grasp to the grasp
-configuration (the path of the approach segment, a rest-to-rest motion), the
-arm's collision shapes on that line and on the one from the grasp to the lift
-configuration. The lines are sampled so that no point of the hand (or of an arm
-shape) moves more than ``step`` m between two samples; half of the largest
-motion between two samples is added to the margin, so the check is never
-optimistic between samples either. Poses in the robot's base frame, metres,
-joint values in rad.
+and the arm's collision shapes are checked on the joint-space line from the
+pre-grasp to the grasp configuration (the path of the approach segment, a
+rest-to-rest motion), the arm's shapes also at the lift configuration (the
+motion check samples the lift and the later segments). The line is sampled so
+that no point of the hand (or of an arm shape) moves more than ``step`` m
+between two samples; half of the largest motion between two samples is added
+to the margin, so the check is never optimistic between samples either. Poses
+in the robot's base frame, metres, joint values in rad.
 """
 
 from __future__ import annotations
@@ -98,14 +98,14 @@ class NeighbourCheck:
         if self.geometry is None:
             return ""
         shapes = self.geometry.shapes
-        for (qa, qb), ends, between in (((q_pre, q), ("pre-grasp", "grasp"), "approach"),
-                                        ((q, q_lift), ("grasp", "lift"), "lift")):
-            Q, dip = _line(qa, qb, self.arm_reach, self.step)
-            d, i, s, j = self.obstacles.clearance(shapes, self.geometry.poses(Q),
-                                                  horizon=self.margin + dip)
-            if d < self.margin + dip:
-                return self._message(j, shapes[s].name, d, dip,
-                                     _where(i, len(Q), ends, between))
+        Q, dip = _line(q_pre, q, self.arm_reach, self.step)
+        Q = np.vstack([Q, q_lift])
+        d, i, s, j = self.obstacles.clearance(shapes, self.geometry.poses(Q),
+                                              horizon=self.margin + dip)
+        if d < self.margin + dip:
+            where = "at the lift" if i == len(Q) - 1 else _where(i, len(Q) - 1, (
+                "pre-grasp", "grasp"), "approach")
+            return self._message(j, shapes[s].name, d, dip, where)
         return ""
 
     def _message(self, j: int, what: str, d: float, dip: float, where: str) -> str:

@@ -102,8 +102,8 @@ class PlannerSettings:
     (:class:`~optgrasp.motion.settings.MotionSettings`; the fingers keep its
     ``table_margin``); ``obstacle_margin``: the open fingers, the palm and every arm
     shape keep this clearance (m) to the other objects and unexplained points
-    (:mod:`optgrasp.collision.obstacles`) at the grasp, the pre-grasp, the lift and
-    on the joint-space lines between them, checked on configurations where no point
+    (:mod:`optgrasp.collision.obstacles`) on the joint-space line from the pre-grasp
+    to the grasp (the arm also at the lift), checked on configurations where no point
     moves more than ``obstacle_step`` (m), half of which is added to the margin;
     ``starts_per_family``: most variants refined per family, cheapest warm start
     first, stopping at the first feasible one unless ``refine_all`` (then every

@@ -39,7 +39,8 @@ class GripperCommand:
 class Clearance:
     """Smallest sampled clearance (m, negative = penetration) of a segment to the table,
     to the object and to the other obstacles (``obstacle_name`` says which; a conservative
-    value, see :mod:`optgrasp.collision.obstacles`), the shape and the time (s, from the
+    value, see :mod:`optgrasp.collision.obstacles`, and above 3 cm only a lower bound: the
+    check refines no farther), the shape and the time (s, from the
     segment's start) where it occurs; ``None`` where that obstacle was not checked.
     ``resolution`` (m) bounds how far below the sampled values the clearance can dip
     between two samples (half the largest motion of any point of the arm between them,

@@ -36,6 +36,9 @@ from optgrasp.robot import Robot
 #: Slack (rad) on the joint limits for ruckig's position extrema (rounding); the
 #: configurations themselves must lie within the limits exactly.
 LIMIT_TOL = 1e-9
+#: Clearances to the obstacles are refined up to this distance (m); farther, a segment's record
+#: holds a lower bound (above it).
+OBSTACLE_RECORD_HORIZON = 0.03
 #: Which shapes are checked against the object box during a segment.
 OBJECT_ALL, OBJECT_ARM, OBJECT_NONE = "all", "arm", "none"
 
@@ -339,7 +342,7 @@ def _obstacle_check(obstacles: Obstacles, shapes: tuple[col.Shape, ...],
                     settings: MotionSettings) -> Check:
     """The segment's clearance record to the nearest other obstacle and (status, message)
     when a shape (fingers and a carried object included) comes within the margin."""
-    d, i, k, j = obstacles.clearance(shapes, poses)
+    d, i, k, j = obstacles.clearance(shapes, poses, horizon=OBSTACLE_RECORD_HORIZON)
     if k < 0:
         return {}, None
     what = obstacles.name(j)
