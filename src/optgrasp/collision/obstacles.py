@@ -21,12 +21,13 @@ signed distance to the block's centre) are refined ball by ball.
 
 Faster than a coal ``OcTree`` of the same points and resolution
 (``benchmarks/obstacles.py``, a perceived three-object scene, 15 arm shapes,
-the 2-core development machine under load): about 0.2 ms per configuration
-for clearances to the balls exact up to 0.10 m and 0.01 ms when only the 10 mm margin is
-asked (``horizon`` = margin), against 3.5 ms for coal's shape-to-octree
-distance (one call per shape and obstacle). coal's octree distance is tighter
-(its cells are cubes, not balls) but gives no penetration depth (0 for any
-overlap).
+the 2-core development machine under load, medians of two runs): 0.06-0.15 ms
+per configuration for clearances to the balls exact up to 0.10 m and 0.01 ms
+when only the 10 mm margin is asked (``horizon`` = margin), against 2.3-4.1 ms
+for coal's shape-to-octree distance (one call per shape and obstacle), which
+moreover gives no penetration depth (0 for any overlap). Measured against
+coal's distances to the points themselves, the balls' clearance came out 4 mm
+below the truth (median; p95 6 mm, never above it).
 
 Obstacles are in the robot's base frame (metres); :func:`scene_obstacles`
 takes a perception ``Scene`` (in the cloud's frame) and the camera's pose when
