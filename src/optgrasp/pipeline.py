@@ -254,10 +254,10 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         except NoTableFound as exc:
             raise _Fail(str(exc)) from None
 
-    def do_plan_grasp(scene, obj, obstacles):
-        extra = {} if planner is not None else {"obstacles": obstacles}
+    def do_plan_grasp(scene, obj):
         return _feasible(planner or plan_grasp, robot, obj, scene, weights=weights,
-                         gripper=gripper, q_current=q_start, settings=planner_settings, **extra)
+                         gripper=gripper, q_current=q_start, settings=planner_settings,
+                         **_obstacles(planner, out, scene, cloud, obj))
 
     ex = _Execution(robot, driver, rate_hz, verify_tolerance, out)
     try:
@@ -265,12 +265,9 @@ def pick(robot, cloud, *, driver=None, T_base_camera: NDArray | None = None,
         out["object_index"] = k = run(PickState.SELECT_OBJECT, select_object, scene, select,
                                       robot.dh_base_pose[:3, 3] if robot.arm else None)
         obj = scene.objects[k]
-        # the other objects and the points no object explains, base frame
-        obstacles = scene_obstacles(scene, cloud, obj)
-        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj, obstacles)
+        out["plan"] = plan = run(PickState.PLAN_GRASP, do_plan_grasp, scene, obj)
         out["trajectory"] = run(PickState.PLAN_MOTION, _plan_pick_motion, robot, q_start, via,
-                                plan, scene, obj, cloud, retreat, above, motion_settings, out,
-                                obstacles)
+                                plan, scene, obj, cloud, retreat, above, motion_settings, out)
         if driver is None:
             return _report(PickState.PLANNED, "planned; no driver to execute on", run, out,
                            settings)
@@ -292,6 +289,14 @@ def _feasible(planner, robot, obj, scene, **options):
         why = "; ".join(f"{k}: {v}" for k, v in plan.reasons.items()) or "no feasible grasp"
         raise _Fail(f"no feasible grasp ({why})", plan)
     return plan
+
+
+def _obstacles(planner, out: dict, scene, cloud, obj) -> dict:
+    """The scene's other objects and unexplained points around ``obj`` (base frame), kept
+    in ``out["obstacles"]`` for the motion; as ``plan_grasp``'s option (the baselines, a
+    given ``planner``, take none)."""
+    out["obstacles"] = scene_obstacles(scene, cloud, obj)
+    return {} if planner is not None else {"obstacles": out["obstacles"]}
 
 
 def _in_base_frame(cloud, T_base_camera):
@@ -323,13 +328,15 @@ def _failure_report(exc: _Fail, run: _Run, out: dict, driver, settings: dict) ->
 
 
 def _plan_pick_motion(robot, q_start, via, plan, scene, obj, cloud, retreat: float, above: float,
-                      motion_settings, out: dict, obstacles=None):
+                      motion_settings, out: dict):
     """The pick's trajectory: for each grasp (the plan's best, then its alternatives) the
     route through ``via``, then through the pre-grasp raised by ``above`` m, then a searched
-    one, each with the retreat and else without it; ``out["grasp_index"]`` says which grasp."""
+    one, each with the retreat and else without it, past ``out["obstacles"]`` (if any);
+    ``out["grasp_index"]`` says which grasp."""
     from optgrasp.motion.trajectory import Waypoint, plan_motion
 
     table = table_box(scene.plane, cloud)
+    obstacles = out.get("obstacles")
     failures = []
     for k, grasp in enumerate((plan, *plan.alternatives)):
         q_retreat = retreat_configuration(robot, grasp, retreat)
