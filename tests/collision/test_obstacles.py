@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from optgrasp.collision import geometry as col
 from optgrasp.collision import obstacles as ob
 from optgrasp.collision.geometry import arm_geometry
 from optgrasp.errors import InvalidInput
@@ -89,6 +90,9 @@ def test_arm_shape_clearance_is_conservative_and_within_the_bound(robot, seed, v
     obstacles = ob.Obstacles([ob.voxelise(pts, voxel, "cloud")])
     D, _ = obstacles.shape_clearances(geom.shapes, poses, horizon=math.inf)
     true = _coal_point_clearance(shape.geometry, poses[0, k], pts)
+    if shape.kind == "cylinder" and true < 0.0:  # see the test of every primitive kind
+        assert D[0, k] <= 1e-6
+        return
     assert D[0, k] <= true + 1e-6
     assert D[0, k] >= true - obstacles.error_bound - 1e-6
 
@@ -237,3 +241,48 @@ def test_scene_obstacles_reject_bad_input(robot):
                         frame=np.eye(4), extents=np.ones(3)),))
     with pytest.raises(InvalidInput, match="object 0 points has 2 non-finite points"):
         ob.scene_obstacles(broken)
+
+
+def _primitive(kind, rng):
+    """A Shape of ``kind`` with random sizes (m) and its coal geometry."""
+    r, hl = rng.uniform(0.005, 0.04), rng.uniform(0.005, 0.08)
+    if kind == "sphere":
+        return col.Shape("s", "l", 0, np.eye(4), kind, np.array([r, 0.0, 0.0]), r,
+                         coal.Sphere(r))
+    if kind == "capsule":
+        return col.Shape("c", "l", 0, np.eye(4), kind, np.array([r, hl, 0.0]), r + hl,
+                         coal.Capsule(r, 2 * hl))
+    if kind == "cylinder":
+        return col.Shape("y", "l", 0, np.eye(4), kind, np.array([r, hl, 0.0]),
+                         float(np.hypot(r, hl)), coal.Cylinder(r, 2 * hl))
+    h = rng.uniform(0.005, 0.05, 3)
+    return col.Shape("b", "l", 0, np.eye(4), kind, h, float(np.linalg.norm(h)), coal.Box(*2 * h))
+
+
+@settings(max_examples=40, deadline=None)
+@given(SEEDS, VOXELS, st.sampled_from(["box", "cylinder", "capsule", "sphere"]))
+def test_every_primitive_kind_is_conservative_and_within_the_bound(seed, voxel, kind):
+    rng = np.random.default_rng(seed)
+    shape = _primitive(kind, rng)
+    T = np.eye(4)
+    T[:3, :3] = _rotation(rng)
+    T[:3, 3] = rng.uniform(-0.05, 0.05, 3)
+    pts = rng.uniform(-1, 1, (40, 3)) * (shape.radius + 0.03)
+    obstacles = ob.Obstacles([ob.voxelise(pts, voxel, "cloud")])
+    D, _ = obstacles.shape_clearances((shape,), T[None, None], horizon=math.inf)
+    true = _coal_point_clearance(shape.geometry, T, pts)
+    if kind == "cylinder" and true < 0.0:
+        # coal's penetration depth of a cylinder (EPA on a curved shape) can point the wrong
+        # way (e.g. radially for a point nearer an end cap): only the overlap is compared
+        assert D[0, 0] <= 1e-6
+        return
+    assert D[0, 0] <= true + 1e-6
+    assert D[0, 0] >= true - obstacles.error_bound - 1e-6
+
+
+def test_a_point_inside_a_cylinder_is_as_deep_as_its_nearest_face():
+    shape = col.Shape("y", "l", 0, np.eye(4), "cylinder", np.array([0.03, 0.07, 0.0]),
+                      float(np.hypot(0.03, 0.07)), coal.Cylinder(0.03, 0.14))
+    obstacles = ob.Obstacles([ob.voxelise([[0.005, 0.0, -0.062]], name="dot")])
+    D, _ = obstacles.shape_clearances((shape,), np.eye(4)[None, None], horizon=math.inf)
+    assert D[0, 0] == pytest.approx(-0.008, abs=1e-6)  # 8 mm to the end cap, 25 mm radially
