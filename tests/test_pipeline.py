@@ -1,9 +1,12 @@
 import threading
 
+import coal
 import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER
+from optgrasp.grasp.neighbours import hand_boxes
 from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
 from optgrasp.hardware.servo_map import load_servo_map
@@ -11,7 +14,7 @@ from optgrasp.hardware.servos import rad_to_ticks
 from optgrasp.hardware.sim import Fault, SimulatedChain, goals_outside_limits
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception import PointCloud
-from optgrasp.perception.synthetic import make_scene, place
+from optgrasp.perception.synthetic import SceneObject, make_scene, place
 from optgrasp.pipeline import PickState, pick, select_object, table_box
 
 
@@ -389,3 +392,33 @@ def test_the_other_object_is_an_obstacle_of_the_grasp_and_the_motion(robot, tabl
     for seg in rep.trajectory.segments:
         assert seg.clearance.obstacle_name in rep.plan.settings["obstacles"]
         assert seg.clearance.obstacle >= margin
+
+
+def test_a_neighbour_at_the_default_grasp_s_finger_makes_pick_choose_another(robot):
+    T_cam = robot.camera_pose(-0.3, 0.85)
+    juice = place("juice box", 0.40, -0.25, 0.3)
+    alone = pick(robot, make_scene([juice], camera_pose=T_cam, rng=1).cloud)
+    G = alone.plan.grasp_pose
+    frames, extents = hand_boxes(JUSTINA_GRIPPER)
+    finger = (G @ frames[1])[:3, 3]
+    p = finger + 0.02 * np.sign((finger - G[:3, 3]) @ G[:3, 1]) * G[:3, 1]
+    yaw = float(np.arctan2(G[1, 1], G[0, 1]))
+    box = SceneObject("neighbour", "box", (0.04, 0.05, 0.10), float(p[0]), float(p[1]), yaw)
+    sc = make_scene([juice, box], camera_pose=T_cam, rng=1)
+    rep = pick(robot, sc.cloud, select=0)
+    assert rep.state is PickState.PLANNED, rep.reason
+    assert rep.plan.label != alone.plan.label
+    assert any(n.startswith("object 1 (") for n in rep.plan.settings["obstacles"])
+    # the open hand on its way in keeps the margin from the true neighbour box (coal)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    B = sc.poses[1]
+    T_box = coal.Transform3s(B[:3, :3], B[:3, 3])
+    plan, worst = rep.plan, np.inf
+    for s in np.linspace(0.0, 1.0, 30):
+        T = robot.fk(plan.q_pregrasp + s * (plan.q - plan.q_pregrasp))
+        for F, e in zip(frames, extents, strict=True):
+            H = T @ F
+            res.clear()
+            worst = min(worst, coal.distance(coal.Box(*e), coal.Transform3s(H[:3, :3], H[:3, 3]),
+                                             coal.Box(*box.size), T_box, req, res))
+    assert worst >= 0.01
