@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.obstacles import Obstacles, scene_obstacles
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
@@ -245,6 +246,7 @@ class _Record:
     plan: Any = None
     grasp_index: int | None = None
     trajectory: Any = None
+    obstacles: Obstacles | None = None
     executions: tuple[Any, ...] = ()
     arm_state: Any = None
     stop: Any = None
@@ -317,15 +319,20 @@ class _Stages:
             raise _Fail(str(exc)) from None
 
     def plan_grasp(self, obj):
-        cfg = self.cfg
-        return _feasible(cfg.planner or plan_grasp, self.robot, obj, self.record.scene,
+        """The grasp of ``obj``, clear of the scene's other objects and of the points no
+        object explains (base frame; the baselines, or a given planner, take none)."""
+        cfg, record = self.cfg, self.record
+        record.obstacles = scene_obstacles(record.scene, record.cloud, obj)
+        extra = {} if cfg.planner is not None else {"obstacles": record.obstacles}
+        return _feasible(cfg.planner or plan_grasp, self.robot, obj, record.scene,
                          weights=cfg.weights, gripper=cfg.gripper, q_current=self.q_start,
-                         settings=cfg.planner_settings)
+                         settings=cfg.planner_settings, **extra)
 
     def plan_motion(self, obj):
         table = table_box(self.record.scene.plane, self.record.cloud)
         found = plan_pick_motion(self.robot, self.q_start, self.record.plan, table=table,
-                                 target=obj, via=self.via, retreat=self.cfg.retreat,
+                                 target=obj, obstacles=self.record.obstacles, via=self.via,
+                                 retreat=self.cfg.retreat,
                                  above=self.cfg.above, settings=self.cfg.motion_settings)
         if not found.success:
             raise _Fail(found.reason, found.trajectory)

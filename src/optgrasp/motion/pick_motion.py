@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.obstacles import Obstacles
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion.route import find_route
 from optgrasp.motion.segments import Trajectory
@@ -21,7 +22,7 @@ from optgrasp.motion.trajectory import Waypoint, plan_motion
 from optgrasp.outcome import Infeasible
 
 #: segment statuses of a collision on the way to the pre-grasp, which a searched route avoids
-_TRANSIT_COLLISIONS = ("table_collision", "object_collision")
+_TRANSIT_COLLISIONS = ("table_collision", "object_collision", "obstacle_collision")
 
 
 @dataclass(frozen=True)
@@ -46,29 +47,31 @@ class PickMotion:
 
 
 def plan_pick_motion(robot, q_start, plan, *, table: Any, target: Any,
-                     via: Sequence[Waypoint] = (), retreat: float = 0.10, above: float = 0.10,
+                     obstacles: Obstacles | None = None, via: Sequence[Waypoint] = (),
+                     retreat: float = 0.10, above: float = 0.10,
                      settings: MotionSettings | None = None) -> PickMotion:
     """The pick's trajectory from ``q_start`` for ``plan`` (a grasp plan with
     ``alternatives``): for each grasp, the route through ``via``, then through the
     pre-grasp raised by ``above``, then a searched collision-free route
     (:func:`~optgrasp.motion.route.find_route`); each carries the lifted object
     ``retreat`` back toward the body, or stays at the lift pose when that move collides.
-    ``table`` and ``target`` are the obstacles of
+    ``table``, ``target`` and ``obstacles`` (the scene's other objects) are those of
     :func:`~optgrasp.motion.trajectory.plan_motion`."""
     attempts: list[str] = []
     traj = None
     for k, grasp in enumerate((plan, *plan.alternatives)):
-        traj = _motion_to(robot, q_start, grasp, tuple(via), table, target, retreat, above,
-                          settings, attempts)
+        traj = _motion_to(robot, q_start, grasp, tuple(via), (table, target, obstacles),
+                          retreat, above, settings, attempts)
         if traj.success:
             return PickMotion(traj, k, tuple(attempts))
     return PickMotion(traj, None, tuple(attempts))
 
 
-def _motion_to(robot, q_start, grasp, via, table, target, retreat, above, settings,
+def _motion_to(robot, q_start, grasp, via, scene, retreat, above, settings,
                attempts: list[str]) -> Trajectory:
     """The first trajectory to ``grasp`` that passes, else the last one tried; every
-    failure is appended to ``attempts``."""
+    failure is appended to ``attempts``. ``scene``: (table, target, obstacles)."""
+    table, target, obstacles = scene
     q_retreat = retreat_configuration(robot, grasp, retreat)
     q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
     routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
@@ -77,7 +80,8 @@ def _motion_to(robot, q_start, grasp, via, table, target, retreat, above, settin
         route = routes.pop(0)
         for q_ret in (q_retreat, grasp.q_lift):
             traj = plan_motion(robot, q_start, grasp, table=table, target=target,
-                               q_retreat=q_ret, via=route, settings=settings)
+                               obstacles=obstacles, q_retreat=q_ret, via=route,
+                               settings=settings)
             if traj.success:
                 return traj
             attempts.append(f"{grasp.label} via {'+'.join(w.name for w in route) or 'none'}"
@@ -87,7 +91,7 @@ def _motion_to(robot, q_start, grasp, via, table, target, retreat, above, settin
                 break  # staying at the lift pose cannot help
         transit_blocked |= _blocked_in_transit(traj, route)
         if not routes and transit_blocked:
-            searched = searched_route(robot, q_start, via, grasp, table, target, settings)
+            searched = searched_route(robot, q_start, via, grasp, scene, settings)
             if isinstance(searched, Infeasible):
                 attempts.append(f"{grasp.label} via a searched route: {searched.reason}")
             else:
@@ -107,13 +111,15 @@ def _blocked_in_transit(traj: Trajectory, route) -> bool:
     return any(seg.status in _TRANSIT_COLLISIONS and seg.name in names for seg in traj.segments)
 
 
-def searched_route(robot, q_start, via, grasp, table, target,
+def searched_route(robot, q_start, via, grasp, scene,
                    settings: MotionSettings | None) -> tuple[Waypoint, ...] | Infeasible:
     """``via`` followed by the via points of a collision-free route from its last
-    configuration (or ``q_start``) to the grasp's pre-grasp configuration."""
+    configuration (or ``q_start``) to the grasp's pre-grasp configuration, past ``scene``
+    (table, target, obstacles)."""
+    table, target, obstacles = scene
     q_from = via[-1].q if via else q_start
     found = find_route(robot, q_from, grasp.q_pregrasp, table=table, target=target,
-                       motion=settings)
+                       obstacles=obstacles, motion=settings)
     if not found.success:
         return Infeasible(found.message)
     if len(found.vias) == 0:
