@@ -43,7 +43,9 @@ def test_pick_segments_limits_and_gripper(robot, pick_plan, scene_q):
     assert np.all(qd[still] == 0.0)
     np.testing.assert_allclose(q[-1], scene_q["retreat"], atol=1e-9)
     assert traj.duration == pytest.approx(sum(seg.duration for seg in traj.segments))
-    assert traj.check_time_s == 0.0  # no scene, nothing checked
+    # no scene: only the arm against the robot itself is checked
+    assert all(seg.clearance.table is None and seg.clearance.target is None
+               and seg.clearance.self_distance is not None for seg in traj.segments)
     assert all(seg.clearance.table is None and seg.clearance.target is None
                for seg in traj.segments)
 

@@ -1,8 +1,11 @@
 from __future__ import annotations
 
 import math
+import re
 
+import coal
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -64,7 +67,8 @@ def test_random_moves_respect_the_limits(robot, seed, vscale, acc, jerk):
     q0, q1 = _pair(robot, seed)
     lim = MotionLimits(velocity_scale=vscale, acceleration=acc, jerk=jerk)
     traj = plan_motion(robot, q0, [q1], settings=MotionSettings(limits=lim))
-    assert traj.success, traj.message
+    # random ends may pass the arm through the torso: the timing is still checked
+    assert traj.status in ("ok", "self_collision"), traj.message
     _assert_within_limits(robot, traj)
     t, q, qd = traj.sample(0.01)
     np.testing.assert_allclose(q[0], q0, atol=1e-12)
@@ -234,7 +238,7 @@ def test_moves_to_the_joint_limits_stay_inside_them(robot, seed):
     q0 = robot.random_q(1, rng)[0]
     corner = np.where(rng.random(robot.nq) < 0.5, robot.upper, robot.lower)
     traj = plan_motion(robot, q0, [corner, q0])
-    assert traj.success, traj.message
+    assert traj.status in ("ok", "self_collision"), traj.message  # corners may hit the torso
     t, q, qd = traj.sample(0.005)
     # a driver rejects any sample outside [lower, upper]: no tolerance here
     assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
@@ -282,3 +286,41 @@ def test_arm_links_keep_their_own_table_margin(robot, scene_q, pick_plan, table_
     assert "right_arm_link" in far.message and far.message.endswith("(margin 500.0 mm)")
     with pytest.raises(InvalidInput, match="arm_table_margin"):
         MotionSettings(arm_table_margin=-0.01)
+
+
+def _torso_posture(robot):
+    """A configuration (rad) with the arm's wrist inside the torso, found by sampling and
+    confirmed with coal straight on the two shapes."""
+    full = robot.full_model
+    geom = pin.buildGeomFromUrdf(full, str(robot.urdf), pin.COLLISION)
+    data, gdata = full.createData(), geom.createData()
+    a, b = geom.getGeometryId("right_arm_link5_0"), geom.getGeometryId("torso_link_0")
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    req.enable_signed_distance = True
+    for q in robot.random_q(400, np.random.default_rng(4)):
+        qf = pin.neutral(full)
+        for name, v in zip(robot.joint_names, q, strict=True):
+            qf[full.joints[full.getJointId(name)].idx_q] = v
+        pin.updateGeometryPlacements(full, data, geom, gdata, qf)
+        Ta, Tb = gdata.oMg[a], gdata.oMg[b]
+        d = coal.distance(geom.geometryObjects[a].geometry,
+                          coal.Transform3s(Ta.rotation, Ta.translation),
+                          geom.geometryObjects[b].geometry,
+                          coal.Transform3s(Tb.rotation, Tb.translation), req, res)
+        if d < -0.005:
+            return q
+    raise AssertionError("no posture through the torso in the samples")
+
+
+def test_a_move_through_the_torso_is_a_self_collision(robot):
+    q_in = _torso_posture(robot)
+    ready = np.array([-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0])
+    traj = plan_motion(robot, ready, [q_in])
+    assert traj.status == "self_collision"
+    assert re.fullmatch(r"segment 'move1': \S+ is \d+\.\d mm into \S+ at t = \d+\.\d{3} s",
+                        traj.message), traj.message
+    seg = traj.segments[0]
+    assert seg.clearance.self_distance < 0.0 and "/" in seg.clearance.self_pair
+    # a short move near the ready posture passes the same check
+    ok = plan_motion(robot, ready, [ready + 0.05])
+    assert ok.status == "ok" and ok.segments[0].clearance.self_distance >= 0.002

@@ -28,6 +28,11 @@ from optgrasp.collision.geometry import ArmGeometry, Shape, _shape, arm_geometry
 from optgrasp.errors import InvalidInput, ModelError
 from optgrasp.robot import Robot
 
+#: smallest distance (m) between two of the robot's own links the motion checks accept:
+#: above coal's tolerance and below the 4.7 mm of the zero (rest) posture's hand to the torso;
+#: not measured on the robot
+SELF_MARGIN = 0.002
+
 
 @dataclass(frozen=True, eq=False)
 class SelfDistances:
@@ -268,3 +273,20 @@ def self_collision(robot: Robot) -> SelfCollision:
     if sc is None:
         sc = _SELF[robot] = SelfCollision(robot)
     return sc
+
+
+#: robots whose self-collision check cannot be built, with the reason
+_NO_SELF: weakref.WeakKeyDictionary[Robot, str] = weakref.WeakKeyDictionary()
+
+
+def self_collision_unavailable(robot: Robot) -> str | None:
+    """Why ``robot`` has no self-collision check (e.g. mesh collision geometry, which only
+    boxes, cylinders, capsules and spheres replace), or None when :func:`self_collision`
+    works for it."""
+    if robot not in _NO_SELF:
+        try:
+            self_collision(robot)
+            return None
+        except (InvalidInput, ValueError, RuntimeError) as exc:
+            _NO_SELF[robot] = " ".join(str(exc).split())
+    return _NO_SELF[robot]

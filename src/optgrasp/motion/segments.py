@@ -20,7 +20,8 @@ from optgrasp.motion.settings import MotionSettings
 
 OK = "ok"
 #: Status values: a segment's, and a trajectory's (its first failing segment's).
-STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "ruckig_error")
+STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "self_collision",
+            "ruckig_error")
 #: Largest number of samples ``sample`` returns.
 MAX_SAMPLES = 10_000_000
 
@@ -40,7 +41,10 @@ class Clearance:
     and to the object, the shape and the time (s, from the segment's start) where it
     occurs; ``None`` where that obstacle was not checked. ``resolution`` (m) bounds how
     far below the sampled values the clearance can dip between two samples (half the
-    largest motion of any point of the arm between them, joints moving monotonically)."""
+    largest motion of any point of the arm between them, joints moving monotonically).
+    ``self_distance`` is the smallest sampled distance between two of the robot's own links
+    (``self_pair``), exact below the self-collision margin and a lower bound above it;
+    ``None`` when the robot has no self-collision check."""
 
     resolution: float = 0.0
     table: float | None = None
@@ -49,6 +53,9 @@ class Clearance:
     target: float | None = None
     target_shape: str = ""
     target_time: float | None = None
+    self_distance: float | None = None
+    self_pair: str = ""
+    self_time: float | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,6 +27,11 @@ from ruckig import Trajectory as RuckigTrajectory
 
 from optgrasp.collision import geometry as col
 from optgrasp.collision.geometry import arm_geometry, table_margins
+from optgrasp.collision.selfcollision import (
+    SELF_MARGIN,
+    self_collision,
+    self_collision_unavailable,
+)
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Trajectory
 from optgrasp.motion.settings import MotionSettings
@@ -90,7 +95,8 @@ def plan_motion(robot: Robot, q_start: ArrayLike, plan: Any, *,
     plan_time = time.perf_counter() - t0
 
     check_time = 0.0
-    if scene_table is not None or scene_target is not None:
+    if scene_table is not None or scene_target is not None or \
+            self_collision_unavailable(robot) is None:
         t0 = time.perf_counter()
         segments = _check_collisions(robot, segments, steps, scene_table, scene_target,
                                      settings)
@@ -288,7 +294,28 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
                     message = (f"segment {seg.name!r}: {shapes[k].name} is {d * 1e3:.1f} mm "
                                f"from the object at t = {t[i]:.3f} s (margin "
                                f"{settings.object_margin * 1e3:.1f} mm)")
+        status, message = _check_self(robot, seg.name, Q, t, status, message, c)
         out.append(Segment(seg.name, seg.t_start, seg.duration, seg.q_from, seg.q_to,
                            seg.velocity_limit, seg.acceleration_limit, seg.jerk_limit,
                            seg.near, seg.gripper, Clearance(**c), status, message, seg.ruckig))
     return out
+
+
+def _check_self(robot: Robot, name: str, Q: NDArray[np.float64], t: NDArray[np.float64],
+                status: str, message: str, c: dict[str, Any]) -> tuple[str, str]:
+    """Self-collision of segment ``name``'s sampled configurations ``Q`` at times ``t`` (s);
+    records the closest pair in ``c`` and gives the segment's status and message."""
+    if self_collision_unavailable(robot) is not None:
+        return status, message
+    sc = self_collision(robot)
+    r = sc.distances(Q, cutoff=SELF_MARGIN)
+    i = int(np.argmin(r.distance))
+    pair = r.names(i)
+    if pair is None:
+        return status, message
+    d = float(r.distance[i])
+    c.update(self_distance=d, self_pair=f"{pair[0]}/{pair[1]}", self_time=float(t[i]))
+    if d < SELF_MARGIN and status == OK:
+        return "self_collision", (f"segment {name!r}: {sc.why(Q[i], SELF_MARGIN)} at "
+                                  f"t = {t[i]:.3f} s")
+    return status, message
