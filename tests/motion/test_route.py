@@ -1,5 +1,10 @@
 from __future__ import annotations
 
+import os
+import re
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -55,8 +60,11 @@ def test_route_around_the_table_is_clear_where_the_straight_line_is_not(robot):
 
 def test_route_is_repeatable_for_a_seed(robot):
     a = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=RouteSettings(seed=3))
+    other = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=RouteSettings(seed=4))
     b = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=RouteSettings(seed=3))
+    assert a.success and b.success and other.success
     np.testing.assert_array_equal(a.vias, b.vias)
+    assert (a.nodes, a.lines) == (b.nodes, b.lines)
 
 
 def test_an_end_in_collision_is_reported(robot):
@@ -71,18 +79,82 @@ def test_an_end_in_collision_is_reported(robot):
 def test_a_search_out_of_nodes_fails_with_the_reason(robot):
     r = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=RouteSettings(max_nodes=2))
     assert not r.success
-    assert r.message == "no route found within 2 nodes"
+    assert r.message == "no route found within 5 s and 2 nodes (RRTConnect)"
+    assert r.vias.shape == (0, robot.nq) and r.nodes >= 2
+
+
+def test_the_time_budget_ends_the_search(robot):
+    s = RouteSettings(time_budget=0.01, max_nodes=10**9, simplify_time=0.01)
+    r = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=s)
+    assert r.time_budget == 0.01 and r.planner == "RRTConnect"
+    if not r.success:  # the budget ran out first (most machines)
+        assert r.message == "no route found within 0.01 s and 1000000000 nodes (RRTConnect)"
+
+
+def test_different_seeds_and_planners_all_give_clear_routes(robot):
+    for planner, seed in (("RRTConnect", 1), ("RRT", 0), ("LBKPIECE1", 2)):
+        s = RouteSettings(planner=planner, seed=seed)
+        r = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=s)
+        assert r.success, (planner, r.message)
+        path = [Q_READY, *r.vias, Q_TOP]
+        assert _min_clearance(robot, path, TABLE) >= MotionSettings().table_margin - 1e-4
+        assert r.length == pytest.approx(sum(np.linalg.norm(b - a)
+                                             for a, b in zip(path[:-1], path[1:], strict=True)))
+
+
+def test_a_goal_inside_the_object_is_refused_with_the_reason(robot):
+    hand = robot.fk(Q_TOP)[:3, 3]
+    box = (np.array([[1, 0, 0, hand[0]], [0, 1, 0, hand[1]], [0, 0, 1, hand[2]],
+                     [0, 0, 0, 1.0]]), (0.05, 0.05, 0.05))
+    r = find_route(robot, Q_READY, Q_TOP, table=TABLE, target=box)
+    assert not r.success and r.nodes == 0
+    assert r.message.startswith("the goal configuration is in collision: ")
+    assert "from the object (margin 10.0 mm)" in r.message
+
+
+def test_planning_prints_no_leak_warning_at_exit():
+    code = ("import numpy as np\n"
+            "from optgrasp.robot import load_robot\n"
+            "from optgrasp.motion.route import find_route\n"
+            f"TABLE = ({TABLE[0].tolist()}, {TABLE[1]})\n"
+            f"r = find_route(load_robot(), {Q_READY.tolist()}, {Q_TOP.tolist()}, "
+            "table=(np.array(TABLE[0]), TABLE[1]))\n"
+            "assert r.success, r.message\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "leak" not in out.stderr, out.stderr
+
+
+def test_without_ompl_the_module_says_how_to_install_it():
+    code = ("import sys\nsys.modules['ompl'] = None\n"
+            "import optgrasp.motion.route\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert out.returncode != 0
+    assert "ImportError: optgrasp.motion.route needs OMPL's Python bindings (ompl 2.x): " \
+           "pip install 'ompl>=2.0,<3'" in out.stderr
 
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"step": 0.0}, "RouteSettings.step must be a finite number > 0, got 0.0"),
     ({"resolution": float("nan")}, "RouteSettings.resolution must be a finite number > 0"),
     ({"max_nodes": 1}, "RouteSettings.max_nodes must be an integer >= 2, got 1"),
-    ({"goal_bias": 1.5}, "RouteSettings.goal_bias must be in [0, 1], got 1.5"),
-    ({"seed": 0.5}, "RouteSettings.seed must be an integer, got 0.5"),
+    ({"time_budget": 0.0}, "RouteSettings.time_budget must be a finite number > 0, got 0.0"),
+    ({"time_budget": float("inf")}, "RouteSettings.time_budget must be a finite number > 0"),
+    ({"simplify_time": -1.0}, "RouteSettings.simplify_time must be a finite number >= 0 (s), "
+                              "got -1.0"),
+    ({"planner": "RRT*"}, "RouteSettings.planner must be one of ('RRTConnect', 'RRT', "
+                          "'LBKPIECE1'), got 'RRT*'"),
+    ({"simplify": "smooth"}, "RouteSettings.simplify must be one of ('reduce', 'full', "
+                             "'none'), got 'smooth'"),
+    ({"seed": 0.5}, "RouteSettings.seed must be an integer in [0, 2**31), got 0.5"),
+    ({"seed": -1}, "RouteSettings.seed must be an integer in [0, 2**31), got -1"),
 ])
 def test_bad_settings(kwargs, message):
-    with pytest.raises(InvalidInput, match=message.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(InvalidInput, match=re.escape(message)):
         RouteSettings(**kwargs)
 
 
