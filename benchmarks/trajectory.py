@@ -15,7 +15,14 @@ of sampling at 100 Hz, and the pick durations of
   joint at the same velocity limit with no acceleration or jerk limit (a lower
   bound on the duration; infinite acceleration at every start and stop).
 
-    PYTHONPATH=src python benchmarks/trajectory.py [--quick] [--out PATH]
+Then the route search (``benchmarks/routes.py``): ``find_route`` with OMPL
+against the hand-written RRT-Connect baseline on the same problems and seeds
+(the test scene of ``tests/motion/test_route.py`` and random start/goal pairs
+around a table and an object box): success (the search's and an independent
+pinocchio + coal check's), median and p95 time, path length.
+
+    PYTHONPATH=src python benchmarks/trajectory.py [--quick] [--routes N] [--no-picks]
+        [--out PATH]
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import routes
 
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion import MotionSettings, plan_motion
@@ -108,16 +116,39 @@ def stats(x) -> dict:
             "max": float(np.max(x)), "n": int(x.size)}
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run (30 picks)")
     ap.add_argument("--picks", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=5, help="timed calls per pick")
+    ap.add_argument("--routes", type=int, default=60,
+                    help="random route problems (0: no route comparison)")
+    ap.add_argument("--route-seeds", type=int, default=10, help="runs of the test scene")
+    ap.add_argument("--no-picks", action="store_true", help="route comparison only")
     ap.add_argument("--out", default="benchmarks/results/trajectory.json")
     args = ap.parse_args()
-    n = 30 if args.quick else args.picks
+    if args.quick:
+        args.routes, args.route_seeds = min(args.routes, 10), min(args.route_seeds, 3)
+    return args
+
+
+def main() -> None:
+    args = parse_args()
     robot = load_robot()
+    result = {"benchmark": "trajectory", "seed": args.seed, "quick": args.quick}
+    if not args.no_picks:
+        result.update(pick_benchmark(robot, args))
+    if args.routes > 0 or args.route_seeds > 0:
+        route_result = routes.compare(robot, args.routes, args.route_seeds, args.seed)
+        routes.print_table(route_result)
+        result["routes"] = routes.summary(route_result)
+    write(Path(args.out), result)
+
+
+def pick_benchmark(robot, args: argparse.Namespace) -> dict:
+    """The pick part: planning and checking times, durations against the baselines."""
+    n = 30 if args.quick else args.picks
     rng = np.random.default_rng(args.seed)
     home, picks = make_picks(robot, n, rng)
     settings = MotionSettings()
@@ -180,19 +211,21 @@ def main() -> None:
     print("thesis baseline: unbounded acceleration and jerk; quintic and ruckig: within "
           "the same limits")
 
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({
-        "benchmark": "trajectory", "picks": len(picks), "seed": args.seed,
-        "repeats": args.repeats, "quick": args.quick,
+    return {
+        "picks": len(picks), "repeats": args.repeats,
         "settings": {"velocity_scale": settings.limits.velocity_scale,
                      "acceleration": settings.limits.acceleration,
                      "jerk": settings.limits.jerk, "near_scale": settings.limits.near_scale,
                      "check_step": settings.check_step, "gripper_time": settings.gripper_time},
         "timing_ms": timing, "duration_s": durations, "duration_ratio": ratio,
         "status": status, "check_resolution_mm": res, "max_relative_velocity_excess": max_excess,
-        "machine": {"python": sys.version.split()[0], "platform": platform.platform()},
-    }, indent=2))
+    }
+
+
+def write(out: Path, result: dict) -> None:
+    result["machine"] = {"python": sys.version.split()[0], "platform": platform.platform()}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
     print(f"wrote {out}")
 
 
