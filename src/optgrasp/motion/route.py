@@ -42,10 +42,6 @@ from optgrasp.robot import Robot
 #: OMPL planners ``RouteSettings.planner`` may name (sampling planners that stop at their
 #: first solution and check edges whole)
 PLANNERS = ("RRTConnect", "RRT", "LBKPIECE1")
-#: longest piece (rad, joint-space norm) of an edge checked in one call: a blocked edge
-#: stops at its first blocked piece (fewer configurations checked in the benchmark's
-#: problems than with whole edges)
-EDGE_PIECE = 0.25
 #: path simplifications: OMPL's vertex reduction repeated while it removes states and the
 #: time lasts; OMPL's whole ``simplifySolution`` (its first round runs to the end whatever
 #: the time); none
@@ -63,7 +59,7 @@ class RouteSettings:
     >= 0) makes the search repeatable."""
 
     planner: str = "RRTConnect"
-    step: float = 0.5
+    step: float = 1.0
     resolution: float = 0.005
     time_budget: float = 5.0
     max_nodes: int = 2000
@@ -163,23 +159,16 @@ class _Checker:
 
 
 class _EdgeValidator(ob.MotionValidator):
-    """OMPL's motion check of an edge: the checker's straight line at its resolution, in
-    pieces of at most ``piece`` rad (joint-space norm) so that a blocked edge stops at its
-    first blocked piece."""
+    """OMPL's motion check of an edge: the checker's straight line at its resolution."""
 
-    def __init__(self, si: Any, checker: _Checker, nq: int, piece: float):
+    def __init__(self, si: Any, checker: _Checker, nq: int):
         super().__init__(si)
-        self.checker, self.nq, self.piece, self.accepted = checker, nq, piece, 0
+        self.checker, self.nq, self.accepted = checker, nq, 0
 
     def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:  # OMPL's name
         if last_valid:  # the variant that reports where the edge stops is not used here
             raise NotImplementedError("checkMotion with a last valid state")
-        qa, qb = _q(s1, self.nq), _q(s2, self.nq)
-        n = max(1, int(math.ceil(float(np.linalg.norm(qb - qa)) / self.piece)))
-        ends = qa + np.linspace(0.0, 1.0, n + 1)[:, None] * (qb - qa)
-        lines = self.checker.lines
-        ok = all(self.checker.line(ends[k], ends[k + 1]) for k in range(n))
-        self.checker.lines = lines + 1  # one edge, however many pieces
+        ok = self.checker.line(_q(s1, self.nq), _q(s2, self.nq))
         self.accepted += ok
         return ok
 
@@ -202,7 +191,7 @@ def _problem(robot: Robot, a: NDArray[np.float64], b: NDArray[np.float64], check
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
     ss.setStateValidityChecker(lambda s: checker.clear(_q(s, nq)[None]))
-    edges = _EdgeValidator(si, checker, nq, EDGE_PIECE)
+    edges = _EdgeValidator(si, checker, nq)
     si.setMotionValidator(edges)
     ends = [space.allocState(), space.allocState()]
     for state, q in zip(ends, (a, b), strict=True):
