@@ -6,7 +6,8 @@ Problems (joint-space, Justina's right arm, a table box and an object box):
   ``tests/motion/test_route.py`` (the straight line sweeps the hand ~65 mm under
   the table top), once per seed;
 * ``random``: uniform in-limit pairs of configurations clear of the table box
-  and of a 6 x 6 x 10 cm object box on it, whose straight line is not clear.
+  and of a 6 x 6 x 10 cm object box on it, whose straight line is not clear;
+* ``random tall``: the same with a 12 x 12 x 40 cm box in front of the arm.
 
 Searches: the hand-written RRT-Connect (``baselines/rrt_connect.py``, greedy
 shortcut) and ``find_route`` with OMPL's RRTConnect, with the default vertex
@@ -36,24 +37,31 @@ TABLE = (np.array([[1, 0, 0, 0.70], [0, 1, 0, -0.20], [0, 0, 1, 0.73], [0, 0, 0,
          np.array([0.60, 1.00, 0.04]))
 OBJECT = (np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.25], [0, 0, 1, 0.80], [0, 0, 0, 1.0]]),
           np.array([0.06, 0.06, 0.10]))
+#: a 12 x 12 x 40 cm box on the table beside the small one's place: fewer ways around
+TALL = (np.array([[1, 0, 0, 0.42], [0, 1, 0, -0.30], [0, 0, 1, 0.95], [0, 0, 0, 1.0]]),
+        np.array([0.12, 0.12, 0.40]))
 Q_READY = np.array([-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0])
 Q_TOP = np.array([1.405, 0.235, -0.074, -0.523, 0.143, -1.152, -0.002])
 
 
 def problems(robot, n_random: int, n_seeds: int, rng: np.random.Generator) -> list[dict]:
-    """The route problems: the test scene ``n_seeds`` times, ``n_random`` random pairs."""
+    """The route problems: the test scene ``n_seeds`` times, then ``n_random`` random pairs
+    with the small object and as many with the tall one."""
     out = [{"kind": "test scene", "a": Q_READY, "b": Q_TOP, "table": TABLE, "target": None,
             "seed": s} for s in range(n_seeds)]
-    checker = _Checker(arm_geometry(robot), col.as_obstacle(TABLE), col.as_box(OBJECT),
-                       MotionSettings(), 0.005)
-    free = [q for q in robot.random_q(40 * max(n_random, 1), rng) if checker.clear(q[None])]
-    k = 0
-    while sum(p["kind"] == "random" for p in out) < n_random and k + 1 < len(free):
-        a, b = free[k], free[k + 1]
-        k += 2
-        if not checker.line(a, b):
-            out.append({"kind": "random", "a": a, "b": b, "table": TABLE, "target": OBJECT,
-                        "seed": k})
+    for kind, target in (("random", OBJECT), ("random tall", TALL)):
+        checker = _Checker(arm_geometry(robot), col.as_obstacle(TABLE), col.as_box(target),
+                           MotionSettings(), 0.005)
+        free = [q for q in robot.random_q(40 * max(n_random, 1), rng)
+                if checker.clear(q[None])]
+        k = found = 0
+        while found < n_random and k + 1 < len(free):
+            a, b = free[k], free[k + 1]
+            k += 2
+            if not checker.line(a, b):
+                out.append({"kind": kind, "a": a, "b": b, "table": TABLE, "target": target,
+                            "seed": k})
+                found += 1
     return out
 
 
@@ -106,18 +114,20 @@ class RouteOracle:
 
 
 def compare(robot, n_random: int, n_seeds: int, seed: int) -> dict:
-    """Every search on every problem: per search and problem kind, success (the search's
-    word and the oracle's), times (s), path lengths (rad) and via counts."""
+    """Every search on every problem, the searches taking turns on each problem (so that
+    the machine's load falls on all alike): per search and problem kind, success (the
+    search's word and the oracle's), times (s), path lengths (rad) and via counts."""
     probs = problems(robot, n_random, n_seeds, np.random.default_rng(seed))
     oracle = RouteOracle(robot)
-    rows: dict = {}
-    for name, search in SEARCHES.items():
+    rows: dict = {name: {} for name in SEARCHES}
+    for search in SEARCHES.values():
         search(robot, probs[0])  # warm-up
-        for p in probs:
+    for p in probs:
+        for name, search in SEARCHES.items():
             t0 = time.perf_counter()
             r = search(robot, p)
             dt = time.perf_counter() - t0
-            row = rows.setdefault(name, {}).setdefault(p["kind"], {
+            row = rows[name].setdefault(p["kind"], {
                 "n": 0, "found": 0, "clear": 0, "time_s": [], "length": [], "vias": []})
             row["n"] += 1
             row["time_s"].append(dt)
@@ -129,13 +139,13 @@ def compare(robot, n_random: int, n_seeds: int, seed: int) -> dict:
                 row["length"].append(float(sum(np.linalg.norm(b - a) for a, b in
                                                zip(path[:-1], path[1:], strict=True))))
                 row["vias"].append(len(r.vias))
-    return {"problems": {k: sum(p["kind"] == k for p in probs) for k in ("test scene", "random")},
-            "rows": rows}
+    kinds = dict.fromkeys(p["kind"] for p in probs)
+    return {"problems": {k: sum(p["kind"] == k for p in probs) for k in kinds}, "rows": rows}
 
 
 def print_table(result: dict) -> None:
     print(f"\nroute search, same problems and seeds ({result['problems']})")
-    head = (f"{'search':36s} {'problems':11s} {'found':>7s} {'clear':>7s} {'t med s':>8s} "
+    head = (f"{'search':36s} {'problems':12s} {'found':>7s} {'clear':>7s} {'t med s':>8s} "
             f"{'t p95 s':>8s} {'len med':>8s} {'vias med':>8s}")
     print(head)
     for name, kinds in result["rows"].items():
@@ -143,7 +153,7 @@ def print_table(result: dict) -> None:
             t = np.array(r["time_s"])
             length = np.median(r["length"]) if r["length"] else float("nan")
             vias = np.median(r["vias"]) if r["vias"] else float("nan")
-            print(f"{name:36s} {kind:11s} {r['found'] / r['n']:7.1%} {r['clear'] / r['n']:7.1%} "
+            print(f"{name:36s} {kind:12s} {r['found'] / r['n']:7.1%} {r['clear'] / r['n']:7.1%} "
                   f"{np.median(t):8.3f} {np.percentile(t, 95):8.3f} {length:8.3f} {vias:8.1f}")
     print("found: the search says success; clear: the route touches neither box when pinocchio "
           "+ coal check it 0.01 rad apart; len: joint-space path length (rad)")

@@ -10,7 +10,8 @@ Phase synchronisation makes a segment from rest follow the straight line in
 joint space, the path that :mod:`optgrasp.motion.route` checks.
 Each segment is checked against the joint limits (ruckig's position extrema)
 and, sampled, against the table and the object (``optgrasp.collision``). Scene
-inputs are in the robot's base frame.
+inputs are in the robot's base frame. The same samples are checked against the
+robot's own links (torso, head, other arm) with or without a scene.
 """
 
 from __future__ import annotations
