@@ -32,6 +32,8 @@ from optgrasp.robot import Robot
 #: above coal's tolerance and below the 4.7 mm of the zero (rest) posture's hand to the torso;
 #: not measured on the robot
 SELF_MARGIN = 0.002
+#: spheres along a cylinder's axis in the bound of its distance to a box
+_SPHERES = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,8 +175,23 @@ class SelfCollision:
                 im, nm, fm = i[m], near[m], far[m]
                 local = np.einsum("kj,kji->ki", c[im, fm] - c[im, nm], R[im, nm])
                 d = _point_to_solid(local, self._half[nm], kind) - self._radius[fm]
+                cyl = self._kind[fm] == 1
+                if kind == "box" and cyl.any():  # a long cylinder as spheres along its axis
+                    d[cyl] = self._cylinder_to_box(P, im[cyl], nm[cyl], fm[cyl])
                 out[im, k[m]] = np.maximum(out[im, k[m]], d)
         return out
+
+    def _cylinder_to_box(self, P: NDArray[np.float64], im: NDArray[np.int64],
+                         box: NDArray[np.int64], cyl: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Lower bound (m) of cylinder-to-box distances: ``_SPHERES`` spheres along each
+        cylinder's axis (radius sqrt(r^2 + (h / n)^2) covers a slice of half length h / n)."""
+        r, hl = self._half[cyl, 0], self._half[cyl, 1]
+        u = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0  # slice centres, -1..1
+        Tc, Tb = P[im, cyl], P[im, box]
+        pts = Tc[:, None, :3, 3] + (hl[:, None] * u)[..., None] * Tc[:, None, :3, 2]
+        local = np.einsum("kpj,kji->kpi", pts - Tb[:, None, :3, 3], Tb[:, :3, :3])
+        d = _point_to_solid(local, self._half[box][:, None], "box")
+        return d.min(axis=1) - np.sqrt(r ** 2 + (hl / _SPHERES) ** 2)
 
     def pair_distance(self, P: NDArray[np.float64], k: int) -> float:
         """Exact signed distance (m) of pair ``k`` for one configuration's poses (S, 4, 4)."""

@@ -22,6 +22,8 @@ OK = "ok"
 #: Status values: a segment's, and a trajectory's (its first failing segment's).
 STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "self_collision",
             "ruckig_error")
+#: Rounding (rad) of ruckig's sampled positions past a segment's end values.
+ROUNDING = 1e-12
 #: Largest number of samples ``sample`` returns.
 MAX_SAMPLES = 10_000_000
 
@@ -97,6 +99,11 @@ class Segment:
         at = self.ruckig.at_time
         for i, ti in enumerate(t.tolist()):
             out[:, i] = at(ti)
+        # ruckig's positions can pass the end values by rounding (1e-16 rad), and a driver
+        # refuses a sample beyond a joint limit by any amount: snap those onto the ends
+        q, lo, hi = out[0], np.minimum(self.q_from, self.q_to), np.maximum(self.q_from, self.q_to)
+        q[:] = np.where((q > hi) & (q <= hi + ROUNDING), hi, q)
+        q[:] = np.where((q < lo) & (q >= lo - ROUNDING), lo, q)
         return out[0], out[1], out[2]
 
 
