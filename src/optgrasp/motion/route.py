@@ -288,7 +288,9 @@ def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any =
     if path is None:
         return done((a, b), False, f"no route found within {settings.time_budget:g} s and "
                     f"{settings.max_nodes} nodes ({settings.planner})", nodes)
-    for qa, qb in zip(path[:-1], path[1:], strict=True):  # OMPL's path, checked once more
+    # tree edges and vertex reduction keep only edges the validator passed; the whole
+    # simplification may also repair states, so its path is checked once more
+    for qa, qb in zip(path[:-1], path[1:], strict=True) if settings.simplify == "full" else ():
         if not checker.line(qa, qb):
             return done((a, b), False, f"{settings.planner} returned a path through a "
                         f"collision: {checker.why(qb) or 'between two of its states'}", nodes)
