@@ -36,11 +36,13 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import routes
 
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion import MotionSettings, plan_motion
 from optgrasp.robot import load_robot
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # routes.py and baselines/ beside it
+import routes  # noqa: E402
 
 TABLE_Z = 0.75
 HOME = [0.25, -0.25, 0.90]
@@ -129,7 +131,7 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--out", default="benchmarks/results/trajectory.json")
     args = ap.parse_args()
     if args.quick:
-        args.routes, args.route_seeds = min(args.routes, 10), min(args.route_seeds, 3)
+        args.routes, args.route_seeds = min(args.routes, 3), min(args.route_seeds, 1)
     return args
 
 
