@@ -43,8 +43,8 @@ from optgrasp.ik.solve import solve_ik
 from optgrasp.motion.trajectory import Waypoint, plan_motion
 from optgrasp.perception import perceive
 from optgrasp.perception.synthetic import make_scene, place
-from optgrasp.perception.table import robot_table_prior
-from optgrasp.pipeline import JUSTINA_READY, table_box
+from optgrasp.perception.table import robot_table_prior, table_box
+from optgrasp.profile import JUSTINA_READY
 from optgrasp.robot import load_robot
 
 

@@ -103,3 +103,31 @@ def test_bad_arguments(robot, carried):
     with pytest.raises(InvalidInput, match="target frame"):
         ArmChecker(geom, target=(np.zeros((4, 4)), [0.1, 0.1, 0.1]))
     assert len(ArmChecker(geom, held=carried).shapes) == len(geom.shapes) + 1
+
+
+def test_the_checker_refuses_the_arm_in_its_own_body_and_says_which_links(robot, scene_q):
+    from optgrasp.collision.selfcollision import self_collision
+
+    sc = self_collision(robot)
+    Q = robot.random_q(400, np.random.default_rng(4))
+    inside = Q[int(np.argmin(sc.distances(Q).distance))]
+    assert sc.distances(inside).distance[0] < 0.0
+    checker = ArmChecker(arm_geometry(robot), self_collision=sc)
+    assert checker.clear(scene_q["home"]) and not checker.clear(inside)
+    assert checker.why(inside) == sc.why(inside, checker.self_margin)
+    assert " mm into " in checker.why(inside)
+    assert not checker.line(scene_q["home"], inside)
+    assert ArmChecker(arm_geometry(robot)).clear(inside)  # not asked to check itself
+    with pytest.raises(InvalidInput, match="self_collision must be a SelfCollision or None"):
+        ArmChecker(arm_geometry(robot), self_collision="yes")
+
+
+def test_lines_are_checked_coarse_to_fine_over_every_step():
+    from optgrasp.collision.checker import _coarse_to_fine
+
+    for n in (1, 2, 3, 7, 16, 100):
+        order = _coarse_to_fine(n)
+        assert sorted(order.tolist()) == list(range(n))
+        if n >= 4:  # the first quarter of the visits reaches both halves of the line
+            first = order[: max(n // 4, 2)]
+            assert first.min() < n / 2 <= first.max()

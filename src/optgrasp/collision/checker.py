@@ -27,10 +27,22 @@ from optgrasp.collision.geometry import (
     table_margins,
 )
 from optgrasp.collision.obstacles import OBSTACLE_MARGIN, Obstacles, as_obstacles
+from optgrasp.collision.selfcollision import SELF_MARGIN, SelfCollision
 from optgrasp.errors import InvalidInput
 
 #: configurations checked together by :meth:`ArmChecker.clear`
-_BATCH = 16
+_BATCH = 64
+
+
+def _coarse_to_fine(n: int) -> NDArray[np.int64]:
+    """A permutation of ``range(n)`` that visits the indices in bit-reversed order (0, the
+    middle, the quarters, ...), so any prefix is spread evenly over the range."""
+    bits = max(int(n - 1).bit_length(), 1)
+    k = np.arange(1 << bits)
+    rev = np.zeros_like(k)
+    for b in range(bits):
+        rev |= ((k >> b) & 1) << (bits - 1 - b)
+    return rev[rev < n]
 
 
 def _margin(name: str, value: Any) -> float:
@@ -49,8 +61,9 @@ class ArmChecker:
     the other links; ``target``: the object's box, kept ``object_margin`` off by every
     arm shape (not the held object); ``obstacles``: the other objects and unexplained
     points, kept ``obstacle_margin`` off by every shape, the held one included; ``held``:
-    a :class:`~optgrasp.collision.geometry.Shape` attached to the arm's last joint.
-    ``lines`` counts the lines checked.
+    a :class:`~optgrasp.collision.geometry.Shape` attached to the arm's last joint;
+    ``self_collision``: the robot's own links, kept ``self_margin`` apart (None: not
+    checked). ``lines`` counts the lines checked.
     """
 
     def __init__(self, geometry: ArmGeometry, *, table: Any = None, target: Any = None,
@@ -58,7 +71,9 @@ class ArmChecker:
                  table_margin: float = FINGER_TABLE_MARGIN,
                  arm_table_margin: float = ARM_TABLE_MARGIN,
                  object_margin: float = OBJECT_MARGIN,
-                 obstacle_margin: float = OBSTACLE_MARGIN, resolution: float = 0.005) -> None:
+                 obstacle_margin: float = OBSTACLE_MARGIN, resolution: float = 0.005,
+                 self_collision: SelfCollision | None = None,
+                 self_margin: float = SELF_MARGIN) -> None:
         if not isinstance(geometry, ArmGeometry):
             raise InvalidInput(f"geometry must be an ArmGeometry, got {type(geometry).__name__}")
         if held is not None and (not isinstance(held, Shape)
@@ -79,6 +94,11 @@ class ArmChecker:
         self.resolution = _margin("resolution", resolution)
         if self.resolution == 0:
             raise InvalidInput("resolution must be > 0 (m), got 0")
+        if self_collision is not None and not isinstance(self_collision, SelfCollision):
+            raise InvalidInput("self_collision must be a SelfCollision or None, got "
+                               f"{type(self_collision).__name__}")
+        self.self_collision = self_collision
+        self.self_margin = _margin("self_margin", self_margin)
         self.reach = geometry.reach(self.shapes)
         self.lines = 0
 
@@ -92,9 +112,11 @@ class ArmChecker:
         P = np.stack([s.placement for s in self.shapes])
         return J[:, idx] @ P
 
-    def _violations(self, poses: NDArray[np.float64], first: bool) -> list[str]:
-        """Messages of the margins broken at ``poses``; only the first when ``first``."""
+    def _violations(self, Q: NDArray[np.float64], first: bool) -> list[str]:
+        """Messages of the margins broken at configurations ``Q``; only the first when
+        ``first``."""
         out: list[str] = []
+        poses = self.poses(Q)
         shapes, n_arm = self.shapes, len(self.geometry.shapes)
         if self.table is not None:
             slack, d, _, k = col.worst_clearance(self.table, shapes, poses, self.table_margins)
@@ -117,24 +139,32 @@ class ArmChecker:
                 out.append(f"{shapes[k].name} is {d * 1e3:.1f} mm from "
                            f"{self.obstacles.name(j)} (margin {self.obstacle_margin * 1e3:.1f} "
                            "mm)")
+                if first:
+                    return out
+        if self.self_collision is not None:
+            ok = self.self_collision.clear(Q, self.self_margin)
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
+                out.append(self.self_collision.why(Q[i], self.self_margin))
         return out
 
     def clear(self, Q: NDArray[np.float64]) -> bool:
         """Whether every configuration of ``Q`` (N, nq) or (nq,) keeps every margin; checked
         in order, a few at a time, up to the first that does not."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        return all(not self._violations(self.poses(Q[i:i + _BATCH]), first=True)
+        return all(not self._violations(Q[i:i + _BATCH], first=True)
                    for i in range(0, Q.shape[0], _BATCH))
 
     def line(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
         """Whether the straight joint-space line from ``qa`` to ``qb`` (rad) keeps every
         margin (``qa`` itself is not checked)."""
         self.lines += 1
-        n = int(math.ceil(float(np.abs(qb - qa) @ self.reach) / self.resolution))
-        s = np.linspace(0.0, 1.0, max(n, 1) + 1)[1:, None]
+        n = max(int(math.ceil(float(np.abs(qb - qa) @ self.reach) / self.resolution)), 1)
+        # the far end first, then coarse to fine: a blocked line fails in its first batches
+        s = (np.arange(n, 0, -1)[_coarse_to_fine(n)] / n)[:, None]
         return self.clear(qa + s * (qb - qa))
 
     def why(self, q: NDArray[np.float64]) -> str:
         """Why configuration ``q`` (rad) is not clear, naming the shape and the obstacle
         ("" when it is)."""
-        return "; ".join(self._violations(self.poses(np.asarray(q, float)[None]), first=False))
+        return "; ".join(self._violations(np.asarray(q, float)[None], first=False))

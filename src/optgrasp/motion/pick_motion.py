@@ -22,7 +22,8 @@ from optgrasp.motion.trajectory import Waypoint, plan_motion
 from optgrasp.outcome import Infeasible
 
 #: segment statuses of a collision on the way to the pre-grasp, which a searched route avoids
-_TRANSIT_COLLISIONS = ("table_collision", "object_collision", "obstacle_collision")
+_TRANSIT_COLLISIONS = ("table_collision", "object_collision", "obstacle_collision",
+                       "self_collision")
 
 
 @dataclass(frozen=True)

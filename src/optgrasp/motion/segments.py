@@ -21,7 +21,9 @@ from optgrasp.motion.settings import MotionSettings
 OK = "ok"
 #: Status values: a segment's, and a trajectory's (its first failing segment's).
 STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "obstacle_collision",
-            "ruckig_error")
+            "self_collision", "ruckig_error")
+#: Rounding (rad) of ruckig's sampled positions past a segment's end values.
+ROUNDING = 1e-12
 #: Largest number of samples ``sample`` returns.
 MAX_SAMPLES = 10_000_000
 
@@ -44,7 +46,10 @@ class Clearance:
     segment's start) where it occurs; ``None`` where that obstacle was not checked.
     ``resolution`` (m) bounds how far below the sampled values the clearance can dip
     between two samples (half the largest motion of any point of the arm between them,
-    joints moving monotonically)."""
+    joints moving monotonically).
+    ``self_distance`` is the smallest sampled distance between two of the robot's own links
+    (``self_pair``), exact below the self-collision margin and a lower bound above it;
+    ``None`` when the robot has no self-collision check."""
 
     resolution: float = 0.0
     table: float | None = None
@@ -57,6 +62,9 @@ class Clearance:
     obstacle_shape: str = ""
     obstacle_name: str = ""
     obstacle_time: float | None = None
+    self_distance: float | None = None
+    self_pair: str = ""
+    self_time: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +106,11 @@ class Segment:
         at = self.ruckig.at_time
         for i, ti in enumerate(t.tolist()):
             out[:, i] = at(ti)
+        # ruckig's positions can pass the end values by rounding (1e-16 rad), and a driver
+        # refuses a sample beyond a joint limit by any amount: snap those onto the ends
+        q, lo, hi = out[0], np.minimum(self.q_from, self.q_to), np.maximum(self.q_from, self.q_to)
+        q[:] = np.where((q > hi) & (q <= hi + ROUNDING), hi, q)
+        q[:] = np.where((q < lo) & (q >= lo - ROUNDING), lo, q)
         return out[0], out[1], out[2]
 
 
