@@ -27,6 +27,7 @@ from optgrasp.hardware.driver import Driver
 from optgrasp.hardware.samples import (
     START_TOLERANCE,
     ExecutionStatus,
+    ServoHealth,
     StopAction,
     StopReport,
     check_rate,
@@ -502,7 +503,8 @@ def _fingers_not_closing(driver, before, after) -> str:
              if abs(a - closed) > FINGER_TRAVEL
              and abs(before.angle.get(sid, a) - closed) - abs(a - closed) < FINGER_TRAVEL]
     if not after.ok or stuck:
-        bad = [f"ID {s.id} {s.health.value}" for s in after.servos if s.health != "ok"]
+        bad = [f"ID {s.id} {s.health.value}" for s in after.servos
+               if s.health is not ServoHealth.OK]
         bad += [f"ID {sid} at {after.angle[sid]:.3f} rad, not closing toward {closed:.3f} rad"
                 for sid in stuck]
         return "the fingers did not close: " + ", ".join(bad)

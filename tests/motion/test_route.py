@@ -93,7 +93,8 @@ def test_the_time_budget_ends_the_search(robot):
 
 def test_different_seeds_and_planners_all_give_clear_routes(robot):
     for planner, seed in (("RRTConnect", 1), ("RRT", 0), ("LBKPIECE1", 2)):
-        s = RouteSettings(planner=planner, seed=seed)
+        # a generous budget: plain RRT needs about 950 nodes here, seconds on a loaded machine
+        s = RouteSettings(planner=planner, seed=seed, time_budget=60.0, max_nodes=5000)
         r = find_route(robot, Q_READY, Q_TOP, table=TABLE, settings=s)
         assert r.success, (planner, r.message)
         path = [Q_READY, *r.vias, Q_TOP]

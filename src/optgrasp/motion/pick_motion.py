@@ -16,14 +16,14 @@ from numpy.typing import NDArray
 from optgrasp.collision.obstacles import Obstacles
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion.route import find_route
-from optgrasp.motion.segments import Trajectory
+from optgrasp.motion.segments import SegmentStatus, Trajectory
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import Waypoint, plan_motion
 from optgrasp.outcome import Infeasible
 
 #: segment statuses of a collision on the way to the pre-grasp, which a searched route avoids
-_TRANSIT_COLLISIONS = ("table_collision", "object_collision", "obstacle_collision",
-                       "self_collision")
+_TRANSIT_COLLISIONS = (SegmentStatus.TABLE_COLLISION, SegmentStatus.OBJECT_COLLISION,
+                       SegmentStatus.OBSTACLE_COLLISION, SegmentStatus.SELF_COLLISION)
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def _motion_to(robot, q_start, grasp, via, scene, retreat, above, settings,
 
 def _failed_segment(traj: Trajectory) -> str | None:
     """Name of the first segment of ``traj`` that failed its checks, if any."""
-    return next((seg.name for seg in traj.segments if seg.status != "ok"), None)
+    return next((seg.name for seg in traj.segments if seg.status is not SegmentStatus.OK), None)
 
 
 def _blocked_in_transit(traj: Trajectory, route) -> bool:

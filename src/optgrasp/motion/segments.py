@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -18,10 +19,21 @@ from numpy.typing import ArrayLike, NDArray
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.settings import MotionSettings
 
-OK = "ok"
-#: Status values: a segment's, and a trajectory's (its first failing segment's).
-STATUSES = (OK, "joint_limits", "table_collision", "object_collision", "obstacle_collision",
-            "self_collision", "ruckig_error")
+
+class SegmentStatus(StrEnum):
+    """A segment's status, and a trajectory's (its first failing segment's)."""
+
+    OK = "ok"
+    JOINT_LIMITS = "joint_limits"
+    TABLE_COLLISION = "table_collision"
+    OBJECT_COLLISION = "object_collision"
+    OBSTACLE_COLLISION = "obstacle_collision"
+    SELF_COLLISION = "self_collision"
+    RUCKIG_ERROR = "ruckig_error"
+
+
+OK = SegmentStatus.OK
+STATUSES = tuple(SegmentStatus)
 #: Rounding (rad) of ruckig's sampled positions past a segment's end values.
 ROUNDING = 1e-12
 #: Largest number of samples ``sample`` returns.
@@ -83,9 +95,12 @@ class Segment:
     near: bool
     gripper: GripperCommand | None
     clearance: Clearance
-    status: str = OK
+    status: SegmentStatus = OK
     message: str = ""
     ruckig: Any = field(default=None, repr=False)  # ruckig.Trajectory; None for a hold
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", SegmentStatus(self.status))
 
     @property
     def t_end(self) -> float:
@@ -126,15 +141,18 @@ class Trajectory:
 
     segments: tuple[Segment, ...]
     joint_names: tuple[str, ...]
-    status: str
+    status: SegmentStatus
     message: str
     settings: MotionSettings
     plan_time_s: float
     check_time_s: float
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", SegmentStatus(self.status))
+
     @property
     def success(self) -> bool:
-        return self.status == OK
+        return self.status is OK
 
     @property
     def duration(self) -> float:

@@ -37,6 +37,7 @@ from optgrasp.collision.selfcollision import (
 )
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.segments import OK, Clearance, GripperCommand, Segment, Trajectory
+from optgrasp.motion.segments import SegmentStatus as S
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.robot import Robot
 
@@ -226,10 +227,10 @@ def _plan_segments(robot: Robot, q0: NDArray[np.float64], qd0: NDArray[np.float6
         except RuckigError as exc:
             lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
             first = lines[0].removesuffix("input:").strip() if lines else type(exc).__name__
-            return segments, ("ruckig_error", f"segment {step.name!r}: ruckig found no "
+            return segments, (S.RUCKIG_ERROR, f"segment {step.name!r}: ruckig found no "
                                               f"trajectory ({first})")
         if result not in (Result.Working, Result.Finished):
-            return segments, ("ruckig_error", f"segment {step.name!r}: ruckig returned {result}")
+            return segments, (S.RUCKIG_ERROR, f"segment {step.name!r}: ruckig returned {result}")
         status, message = _check_extrema(robot, traj, step.name)
         segments.append(Segment(step.name, t, traj.duration, q_prev, np.asarray(step.q),
                                 v, a, j, step.near, step.gripper, Clearance(), status,
@@ -243,11 +244,11 @@ def _check_extrema(robot: Robot, traj: RuckigTrajectory, name: str) -> tuple[str
     for k, ext in enumerate(traj.position_extrema):
         lo, hi = robot.lower[k], robot.upper[k]
         if ext.min < lo - LIMIT_TOL:
-            return "joint_limits", (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
+            return S.JOINT_LIMITS, (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
                                     f"{ext.min:.6g} rad at t = {ext.t_min:.3f} s, below its "
                                     f"lower limit {lo:.6g}")
         if ext.max > hi + LIMIT_TOL:
-            return "joint_limits", (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
+            return S.JOINT_LIMITS, (f"segment {name!r}: joint {robot.joint_names[k]} reaches "
                                     f"{ext.max:.6g} rad at t = {ext.t_max:.3f} s, above its "
                                     f"upper limit {hi:.6g}")
     return OK, ""
@@ -326,7 +327,7 @@ def _table_check(geom: col.ArmGeometry, table: col.Obstacle, shapes: tuple[col.S
     m, d, i, k = min(groups, key=lambda g: g[1] - g[0])  # the nearest to its margin
     if d >= m:
         return record, None
-    return record, ("table_collision", f"segment {name!r}: {shapes[k].name} is {d * 1e3:.1f} "
+    return record, (S.TABLE_COLLISION, f"segment {name!r}: {shapes[k].name} is {d * 1e3:.1f} "
                                        f"mm from the table at t = {t[i]:.3f} s (margin "
                                        f"{m * 1e3:.1f} mm)")
 
@@ -341,7 +342,7 @@ def _target_check(target: col.BoxObstacle, shapes: tuple[col.Shape, ...],
     record = {"target": d, "target_shape": shapes[k].name, "target_time": float(t[i])}
     if d >= settings.object_margin:
         return record, None
-    return record, ("object_collision", f"segment {name!r}: {shapes[k].name} is "
+    return record, (S.OBJECT_COLLISION, f"segment {name!r}: {shapes[k].name} is "
                                         f"{d * 1e3:.1f} mm from the object at t = {t[i]:.3f} "
                                         f"s (margin {settings.object_margin * 1e3:.1f} mm)")
 
@@ -359,7 +360,7 @@ def _obstacle_check(obstacles: Obstacles, shapes: tuple[col.Shape, ...],
               "obstacle_time": float(t[i])}
     if d >= settings.obstacle_margin:
         return record, None
-    return record, ("obstacle_collision", f"segment {name!r}: {shapes[k].name} is "
+    return record, (S.OBSTACLE_COLLISION, f"segment {name!r}: {shapes[k].name} is "
                                           f"{d * 1e3:.1f} mm from {what} at t = {t[i]:.3f} s "
                                           f"(margin {settings.obstacle_margin * 1e3:.1f} mm)")
 
@@ -379,6 +380,6 @@ def _check_self(robot: Robot, name: str, Q: NDArray[np.float64], t: NDArray[np.f
     d = float(r.distance[i])
     c.update(self_distance=d, self_pair=f"{pair[0]}/{pair[1]}", self_time=float(t[i]))
     if d < SELF_MARGIN and status == OK:
-        return "self_collision", (f"segment {name!r}: {sc.why(Q[i], SELF_MARGIN)} at "
+        return S.SELF_COLLISION, (f"segment {name!r}: {sc.why(Q[i], SELF_MARGIN)} at "
                                   f"t = {t[i]:.3f} s")
     return status, message
