@@ -23,7 +23,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     from optgrasp import __version__
-    from optgrasp.commands import bench, demo, grasp, hardware, kinematics, perception
+    from optgrasp.commands import bench, clear, demo, grasp, hardware, kinematics, perception
 
     p = _Parser(prog="optgrasp", description="Grasp planning from a point cloud of a table to "
                 "the servos of a 7-DOF arm (reference robot: UNAM's Justina).")
@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo.add_arguments(add("demo", "the whole pick on an embedded synthetic table, simulated "
                            "servos, and an HTML scene", demo.cmd_demo.__doc__))
+    clear.add_arguments(add("clear", "clear an embedded synthetic table into a bin on the "
+                            "simulated servos", clear.cmd_clear.__doc__))
     perception.add_arguments(add("perceive", "find the table and the objects in a point cloud "
                                  "file", perception.cmd_perceive.__doc__))
     kinematics.add_ik_arguments(add("ik", "inverse kinematics of one tool pose",

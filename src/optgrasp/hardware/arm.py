@@ -51,6 +51,9 @@ log = logging.getLogger(__name__)
 A_MODEL, A_RETURN_DELAY, A_CW_LIMIT, A_DRIVE_MODE = 0, 5, 6, 10
 A_TORQUE_ENABLE, A_GOAL, A_TORQUE_LIMIT, A_PRESENT = 24, 30, 34, 36
 STOP_ACTIONS = ("hold", "torque_off")
+#: fingertip gap (m) at the map's ``open_rad`` for a width command (ASSUMED, the simulated
+#: gripper's widest opening, :data:`optgrasp.sim.driver.MAX_WIDTH`)
+GRIPPER_MAX_WIDTH = 0.10
 #: bytes 24 (torque enable) .. 37 (present position) of the MX control table
 _PROBE_LEN = 14
 #: default bound (rad) of how far a joint may lag its goals while streaming
@@ -501,11 +504,22 @@ class ArmDriver:
                                                  f.direction, f.zero_ticks))
         return GripperState(angle, goal, torque, tuple(servos))
 
-    def open_gripper(self, torque_limit: float | None = None) -> GripperState:
-        """Open the fingers to the map's ``open_rad``; torque limit as for :meth:`close_gripper`.
-        Returns the fingers as read back; GripperError when one did not take the goal."""
+    def open_gripper(self, torque_limit: float | None = None,
+                     width: float | None = None) -> GripperState:
+        """Open the fingers to the map's ``open_rad``, or to ``width`` (m between the
+        fingertips, 0..:data:`GRIPPER_MAX_WIDTH`; the angle linear between ``closed_rad`` at
+        0 and ``open_rad`` at the maximum, ASSUMED as the map's angles are); torque limit as
+        for :meth:`close_gripper`. Returns the fingers as read back; GripperError when one
+        did not take the goal."""
         g = self.servo_map.gripper
-        return self._gripper(g.open_rad if g else 0.0, torque_limit)
+        if width is None or g is None:
+            return self._gripper(g.open_rad if g else 0.0, torque_limit)
+        number = isinstance(width, (int, float)) and not isinstance(width, bool)
+        if not number or not math.isfinite(width) or not 0.0 <= width <= GRIPPER_MAX_WIDTH:
+            raise InvalidInput(f"gripper width must be in [0, {GRIPPER_MAX_WIDTH}] m, "
+                               f"got {width!r}")
+        s = float(width) / GRIPPER_MAX_WIDTH
+        return self._gripper(g.closed_rad + s * (g.open_rad - g.closed_rad), torque_limit)
 
     def close_gripper(self, torque_limit: float | None = None) -> GripperState:
         """Close the fingers toward ``closed_rad``; the torque limit (fraction of the

@@ -386,10 +386,11 @@ class SimArm:
             raise GripperError("gripper: " + "; ".join(why), state)
         return state
 
-    def open_gripper(self) -> GripperState:
-        """Set the fingers to ``open_width``; they move as the physics is stepped. Returns
-        the fingers as read back; GripperError when one did not take the goal."""
-        return self._fingers(self.open_width)
+    def open_gripper(self, width: float | None = None) -> GripperState:
+        """Set the fingers to ``width`` (m, default ``open_width``); they move as the physics
+        is stepped. Returns the fingers as read back; GripperError when one did not take the
+        goal."""
+        return self._fingers(self.open_width if width is None else _width("width", width))
 
     def close_gripper(self) -> GripperState:
         """Set the fingers toward ``close_width``; an object between them stops them and

@@ -1,0 +1,311 @@
+"""Clear the table: pick every object in turn and put it in a bin (or on a place region).
+
+perceive -> choose the next object (the top of a stack first, then the least obstructed
+and nearest) -> :func:`~optgrasp.pipeline.pick` it -> :func:`~optgrasp.grasp.place.plan_place`
+-> carry, release (the gripper opens to the plan's width), withdraw -> perceive a new cloud,
+until the table is empty or nothing left can be taken. Every object tried gets an
+:class:`ObjectReport`; the whole run a :class:`ClearReport`. Base frame, metres, radians.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from optgrasp.collision.geometry import BoxObstacle, as_box
+from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.grasp.place import (
+    HeldObject,
+    PlacePlan,
+    PlaceRegion,
+    PlaceSettings,
+    footprint_clearance,
+    plan_place,
+)
+from optgrasp.motion.segments import GripperCommand
+from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
+from optgrasp.pipeline import PickState, pick, table_box
+
+#: a footprint gap (m) below which an object counts as obstructed by a neighbour
+OBSTRUCTED = 0.05
+#: two detections within this distance (m, horizontal) are taken as the same object
+SAME_OBJECT = 0.03
+
+
+class ClearOutcome(StrEnum):
+    """What happened to one object."""
+
+    PLACED = "placed"
+    PICK_FAILED = "pick_failed"            # the pick ended in a failure state
+    NO_PLACE = "no_place"                  # no place pose for it (it stays in the hand)
+    CARRY_FAILED = "carry_failed"          # no collision-free motion to the place pose
+    EXECUTION_FAILED = "execution_failed"  # the arm or the gripper failed on the way
+
+
+class ClearState(StrEnum):
+    """How the clearing ended."""
+
+    EMPTY = "empty"            # the table holds no object
+    STUCK = "stuck"            # objects are left that none of the tries could take
+    NO_TABLE = "no_table"      # a cloud without a table
+    ARM_FAILED = "arm_failed"  # the arm or the gripper failed: stopped
+    HOLDING = "holding"        # an object could not be put down: it is still in the hand
+    ROUNDS = "rounds"          # max_rounds used up
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectReport:
+    """One object tried: the round, where it stood (box centre, extents; base frame), the
+    outcome and why, the pick's report and the place plan (None when not reached)."""
+
+    round: int
+    centre: np.ndarray
+    extents: np.ndarray
+    outcome: ClearOutcome
+    reason: str
+    pick: Any = field(default=None, repr=False)
+    place: PlacePlan | None = field(default=None, repr=False)
+    carry: Any = field(default=None, repr=False)
+    time_s: float = 0.0
+
+    @property
+    def placed(self) -> bool:
+        return self.outcome is ClearOutcome.PLACED
+
+
+@dataclass(frozen=True, eq=False)
+class ClearReport:
+    """Outcome of :func:`clear_table`: the final state and why, every object tried in order,
+    how many objects the last perception saw, the final scene and the rounds run."""
+
+    state: ClearState
+    reason: str
+    objects: tuple[ObjectReport, ...]
+    remaining: int
+    scene: Any = None
+    rounds: int = 0
+    time_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.state is ClearState.EMPTY
+
+    @property
+    def placed(self) -> int:
+        return sum(o.placed for o in self.objects)
+
+
+def pick_order(scene, reference=None, skip=()) -> list[int]:
+    """Indices of ``scene``'s objects (base frame) in the order to try them: objects
+    nothing stands on first (the top of a stack before what is under it), then the least
+    obstructed (largest footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then the
+    nearest to ``reference`` (x, y; default the origin). Objects near a centre of ``skip``
+    ((x, y) positions that failed before) come last."""
+    objs = scene.objects
+    ref = np.zeros(2) if reference is None else np.asarray(reference, float)[:2]
+    below = {o.supported_by for o in objs if o.supported_by is not None}
+    keys = []
+    for i, o in enumerate(objs):
+        others = [as_box(p) for j, p in enumerate(objs) if j != i]
+        gap = footprint_clearance(o.frame, o.extents, others) if others else np.inf
+        failed = any(np.hypot(*(o.box_centre[:2] - np.asarray(s)[:2])) < SAME_OBJECT
+                     for s in skip)
+        keys.append((failed, i in below, -min(gap, OBSTRUCTED),
+                     float(np.hypot(*(o.box_centre[:2] - ref))), i))
+    return [k[-1] for k in sorted(keys)]
+
+
+class _ArmFault(Exception):
+    """The arm or the gripper failed while carrying or releasing."""
+
+
+def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: PlaceRegion, *,
+                T_base_camera=None, on_picked: Callable[[np.ndarray], None] | None = None,
+                max_rounds: int = 20, rate_hz: float = 100.0,
+                place_settings: PlaceSettings | None = None, motion_settings=None,
+                pick_options: dict | None = None) -> ClearReport:
+    """Clear the table seen in ``cloud_source()`` (a new cloud of the table as it is now, in
+    the base frame, or the camera's with ``T_base_camera``) into ``bin_region`` with
+    ``driver`` (a connected arm driver: the servo chain, the MuJoCo arm).
+
+    Each round perceives a new cloud, takes the first object of :func:`pick_order` that has
+    not failed before, picks it with :func:`~optgrasp.pipeline.pick` (``pick_options`` are
+    passed on), calls ``on_picked(grasp_pose)`` (4x4, base frame: e.g. a synthetic world
+    taking the object off its table), plans the place, carries the object there, releases
+    it and withdraws. It ends when the table is empty, when every object left has failed,
+    when the arm fails or an object could not be put down (it is still in the hand), or
+    after ``max_rounds`` rounds."""
+    if not isinstance(bin_region, PlaceRegion):
+        raise InvalidInput(f"bin_region must be a PlaceRegion, got {type(bin_region).__name__}")
+    if driver is None:
+        raise InvalidInput("clear_table needs a driver: the objects are moved, not only planned")
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
+        raise InvalidInput(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
+    options = dict(pick_options or {})
+    for bad in ("driver", "select", "T_base_camera", "rate_hz"):
+        if bad in options:
+            raise InvalidInput(f"pick_options must not set {bad!r}: clear_table sets it")
+    t0 = time.perf_counter()
+    reports: list[ObjectReport] = []
+    failed: list[np.ndarray] = []
+    in_bin: list[BoxObstacle] = []
+    ref = robot.dh_base_pose[:3, 3] if robot.arm is not None else None
+
+    def done(state: ClearState, reason: str, scene=None) -> ClearReport:
+        n = len(scene.objects) if scene is not None else -1
+        return ClearReport(state, reason, tuple(reports), n, scene, len(reports),
+                           time.perf_counter() - t0)
+
+    while True:
+        cloud, scene = _look(robot, cloud_source, T_base_camera)
+        if scene is None:
+            return done(ClearState.NO_TABLE, cloud)
+        if not scene.objects:
+            return done(ClearState.EMPTY, "the table is empty", scene)
+        if len(reports) >= max_rounds:
+            return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene)
+        k = pick_order(scene, ref, failed)[0]
+        obj = scene.objects[k]
+        if any(np.hypot(*(obj.box_centre[:2] - f[:2])) < SAME_OBJECT for f in failed):
+            return done(ClearState.STUCK, f"{len(scene.objects)} object(s) left that could "
+                        "not be taken", scene)
+        rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
+                         place_settings, motion_settings, options, len(reports) + 1)
+        reports.append(rep)
+        if rep.placed:
+            in_bin.append(BoxObstacle(rep.place.object_pose, np.asarray(obj.extents, float)))
+        elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
+            return done(ClearState.ARM_FAILED, rep.reason, scene)
+        elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED):
+            return done(ClearState.HOLDING, rep.reason, scene)
+        else:
+            failed.append(np.asarray(obj.box_centre, float))
+
+
+def _look(robot, cloud_source, T_base_camera):
+    """A new cloud (base frame) and its scene; (reason, None) without a table."""
+    from optgrasp.perception import PointCloud, perceive
+    from optgrasp.perception.table import robot_table_prior
+
+    cloud = cloud_source()
+    if not isinstance(cloud, PointCloud):
+        raise InvalidInput(f"cloud_source must return a PointCloud, got {type(cloud).__name__}")
+    if cloud.frame != "base":
+        if T_base_camera is None:
+            raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera")
+        cloud = cloud.transform(T_base_camera)
+    try:
+        return cloud, perceive(cloud, table_prior=robot_table_prior(robot))
+    except NoTableFound as exc:
+        return str(exc), None
+
+
+#: pick states after which the arm is still fine and another object may be tried
+_PLANNING_FAILURES = (PickState.NO_OBJECT, PickState.UNREACHABLE, PickState.TRAJECTORY_INVALID)
+
+
+def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_picked,
+               rate_hz: float, place_settings, motion_settings, options: dict,
+               round_: int) -> ObjectReport:
+    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and withdraw."""
+    t0 = time.perf_counter()
+    r = pick(robot, cloud, driver=driver, select=k, rate_hz=rate_hz,
+             motion_settings=motion_settings, **options)
+    obj = r.scene.objects[k] if r.scene is not None else None
+    centre = np.asarray(obj.box_centre if obj is not None else np.full(3, np.nan), float)
+    extents = np.asarray(obj.extents if obj is not None else np.full(3, np.nan), float)
+
+    def report(outcome, reason, place=None, carry=None) -> ObjectReport:
+        return ObjectReport(round_, centre, extents, outcome, reason, r, place, carry,
+                            time.perf_counter() - t0)
+
+    if not r.success:
+        outcome = ClearOutcome.PICK_FAILED if r.state in _PLANNING_FAILURES else \
+            ClearOutcome.EXECUTION_FAILED
+        return report(outcome, f"pick {r.state.value}: {r.reason}")
+    grasp = (r.plan, *r.plan.alternatives)[r.grasp_index]
+    if on_picked is not None:
+        on_picked(np.array(grasp.grasp_pose))
+    held = HeldObject.from_grasp(grasp.grasp_pose, obj, name=f"object {k}")
+    table = table_box(r.scene.plane, r.cloud)
+    q_now = np.asarray(r.arm_state.q, float)
+    place = plan_place(robot, held, r.scene, region, exclude=k, obstacles=tuple(in_bin),
+                       table=table if region.kind == "table" else None, q_current=q_now,
+                       settings=place_settings)
+    if not place.success:
+        return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
+                      place)
+    traj = carry_motion(robot, q_now, place, held, table, motion_settings)
+    if not traj.success:
+        return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
+                      place, traj)
+    try:
+        execute_segments(driver, robot, traj, rate_hz)
+    except _ArmFault as exc:
+        return report(ClearOutcome.EXECUTION_FAILED, str(exc), place, traj)
+    return report(ClearOutcome.PLACED, f"placed in {region.name}", place, traj)
+
+
+def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
+                 settings=None):
+    """The trajectory from ``q_start`` (rad, holding ``held``) to ``place``'s pre-place, down
+    to the place, the release (the gripper opens to ``place.release_width``) and the
+    withdrawal; the carried object is checked against ``table`` (a box, base frame). When
+    the straight carry collides, it is tried again through the present pose raised 0.15 m."""
+    from optgrasp.motion.settings import MotionSettings
+    from optgrasp.pipeline import raised_configuration
+
+    settings = MotionSettings() if settings is None else settings
+    q_start = np.asarray(q_start, float)
+    target = BoxObstacle(robot.fk(q_start) @ held.T_tool_object, np.asarray(held.extents))
+    release = GripperCommand("open", float(place.release_width))
+    steps = [Waypoint(place.q_preplace, "carry", object_shapes=OBJECT_NONE, carry=True),
+             Waypoint(place.q, "place", near=True, object_shapes=OBJECT_NONE, carry=True),
+             Waypoint(place.q, "release", hold=settings.gripper_time, gripper=release,
+                      object_shapes=OBJECT_NONE),
+             Waypoint(place.q_retreat, "withdraw", near=True, object_shapes=OBJECT_NONE)]
+    traj = plan_motion(robot, q_start, steps, table=table, target=target, settings=settings)
+    if traj.success:
+        return traj
+    q_up = raised_configuration(robot, robot.fk(q_start), q_start, 0.15)
+    if q_up is None:
+        return traj
+    up = Waypoint(q_up, "raise", object_shapes=OBJECT_NONE, carry=True)
+    again = plan_motion(robot, q_start, [up, *steps], table=table, target=target,
+                        settings=settings)
+    return again if again.success else traj
+
+
+def execute_segments(driver, robot, traj, rate_hz: float) -> None:
+    """Stream ``traj``'s segments to ``driver``: each gripper command first (an open to its
+    width), a hold as a wait; _ArmFault when the arm or the gripper fails (the arm held)."""
+    try:
+        for seg in traj.segments:
+            if seg.gripper is not None:
+                if seg.gripper.action == "open":
+                    driver.open_gripper(width=seg.gripper.width)
+                else:
+                    driver.close_gripper()
+            if seg.is_hold:
+                driver.wait(seg.duration)
+                continue
+            if seg.duration <= 0.0:
+                continue
+            n = max(int(np.ceil(seg.duration * rate_hz)), 1)
+            t = np.linspace(0.0, seg.duration, n + 1)
+            q, qd = seg.states(t)[:2]
+            rep = driver.execute_samples(t, np.clip(q, robot.lower, robot.upper), qd,
+                                         rate_hz=rate_hz)
+            if not rep.ok:
+                raise _ArmFault(f"{seg.name}: {rep.status}: {rep.error}")
+    except (BusError, InvalidInput) as exc:
+        try:
+            driver.stop(torque_off=False)
+        except BusError:
+            pass
+        raise _ArmFault(f"{getattr(seg, 'name', 'start')}: {exc}") from None
