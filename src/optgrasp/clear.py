@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
@@ -29,8 +29,15 @@ from optgrasp.grasp.place import (
 )
 from optgrasp.motion.segments import GripperCommand
 from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
-from optgrasp.pipeline import PickState, pick, table_box
+from optgrasp.pipeline import JUSTINA_READY, PickState, pick, table_box
 
+#: Justina's bin (base frame): 0.28 x 0.30 m, its floor 0.60 m up and its rim 0.10 m above,
+#: at the robot's right hip, in front of the table's right corner and below its top;
+#: objects are released 3 cm above the rim
+JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_height=0.10,
+                          drop_height=0.03, name="bin")
+#: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm)
+BIN_SETTINGS = PlaceSettings(margin=0.01)
 #: a footprint gap (m) below which an object counts as obstructed by a neighbour
 OBSTRUCTED = 0.05
 #: two detections within this distance (m, horizontal) are taken as the same object
@@ -137,7 +144,8 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     not failed before, picks it with :func:`~optgrasp.pipeline.pick` (``pick_options`` are
     passed on), calls ``on_picked(grasp_pose)`` (4x4, base frame: e.g. a synthetic world
     taking the object off its table), plans the place, carries the object there, releases
-    it and withdraws. It ends when the table is empty, when every object left has failed,
+    it, withdraws and goes back to where the arm stood when clearing began (so that every
+    pick starts from there). It ends when the table is empty, when every object left has failed,
     when the arm fails or an object could not be put down (it is still in the hand), or
     after ``max_rounds`` rounds."""
     if not isinstance(bin_region, PlaceRegion):
@@ -155,6 +163,12 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     failed: list[np.ndarray] = []
     in_bin: list[BoxObstacle] = []
     ref = robot.dh_base_pose[:3, 3] if robot.arm is not None else None
+    try:  # every pick starts where the first one does
+        q_home = np.clip(robot.check_q(driver.read_state().q, "the arm's start position"),
+                         robot.lower, robot.upper)
+    except BusError as exc:
+        return ClearReport(ClearState.ARM_FAILED, f"reading the arm's start position: {exc}",
+                           (), -1)
 
     def done(state: ClearState, reason: str, scene=None) -> ClearReport:
         n = len(scene.objects) if scene is not None else -1
@@ -175,7 +189,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             return done(ClearState.STUCK, f"{len(scene.objects)} object(s) left that could "
                         "not be taken", scene)
         rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
-                         place_settings, motion_settings, options, len(reports) + 1)
+                         place_settings, motion_settings, options, len(reports) + 1, q_home)
         reports.append(rep)
         if rep.placed:
             in_bin.append(BoxObstacle(rep.place.object_pose, np.asarray(obj.extents, float)))
@@ -211,8 +225,8 @@ _PLANNING_FAILURES = (PickState.NO_OBJECT, PickState.UNREACHABLE, PickState.TRAJ
 
 def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_picked,
                rate_hz: float, place_settings, motion_settings, options: dict,
-               round_: int) -> ObjectReport:
-    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and withdraw."""
+               round_: int, q_home) -> ObjectReport:
+    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and go to ``q_home``."""
     t0 = time.perf_counter()
     r = pick(robot, cloud, driver=driver, select=k, rate_hz=rate_hz,
              motion_settings=motion_settings, **options)
@@ -233,14 +247,17 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
         on_picked(np.array(grasp.grasp_pose))
     held = HeldObject.from_grasp(grasp.grasp_pose, obj, name=f"object {k}")
     table = table_box(r.scene.plane, r.cloud)
-    q_now = np.asarray(r.arm_state.q, float)
+    # measured: a joint at its limit can read a hair beyond it
+    q_now = np.clip(np.asarray(r.arm_state.q, float), robot.lower, robot.upper)
+    if place_settings is None:
+        place_settings = BIN_SETTINGS if region.kind == "bin" else PlaceSettings()
     place = plan_place(robot, held, r.scene, region, exclude=k, obstacles=tuple(in_bin),
-                       table=table if region.kind == "table" else None, q_current=q_now,
-                       settings=place_settings)
+                       table=table, q_current=q_now, settings=place_settings)
     if not place.success:
         return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
                       place)
-    traj = carry_motion(robot, q_now, place, held, table, motion_settings)
+    q_ready = JUSTINA_READY if robot.arm is not None else None
+    traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready)
     if not traj.success:
         return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
                       place, traj)
@@ -252,16 +269,23 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
 
 
 def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
-                 settings=None):
+                 settings=None, q_home=None, q_ready=None):
     """The trajectory from ``q_start`` (rad, holding ``held``) to ``place``'s pre-place, down
     to the place, the release (the gripper opens to ``place.release_width``) and the
-    withdrawal; the carried object is checked against ``table`` (a box, base frame). When
-    the straight carry collides, it is tried again through the present pose raised 0.15 m."""
+    withdrawal, then out of the bin and through ``q_ready`` (rad, optional; the posture pick
+    passes on its way out) to ``q_home`` (default ``q_start``); the carried
+    object is checked against ``table`` (a box, base frame). The ways there: straight, or
+    raised 0.15 m and across above the pre-place; the ways home: straight, back through
+    ``q_start``, or along a searched route (:func:`~optgrasp.motion.route.find_route`). The
+    first pair that is clear of the table and of the bin's walls (:func:`walls_hit`), else
+    the first tried."""
+    from optgrasp.motion.route import find_route
     from optgrasp.motion.settings import MotionSettings
     from optgrasp.pipeline import raised_configuration
 
     settings = MotionSettings() if settings is None else settings
     q_start = np.asarray(q_start, float)
+    q_home = q_start if q_home is None else np.asarray(q_home, float)
     target = BoxObstacle(robot.fk(q_start) @ held.T_tool_object, np.asarray(held.extents))
     release = GripperCommand("open", float(place.release_width))
     steps = [Waypoint(place.q_preplace, "carry", object_shapes=OBJECT_NONE, carry=True),
@@ -269,16 +293,65 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
              Waypoint(place.q, "release", hold=settings.gripper_time, gripper=release,
                       object_shapes=OBJECT_NONE),
              Waypoint(place.q_retreat, "withdraw", near=True, object_shapes=OBJECT_NONE)]
-    traj = plan_motion(robot, q_start, steps, table=table, target=target, settings=settings)
-    if traj.success:
-        return traj
+    q_out = raised_configuration(robot, place.retreat_pose, place.q_retreat, 0.10)
+    steps.append(Waypoint(place.q_preplace if q_out is None else q_out, "lift_out",
+                          near=True, object_shapes=OBJECT_NONE))
+
+    def wp(q, name, carry=False):
+        return Waypoint(q, name, object_shapes=OBJECT_NONE, carry=carry)
+
+    # the ways there: straight, or up 0.15 m, across above the pre-place and down
+    theres = [[]]
     q_up = raised_configuration(robot, robot.fk(q_start), q_start, 0.15)
-    if q_up is None:
-        return traj
-    up = Waypoint(q_up, "raise", object_shapes=OBJECT_NONE, carry=True)
-    again = plan_motion(robot, q_start, [up, *steps], table=table, target=target,
-                        settings=settings)
-    return again if again.success else traj
+    q_high = raised_configuration(robot, place.preplace_pose, place.q_preplace, 0.15)
+    if q_up is not None and q_high is not None:
+        theres.append([wp(q_up, "raise", carry=True), wp(q_high, "across", carry=True)])
+    # the ways home: through the ready posture, back over the table first, or searched
+    ready = [] if q_ready is None else [wp(q_ready, "ready")]
+    backs = [[*ready, wp(q_home, "home")], [wp(q_start, "back"), *ready, wp(q_home, "home")]]
+    searched = find_route(robot, steps[-1].q, q_home, table=table,
+                          target=place.region.bounds(), motion=settings)
+    if searched.success:
+        backs.append([wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
+                     + [wp(q_home, "home")])
+    routes = [(t, b) for t in theres for b in backs]
+    first, walls, why = None, place.region.walls(), []
+    for k, (there, back) in enumerate(routes):
+        traj = plan_motion(robot, q_start, [*there, *steps, *back], table=table,
+                           target=target, settings=settings)
+        if traj.success:
+            hit = walls_hit(robot, traj, walls, settings.object_margin)
+            if not hit:
+                return traj
+            traj = replace(traj, status="object_collision", message=hit)
+        first = first or traj
+        why.append(f"route {k + 1}: {traj.message}")
+    if not searched.success:
+        why.append(f"no searched way home: {searched.message}")
+    return replace(first, message="; ".join(why))
+
+
+def walls_hit(robot, traj, walls, margin: float) -> str:
+    """Why an arm shape comes closer than ``margin`` (m) to one of ``walls`` (boxes, base
+    frame: a bin's) along ``traj`` (sampled as the trajectory check samples), or ""."""
+    from optgrasp.collision.geometry import arm_geometry, arm_geometry_unavailable, clearance
+
+    if not walls or arm_geometry_unavailable(robot):
+        return ""
+    geom = arm_geometry(robot)
+    step = traj.settings.check_step
+    for seg in traj.segments:
+        if seg.is_hold or seg.duration <= 0.0:
+            continue
+        n = int(np.ceil(seg.duration / (step / float(np.max(seg.velocity_limit))))) + 1
+        t = np.linspace(0.0, seg.duration, n)
+        poses = geom.poses(seg.states(t)[0])
+        for w in walls:
+            d, i, k = clearance(w, geom.shapes, poses)
+            if d < margin:
+                return (f"segment {seg.name!r}: {geom.shapes[k].name} is {d * 1e3:.1f} mm from "
+                        f"the bin at t = {t[i]:.3f} s (margin {margin * 1e3:.1f} mm)")
+    return ""
 
 
 def execute_segments(driver, robot, traj, rate_hz: float) -> None:

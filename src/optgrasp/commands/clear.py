@@ -17,12 +17,10 @@ CLEAR_OBJECTS = (("juice box", 0.42, -0.20, 0.0), ("milk drink", 0.42, -0.2925, 
 
 
 def default_bin():
-    """The bin of the default: 0.26 x 0.30 m, its floor 0.55 m up and its rim 0.12 m above,
-    in front of the robot's right side below the table's edge (base frame)."""
-    from optgrasp.grasp.place import PlaceRegion
+    """The bin of the default: :data:`~optgrasp.clear.JUSTINA_BIN`."""
+    from optgrasp.clear import JUSTINA_BIN
 
-    return PlaceRegion((0.10, -0.45, 0.55), (0.26, 0.30), kind="bin", wall_height=0.12,
-                       drop_height=0.03, name="bin")
+    return JUSTINA_BIN
 
 
 def default_table(seed: int = 0, robot=None):

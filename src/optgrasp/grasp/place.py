@@ -91,6 +91,34 @@ class PlaceRegion:
         T[:3, 3] = self.centre
         return T
 
+    def walls(self, thickness: float = 0.01) -> tuple[col.BoxObstacle, ...]:
+        """A bin's floor slab (under the surface) and four walls as boxes (base frame);
+        none for a table region."""
+        if self.kind != "bin":
+            return ()
+        sx, sy = self.size
+        h, t = self.wall_height, thickness
+        parts = [((0.0, 0.0, -t / 2), (sx + 2 * t, sy + 2 * t, t))]
+        if h > 0:
+            parts += [((s * (sx + t) / 2, 0.0, h / 2), (t, sy + 2 * t, h)) for s in (-1, 1)]
+            parts += [((0.0, s * (sy + t) / 2, h / 2), (sx, t, h)) for s in (-1, 1)]
+        out = []
+        for offset, extents in parts:
+            T = self.frame
+            T[:3, 3] = T[:3, :3] @ np.asarray(offset) + T[:3, 3]
+            out.append(col.BoxObstacle(T, np.asarray(extents, float)))
+        return tuple(out)
+
+    def bounds(self, thickness: float = 0.01) -> col.BoxObstacle | None:
+        """The box enclosing a bin's :meth:`walls` (base frame); None for a table region."""
+        if self.kind != "bin":
+            return None
+        T = self.frame
+        T[:3, 3] += T[:3, 2] * (self.wall_height - thickness) / 2
+        return col.BoxObstacle(T, np.array([self.size[0] + 2 * thickness,
+                                            self.size[1] + 2 * thickness,
+                                            self.wall_height + thickness]))
+
     @property
     def release_height(self) -> float:
         """Height (m, base z) of the object's bottom when it is let go."""
@@ -140,7 +168,7 @@ class PlaceSettings:
     ``max_candidates``: most candidates whose pre-place and retreat are solved."""
 
     step: float = 0.03
-    yaws: int = 8
+    yaws: int = 16
     margin: float = 0.02
     soft_clearance: float = 0.08
     clearance: float = 0.5
@@ -239,13 +267,13 @@ def _spots(region: PlaceRegion, held: HeldObject, settings: PlaceSettings):
     footprint fits inside the region."""
     half = 0.5 * np.asarray(held.extents, float)
     z = region.release_height + half[2]
-    nx = max(int(region.size[0] // settings.step), 0)
-    ny = max(int(region.size[1] // settings.step), 0)
-    xs = (np.arange(nx + 1) - nx / 2) * settings.step
-    ys = (np.arange(ny + 1) - ny / 2) * settings.step
+    nx = int((region.size[0] / 2) // settings.step)
+    ny = int((region.size[1] / 2) // settings.step)
+    xs = np.arange(-nx, nx + 1) * settings.step  # the centre always among them
+    ys = np.arange(-ny, ny + 1) * settings.step
     out = []
     for k in range(settings.yaws):
-        yaw = math.pi * k / settings.yaws  # a box is the same turned by pi
+        yaw = 2.0 * math.pi * k / settings.yaws  # the hand's approach turns with it
         R = _rot_z(region.yaw + yaw)
         # half extent of the turned footprint along the region's axes
         reach = np.abs(_rot_z(yaw)[:2, :2]) @ half[:2]
@@ -278,6 +306,17 @@ def footprint_clearance(pose, extents, boxes) -> float:
                           req, res)
         best = min(best, float(d))
     return best
+
+
+def box_distance(pose, extents, box: col.BoxObstacle) -> float:
+    """Signed distance (m) between a box (``pose`` 4x4, ``extents``) and ``box``."""
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    req.enable_signed_distance = True
+    P = np.asarray(pose, float)
+    return float(coal.distance(coal.Box(*map(float, extents)),
+                               coal.Transform3s(P[:3, :3], P[:3, 3]),
+                               coal.Box(*map(float, box.extents)),
+                               coal.Transform3s(box.frame[:3, :3], box.frame[:3, 3]), req, res))
 
 
 def _cost(robot, q, q_current, weights: GraspWeights, gap: float,
@@ -332,7 +371,8 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
     """The cheapest upright, reachable place of ``held_object`` on ``region`` clear of
     every other box: ``scene``'s objects (base frame; but ``exclude``, the held one's
     index) and ``obstacles`` (``.frame``/``.extents`` boxes, e.g. what is already in a
-    bin). ``table`` (a box, base frame) lets a table region be checked to lie on it;
+    bin). ``table`` (a box, base frame) lets a table region be checked to lie on it, and
+    keeps an object released into a bin clear of the table;
     ``q_current`` (rad) is where the arm is. Bad input (a region off the table, an object
     wider than the gripper opens) raises :class:`InvalidInput`; a region without a free
     reachable spot gives a plan with its status and reason."""
@@ -354,9 +394,16 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
         raise InvalidInput(f"held object {held.name!r} ({np.round(held.extents, 3).tolist()} m)"
                            f" does not fit in place region {region.name!r} of size "
                            f"{region.size} m")
+    if region.kind == "bin" and table is not None:  # a bin beside the table: clear of it
+        top = col.as_box(table, "table")
+        spots = spots[[box_distance(T, held.extents, top) >= settings.margin for T in spots]]
+        if len(spots) == 0:
+            return PlacePlan(PlaceStatus.COLLISION, f"every spot of {region.name!r} puts "
+                             f"{held.name!r} within {settings.margin * 1e3:.0f} mm of the table",
+                             region, time_s=time.perf_counter() - t0)
     T_obj_tool = np.linalg.inv(held.T_tool_object)
     found, why = _best_place(robot, held, spots, T_obj_tool, boxes, q_current, weights,
-                             settings)
+                             settings, region.walls())
     width = min(gripper.max_opening, held.grip_width + settings.release_gap)
     if isinstance(found, PlaceStatus):
         return PlacePlan(found, why, region, candidates=len(spots),
@@ -366,7 +413,7 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
 
 
 def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
-                weights: GraspWeights, settings: PlaceSettings):
+                weights: GraspWeights, settings: PlaceSettings, walls=()):
     """The cheapest feasible spot as PlacePlan fields, or (status, reason) of the failure."""
     gaps = np.array([footprint_clearance(T, held.extents, boxes) for T in spots])
     free = np.flatnonzero(gaps >= settings.margin)
@@ -401,7 +448,7 @@ def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
         if change > max_change:
             last = f"the pre-place or the retreat needs another posture ({change:.2f} rad)"
             continue
-        d, shape = _arm_clearance(robot, (q, r_pre.q, r_ret.q), boxes)
+        d, shape = _arm_clearance(robot, (q, r_pre.q, r_ret.q), [*boxes, *walls])
         if d < settings.margin:
             last = f"{shape} comes {d * 1e3:.1f} mm from another object"
             continue

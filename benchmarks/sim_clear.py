@@ -1,0 +1,127 @@
+"""Clear a cluttered table into a bin in MuJoCo: the neighbour-blind planner, the thesis'
+strategy and (when scene obstacles exist) the clutter-aware planner, on the same scenes.
+
+Each scene holds 3-6 catalogue objects, the first two touching; every third a stack, every
+other one seen with the floor in view; the head's simulated Kinect sees it anew after every
+round. Graded from MuJoCo, outside the planner: objects that end in the bin, picks that
+move a neighbour > 2 cm or topple it, rounds in which the arm touches anything but the
+object it takes, objects knocked off the table, wall-clock and simulated time. Prints the
+per-scene and total table and a paired t-test across scenes of the cleared fractions;
+writes benchmarks/results/sim_clear.json.
+
+The "clutter" column passes the scene's other objects to plan_grasp as obstacles; it runs
+only when optgrasp.collision.obstacles exists and plan_grasp takes obstacles= (else it is
+reported as not run).
+
+    PYTHONPATH=src python benchmarks/sim_clear.py [--scenes 30] [--workers 2] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from optgrasp.parallel import run_trials
+from optgrasp.sim.clear_trial import (
+    CLEAR_STRATEGIES,
+    ClearRunner,
+    cleared_table,
+    draw_scene,
+    run_one,
+    strategy_options,
+)
+from optgrasp.sim.experiment import paired_test
+
+RESULTS = Path(__file__).resolve().parent / "results"
+COUNTS = ("cleared", "objects", "disturbing_picks", "contact_rounds", "off_table", "rounds")
+
+
+def _pct(a, q: float) -> float:
+    a = np.asarray(a, float)
+    return float(np.percentile(a, q)) if a.size else float("nan")
+
+
+def _row(label: str, rs) -> str:
+    return (f"{label:<10}" + "".join(f" {sum(getattr(r, c) for r in rs):>8d}" for c in COUNTS)
+            + f" {_pct([r.wall_s for r in rs], 50):>8.1f} {_pct([r.wall_s for r in rs], 95):>8.1f}")
+
+
+def print_tables(results, strategies, specs) -> dict:
+    head = f"{'scene':<10}" + "".join(f" {c[:8]:>8}" for c in COUNTS) + f" {'wall med':>8} " \
+           f"{'wall p95':>8}"
+    totals = {}
+    for s in strategies:
+        rs = [r for r in results if r.strategy == s]
+        print(f"\n{s}:\n{head}\n{'-' * len(head)}")
+        for spec in specs:
+            one = [r for r in rs if r.scene == spec.index]
+            tags = ("stack " if spec.stack else "") + ("floor" if spec.floor else "")
+            print(_row(f"{spec.index:>3} {tags[:6]}", one))
+        print(_row("total", rs))
+        totals[s] = {c: int(sum(getattr(r, c) for r in rs)) for c in COUNTS}
+        totals[s] |= {"wall_median_s": _pct([r.wall_s for r in rs], 50),
+                      "wall_p95_s": _pct([r.wall_s for r in rs], 95),
+                      "sim_median_s": _pct([r.sim_s for r in rs], 50),
+                      "states": {st: sum(r.state == st for r in rs)
+                                 for st in sorted({r.state for r in rs})}}
+    return totals
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=30, help="number of scenes (default 30)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=10, help="most objects tried per scene")
+    ap.add_argument("--workers", type=int, default=None, help="local worker processes")
+    ap.add_argument("--out", type=Path, default=None, help="JSON path")
+    args = ap.parse_args()
+    if args.scenes < 1:
+        ap.error(f"--scenes must be >= 1, got {args.scenes}")
+    out = args.out or RESULTS / "sim_clear.json"
+    rng = np.random.default_rng(args.seed)
+    specs = [draw_scene(i, rng) for i in range(args.scenes)]
+    runnable = [s for s in CLEAR_STRATEGIES if strategy_options(s) is not None]
+    skipped = [s for s in CLEAR_STRATEGIES if s not in runnable]
+    items = [(spec, s) for spec in specs for s in runnable]
+    t0 = time.perf_counter()
+    results = run_trials(run_one, items, ClearRunner(max_rounds=args.rounds),
+                         workers=args.workers, progress=True, description="scenes")
+    wall = time.perf_counter() - t0
+    print(f"\nClearing {len(specs)} MuJoCo tables ({sum(len(s.objects) for s in specs)} objects; "
+          f"{sum(s.stack for s in specs)} with a stack, {sum(s.floor for s in specs)} with the "
+          f"floor in view) into a bin; {wall:.0f} s wall clock on {args.workers or 1} "
+          "process(es). Graded in MuJoCo: cleared = in the bin at the end; disturbing = picks "
+          "that moved a neighbour > 2 cm or toppled it; contact = rounds in which the arm "
+          "touched anything but its target.")
+    for s in skipped:
+        print(f"\n{s}: not run: optgrasp.collision.obstacles / plan_grasp(obstacles=) is not "
+              "available in this tree")
+    totals = print_tables(results, runnable, specs)
+    table = cleared_table(results)
+    tests = []
+    if len(runnable) >= 2 and len(specs) >= 2:
+        print("\nPaired t-test across scenes (fraction of each scene's objects cleared):")
+        for i, a in enumerate(runnable):
+            for b in runnable[i + 1:]:
+                t = paired_test(table, a, b)
+                tests.append(asdict(t))
+                print(f"  {a:>8} vs {b:<8} t = {t.t:8.4f}  p = {t.p:.3g}  ({t.objects} scenes)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
+        "scenes": args.scenes, "seed": args.seed, "rounds": args.rounds, "wall_s": wall,
+        "workers": args.workers, "strategies": runnable, "not_run": skipped,
+        "totals": totals, "t_tests": tests,
+        "specs": [{"index": s.index, "head": s.head, "stack": s.stack, "floor": s.floor,
+                   "objects": [asdict(o) for o in s.objects]} for s in specs],
+        "results": [asdict(r) for r in results],
+    }, indent=1, default=str))
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()

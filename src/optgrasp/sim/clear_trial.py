@@ -1,0 +1,248 @@
+"""One clutter trial in physics: clear a MuJoCo table of several objects into a bin.
+
+:func:`~optgrasp.clear.clear_table` runs on a :class:`~optgrasp.sim.clutter.WatchedArm`
+and sees the simulated head Kinect. Everything graded is measured in MuJoCo, outside the
+planner: the objects that end in the bin, the picks that moved a neighbour more than
+``moved`` m or toppled it (body poses before and after each round), the rounds in which
+the arm touched anything but the object it took (MuJoCo contacts), times.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from optgrasp.clear import JUSTINA_BIN as BIN
+from optgrasp.clear import clear_table
+from optgrasp.errors import InvalidInput
+from optgrasp.motion.settings import MotionSettings
+from optgrasp.perception.synthetic import CATALOGUE
+from optgrasp.sim.camera import Kinect
+from optgrasp.sim.clutter import ClutterObject, WatchedArm, build_clutter
+from optgrasp.sim.scene import reset
+from optgrasp.sim.trial import Q_REST
+
+CLEAR_STRATEGIES = ("clutter", "blind", "thesis")
+#: where the objects stand (x, y ranges, m, base frame): the front right of the table
+CLUTTER_REGION = ((0.34, 0.52), (-0.48, -0.08))
+FLAT = ("book", "game controller", "chocolate bar")
+ON_TOP = ("milk drink", "juice box")
+#: head angles (pan, tilt; rad): the table only, and one that also sees the floor
+HEAD_TABLE, HEAD_FLOOR = (-0.3, 0.85), (-0.6, 0.7)
+
+
+@dataclass(frozen=True)
+class ClutterSpec:
+    """One scene: the objects, the head angles, the noise seed and what it holds."""
+
+    index: int
+    objects: tuple[ClutterObject, ...]
+    head: tuple[float, float]
+    seed: int
+    stack: bool
+    floor: bool
+
+
+@dataclass(frozen=True)
+class ClearTrialResult:
+    """One strategy on one scene (see the module docstring); ``state``/``reason`` of the
+    clear report; ``wall_s`` wall-clock time, ``sim_s`` simulated time."""
+
+    scene: int
+    strategy: str
+    objects: int
+    cleared: int
+    placed: int
+    rounds: int
+    disturbing_picks: int
+    contact_rounds: int
+    off_table: int
+    state: str
+    reason: str
+    wall_s: float
+    sim_s: float
+    rounds_detail: tuple[dict, ...] = field(default=(), repr=False)
+
+
+def _footprint_radius(name: str) -> float:
+    s = CATALOGUE[name].size
+    return 0.5 * math.hypot(s[0], s[1])
+
+
+def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
+    """Scene ``index``: 3-6 catalogue objects in :data:`CLUTTER_REGION`, the first two
+    touching side by side; every third scene a stack (a small object on a flat one);
+    every other scene seen with the floor in view."""
+    (x0, x1), (y0, y1) = CLUTTER_REGION
+    n = int(rng.integers(3, 7))
+    stack = index % 3 == 0
+    names = list(rng.choice(sorted(CATALOGUE), size=n))
+    a = ClutterObject(names[0], float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                      float(rng.uniform(-0.4, 0.4)))
+    wa, wb = CATALOGUE[a.name].size[1], CATALOGUE[names[1]].size[1]
+    d = 0.5 * (wa + wb) + 0.001  # side by side along a's y axis, 1 mm apart
+    b = ClutterObject(names[1], a.x - d * math.sin(a.yaw), a.y + d * math.cos(a.yaw), a.yaw)
+    objects = [a, b]
+    if stack:
+        bottom = str(rng.choice(FLAT))
+        objects.append(ClutterObject(bottom, 0.0, 0.0))  # placed below
+        objects.append(ClutterObject(str(rng.choice(ON_TOP)), 0.0, 0.0, on=len(objects) - 1))
+    objects += [ClutterObject(nm, 0.0, 0.0) for nm in names[len(objects):]]
+    placed = _scatter(objects, rng)
+    head = HEAD_FLOOR if index % 2 == 0 else HEAD_TABLE
+    return ClutterSpec(index, tuple(placed), head, int(rng.integers(0, 2**31)), stack,
+                       index % 2 == 0)
+
+
+def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject]:
+    """The objects after the touching pair at random free spots (3 cm between footprint
+    circles); a stacked one on its support."""
+    (x0, x1), (y0, y1) = CLUTTER_REGION
+    out = list(objects[:2])
+    for o in objects[2:]:
+        if o.on is not None:
+            s = out[o.on]
+            out.append(ClutterObject(o.name, s.x, s.y, s.yaw + float(rng.uniform(-0.3, 0.3)),
+                                     o.on))
+            continue
+        r = _footprint_radius(o.name)
+        for _ in range(200):
+            x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
+            if all(math.hypot(x - p.x, y - p.y) > r + _footprint_radius(p.name) + 0.03
+                   for p in out):
+                out.append(ClutterObject(o.name, x, y, float(rng.uniform(-1.5, 1.5))))
+                break
+    return out
+
+
+def clutter_planner():
+    """The clutter-aware grasp planner: :func:`~optgrasp.grasp.planner.plan_grasp` given the
+    scene's other objects as ``obstacles``, when ``optgrasp.collision.obstacles`` exists
+    and ``plan_grasp`` takes ``obstacles=``; None otherwise (the column is not run)."""
+    from optgrasp.grasp.planner import plan_grasp
+
+    if importlib.util.find_spec("optgrasp.collision.obstacles") is None or \
+            "obstacles" not in inspect.signature(plan_grasp).parameters:
+        return None
+
+    def planner(robot, obj, scene, **options):
+        others = tuple(o for o in scene.objects if o is not obj)
+        return plan_grasp(robot, obj, scene, obstacles=others, **options)
+
+    return planner
+
+
+def strategy_options(strategy: str) -> dict | None:
+    """``pick`` options of ``strategy``; None when it cannot run here (see
+    :func:`clutter_planner`)."""
+    from optgrasp.grasp.planner import plan_thesis
+
+    if strategy not in CLEAR_STRATEGIES:
+        raise InvalidInput(f"strategy must be one of {CLEAR_STRATEGIES}, got {strategy!r}")
+    if strategy == "clutter":
+        planner = clutter_planner()
+        return None if planner is None else {"planner": planner}
+    return {"planner": plan_thesis} if strategy == "thesis" else {}
+
+
+#: a neighbour counts as disturbed when it moves more than this (m) or tilts more than
+#: TOPPLED (rad) during a round
+MOVED, TOPPLED = 0.02, math.radians(30.0)
+
+
+def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float = 100.0,
+                    max_rounds: int = 10, settle_s: float = 0.5) -> ClearTrialResult:
+    """Clear scene ``spec`` with ``strategy`` in MuJoCo and grade it from the physics."""
+    options = strategy_options(strategy)
+    if options is None:
+        raise InvalidInput(f"strategy {strategy!r} cannot run here: "
+                           "optgrasp.collision.obstacles is not available")
+    clutter = build_clutter(robot, spec.objects, bin_region=BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    camera = Kinect(clutter.sim)
+    camera.look(*spec.head)
+    motion = MotionSettings()
+    arm = WatchedArm(clutter, open_width=motion.open_width, close_width=motion.close_width)
+    arm.wait(settle_s)
+    snapshots: list[np.ndarray] = []
+
+    def look():
+        snapshots.append(clutter.poses())
+        arm.round = len(snapshots)  # the contacts from here on belong to this round
+        cap = camera.capture(rng=spec.seed + len(snapshots))
+        return cap.cloud.transform(cap.T_base_camera)
+
+    w0, s0 = time.perf_counter(), clutter.sim.data.time
+    report = clear_table(robot, look, arm, BIN, rate_hz=rate_hz, max_rounds=max_rounds,
+                         pick_options=options)
+    snapshots.append(clutter.poses())
+    rounds = [_grade_round(snapshots[r], snapshots[r + 1], arm.touched.get(r + 1, set()),
+                           clutter, o) for r, o in enumerate(report.objects)]
+    z = clutter.poses()[:, 2, 3]
+    in_bin = clutter.in_bin()
+    off = int(np.sum((z < clutter.sim.table.height - 0.05) & ~in_bin))
+    return ClearTrialResult(spec.index, strategy, len(spec.objects), int(in_bin.sum()),
+                            report.placed, len(report.objects),
+                            sum(r["disturbed"] > 0 for r in rounds),
+                            sum(r["contacts"] > 0 for r in rounds), off, report.state.value,
+                            report.reason[:300], time.perf_counter() - w0,
+                            float(clutter.sim.data.time - s0), tuple(rounds))
+
+
+def _grade_round(before, after, touched: set[int], clutter, obj) -> dict:
+    """What one round did, from the body poses before and after it and the arm's contacts:
+    the target (the body that moved most, when the arm moved), the other bodies moved more
+    than MOVED or tilted more than TOPPLED, and the bodies other than the target the arm
+    touched (0: the table, the floor or the bin)."""
+    shift = np.linalg.norm(after[:, :3, 3] - before[:, :3, 3], axis=1)
+    cos = np.clip(np.einsum("ni,ni->n", before[:, :3, 2], after[:, :3, 2]), -1.0, 1.0)
+    tilt = np.arccos(cos)
+    executed = obj.pick is not None and bool(obj.pick.executions)
+    target = int(np.argmax(shift)) if executed else None
+    moved = (shift > MOVED) | (tilt > TOPPLED)
+    others = [k for k in np.flatnonzero(moved) if k != target]
+    target_body = None if target is None else int(clutter.bodies[target])
+    contacts = sorted(b for b in touched if b != target_body)
+    return {"outcome": obj.outcome.value, "target": target, "disturbed": len(others),
+            "moved": [int(k) for k in others], "contacts": len(contacts),
+            "touched": contacts, "reason": obj.reason[:200]}
+
+
+class ClearRunner:
+    """Runs ``(spec, strategy)`` items in a worker process (the robot loaded once there)."""
+
+    def __init__(self, rate_hz: float = 100.0, max_rounds: int = 10) -> None:
+        self.rate_hz, self.max_rounds = rate_hz, max_rounds
+        self._robot = None
+
+    def __getstate__(self) -> dict:
+        return {"rate_hz": self.rate_hz, "max_rounds": self.max_rounds, "_robot": None}
+
+    def __call__(self, item: tuple[ClutterSpec, str]) -> ClearTrialResult:
+        from optgrasp.robot import load_robot
+
+        if self._robot is None:
+            self._robot = load_robot()
+        spec, strategy = item
+        return run_clear_trial(self._robot, spec, strategy, rate_hz=self.rate_hz,
+                               max_rounds=self.max_rounds)
+
+
+def run_one(runner: ClearRunner, item: tuple[ClutterSpec, str]) -> ClearTrialResult:
+    """:func:`~optgrasp.parallel.run_trials`' function: ``runner(item)``."""
+    return runner(item)
+
+
+def cleared_table(results) -> dict[str, dict[str, tuple[int, int]]]:
+    """strategy -> scene -> (objects cleared, objects), the shape of
+    :func:`~optgrasp.sim.experiment.paired_test`'s table (scenes for objects)."""
+    out: dict[str, dict[str, tuple[int, int]]] = {}
+    for r in results:
+        out.setdefault(r.strategy, {})[f"scene {r.scene}"] = (r.cleared, r.objects)
+    return out
