@@ -47,12 +47,12 @@ def _pct(a, q: float) -> float:
 
 
 def _row(label: str, rs) -> str:
-    return (f"{label:<10}" + "".join(f" {sum(getattr(r, c) for r in rs):>8d}" for c in COUNTS)
+    return (f"{label:<15}" + "".join(f" {sum(getattr(r, c) for r in rs):>8d}" for c in COUNTS)
             + f" {_pct([r.wall_s for r in rs], 50):>8.1f} {_pct([r.wall_s for r in rs], 95):>8.1f}")
 
 
 def print_tables(results, strategies, specs) -> dict:
-    head = f"{'scene':<10}" + "".join(f" {c[:8]:>8}" for c in COUNTS) + f" {'wall med':>8} " \
+    head = f"{'scene':<15}" + "".join(f" {c[:8]:>8}" for c in COUNTS) + f" {'wall med':>8} " \
            f"{'wall p95':>8}"
     totals = {}
     for s in strategies:
@@ -60,8 +60,8 @@ def print_tables(results, strategies, specs) -> dict:
         print(f"\n{s}:\n{head}\n{'-' * len(head)}")
         for spec in specs:
             one = [r for r in rs if r.scene == spec.index]
-            tags = ("stack " if spec.stack else "") + ("floor" if spec.floor else "")
-            print(_row(f"{spec.index:>3} {tags[:6]}", one))
+            tags = "+".join(t for t, on in (("stack", spec.stack), ("floor", spec.floor)) if on)
+            print(_row(f"{spec.index:>3} {tags}", one))
         print(_row("total", rs))
         totals[s] = {c: int(sum(getattr(r, c) for r in rs)) for c in COUNTS}
         totals[s] |= {"wall_median_s": _pct([r.wall_s for r in rs], 50),

@@ -40,7 +40,7 @@ JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_he
 BIN_SETTINGS = PlaceSettings(margin=0.01)
 #: a footprint gap (m) below which an object counts as obstructed by a neighbour
 OBSTRUCTED = 0.05
-#: two detections within this distance (m, horizontal) are taken as the same object
+#: two detections whose box centres are this close (m) are taken as the same object
 SAME_OBJECT = 0.03
 
 
@@ -109,20 +109,21 @@ class ClearReport:
 
 def pick_order(scene, reference=None, skip=()) -> list[int]:
     """Indices of ``scene``'s objects (base frame) in the order to try them: objects
-    nothing stands on first (the top of a stack before what is under it), then the least
-    obstructed (largest footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then the
-    nearest to ``reference`` (x, y; default the origin). Objects near a centre of ``skip``
-    ((x, y) positions that failed before) come last."""
+    nothing stands on, the tops of stacks first, then the least obstructed (largest
+    footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then the nearest to
+    ``reference`` (x, y; default the origin); an object another stands on after those.
+    Objects near a centre of ``skip`` (box centres that failed before) come last."""
     objs = scene.objects
     ref = np.zeros(2) if reference is None else np.asarray(reference, float)[:2]
     below = {o.supported_by for o in objs if o.supported_by is not None}
     keys = []
     for i, o in enumerate(objs):
-        others = [as_box(p) for j, p in enumerate(objs) if j != i]
+        # the neighbours, without the object it stands on and those standing on it
+        others = [as_box(p) for j, p in enumerate(objs)
+                  if j != i and j != o.supported_by and p.supported_by != i]
         gap = footprint_clearance(o.frame, o.extents, others) if others else np.inf
-        failed = any(np.hypot(*(o.box_centre[:2] - np.asarray(s)[:2])) < SAME_OBJECT
-                     for s in skip)
-        keys.append((failed, i in below, -min(gap, OBSTRUCTED),
+        failed = any(np.linalg.norm(o.box_centre - np.asarray(s)) < SAME_OBJECT for s in skip)
+        keys.append((failed, i in below, o.supported_by is None, -min(gap, OBSTRUCTED),
                      float(np.hypot(*(o.box_centre[:2] - ref))), i))
     return [k[-1] for k in sorted(keys)]
 
@@ -185,7 +186,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene)
         k = pick_order(scene, ref, failed)[0]
         obj = scene.objects[k]
-        if any(np.hypot(*(obj.box_centre[:2] - f[:2])) < SAME_OBJECT for f in failed):
+        if any(np.linalg.norm(obj.box_centre - f) < SAME_OBJECT for f in failed):
             return done(ClearState.STUCK, f"{len(scene.objects)} object(s) left that could "
                         "not be taken", scene)
         rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
@@ -275,7 +276,8 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     withdrawal, then out of the bin and through ``q_ready`` (rad, optional; the posture pick
     passes on its way out) to ``q_home`` (default ``q_start``); the carried
     object is checked against ``table`` (a box, base frame). The ways there: straight, or
-    raised 0.15 m and across above the pre-place; the ways home: straight, back through
+    raised 0.15 m and across above the pre-place (directly, or through tool poses on the
+    line between); the ways home: straight, back through
     ``q_start``, or along a searched route (:func:`~optgrasp.motion.route.find_route`). The
     first pair that is clear of the table and of the bin's walls (:func:`walls_hit`), else
     the first tried."""
@@ -306,6 +308,11 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     q_high = raised_configuration(robot, place.preplace_pose, place.q_preplace, 0.15)
     if q_up is not None and q_high is not None:
         theres.append([wp(q_up, "raise", carry=True), wp(q_high, "across", carry=True)])
+        between = _vias_between(robot, q_up, q_high, 2)
+        if between:
+            theres.append([wp(q_up, "raise", carry=True),
+                           *[wp(q, f"across{i + 1}", carry=True) for i, q in enumerate(between)],
+                           wp(q_high, "across", carry=True)])
     # the ways home: through the ready posture, back over the table first, or searched
     ready = [] if q_ready is None else [wp(q_ready, "ready")]
     backs = [[*ready, wp(q_home, "home")], [wp(q_start, "back"), *ready, wp(q_home, "home")]]
@@ -329,6 +336,30 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     if not searched.success:
         why.append(f"no searched way home: {searched.message}")
     return replace(first, message="; ".join(why))
+
+
+def _vias_between(robot, q_a, q_b, n: int) -> list:
+    """``n`` configurations whose tool poses lie evenly between those of ``q_a`` and ``q_b``
+    (positions on the line, orientations slerped; base frame), each solved near the last;
+    [] when one has no solution."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from optgrasp.ik.solve import solve_ik
+
+    A, B = robot.fk(q_a), robot.fk(q_b)
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))
+    out, seed = [], np.asarray(q_a, float)
+    for k in range(1, n + 1):
+        s = k / (n + 1)
+        T = np.eye(4)
+        T[:3, :3] = slerp([s]).as_matrix()[0]
+        T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+        res = solve_ik(robot, T, method="qp", seed=seed)
+        if not res.success:
+            return []
+        out.append(res.q)
+        seed = res.q
+    return out
 
 
 def walls_hit(robot, traj, walls, margin: float) -> str:

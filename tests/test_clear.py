@@ -1,0 +1,121 @@
+"""clear_table: the table cleared object by object into a bin, each release at its width."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from optgrasp.clear import (  # noqa: E402
+    JUSTINA_BIN,
+    ClearOutcome,
+    ClearState,
+    clear_table,
+    pick_order,
+)
+from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.perception import perceive  # noqa: E402
+from optgrasp.perception.synthetic import SceneObject, make_scene, place  # noqa: E402
+from optgrasp.robot import load_robot  # noqa: E402
+from optgrasp.sim.clutter import ClutterObject, build_clutter  # noqa: E402
+from optgrasp.sim.driver import SimArm  # noqa: E402
+from optgrasp.sim.scene import reset  # noqa: E402
+from optgrasp.sim.tabletop import SyntheticTable  # noqa: E402
+from optgrasp.sim.trial import Q_REST  # noqa: E402
+
+ROBOT = load_robot()
+HEAD = ROBOT.camera_pose(-0.3, 0.85)
+
+
+class RecordingArm(SimArm):
+    """The MuJoCo arm, recording every gripper width it is told to open to."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.opened: list[float | None] = []
+
+    def open_gripper(self, width=None):
+        self.opened.append(width)
+        return super().open_gripper(width)
+
+
+def mujoco_arm():
+    """A MuJoCo arm (its one object far out of reach, out of the synthetic cloud)."""
+    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
+                            bin_region=JUSTINA_BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    return RecordingArm(clutter.sim)
+
+
+def test_the_default_table_is_cleared_and_each_release_opens_to_its_width():
+    from optgrasp.commands.clear import CLEAR_OBJECTS
+
+    world = SyntheticTable([place(n, x, y, a) for n, x, y, a in CLEAR_OBJECTS], HEAD)
+    arm = mujoco_arm()
+    report = clear_table(ROBOT, world, arm, JUSTINA_BIN, on_picked=world.take)
+    assert report.success and report.state is ClearState.EMPTY, report.reason
+    assert report.placed == len(CLEAR_OBJECTS) and world.objects == []
+    assert [o.outcome for o in report.objects] == [ClearOutcome.PLACED] * len(CLEAR_OBJECTS)
+    releases = []
+    for o in report.objects:
+        assert o.place.success and o.place.region is JUSTINA_BIN
+        (cmd,) = [s.gripper for s in o.carry.segments if s.gripper is not None]
+        assert cmd.action == "open" and cmd.width == pytest.approx(o.place.release_width)
+        releases.append(cmd.width)
+    # the pick opens to the driver's default (None); every release to its planned width
+    assert [w for w in arm.opened if w is not None] == pytest.approx(releases)
+    # nothing was released above another object in the bin
+    boxes = [o.place.object_pose[:3, 3] for o in report.objects]
+    for i in range(len(boxes)):
+        for j in range(i):
+            assert np.hypot(*(boxes[i][:2] - boxes[j][:2])) > 0.04
+
+
+def test_an_object_nothing_can_take_ends_the_clearing_as_stuck():
+    far = SyntheticTable([place("cereal box", 0.95, -0.30, 0.0)], HEAD)
+    report = clear_table(ROBOT, far, mujoco_arm(), JUSTINA_BIN, on_picked=far.take)
+    assert report.state is ClearState.STUCK and not report.success
+    assert "could not be taken" in report.reason and report.remaining == 1
+    assert [o.outcome for o in report.objects] == [ClearOutcome.PICK_FAILED]
+    assert "pick unreachable" in report.objects[0].reason
+
+
+def test_the_top_of_a_stack_comes_first():
+    book = place("book", 0.42, -0.25, 0.1)
+    on_top = SceneObject("juice box", "box", (0.095, 0.06, 0.135), 0.42, -0.25, 0.1,
+                         z=0.75 + 0.03)
+    milk = place("milk drink", 0.38, -0.42)
+    syn = make_scene([milk, book, on_top], camera_pose=HEAD, rng=0)
+    scene = perceive(syn.cloud)
+    top = [i for i, o in enumerate(scene.objects) if o.supported_by is not None]
+    assert len(top) == 1
+    assert pick_order(scene)[0] == top[0]
+    # an object that failed before goes last
+    assert pick_order(scene, skip=[scene.objects[top[0]].box_centre])[-1] == top[0]
+
+
+def test_bad_input():
+    world = SyntheticTable([place("milk drink", 0.4, -0.3)], HEAD)
+    with pytest.raises(InvalidInput, match="bin_region must be a PlaceRegion"):
+        clear_table(ROBOT, world, object(), "bin")
+    with pytest.raises(InvalidInput, match="needs a driver"):
+        clear_table(ROBOT, world, None, JUSTINA_BIN)
+    with pytest.raises(InvalidInput, match="max_rounds must be an integer >= 1"):
+        clear_table(ROBOT, world, object(), JUSTINA_BIN, max_rounds=0)
+    with pytest.raises(InvalidInput, match="must not set 'select'"):
+        clear_table(ROBOT, world, object(), JUSTINA_BIN, pick_options={"select": 0})
+    with pytest.raises(InvalidInput, match="cloud_source must return a PointCloud"):
+        clear_table(ROBOT, lambda: "cloud", mujoco_arm(), JUSTINA_BIN)
+
+
+def test_the_synthetic_table_loses_only_the_object_a_grasp_holds():
+    world = SyntheticTable([place("milk drink", 0.4, -0.3), place("juice box", 0.4, -0.1)],
+                           HEAD)
+    world()
+    T = np.eye(4)
+    T[:3, 3] = (0.4, 0.3, 0.8)  # nothing there
+    assert world.take(T) is None and len(world.objects) == 2
+    T[:3, 3] = (0.4, -0.3, 0.79)
+    assert world.take(T).name == "milk drink" and [o.name for o in world.objects] == ["juice box"]
