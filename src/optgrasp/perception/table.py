@@ -165,7 +165,8 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
         valid = ~np.isnan(p[..., 0])
         n = grid_normals(p, valid, 3, 1)
         with np.errstate(invalid="ignore"):
-            up = n[..., 2] >= math.cos(math.radians(max_tilt_deg))
+            # a missing pixel amid a plane has a normal (from its neighbours), not a point
+            up = valid & (n[..., 2] >= math.cos(math.radians(max_tilt_deg)))
         pts, grid = p[up], up
     else:
         pts, grid = cloud.flat[cloud.valid_indices], None

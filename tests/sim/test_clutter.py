@@ -1,0 +1,103 @@
+"""The MuJoCo clutter scene: objects, stacks, the bin, the arm's contacts, widths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from optgrasp.clear import JUSTINA_BIN  # noqa: E402
+from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.ik.solve import solve_ik  # noqa: E402
+from optgrasp.robot import load_robot  # noqa: E402
+from optgrasp.sim.clear_trial import (  # noqa: E402
+    CLEAR_STRATEGIES,
+    draw_scene,
+    strategy_options,
+)
+from optgrasp.sim.clutter import ClutterObject, WatchedArm, build_clutter  # noqa: E402
+from optgrasp.sim.scene import finger_angle, reset  # noqa: E402
+from optgrasp.sim.trial import Q_REST  # noqa: E402
+
+ROBOT = load_robot()
+
+
+def scene(objects):
+    clutter = build_clutter(ROBOT, objects, bin_region=JUSTINA_BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    return clutter
+
+
+def test_objects_stand_where_asked_and_a_stack_stays_stacked():
+    c = scene([ClutterObject("book", 0.42, -0.25, 0.2),
+               ClutterObject("juice box", 0.42, -0.25, 0.2, on=0),
+               ClutterObject("milk drink", 0.40, -0.42)])
+    start = c.poses()
+    arm = WatchedArm(c)
+    arm.wait(1.0)
+    now = c.poses()
+    np.testing.assert_allclose(now[:, :3, 3], start[:, :3, 3], atol=0.005)
+    top_of_book = now[0, 2, 3] + 0.5 * 0.03
+    assert now[1, 2, 3] - 0.5 * 0.135 == pytest.approx(top_of_book, abs=0.003)
+    assert not c.in_bin().any() and not arm.touched  # the arm at rest touches nothing
+
+
+def test_an_object_in_the_bin_is_counted_there():
+    c = scene([ClutterObject("milk drink", 0.40, -0.42)])
+    d = c.sim.data
+    a = c.qpos[0]
+    d.qpos[a:a + 3] = (JUSTINA_BIN.centre[0], JUSTINA_BIN.centre[1], 0.60 + 0.046)
+    mujoco.mj_forward(c.sim.model, d)
+    WatchedArm(c).wait(0.5)
+    assert c.in_bin().tolist() == [True]
+
+
+def test_the_watched_arm_records_what_it_touches():
+    c = scene([ClutterObject("milk drink", 0.40, -0.30)])
+    T = np.eye(4)  # the hand from above, its fingertips into the table top
+    T[:3, :3] = np.column_stack([(-1, 0, 0), (0, 1, 0), (0, 0, -1)])
+    T[:3, 3] = (0.45, -0.15, 0.76)
+    res = solve_ik(ROBOT, T)
+    assert res.success
+    arm = WatchedArm(c)
+    arm.round = 3
+    c.sim.set_arm(res.q)
+    arm.wait(0.2)
+    assert 0 in arm.touched.get(3, set())  # the world (table)
+
+
+def test_the_released_width_reaches_the_simulated_fingers():
+    c = scene([ClutterObject("milk drink", 0.40, -0.30)])
+    arm = WatchedArm(c)
+    arm.open_gripper(width=0.05)
+    target = arm.sim.data.ctrl[arm.sim.finger_act]
+    np.testing.assert_allclose(target, finger_angle(0.05))
+    with pytest.raises(InvalidInput, match=r"width must be a gripper width in \[0, 0.1\] m"):
+        arm.open_gripper(width=0.3)
+
+
+def test_scenes_have_touching_pairs_stacks_and_the_floor():
+    rng = np.random.default_rng(1)
+    specs = [draw_scene(i, rng) for i in range(6)]
+    for s in specs:
+        assert 3 <= len(s.objects) <= 6
+        a, b = s.objects[:2]  # side by side, 1 mm apart
+        assert np.hypot(a.x - b.x, a.y - b.y) == pytest.approx(
+            0.5 * (a.size[1] + b.size[1]) + 0.001)
+    assert [s.stack for s in specs] == [True, False, False, True, False, False]
+    assert [s.floor for s in specs] == [True, False] * 3
+    assert all(any(o.on is not None for o in s.objects) for s in specs if s.stack)
+
+
+def test_bad_input():
+    with pytest.raises(InvalidInput, match="unknown catalogue object 'vase'"):
+        ClutterObject("vase", 0.4, -0.2)
+    with pytest.raises(InvalidInput, match=r"objects\[0\].on must name an earlier object"):
+        build_clutter(ROBOT, [ClutterObject("book", 0.4, -0.2, on=0)])
+    with pytest.raises(InvalidInput, match="at least one object"):
+        build_clutter(ROBOT, [])
+    with pytest.raises(InvalidInput, match="strategy must be one of"):
+        strategy_options("greedy")
+    assert set(CLEAR_STRATEGIES) == {"clutter", "blind", "thesis"}
