@@ -134,3 +134,27 @@ def test_help_for_every_command():
                              capture_output=True, text=True, check=False)
         assert out.returncode == 0, cmd
         assert "usage: optgrasp " + cmd in out.stdout
+
+
+def test_clear_empties_the_default_table_and_writes_the_sequence(tmp_path, capsys):
+    import re
+
+    from optgrasp.commands.clear import CLEAR_OBJECTS
+
+    html = tmp_path / "clear.html"
+    assert main(["clear", "--html", str(html)]) == 0
+    out = capsys.readouterr().out
+    assert f"{len(CLEAR_OBJECTS)} placed in {len(CLEAR_OBJECTS)} tries" in out
+    assert out.count("placed in bin") == len(CLEAR_OBJECTS)
+    assert "final state: empty" in out and "0 object(s) left on the table" in out
+    written = re.search(r"wrote .*clear.html \(([\d.]+) MB, ([\d.]+) s of motion", out)
+    assert written and float(written.group(2)) > 0
+    text = html.read_text()
+    assert "<script" in text and not re.search(r"""(src|href)=["']https?://""", text)
+
+
+def test_clear_bad_arguments_exit_with_usage(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["clear", "--rounds", "0"])
+    assert exc.value.code == 2
+    assert "--rounds" in capsys.readouterr().err

@@ -16,9 +16,17 @@ from enum import StrEnum
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
-from optgrasp.collision.geometry import BoxObstacle, as_box
+from optgrasp.collision.geometry import (
+    BoxObstacle,
+    arm_geometry,
+    arm_geometry_unavailable,
+    as_box,
+    clearance,
+)
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.grasp.place import (
     HeldObject,
     PlacePlan,
@@ -27,9 +35,14 @@ from optgrasp.grasp.place import (
     footprint_clearance,
     plan_place,
 )
+from optgrasp.ik.solve import solve_ik
+from optgrasp.motion.route import find_route
 from optgrasp.motion.segments import GripperCommand
+from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
-from optgrasp.pipeline import JUSTINA_READY, PickState, pick, table_box
+from optgrasp.perception import PointCloud, perceive
+from optgrasp.perception.table import robot_table_prior
+from optgrasp.pipeline import JUSTINA_READY, PickState, pick, raised_configuration, table_box
 
 #: Justina's bin (base frame): 0.28 x 0.30 m, its floor 0.60 m up and its rim 0.10 m above,
 #: at the robot's right hip, in front of the table's right corner and below its top;
@@ -204,8 +217,6 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
 
 def _look(robot, cloud_source, T_base_camera):
     """A new cloud (base frame) and its scene; (reason, None) without a table."""
-    from optgrasp.perception import PointCloud, perceive
-    from optgrasp.perception.table import robot_table_prior
 
     cloud = cloud_source()
     if not isinstance(cloud, PointCloud):
@@ -247,6 +258,11 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
     if on_picked is not None:
         on_picked(np.array(grasp.grasp_pose))
     held = HeldObject.from_grasp(grasp.grasp_pose, obj, name=f"object {k}")
+    opening = (options.get("gripper") or JUSTINA_GRIPPER).max_opening
+    if held.grip_width > opening:  # a planner that does not check the opening (the thesis')
+        return report(ClearOutcome.NO_PLACE, f"the grasp closed across "
+                      f"{held.grip_width * 1e3:.0f} mm of the object, wider than the "
+                      f"{opening * 1e3:.0f} mm opening: it is not held as planned")
     table = table_box(r.scene.plane, r.cloud)
     # measured: a joint at its limit can read a hair beyond it
     q_now = np.clip(np.asarray(r.arm_state.q, float), robot.lower, robot.upper)
@@ -281,9 +297,6 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     ``q_start``, or along a searched route (:func:`~optgrasp.motion.route.find_route`). The
     first pair that is clear of the table and of the bin's walls (:func:`walls_hit`), else
     the first tried."""
-    from optgrasp.motion.route import find_route
-    from optgrasp.motion.settings import MotionSettings
-    from optgrasp.pipeline import raised_configuration
 
     settings = MotionSettings() if settings is None else settings
     q_start = np.asarray(q_start, float)
@@ -342,9 +355,7 @@ def _vias_between(robot, q_a, q_b, n: int) -> list:
     """``n`` configurations whose tool poses lie evenly between those of ``q_a`` and ``q_b``
     (positions on the line, orientations slerped; base frame), each solved near the last;
     [] when one has no solution."""
-    from scipy.spatial.transform import Rotation, Slerp
 
-    from optgrasp.ik.solve import solve_ik
 
     A, B = robot.fk(q_a), robot.fk(q_b)
     slerp = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))
@@ -365,7 +376,6 @@ def _vias_between(robot, q_a, q_b, n: int) -> list:
 def walls_hit(robot, traj, walls, margin: float) -> str:
     """Why an arm shape comes closer than ``margin`` (m) to one of ``walls`` (boxes, base
     frame: a bin's) along ``traj`` (sampled as the trajectory check samples), or ""."""
-    from optgrasp.collision.geometry import arm_geometry, arm_geometry_unavailable, clearance
 
     if not walls or arm_geometry_unavailable(robot):
         return ""
