@@ -29,7 +29,7 @@ from optgrasp.sim.trial import Q_REST
 
 CLEAR_STRATEGIES = ("clutter", "blind", "thesis")
 #: where the objects stand (x, y ranges, m, base frame): the front right of the table
-CLUTTER_REGION = ((0.34, 0.52), (-0.48, -0.08))
+CLUTTER_REGION = ((0.32, 0.60), (-0.52, 0.02))
 FLAT = ("book", "game controller", "chocolate bar")
 ON_TOP = ("milk drink", "juice box")
 #: head angles (pan, tilt; rad): the table only, and one that also sees the floor
@@ -81,7 +81,7 @@ def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
     (x0, x1), (y0, y1) = CLUTTER_REGION
     n = int(rng.integers(3, 7))
     stack = index % 3 == 0
-    names = list(rng.choice(sorted(CATALOGUE), size=n))
+    names = [str(nm) for nm in rng.choice(sorted(CATALOGUE), size=n)]
     a = ClutterObject(names[0], float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
                       float(rng.uniform(-0.4, 0.4)))
     wa, wb = CATALOGUE[a.name].size[1], CATALOGUE[names[1]].size[1]
@@ -93,15 +93,21 @@ def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
         objects.append(ClutterObject(bottom, 0.0, 0.0))  # placed below
         objects.append(ClutterObject(str(rng.choice(ON_TOP)), 0.0, 0.0, on=len(objects) - 1))
     objects += [ClutterObject(nm, 0.0, 0.0) for nm in names[len(objects):]]
-    placed = _scatter(objects, rng)
+    for _ in range(50):
+        placed = _scatter(objects, rng)
+        if placed is not None:
+            break
+    else:
+        raise InvalidInput(f"scene {index}: no free spots for {[o.name for o in objects]} in "
+                           f"{CLUTTER_REGION} m")
     head = HEAD_FLOOR if index % 2 == 0 else HEAD_TABLE
     return ClutterSpec(index, tuple(placed), head, int(rng.integers(0, 2**31)), stack,
                        index % 2 == 0)
 
 
-def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject]:
-    """The objects after the touching pair at random free spots (3 cm between footprint
-    circles); a stacked one on its support."""
+def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject] | None:
+    """The objects after the touching pair at random free spots (2 cm between footprint
+    circles); a stacked one on its support. None when one finds no spot in 200 draws."""
     (x0, x1), (y0, y1) = CLUTTER_REGION
     out = list(objects[:2])
     for o in objects[2:]:
@@ -113,10 +119,12 @@ def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject]:
         r = _footprint_radius(o.name)
         for _ in range(200):
             x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
-            if all(math.hypot(x - p.x, y - p.y) > r + _footprint_radius(p.name) + 0.03
+            if all(math.hypot(x - p.x, y - p.y) > r + _footprint_radius(p.name) + 0.02
                    for p in out):
                 out.append(ClutterObject(o.name, x, y, float(rng.uniform(-1.5, 1.5))))
                 break
+        else:
+            return None
     return out
 
 
