@@ -78,7 +78,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
                                  rate_hz=args.rate, max_rounds=args.rounds)
     con.print(report_table(report))
     if args.html or args.view:
-        _show(args, robot, report, world, region, con)
+        _show(args, robot, report, region, con)
     style = "green" if report.success else "red"
     con.print(f"[{style}]final state: {report.state.value}[/] ({report.reason}); "
               f"{report.remaining} object(s) left on the table; "
@@ -86,7 +86,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
     return 0 if report.success else 1
 
 
-def _show(args, robot, report, world, region, con) -> None:
+def _show(args, robot, report, region, con) -> None:
     from optgrasp.viz.sequence import clear_view
 
     view = clear_view(robot, report, region)
@@ -102,7 +102,10 @@ def _show(args, robot, report, world, region, con) -> None:
         with LiveViewer() as live:
             live.replay(view.recorder)
             con.print(f"meshcat viewer: {live.url}; press Enter to close", soft_wrap=True)
-            input()
+            try:
+                input()
+            except EOFError:  # no terminal to wait on
+                pass
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
