@@ -1,0 +1,425 @@
+"""Clear the table: pick every object in turn and put it in a bin (or on a place region).
+
+perceive -> choose the next object (the top of a stack first, then the least obstructed
+and nearest) -> :func:`~optgrasp.pipeline.pick` it -> :func:`~optgrasp.grasp.place.plan_place`
+-> carry, release (the gripper opens to the plan's width), withdraw -> perceive a new cloud,
+until the table is empty or nothing left can be taken. Every object tried gets an
+:class:`ObjectReport`; the whole run a :class:`ClearReport`. Base frame, metres, radians.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from optgrasp.collision.geometry import (
+    BoxObstacle,
+    arm_geometry,
+    arm_geometry_unavailable,
+    as_box,
+    clearance,
+)
+from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER
+from optgrasp.grasp.place import (
+    HeldObject,
+    PlacePlan,
+    PlaceRegion,
+    PlaceSettings,
+    footprint_clearance,
+    plan_place,
+)
+from optgrasp.ik.solve import solve_ik
+from optgrasp.motion.route import find_route
+from optgrasp.motion.segments import GripperCommand
+from optgrasp.motion.settings import MotionSettings
+from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
+from optgrasp.perception import PointCloud, perceive
+from optgrasp.perception.table import robot_table_prior
+from optgrasp.pipeline import JUSTINA_READY, PickState, pick, raised_configuration, table_box
+
+#: Justina's bin (base frame): 0.28 x 0.30 m, its floor 0.60 m up and its rim 0.10 m above,
+#: at the robot's right hip, in front of the table's right corner and below its top;
+#: objects are released 3 cm above the rim
+JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_height=0.10,
+                          drop_height=0.03, name="bin")
+#: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm)
+BIN_SETTINGS = PlaceSettings(margin=0.01)
+#: a footprint gap (m) below which an object counts as obstructed by a neighbour
+OBSTRUCTED = 0.05
+#: two detections whose box centres are this close (m) are taken as the same object
+SAME_OBJECT = 0.03
+
+
+class ClearOutcome(StrEnum):
+    """What happened to one object."""
+
+    PLACED = "placed"
+    PICK_FAILED = "pick_failed"            # the pick ended in a failure state
+    NO_PLACE = "no_place"                  # no place pose for it (it stays in the hand)
+    CARRY_FAILED = "carry_failed"          # no collision-free motion to the place pose
+    EXECUTION_FAILED = "execution_failed"  # the arm or the gripper failed on the way
+
+
+class ClearState(StrEnum):
+    """How the clearing ended."""
+
+    EMPTY = "empty"            # the table holds no object
+    STUCK = "stuck"            # objects are left that none of the tries could take
+    NO_TABLE = "no_table"      # a cloud without a table
+    ARM_FAILED = "arm_failed"  # the arm or the gripper failed: stopped
+    HOLDING = "holding"        # an object could not be put down: it is still in the hand
+    ROUNDS = "rounds"          # max_rounds used up
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectReport:
+    """One object tried: the round, where it stood (box centre, extents; base frame), the
+    outcome and why, the pick's report and the place plan (None when not reached)."""
+
+    round: int
+    centre: np.ndarray
+    extents: np.ndarray
+    outcome: ClearOutcome
+    reason: str
+    pick: Any = field(default=None, repr=False)
+    place: PlacePlan | None = field(default=None, repr=False)
+    carry: Any = field(default=None, repr=False)
+    time_s: float = 0.0
+
+    @property
+    def placed(self) -> bool:
+        return self.outcome is ClearOutcome.PLACED
+
+
+@dataclass(frozen=True, eq=False)
+class ClearReport:
+    """Outcome of :func:`clear_table`: the final state and why, every object tried in order,
+    how many objects the last perception saw, the final scene and the rounds run."""
+
+    state: ClearState
+    reason: str
+    objects: tuple[ObjectReport, ...]
+    remaining: int
+    scene: Any = None
+    rounds: int = 0
+    time_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.state is ClearState.EMPTY
+
+    @property
+    def placed(self) -> int:
+        return sum(o.placed for o in self.objects)
+
+
+def pick_order(scene, reference=None, skip=()) -> list[int]:
+    """Indices of ``scene``'s objects (base frame) in the order to try them: objects
+    nothing stands on, the tops of stacks first, then the least obstructed (largest
+    footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then the nearest to
+    ``reference`` (x, y; default the origin); an object another stands on after those.
+    Objects near a centre of ``skip`` (box centres that failed before) come last."""
+    objs = scene.objects
+    ref = np.zeros(2) if reference is None else np.asarray(reference, float)[:2]
+    below = {o.supported_by for o in objs if o.supported_by is not None}
+    keys = []
+    for i, o in enumerate(objs):
+        # the neighbours, without the object it stands on and those standing on it
+        others = [as_box(p) for j, p in enumerate(objs)
+                  if j != i and j != o.supported_by and p.supported_by != i]
+        gap = footprint_clearance(o.frame, o.extents, others) if others else np.inf
+        failed = any(np.linalg.norm(o.box_centre - np.asarray(s)) < SAME_OBJECT for s in skip)
+        keys.append((failed, i in below, o.supported_by is None, -min(gap, OBSTRUCTED),
+                     float(np.hypot(*(o.box_centre[:2] - ref))), i))
+    return [k[-1] for k in sorted(keys)]
+
+
+class _ArmFault(Exception):
+    """The arm or the gripper failed while carrying or releasing."""
+
+
+def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: PlaceRegion, *,
+                T_base_camera=None, on_picked: Callable[[np.ndarray], None] | None = None,
+                max_rounds: int = 20, rate_hz: float = 100.0,
+                place_settings: PlaceSettings | None = None, motion_settings=None,
+                pick_options: dict | None = None) -> ClearReport:
+    """Clear the table seen in ``cloud_source()`` (a new cloud of the table as it is now, in
+    the base frame, or the camera's with ``T_base_camera``) into ``bin_region`` with
+    ``driver`` (a connected arm driver: the servo chain, the MuJoCo arm).
+
+    Each round perceives a new cloud, takes the first object of :func:`pick_order` that has
+    not failed before, picks it with :func:`~optgrasp.pipeline.pick` (``pick_options`` are
+    passed on), calls ``on_picked(grasp_pose)`` (4x4, base frame: e.g. a synthetic world
+    taking the object off its table), plans the place, carries the object there, releases
+    it, withdraws and goes back to where the arm stood when clearing began (so that every
+    pick starts from there). It ends when the table is empty, when every object left has failed,
+    when the arm fails or an object could not be put down (it is still in the hand), or
+    after ``max_rounds`` rounds."""
+    if not isinstance(bin_region, PlaceRegion):
+        raise InvalidInput(f"bin_region must be a PlaceRegion, got {type(bin_region).__name__}")
+    if driver is None:
+        raise InvalidInput("clear_table needs a driver: the objects are moved, not only planned")
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
+        raise InvalidInput(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
+    options = dict(pick_options or {})
+    for bad in ("driver", "select", "T_base_camera", "rate_hz"):
+        if bad in options:
+            raise InvalidInput(f"pick_options must not set {bad!r}: clear_table sets it")
+    t0 = time.perf_counter()
+    reports: list[ObjectReport] = []
+    failed: list[np.ndarray] = []
+    in_bin: list[BoxObstacle] = []
+    ref = robot.dh_base_pose[:3, 3] if robot.arm is not None else None
+    try:  # every pick starts where the first one does
+        q_home = np.clip(robot.check_q(driver.read_state().q, "the arm's start position"),
+                         robot.lower, robot.upper)
+    except BusError as exc:
+        return ClearReport(ClearState.ARM_FAILED, f"reading the arm's start position: {exc}",
+                           (), -1)
+
+    def done(state: ClearState, reason: str, scene=None) -> ClearReport:
+        n = len(scene.objects) if scene is not None else -1
+        return ClearReport(state, reason, tuple(reports), n, scene, len(reports),
+                           time.perf_counter() - t0)
+
+    while True:
+        cloud, scene = _look(robot, cloud_source, T_base_camera)
+        if scene is None:
+            return done(ClearState.NO_TABLE, cloud)
+        if not scene.objects:
+            return done(ClearState.EMPTY, "the table is empty", scene)
+        if len(reports) >= max_rounds:
+            return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene)
+        k = pick_order(scene, ref, failed)[0]
+        obj = scene.objects[k]
+        if any(np.linalg.norm(obj.box_centre - f) < SAME_OBJECT for f in failed):
+            return done(ClearState.STUCK, f"{len(scene.objects)} object(s) left that could "
+                        "not be taken", scene)
+        rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
+                         place_settings, motion_settings, options, len(reports) + 1, q_home)
+        reports.append(rep)
+        if rep.placed:
+            in_bin.append(BoxObstacle(rep.place.object_pose, np.asarray(obj.extents, float)))
+        elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
+            return done(ClearState.ARM_FAILED, rep.reason, scene)
+        elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED):
+            return done(ClearState.HOLDING, rep.reason, scene)
+        else:
+            failed.append(np.asarray(obj.box_centre, float))
+
+
+def _look(robot, cloud_source, T_base_camera):
+    """A new cloud (base frame) and its scene; (reason, None) without a table."""
+
+    cloud = cloud_source()
+    if not isinstance(cloud, PointCloud):
+        raise InvalidInput(f"cloud_source must return a PointCloud, got {type(cloud).__name__}")
+    if cloud.frame != "base":
+        if T_base_camera is None:
+            raise InvalidInput(f"the cloud is in the {cloud.frame!r} frame: pass T_base_camera")
+        cloud = cloud.transform(T_base_camera)
+    try:
+        return cloud, perceive(cloud, table_prior=robot_table_prior(robot))
+    except NoTableFound as exc:
+        return str(exc), None
+
+
+#: pick states after which the arm is still fine and another object may be tried
+_PLANNING_FAILURES = (PickState.NO_OBJECT, PickState.UNREACHABLE, PickState.TRAJECTORY_INVALID)
+
+
+def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_picked,
+               rate_hz: float, place_settings, motion_settings, options: dict,
+               round_: int, q_home) -> ObjectReport:
+    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and go to ``q_home``."""
+    t0 = time.perf_counter()
+    r = pick(robot, cloud, driver=driver, select=k, rate_hz=rate_hz,
+             motion_settings=motion_settings, **options)
+    obj = r.scene.objects[k] if r.scene is not None else None
+    centre = np.asarray(obj.box_centre if obj is not None else np.full(3, np.nan), float)
+    extents = np.asarray(obj.extents if obj is not None else np.full(3, np.nan), float)
+
+    def report(outcome, reason, place=None, carry=None) -> ObjectReport:
+        return ObjectReport(round_, centre, extents, outcome, reason, r, place, carry,
+                            time.perf_counter() - t0)
+
+    if not r.success:
+        outcome = ClearOutcome.PICK_FAILED if r.state in _PLANNING_FAILURES else \
+            ClearOutcome.EXECUTION_FAILED
+        return report(outcome, f"pick {r.state.value}: {r.reason}")
+    grasp = (r.plan, *r.plan.alternatives)[r.grasp_index]
+    if on_picked is not None:
+        on_picked(np.array(grasp.grasp_pose))
+    held = HeldObject.from_grasp(grasp.grasp_pose, obj, name=f"object {k}")
+    opening = (options.get("gripper") or JUSTINA_GRIPPER).max_opening
+    if held.grip_width > opening:  # a planner that does not check the opening (the thesis')
+        return report(ClearOutcome.NO_PLACE, f"the grasp closed across "
+                      f"{held.grip_width * 1e3:.0f} mm of the object, wider than the "
+                      f"{opening * 1e3:.0f} mm opening: it is not held as planned")
+    table = table_box(r.scene.plane, r.cloud)
+    # measured: a joint at its limit can read a hair beyond it
+    q_now = np.clip(np.asarray(r.arm_state.q, float), robot.lower, robot.upper)
+    if place_settings is None:
+        place_settings = BIN_SETTINGS if region.kind == "bin" else PlaceSettings()
+    place = plan_place(robot, held, r.scene, region, exclude=k, obstacles=tuple(in_bin),
+                       table=table, q_current=q_now, settings=place_settings)
+    if not place.success:
+        return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
+                      place)
+    q_ready = JUSTINA_READY if robot.arm is not None else None
+    traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready)
+    if not traj.success:
+        return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
+                      place, traj)
+    try:
+        execute_segments(driver, robot, traj, rate_hz)
+    except _ArmFault as exc:
+        return report(ClearOutcome.EXECUTION_FAILED, str(exc), place, traj)
+    return report(ClearOutcome.PLACED, f"placed in {region.name}", place, traj)
+
+
+def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
+                 settings=None, q_home=None, q_ready=None):
+    """The trajectory from ``q_start`` (rad, holding ``held``) to ``place``'s pre-place, down
+    to the place, the release (the gripper opens to ``place.release_width``) and the
+    withdrawal, then out of the bin and through ``q_ready`` (rad, optional; the posture pick
+    passes on its way out) to ``q_home`` (default ``q_start``); the carried
+    object is checked against ``table`` (a box, base frame). The ways there: straight, or
+    raised 0.15 m and across above the pre-place (directly, or through tool poses on the
+    line between); the ways home: straight, back through
+    ``q_start``, or along a searched route (:func:`~optgrasp.motion.route.find_route`). The
+    first pair that is clear of the table and of the bin's walls (:func:`walls_hit`), else
+    the first tried."""
+
+    settings = MotionSettings() if settings is None else settings
+    q_start = np.asarray(q_start, float)
+    q_home = q_start if q_home is None else np.asarray(q_home, float)
+    target = BoxObstacle(robot.fk(q_start) @ held.T_tool_object, np.asarray(held.extents))
+    release = GripperCommand("open", float(place.release_width))
+    steps = [Waypoint(place.q_preplace, "carry", object_shapes=OBJECT_NONE, carry=True),
+             Waypoint(place.q, "place", near=True, object_shapes=OBJECT_NONE, carry=True),
+             Waypoint(place.q, "release", hold=settings.gripper_time, gripper=release,
+                      object_shapes=OBJECT_NONE),
+             Waypoint(place.q_retreat, "withdraw", near=True, object_shapes=OBJECT_NONE)]
+    q_out = raised_configuration(robot, place.retreat_pose, place.q_retreat, 0.10)
+    steps.append(Waypoint(place.q_preplace if q_out is None else q_out, "lift_out",
+                          near=True, object_shapes=OBJECT_NONE))
+
+    def wp(q, name, carry=False):
+        return Waypoint(q, name, object_shapes=OBJECT_NONE, carry=carry)
+
+    # the ways there: straight, or up 0.15 m, across above the pre-place and down
+    theres = [[]]
+    q_up = raised_configuration(robot, robot.fk(q_start), q_start, 0.15)
+    q_high = raised_configuration(robot, place.preplace_pose, place.q_preplace, 0.15)
+    if q_up is not None and q_high is not None:
+        theres.append([wp(q_up, "raise", carry=True), wp(q_high, "across", carry=True)])
+        between = _vias_between(robot, q_up, q_high, 2)
+        if between:
+            theres.append([wp(q_up, "raise", carry=True),
+                           *[wp(q, f"across{i + 1}", carry=True) for i, q in enumerate(between)],
+                           wp(q_high, "across", carry=True)])
+    # the ways home: through the ready posture, back over the table first, or searched
+    ready = [] if q_ready is None else [wp(q_ready, "ready")]
+    backs = [[*ready, wp(q_home, "home")], [wp(q_start, "back"), *ready, wp(q_home, "home")]]
+    searched = find_route(robot, steps[-1].q, q_home, table=table,
+                          target=place.region.bounds(), motion=settings)
+    if searched.success:
+        backs.append([wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
+                     + [wp(q_home, "home")])
+    routes = [(t, b) for t in theres for b in backs]
+    first, walls, why = None, place.region.walls(), []
+    for k, (there, back) in enumerate(routes):
+        traj = plan_motion(robot, q_start, [*there, *steps, *back], table=table,
+                           target=target, settings=settings)
+        if traj.success:
+            hit = walls_hit(robot, traj, walls, settings.object_margin)
+            if not hit:
+                return traj
+            traj = replace(traj, status="object_collision", message=hit)
+        first = first or traj
+        why.append(f"route {k + 1}: {traj.message}")
+    if not searched.success:
+        why.append(f"no searched way home: {searched.message}")
+    return replace(first, message="; ".join(why))
+
+
+def _vias_between(robot, q_a, q_b, n: int) -> list:
+    """``n`` configurations whose tool poses lie evenly between those of ``q_a`` and ``q_b``
+    (positions on the line, orientations slerped; base frame), each solved near the last;
+    [] when one has no solution."""
+
+
+    A, B = robot.fk(q_a), robot.fk(q_b)
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))
+    out, seed = [], np.asarray(q_a, float)
+    for k in range(1, n + 1):
+        s = k / (n + 1)
+        T = np.eye(4)
+        T[:3, :3] = slerp([s]).as_matrix()[0]
+        T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+        res = solve_ik(robot, T, method="qp", seed=seed)
+        if not res.success:
+            return []
+        out.append(res.q)
+        seed = res.q
+    return out
+
+
+def walls_hit(robot, traj, walls, margin: float) -> str:
+    """Why an arm shape comes closer than ``margin`` (m) to one of ``walls`` (boxes, base
+    frame: a bin's) along ``traj`` (sampled as the trajectory check samples), or ""."""
+
+    if not walls or arm_geometry_unavailable(robot):
+        return ""
+    geom = arm_geometry(robot)
+    step = traj.settings.check_step
+    for seg in traj.segments:
+        if seg.is_hold or seg.duration <= 0.0:
+            continue
+        n = int(np.ceil(seg.duration / (step / float(np.max(seg.velocity_limit))))) + 1
+        t = np.linspace(0.0, seg.duration, n)
+        poses = geom.poses(seg.states(t)[0])
+        for w in walls:
+            d, i, k = clearance(w, geom.shapes, poses)
+            if d < margin:
+                return (f"segment {seg.name!r}: {geom.shapes[k].name} is {d * 1e3:.1f} mm from "
+                        f"the bin at t = {t[i]:.3f} s (margin {margin * 1e3:.1f} mm)")
+    return ""
+
+
+def execute_segments(driver, robot, traj, rate_hz: float) -> None:
+    """Stream ``traj``'s segments to ``driver``: each gripper command first (an open to its
+    width), a hold as a wait; _ArmFault when the arm or the gripper fails (the arm held)."""
+    try:
+        for seg in traj.segments:
+            if seg.gripper is not None:
+                if seg.gripper.action == "open":
+                    driver.open_gripper(width=seg.gripper.width)
+                else:
+                    driver.close_gripper()
+            if seg.is_hold:
+                driver.wait(seg.duration)
+                continue
+            if seg.duration <= 0.0:
+                continue
+            n = max(int(np.ceil(seg.duration * rate_hz)), 1)
+            t = np.linspace(0.0, seg.duration, n + 1)
+            q, qd = seg.states(t)[:2]
+            rep = driver.execute_samples(t, np.clip(q, robot.lower, robot.upper), qd,
+                                         rate_hz=rate_hz)
+            if not rep.ok:
+                raise _ArmFault(f"{seg.name}: {rep.status}: {rep.error}")
+    except (BusError, InvalidInput) as exc:
+        try:
+            driver.stop(torque_off=False)
+        except BusError:
+            pass
+        raise _ArmFault(f"{getattr(seg, 'name', 'start')}: {exc}") from None
