@@ -1,5 +1,5 @@
-"""Clear a cluttered table into a bin in MuJoCo: the neighbour-blind planner, the thesis'
-strategy and (when scene obstacles exist) the clutter-aware planner, on the same scenes.
+"""Clear a cluttered table into a bin in MuJoCo: the clutter-aware pick, the same planner blind
+to the neighbours, and the thesis' strategy, on the same scenes.
 
 Each scene holds 3-6 catalogue objects, the first two touching; every third a stack, every
 other one seen with the floor in view; the head's simulated Kinect sees it anew after every
@@ -9,9 +9,9 @@ object it takes, objects knocked off the table, wall-clock and simulated time. P
 per-scene and total table and a paired t-test across scenes of the cleared fractions;
 writes benchmarks/results/sim_clear.json.
 
-The "clutter" column passes the scene's other objects to plan_grasp as obstacles; it runs
-only when optgrasp.collision.obstacles exists and plan_grasp takes obstacles= (else it is
-reported as not run).
+The "clutter" column is the default pick: the grasp and the motion keep clear of the other
+objects and of the points no object explains; "blind" sees only the table and the target
+(pick(avoid_obstacles=False)); "thesis" is plan_thesis, blind too.
 
     PYTHONPATH=src python benchmarks/sim_clear.py [--scenes 30] [--workers 2] [--out PATH]
 """
@@ -33,7 +33,6 @@ from optgrasp.sim.clear_trial import (
     cleared_table,
     draw_scene,
     run_one,
-    strategy_options,
 )
 from optgrasp.sim.experiment import paired_test
 
@@ -85,8 +84,7 @@ def main() -> None:
     out = args.out or RESULTS / "sim_clear.json"
     rng = np.random.default_rng(args.seed)
     specs = [draw_scene(i, rng) for i in range(args.scenes)]
-    runnable = [s for s in CLEAR_STRATEGIES if strategy_options(s) is not None]
-    skipped = [s for s in CLEAR_STRATEGIES if s not in runnable]
+    runnable = list(CLEAR_STRATEGIES)
     items = [(spec, s) for spec in specs for s in runnable]
     t0 = time.perf_counter()
     results = run_trials(run_one, items, ClearRunner(max_rounds=args.rounds),
@@ -98,9 +96,6 @@ def main() -> None:
           "process(es). Graded in MuJoCo: cleared = in the bin at the end; disturbing = picks "
           "that moved a neighbour > 2 cm or toppled it; contact = rounds in which the arm "
           "touched anything but its target.")
-    for s in skipped:
-        print(f"\n{s}: not run: optgrasp.collision.obstacles / plan_grasp(obstacles=) is not "
-              "available in this tree")
     totals = print_tables(results, runnable, specs)
     table = cleared_table(results)
     tests = []
@@ -114,7 +109,7 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "scenes": args.scenes, "seed": args.seed, "rounds": args.rounds, "wall_s": wall,
-        "workers": args.workers, "strategies": runnable, "not_run": skipped,
+        "workers": args.workers, "strategies": runnable,
         "totals": totals, "t_tests": tests,
         "specs": [{"index": s.index, "head": s.head, "stack": s.stack, "floor": s.floor,
                    "objects": [asdict(o) for o in s.objects]} for s in specs],

@@ -15,6 +15,7 @@ from optgrasp.clear import (  # noqa: E402
     pick_order,
 )
 from optgrasp.errors import InvalidInput  # noqa: E402
+from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception import perceive  # noqa: E402
 from optgrasp.perception.synthetic import SceneObject, make_scene, place  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
@@ -57,17 +58,27 @@ def test_the_default_table_is_cleared_and_each_release_opens_to_its_width():
     report = clear_table(ROBOT, world, arm, JUSTINA_BIN, on_picked=world.take)
     assert report.success and report.state is ClearState.EMPTY, report.reason
     assert report.placed == len(CLEAR_OBJECTS) and world.objects == []
-    assert [o.outcome for o in report.objects] == [ClearOutcome.PLACED] * len(CLEAR_OBJECTS)
-    releases = []
+    placed = [o for o in report.objects if o.outcome is ClearOutcome.PLACED]
+    assert len(placed) == len(CLEAR_OBJECTS)
+    # an object its touching neighbour blocks is tried again once the neighbour is gone
     for o in report.objects:
+        if o.outcome is not ClearOutcome.PLACED:
+            assert o.outcome is ClearOutcome.PICK_FAILED and "blocked by object" in o.reason
+    releases = []
+    for o in placed:
         assert o.place.success and o.place.region is JUSTINA_BIN
         (cmd,) = [s.gripper for s in o.carry.segments if s.gripper is not None]
         assert cmd.action == "open" and cmd.width == pytest.approx(o.place.release_width)
         releases.append(cmd.width)
-    # the pick opens to the driver's default (None); every release to its planned width
-    assert [w for w in arm.opened if w is not None] == pytest.approx(releases)
+    # each pick opens to the trajectory's width, each release to its planned width, in turn
+    open_width = MotionSettings().open_width
+    it = iter(arm.opened)
+    for width in releases:
+        assert any(w == pytest.approx(width) for w in it), (width, arm.opened)
+    assert all(w == pytest.approx(open_width) or any(w == pytest.approx(r) for r in releases)
+               for w in arm.opened)
     # nothing was released above another object in the bin
-    boxes = [o.place.object_pose[:3, 3] for o in report.objects]
+    boxes = [o.place.object_pose[:3, 3] for o in placed]
     for i in range(len(boxes)):
         for j in range(i):
             assert np.hypot(*(boxes[i][:2] - boxes[j][:2])) > 0.04

@@ -245,7 +245,7 @@ def test_a_gripper_bus_error_before_the_approach_stops_the_arm(robot, table_scen
     from optgrasp.errors import BusError
 
     class Failing(RecordingDriver):
-        def open_gripper(self):
+        def open_gripper(self, width=None):
             raise BusError("no reply from the gripper servos")
 
     drv = _recording(robot, Failing)
@@ -407,3 +407,23 @@ def test_a_neighbour_at_the_default_grasp_s_finger_makes_pick_choose_another(rob
             worst = min(worst, coal.distance(coal.Box(*e), coal.Transform3s(H[:3, :3], H[:3, 3]),
                                              coal.Box(*box.size), T_box, req, res))
     assert worst >= 0.01
+
+
+def test_a_blind_pick_sees_only_the_table_and_the_target(robot, table_scene):
+    rep = pick(robot, table_scene.cloud, avoid_obstacles=False)
+    assert rep.state is PickState.PLANNED, rep.reason
+    assert all(seg.clearance.obstacle is None for seg in rep.trajectory.segments)
+    assert not rep.plan.settings.get("obstacles")
+    with pytest.raises(InvalidInput, match="avoid_obstacles must be True or False, got 1"):
+        pick(robot, table_scene.cloud, avoid_obstacles=1)
+
+
+def test_the_trajectory_s_gripper_width_reaches_the_driver(robot, table_scene):
+    from optgrasp.hardware.servo_map import gripper_angle
+
+    drv = _recording(robot)
+    settings = MotionSettings(open_width=0.08)
+    rep = pick(robot, table_scene.cloud, driver=drv, motion_settings=settings)
+    assert rep.state is PickState.DONE, rep.reason
+    opens = [c.data for c in drv.commands if c.kind == "open_gripper"]
+    assert opens == [pytest.approx(gripper_angle(drv.servo_map.gripper, 0.08))]

@@ -36,13 +36,15 @@ from optgrasp.grasp.place import (
     plan_place,
 )
 from optgrasp.ik.solve import solve_ik
+from optgrasp.motion.pick_motion import raised_configuration
 from optgrasp.motion.route import find_route
 from optgrasp.motion.segments import GripperCommand
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
 from optgrasp.perception import PointCloud, perceive
-from optgrasp.perception.table import robot_table_prior
-from optgrasp.pipeline import JUSTINA_READY, PickState, pick, raised_configuration, table_box
+from optgrasp.perception.table import robot_table_prior, table_box
+from optgrasp.pipeline import PickState, pick
+from optgrasp.profile import JUSTINA_READY
 
 #: Justina's bin (base frame): 0.28 x 0.30 m, its floor 0.60 m up and its rim 0.10 m above,
 #: at the robot's right hip, in front of the table's right corner and below its top;
@@ -155,12 +157,13 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     ``driver`` (a connected arm driver: the servo chain, the MuJoCo arm).
 
     Each round perceives a new cloud, takes the first object of :func:`pick_order` that has
-    not failed before, picks it with :func:`~optgrasp.pipeline.pick` (``pick_options`` are
+    not failed since the last object was placed (a placed neighbour may free it), picks it
+    with :func:`~optgrasp.pipeline.pick` (``pick_options`` are
     passed on), calls ``on_picked(grasp_pose)`` (4x4, base frame: e.g. a synthetic world
     taking the object off its table), plans the place, carries the object there, releases
     it, withdraws and goes back to where the arm stood when clearing began (so that every
-    pick starts from there). It ends when the table is empty, when every object left has failed,
-    when the arm fails or an object could not be put down (it is still in the hand), or
+    pick starts from there). It ends when the table is empty, when every object left has
+    failed, when the arm fails or an object could not be put down (it is still in the hand), or
     after ``max_rounds`` rounds."""
     if not isinstance(bin_region, PlaceRegion):
         raise InvalidInput(f"bin_region must be a PlaceRegion, got {type(bin_region).__name__}")
@@ -176,7 +179,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     reports: list[ObjectReport] = []
     failed: list[np.ndarray] = []
     in_bin: list[BoxObstacle] = []
-    ref = robot.dh_base_pose[:3, 3] if robot.arm is not None else None
+    ref = robot.arm_origin
     try:  # every pick starts where the first one does
         q_home = np.clip(robot.check_q(driver.read_state().q, "the arm's start position"),
                          robot.lower, robot.upper)
@@ -207,6 +210,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         reports.append(rep)
         if rep.placed:
             in_bin.append(BoxObstacle(rep.place.object_pose, np.asarray(obj.extents, float)))
+            failed.clear()  # the table changed: what a neighbour blocked may be free now
         elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
             return done(ClearState.ARM_FAILED, rep.reason, scene)
         elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED):

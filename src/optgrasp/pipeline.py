@@ -197,7 +197,10 @@ class PickConfig:
     ``planner_settings``; ``motion_settings`` for the trajectory; ``rate_hz`` of the streamed
     samples; ``verify_tolerance`` (rad) bounds the final tracking error; ``retreat`` and
     ``above`` (m): see :func:`~optgrasp.motion.pick_motion.plan_pick_motion`;
-    ``perceive_options`` go to :func:`~optgrasp.perception.perceive`.
+    ``perceive_options`` go to :func:`~optgrasp.perception.perceive`; ``avoid_obstacles``:
+    the grasp (default planner) and the motion keep clear of the scene's other objects and
+    of the points no object explains (False: only the table and the target count, as
+    before clutter was modelled).
     """
 
     select: str | int = "nearest"
@@ -212,9 +215,13 @@ class PickConfig:
     retreat: float = 0.10
     above: float = 0.10
     perceive_options: dict[str, Any] | None = None
+    avoid_obstacles: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rate_hz", check_rate(self.rate_hz))
+        if not isinstance(self.avoid_obstacles, bool):
+            raise InvalidInput(f"avoid_obstacles must be True or False, got "
+                               f"{self.avoid_obstacles!r}")
         for name in ("verify_tolerance", "retreat", "above"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
@@ -323,7 +330,9 @@ class _Stages:
         """The grasp of ``obj``, clear of the scene's other objects and of the points no
         object explains (base frame; the baselines, or a given planner, take none)."""
         cfg, record = self.cfg, self.record
-        record.obstacles = scene_obstacles(record.scene, record.cloud, obj)
+        # none: an empty set, so that the planner does not derive them from the scene
+        record.obstacles = (scene_obstacles(record.scene, record.cloud, obj)
+                            if cfg.avoid_obstacles else Obstacles())
         extra = {} if cfg.planner is not None else {"obstacles": record.obstacles}
         return _feasible(cfg.planner or plan_grasp, self.robot, obj, record.scene,
                          weights=cfg.weights, gripper=cfg.gripper, q_current=self.q_start,
@@ -412,7 +421,7 @@ class _Execution:
                 continue
             if seg.gripper is not None and seg.gripper.action == "open":
                 try:  # issued at the segment's start, before it moves
-                    self.out.gripper = self.driver.open_gripper()
+                    self.out.gripper = self.driver.open_gripper(width=seg.gripper.width)
                 except BusError as exc:
                     raise self.gripper_failed(f"{seg.name}: ", exc, tuple(reports)) from None
             if seg.is_hold or seg.duration <= 0.0:

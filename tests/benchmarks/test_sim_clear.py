@@ -24,8 +24,7 @@ def test_the_small_clutter_trial_runs_and_writes_its_table(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     data = json.loads(out.read_text())
     assert data["scenes"] == 3 and len(data["specs"]) == 3
-    assert {"blind", "thesis"} <= set(data["strategies"])
-    assert set(data["strategies"]) | set(data["not_run"]) == {"clutter", "blind", "thesis"}
+    assert data["strategies"] == ["clutter", "blind", "thesis"]
     assert len(data["results"]) == 3 * len(data["strategies"])
     for r in data["results"]:
         assert 0 <= r["cleared"] <= r["objects"] and r["rounds"] >= 1

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
-from optgrasp.hardware.arm import GRIPPER_MAX_WIDTH, ArmDriver
+from optgrasp.hardware.arm import ArmDriver
 from optgrasp.hardware.bus import DynamixelBus
+from optgrasp.hardware.servo_map import GRIPPER_MAX_WIDTH
 from optgrasp.hardware.servos import rad_to_ticks
 
 LOWER = np.array([-1.47, -0.21, -1.5707, -1.15, -1.5707, -1.35, -1.5707])

@@ -35,7 +35,7 @@ from optgrasp.hardware.samples import (
     check_samples,
     check_speed,
 )
-from optgrasp.hardware.servo_map import JointServo, ServoMap
+from optgrasp.hardware.servo_map import JointServo, ServoMap, gripper_angle
 from optgrasp.hardware.servos import (
     DRIVE_MODE_REVERSE,
     DRIVE_MODE_SLAVE,
@@ -61,9 +61,6 @@ A_GOAL = shared_register("goal_position").address
 A_TORQUE_LIMIT = shared_register("torque_limit").address
 A_PRESENT = shared_register("present_position").address  # read with speed and load after it
 STOP_ACTIONS = (StopAction.HOLD.value, StopAction.TORQUE_OFF.value)
-#: fingertip gap (m) at the map's ``open_rad`` for a width command (ASSUMED, the simulated
-#: gripper's widest opening, :data:`optgrasp.sim.driver.MAX_WIDTH`)
-GRIPPER_MAX_WIDTH = 0.10
 #: bytes 24 (torque enable) .. 37 (present position) of the MX control table
 _PROBE_LEN = 14
 #: default bound (rad) of how far a joint may lag its goals while streaming
@@ -527,12 +524,7 @@ class ArmDriver:
         g = self.servo_map.gripper
         if width is None or g is None:
             return self._gripper(g.open_rad if g else 0.0, torque_limit)
-        number = isinstance(width, (int, float)) and not isinstance(width, bool)
-        if not number or not math.isfinite(width) or not 0.0 <= width <= GRIPPER_MAX_WIDTH:
-            raise InvalidInput(f"gripper width must be in [0, {GRIPPER_MAX_WIDTH}] m, "
-                               f"got {width!r}")
-        s = float(width) / GRIPPER_MAX_WIDTH
-        return self._gripper(g.closed_rad + s * (g.open_rad - g.closed_rad), torque_limit)
+        return self._gripper(gripper_angle(g, width), torque_limit)
 
     def close_gripper(self, torque_limit: float | None = None) -> GripperState:
         """Close the fingers toward ``closed_rad``; the torque limit (fraction of the

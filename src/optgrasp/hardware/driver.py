@@ -32,7 +32,7 @@ from optgrasp.hardware.samples import (
     check_rate,
     check_samples,
 )
-from optgrasp.hardware.servo_map import ServoMap, load_servo_map
+from optgrasp.hardware.servo_map import ServoMap, gripper_angle, load_servo_map
 from optgrasp.hardware.servos import rad_to_ticks
 
 
@@ -47,7 +47,9 @@ class Driver(Protocol):
     def execute_samples(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike | None = None, *,
                         rate_hz: float = 100.0) -> ExecutionReport: ...
 
-    def open_gripper(self) -> GripperState: ...
+    def open_gripper(self, width: float | None = None) -> GripperState:
+        """Open the fingers, to ``width`` (m between the fingertips) when given."""
+        ...
 
     def close_gripper(self) -> GripperState: ...
 
@@ -136,9 +138,14 @@ class RecordingDriver:
         self.finger_goal = {sid: angle for sid in self.finger}
         return self.read_gripper()
 
-    def open_gripper(self) -> GripperState:
-        """Send the fingers toward the map's ``open_rad``; they read back as they are."""
-        return self._finger_goal("open_gripper", self.servo_map.gripper.open_rad)
+    def open_gripper(self, width: float | None = None) -> GripperState:
+        """Send the fingers toward the map's ``open_rad``, or toward ``width`` (m between the
+        fingertips, up to :data:`~optgrasp.hardware.servo_map.GRIPPER_MAX_WIDTH`, the angle as
+        the servo chain's driver maps it); they read back as they are. The command is
+        recorded with the angle (rad)."""
+        g = self.servo_map.gripper
+        return self._finger_goal("open_gripper", g.open_rad if width is None
+                                 else gripper_angle(g, width))
 
     def close_gripper(self) -> GripperState:
         """Send the fingers toward the map's ``closed_rad``; they read back as they are."""

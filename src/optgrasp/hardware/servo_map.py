@@ -8,6 +8,7 @@ wrong types raise :class:`ServoMapError` naming the key and the file.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,6 +96,22 @@ class ServoMap:
         if self.gripper:
             out.update({f.id: f.model for f in self.gripper.servos})
         return out
+
+
+#: fingertip gap (m) at the map's ``open_rad`` for a width command (ASSUMED, the simulated
+#: gripper's widest opening, :data:`optgrasp.sim.driver.MAX_WIDTH`)
+GRIPPER_MAX_WIDTH = 0.10
+
+
+def gripper_angle(gripper: GripperMap, width: float) -> float:
+    """Finger angle (rad, the map's frame) for a fingertip gap of ``width`` (m, 0 ..
+    :data:`GRIPPER_MAX_WIDTH`): linear between ``closed_rad`` at 0 and ``open_rad`` at the
+    widest (ASSUMED, as the map's angles are)."""
+    number = isinstance(width, (int, float)) and not isinstance(width, bool)
+    if not number or not math.isfinite(width) or not 0.0 <= width <= GRIPPER_MAX_WIDTH:
+        raise InvalidInput(f"gripper width must be in [0, {GRIPPER_MAX_WIDTH}] m, got {width!r}")
+    s = float(width) / GRIPPER_MAX_WIDTH
+    return gripper.closed_rad + s * (gripper.open_rad - gripper.closed_rad)
 
 
 def default_servo_map_path() -> Path:

@@ -9,8 +9,6 @@ the arm touched anything but the object it took (MuJoCo contacts), times.
 
 from __future__ import annotations
 
-import importlib.util
-import inspect
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,6 +18,7 @@ import numpy as np
 from optgrasp.clear import JUSTINA_BIN as BIN
 from optgrasp.clear import clear_table
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp.planner import plan_thesis
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.sim.camera import Kinect
@@ -128,34 +127,16 @@ def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject] | None:
     return out
 
 
-def clutter_planner():
-    """The clutter-aware grasp planner: :func:`~optgrasp.grasp.planner.plan_grasp` given the
-    scene's other objects as ``obstacles``, when ``optgrasp.collision.obstacles`` exists
-    and ``plan_grasp`` takes ``obstacles=``; None otherwise (the column is not run)."""
-    from optgrasp.grasp.planner import plan_grasp
-
-    if importlib.util.find_spec("optgrasp.collision.obstacles") is None or \
-            "obstacles" not in inspect.signature(plan_grasp).parameters:
-        return None
-
-    def planner(robot, obj, scene, **options):
-        others = tuple(o for o in scene.objects if o is not obj)
-        return plan_grasp(robot, obj, scene, obstacles=others, **options)
-
-    return planner
-
-
-def strategy_options(strategy: str) -> dict | None:
-    """``pick`` options of ``strategy``; None when it cannot run here (see
-    :func:`clutter_planner`)."""
-    from optgrasp.grasp.planner import plan_thesis
-
+def strategy_options(strategy: str) -> dict:
+    """``pick`` options of ``strategy``: "clutter" the default pick (the grasp and the motion
+    keep clear of the other objects and unexplained points), "blind" the same planner seeing
+    only the table and the target, "thesis" the thesis strategy, blind too."""
     if strategy not in CLEAR_STRATEGIES:
         raise InvalidInput(f"strategy must be one of {CLEAR_STRATEGIES}, got {strategy!r}")
     if strategy == "clutter":
-        planner = clutter_planner()
-        return None if planner is None else {"planner": planner}
-    return {"planner": plan_thesis} if strategy == "thesis" else {}
+        return {}
+    blind = {"avoid_obstacles": False}
+    return {"planner": plan_thesis, **blind} if strategy == "thesis" else blind
 
 
 #: a neighbour counts as disturbed when it moves more than this (m) or tilts more than
@@ -167,9 +148,6 @@ def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float =
                     max_rounds: int = 10, settle_s: float = 0.5) -> ClearTrialResult:
     """Clear scene ``spec`` with ``strategy`` in MuJoCo and grade it from the physics."""
     options = strategy_options(strategy)
-    if options is None:
-        raise InvalidInput(f"strategy {strategy!r} cannot run here: "
-                           "optgrasp.collision.obstacles is not available")
     clutter = build_clutter(robot, spec.objects, bin_region=BIN)
     reset(clutter.sim, Q_REST)
     clutter.place_all()
