@@ -267,7 +267,7 @@ def test_a_grasp_whose_wrist_dips_to_the_table_is_raised(robot, make_object, mon
     from optgrasp.grasp import planner
 
     size = (0.19, 0.07, 0.24)  # a standing cereal box near the arm: level side grasps only
-    obj = make_object(size, 0.342, -0.31, 3.047)
+    obj = make_object(size, 0.33, -0.31, 3.047)
     full_lift = PlannerSettings(min_lift_height=0.10)
     plan = plan_grasp(robot, obj, settings=full_lift)
     assert plan.success and plan.family == "side"

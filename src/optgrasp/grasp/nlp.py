@@ -27,14 +27,118 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.errors import InvalidInput
+from optgrasp.grasp.sqp_step import StepQP, make_step
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.symbolic import fk_sx
 
 #: Scale of the length parameters s and h inside x (m per unit).
 LENGTH_SCALE = 0.1
 N_THETA = 4
-N_PARAMS = 9 + 3 + 9 + 9 + 2
+#: x's units per SI unit of theta = (psi, alpha, s, h): rad, rad, dm, dm.
+THETA_SCALE = np.array([1.0, 1.0, 1.0 / LENGTH_SCALE, 1.0 / LENGTH_SCALE])
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The decision vector unpacked: grasp, pre-grasp and lift configurations (rad) and
+    ``theta`` = (psi, alpha, s, h) in SI units (rad, rad, m, m)."""
+
+    q: NDArray[np.float64]
+    q_pre: NDArray[np.float64]
+    q_lift: NDArray[np.float64]
+    theta: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each named part of the decision vector ``x`` lives, for an arm of ``n`` joints.
+
+    ``x = (q, q_pre, q_lift, psi, alpha, s/0.1, h/0.1)``; the slices index numpy arrays
+    and CasADi symbols alike.
+    """
+
+    n: int
+
+    @property
+    def size(self) -> int:
+        return 3 * self.n + N_THETA
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.n)
+
+    @property
+    def q_pre(self) -> slice:
+        return slice(self.n, 2 * self.n)
+
+    @property
+    def q_lift(self) -> slice:
+        return slice(2 * self.n, 3 * self.n)
+
+    @property
+    def joints(self) -> slice:
+        """All three configurations."""
+        return slice(0, 3 * self.n)
+
+    @property
+    def theta(self) -> slice:
+        return slice(3 * self.n, 3 * self.n + N_THETA)
+
+    @property
+    def psi(self) -> int:
+        return 3 * self.n
+
+    @property
+    def alpha(self) -> int:
+        return 3 * self.n + 1
+
+    @property
+    def s(self) -> int:
+        return 3 * self.n + 2
+
+    @property
+    def h(self) -> int:
+        return 3 * self.n + 3
+
+    def pack(self, q, q_pre, q_lift, theta) -> NDArray[np.float64]:
+        """``x`` from the configurations (rad) and ``theta`` in SI units."""
+        parts = [np.asarray(v, dtype=float).reshape(-1) for v in (q, q_pre, q_lift)]
+        th = np.asarray(theta, dtype=float).reshape(-1)
+        if any(v.size != self.n for v in parts) or th.size != N_THETA:
+            raise InvalidInput(f"Layout.pack needs three configurations of {self.n} joints and "
+                               f"{N_THETA} grasp parameters, got sizes "
+                               f"{[v.size for v in parts] + [th.size]}")
+        return np.concatenate(parts + [th * THETA_SCALE])
+
+    def pack_bounds(self, q_bound, theta_bound) -> NDArray[np.float64]:
+        """A bound on ``x``: ``q_bound`` (rad) on each of the three configurations and
+        ``theta_bound`` (SI units) on theta."""
+        return self.pack(q_bound, q_bound, q_bound, theta_bound)
+
+    def unpack(self, x: NDArray) -> Decision:
+        """The named parts of ``x`` (copies; theta in SI units)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.size,):
+            raise InvalidInput(f"decision vector must have shape ({self.size},), got {x.shape}")
+        return Decision(x[self.q].copy(), x[self.q_pre].copy(), x[self.q_lift].copy(),
+                        x[self.theta] / THETA_SCALE)
+
+
+class _ParamLayout:
+    """Where each named part of the residual's parameter vector ``p`` lives."""
+
+    object_rotation = slice(0, 9)     # column-major 3x3
+    object_position = slice(9, 12)
+    family_rotation = slice(12, 21)   # column-major 3x3
+    post_rotation = slice(21, 30)     # column-major 3x3
+    backoff = 30
+    lift = 31
+    size = 32
+
+
+PARAMS = _ParamLayout()
 
 
 def _rot_z_sx(a):
@@ -56,21 +160,21 @@ def _pose_residual(T, R, t):
 
 def build_residual(chain, name: str) -> ca.Function:
     """``(x, p) -> (e (18), J (18 x len(x)))`` for a chain of ``n`` joints."""
-    n = chain.n
-    x = ca.SX.sym("x", 3 * n + N_THETA)
-    p = ca.SX.sym("p", N_PARAMS)
-    O_R, O_t = ca.reshape(p[:9], 3, 3), p[9:12]
-    Rf = ca.reshape(p[12:21], 3, 3)
-    Rpost = ca.reshape(p[21:30], 3, 3)
-    backoff, lift = p[30], p[31]
-    psi, alpha = x[3 * n], x[3 * n + 1]
-    s, h = LENGTH_SCALE * x[3 * n + 2], LENGTH_SCALE * x[3 * n + 3]
+    L, P = Layout(chain.n), PARAMS
+    x = ca.SX.sym("x", L.size)
+    p = ca.SX.sym("p", P.size)
+    O_R, O_t = ca.reshape(p[P.object_rotation], 3, 3), p[P.object_position]
+    Rf = ca.reshape(p[P.family_rotation], 3, 3)
+    Rpost = ca.reshape(p[P.post_rotation], 3, 3)
+    backoff, lift = p[P.backoff], p[P.lift]
+    psi, alpha = x[L.psi], x[L.alpha]
+    s, h = LENGTH_SCALE * x[L.s], LENGTH_SCALE * x[L.h]
     Rz = _rot_z_sx(psi)
     R = ca.mtimes(O_R, ca.mtimes(Rz, ca.mtimes(Rf, ca.mtimes(_rot_y_sx(alpha), Rpost))))
     t = ca.mtimes(O_R, Rz[:, 0] * s + ca.vertcat(0, 0, h)) + O_t
     targets = ((R, t), (R, t - backoff * R[:, 2]), (R, t + lift * O_R[:, 2]))
-    e = ca.vertcat(*[_pose_residual(fk_sx(chain, x[k * n:(k + 1) * n]), Rk, tk)
-                     for k, (Rk, tk) in enumerate(targets)])
+    e = ca.vertcat(*[_pose_residual(fk_sx(chain, x[sl]), Rk, tk)
+                     for sl, (Rk, tk) in zip((L.q, L.q_pre, L.q_lift), targets, strict=True)])
     return ca.Function(name, [x, p], [e, ca.jacobian(e, x)], ["x", "p"], ["e", "J"])
 
 
@@ -116,10 +220,15 @@ def residual_function(robot, compile: bool = True) -> Residual:
 
 def pack_params(object_frame: NDArray, R_family: NDArray, R_post: NDArray, backoff: float,
                 lift: float) -> NDArray[np.float64]:
-    """The parameter vector of the residual function."""
-    return np.concatenate([object_frame[:3, :3].ravel(order="F"), object_frame[:3, 3],
-                           np.asarray(R_family).ravel(order="F"),
-                           np.asarray(R_post).ravel(order="F"), [backoff, lift]])
+    """The parameter vector of the residual function (layout :data:`PARAMS`)."""
+    P = PARAMS
+    p = np.empty(P.size)
+    p[P.object_rotation] = np.asarray(object_frame)[:3, :3].ravel(order="F")
+    p[P.object_position] = np.asarray(object_frame)[:3, 3]
+    p[P.family_rotation] = np.asarray(R_family).ravel(order="F")
+    p[P.post_rotation] = np.asarray(R_post).ravel(order="F")
+    p[P.backoff], p[P.lift] = backoff, lift
+    return p
 
 
 @dataclass(frozen=True)
@@ -150,18 +259,19 @@ class CostModel:
 
     def terms(self, x: NDArray[np.float64], n: int) -> dict[str, float]:
         """Each weighted term of the objective at ``x`` (smooth |.| replaced by the exact one)."""
-        q, qp, ql, th = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
-        u = (x[:3 * n].reshape(3, n) - self.mid) / self.half_range
+        L = Layout(n)
+        q, qp, ql = x[L.q], x[L.q_pre], x[L.q_lift]
+        u = (x[L.joints].reshape(3, n) - self.mid) / self.half_range
         out = {
             "joint": float(np.abs(q - self.joint_ref) @ self.joint_w),
             "travel": 0.0 if self.q_current is None else
             self.travel * float(np.sum((q - self.q_current) ** 2)),
             "approach": self.approach * float(np.sum((qp - q) ** 2) + np.sum((ql - q) ** 2)),
             "limits": self.limits * float(np.sum(u ** 4)) / (3 * n),
-            "centring": self.centring * float((LENGTH_SCALE * th[2] / self.s_norm) ** 2
-                                              + (LENGTH_SCALE * th[3] / self.h_norm) ** 2),
-            "gravity": self.gravity * (math.cos(float(th[1])) ** 2 if self.upright
-                                       else math.sin(float(th[1])) ** 2),
+            "centring": self.centring * float((LENGTH_SCALE * x[L.s] / self.s_norm) ** 2
+                                              + (LENGTH_SCALE * x[L.h] / self.h_norm) ** 2),
+            "gravity": self.gravity * (math.cos(float(x[L.alpha])) ** 2 if self.upright
+                                       else math.sin(float(x[L.alpha])) ** 2),
         }
         return out
 
@@ -170,44 +280,44 @@ class CostModel:
         m = x.size
         g = np.zeros(m)
         H = np.zeros((m, m))
-        q, qp, ql = x[:n], x[n:2 * n], x[2 * n:3 * n]
+        L = Layout(n)
+        q, qp, ql = x[L.q], x[L.q_pre], x[L.q_lift]
         d = q - self.joint_ref
         r = np.sqrt(d * d + self.mu * self.mu)
-        g[:n] += self.joint_w * d / r
-        idx = np.arange(n)
+        g[L.q] += self.joint_w * d / r
+        idx = np.arange(L.q.start, L.q.stop)
         # curvature of the quadratic majoriser of |d| at d (reweighted least squares): the
         # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
         H[idx, idx] += self.joint_w / r
         if self.q_current is not None and self.travel > 0:
-            g[:n] += 2 * self.travel * (q - self.q_current)
+            g[L.q] += 2 * self.travel * (q - self.q_current)
             H[idx, idx] += 2 * self.travel
         if self.approach > 0:
             a = self.approach
-            for k, qk in ((1, qp), (2, ql)):
-                j = idx + k * n
+            for sl, qk in ((L.q_pre, qp), (L.q_lift, ql)):
+                j = np.arange(sl.start, sl.stop)
                 diff = qk - q
                 g[j] += 2 * a * diff
-                g[:n] -= 2 * a * diff
+                g[L.q] -= 2 * a * diff
                 H[j, j] += 2 * a
                 H[idx, idx] += 2 * a
                 H[idx, j] -= 2 * a
                 H[j, idx] -= 2 * a
         if self.limits > 0:
-            u = (x[:3 * n] - np.tile(self.mid, 3)) / np.tile(self.half_range, 3)
+            u = (x[L.joints] - np.tile(self.mid, 3)) / np.tile(self.half_range, 3)
             hr = np.tile(self.half_range, 3)
             c = self.limits / (3 * n)
-            j = np.arange(3 * n)
+            j = np.arange(L.joints.start, L.joints.stop)
             g[j] += c * 4 * u ** 3 / hr
             H[j, j] += c * 12 * u ** 2 / hr ** 2
-        t = 3 * n
         ks, kh = LENGTH_SCALE / self.s_norm, LENGTH_SCALE / self.h_norm
-        g[t + 2] += 2 * self.centring * ks * ks * x[t + 2]
-        g[t + 3] += 2 * self.centring * kh * kh * x[t + 3]
-        H[t + 2, t + 2] += 2 * self.centring * ks * ks
-        H[t + 3, t + 3] += 2 * self.centring * kh * kh
+        g[L.s] += 2 * self.centring * ks * ks * x[L.s]
+        g[L.h] += 2 * self.centring * kh * kh * x[L.h]
+        H[L.s, L.s] += 2 * self.centring * ks * ks
+        H[L.h, L.h] += 2 * self.centring * kh * kh
         sign = -1.0 if self.upright else 1.0
-        g[t + 1] += sign * self.gravity * math.sin(2 * x[t + 1])
-        H[t + 1, t + 1] += 2 * self.gravity * max(sign * math.cos(2 * x[t + 1]), 0.0)
+        g[L.alpha] += sign * self.gravity * math.sin(2 * x[L.alpha])
+        H[L.alpha, L.alpha] += 2 * self.gravity * max(sign * math.cos(2 * x[L.alpha]), 0.0)
         return g, H
 
 
@@ -224,8 +334,9 @@ class SqpResult:
 def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
           cost: CostModel, n: int, max_iter: int = 30, trust: float = 0.5,
           damping: float = 1e-3, tol: float = 2e-6, step_tol: float = 2e-3,
-          give_up: tuple[int, float] = (12, 0.02)) -> SqpResult:
-    """Projected-active-set SQP from ``x0`` (see the module docstring).
+          give_up: tuple[int, float] = (12, 0.02), qp: str = "proxqp") -> SqpResult:
+    """SQP from ``x0`` (see the module docstring); ``qp`` names the inner-QP solver
+    (:data:`optgrasp.grasp.sqp_step.STEPS`).
 
     Stops when a step is below ``step_tol``, or when the pose residual is still above
     ``give_up[1]`` (m or rad) after ``give_up[0]`` iterations; then a few pure
@@ -233,24 +344,27 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
     """
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     m = x.size
+    step = make_step(qp, m, fn.e.size)
     e = None
     it = 0
     for it in range(1, max_iter + 1):
         e, J = fn(x, p)
         g, H = cost.model(x, n)
-        dx = _kkt_step(H, g, J, e, x, lower, upper, damping)
+        dx = step(StepQP(H, g, J, e, x, lower, upper, damping))
         size = float(np.max(np.abs(dx)))
         if size > trust:
             dx *= trust / size
         x = _to_boundary(x, dx, lower, upper)
         if size < step_tol or (it >= give_up[0] and float(np.max(np.abs(e))) > give_up[1]):
             break
-    # polish the constraints alone (minimum-norm Gauss-Newton steps)
+    # polish the constraints alone: minimum-norm Gauss-Newton steps, min |d|^2 s.t. J d = -e
+    # (with g = 0 the scale of H = I does not change the step)
+    zero_H, zero_g = np.zeros((m, m)), np.zeros(m)
     for _ in range(6):
         e, J = fn(x, p)
         if float(np.max(np.abs(e))) < tol:
             break
-        dx = _kkt_step(np.zeros((m, m)), np.zeros(m), J, e, x, lower, upper, 1e-8)
+        dx = step(StepQP(zero_H, zero_g, J, e, x, lower, upper, 1.0))
         x = _to_boundary(x, dx, lower, upper)
     e, _ = fn(x, p)
     res = float(np.max(np.abs(e)))
@@ -264,40 +378,3 @@ def _to_boundary(x, dx, lower, upper):
         t_lo = np.where(dx < 0, (lower - x) / dx, np.inf)
     t = min(1.0, float(np.min(t_hi)), float(np.min(t_lo)))
     return np.clip(x + max(t, 0.0) * dx, lower, upper)
-
-
-def _kkt_step(H, g, J, e, x, lower, upper, damping) -> NDArray[np.float64]:
-    """The equality-constrained Newton step over the free variables; a variable at a bound
-    whose step leaves the box is fixed there and the step solved again. The KKT matrix of
-    all variables is assembled once; each pass takes the rows of the free ones."""
-    m, ne = x.size, e.size
-    K = np.empty((m + ne, m + ne))
-    K[:m, :m] = H
-    K[:m, :m].flat[::m + 1] += damping
-    K[:m, m:] = J.T
-    K[m:, :m] = J
-    K[m:, m:] = 0.0
-    K[m:, m:].flat[::ne + 1] = -1e-10
-    rhs_all = np.concatenate([-g, -e])
-    at_lo, at_hi = x <= lower + 1e-12, x >= upper - 1e-12
-    free = np.ones(m, dtype=bool)
-    dx = np.zeros(m)
-    for _ in range(m):
-        F = np.flatnonzero(free)
-        k = F.size
-        if k == m:
-            A, rhs = K, rhs_all
-        else:
-            rows = np.concatenate([F, np.arange(m, m + ne)])
-            A, rhs = K[np.ix_(rows, rows)], rhs_all[rows]
-        try:
-            sol = np.linalg.solve(A, rhs)
-        except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        dx = np.zeros(m)
-        dx[F] = sol[:k]
-        blocked = (at_lo & (dx < 0)) | (at_hi & (dx > 0))
-        if not np.any(blocked & free):
-            break
-        free &= ~blocked
-    return dx

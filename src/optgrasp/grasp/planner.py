@@ -45,6 +45,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+from optgrasp.grasp.sqp_step import STEPS
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
@@ -108,7 +109,8 @@ class PlannerSettings:
     ``offset_position_tolerance`` and ``offset_orientation_tolerance`` of the
     pre-grasp and lift poses, which only route the hand (their plan poses are
     where the configurations put the hand, and are checked there); ``compile``
-    the NLP to C.
+    the NLP to C; ``qp_solver``: the SQP's inner-QP solver
+    (:data:`optgrasp.grasp.sqp_step.STEPS`: "proxqp", or the "active_set" baseline).
     """
 
     families: tuple[str, ...] = cand.FAMILIES
@@ -130,6 +132,7 @@ class PlannerSettings:
     offset_position_tolerance: float = 0.01
     offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
+    qp_solver: str = "proxqp"
 
     def backoff(self, variant: cand.Variant) -> float:
         """Pre-grasp distance (m) of ``variant``: ``pregrasp_distance``, or longer when its
@@ -156,6 +159,9 @@ class PlannerSettings:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInput(f"PlannerSettings.{name} must be a finite number > 0, "
                                    f"got {v!r}")
+        if self.qp_solver not in STEPS:
+            raise InvalidInput(f"PlannerSettings.qp_solver must be one of {sorted(STEPS)}, "
+                               f"got {self.qp_solver!r}")
         if self.min_lift_height > self.lift_height:
             raise InvalidInput(f"PlannerSettings.min_lift_height {self.min_lift_height!r} m must "
                                f"not exceed lift_height {self.lift_height!r} m")
@@ -371,11 +377,10 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
     or costs more."""
     v = st.variant
-    scale = np.array([1.0, 1.0, 1.0 / nlp.LENGTH_SCALE, 1.0 / nlp.LENGTH_SCALE])
+    lay = nlp.Layout(n)
     lo_q, hi_q = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-    lower = np.concatenate([np.tile(lo_q, 3), v.lower * scale])
-    upper = np.concatenate([np.tile(hi_q, 3), v.upper * scale])
-    x0 = np.concatenate([st.q, st.q_pre, st.q_lift, st.theta * scale])
+    lower, upper = lay.pack_bounds(lo_q, v.lower), lay.pack_bounds(hi_q, v.upper)
+    x0 = lay.pack(st.q, st.q_pre, st.q_lift, st.theta)
     depth = cand.depth_extent(target, v.psi0)
     cost = nlp.CostModel(
         joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
@@ -386,9 +391,10 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         upright=v.family == "top" and target.tall)
     p = nlp.pack_params(target.frame, v.rotation, v.post, settings.backoff(v),
                         settings.lift_height)
-    sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
-    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
-    k = 3 * n + 3  # the grasp height h: the NLP does not see the arm's links, so when one
+    sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter,
+                    qp=settings.qp_solver)
+    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations)
+    k = lay.h  # the grasp height h: the NLP does not see the arm's links, so when one
     for _ in range(_RAISES):  # dips to the table, the grasp is raised and solved again
         if c is not None or not why.startswith("collides with the table"):
             break
@@ -397,19 +403,20 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         if lower[k] <= sol.x[k]:
             break
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
-                        max_iter=settings.max_iter)
-        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations)
+                        max_iter=settings.max_iter, qp=settings.qp_solver)
+        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations)
     # the start's own checks only when it could be kept (its cost is that of a candidate)
     if st.complete and (c is None or sum(cost.terms(x0, n).values()) < c.cost):
-        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0)
+        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, 0)
         if c0 is not None and (c is None or c0.cost < c.cost):
             return c0, ""
     return c, why
 
 
-def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations):
+def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations):
     """The grasp at ``x`` if every pose is met within tolerance and the posture holds."""
-    q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
+    d = nlp.Layout(n).unpack(x)
+    q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
     poses = []
@@ -431,8 +438,8 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
     if why:
         return None, why
     terms = cost.terms(x, n)
-    return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q.copy(),
-                          q_pre.copy(), q_lift.copy(), float(sum(terms.values())), terms,
+    return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
+                          float(sum(terms.values())), terms,
                           theta, iterations), ""
 
 
