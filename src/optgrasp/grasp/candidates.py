@@ -64,7 +64,10 @@ class Variant:
     (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers;
     ``flipped``: the hand turned by pi about the approach (side grasps: palm up);
     ``finger_depth`` (m): how far past the object's near face, along the approach, the
-    fingertips reach at the deepest grasp the bounds allow."""
+    fingertips reach at the deepest grasp the bounds allow; ``clearance_floor`` (m): the
+    least free clearance kept on each side of the object (:meth:`Gripper.side_floor`);
+    the free clearance per side is ``clearance[0] + clearance[1] * theta[clearance[2]]``
+    (m; :func:`clearance_model`)."""
 
     family: str
     label: str
@@ -75,6 +78,8 @@ class Variant:
     closing_width: float
     flipped: bool = False
     finger_depth: float = 0.0
+    clearance_floor: float = 0.0
+    clearance: tuple[float, float, int] = (math.inf, 0.0, 3)
 
     def backoff(self, distance: float, clearance: float) -> float:
         """The pre-grasp distance (m) along the approach: ``distance``, or more so that the
@@ -203,6 +208,26 @@ def _symmetries(target: GraspTarget, yaw_tolerance: float, sectors: int
             ("+pi/2", math.pi / 2, yaw_tolerance), ("-pi/2", -math.pi / 2, yaw_tolerance)]
 
 
+def clearance_model(target: GraspTarget, gripper: Gripper, family: str, psi0: float
+                    ) -> tuple[float, float, int]:
+    """The free clearance per side (m) at the nominal yaw as a linear function of one grasp
+    parameter: ``(c0, slope, k)`` with clearance = c0 + slope * theta[k].
+
+    The object's near face sits ``depth`` behind the grasp point (top: H/2 - h; side:
+    s + D/2 for the depth D along the approach; the tilt is left out), where the fingers'
+    gap is :meth:`Gripper.side_clearance`'s, linear in the depth.
+    """
+    width = _width(target, psi0)
+    if family == "top":
+        k, base, sign = 3, float(target.extents[2]) / 2, -1.0
+    else:
+        k, base, sign = 2, depth_extent(target, psi0) / 2, 1.0
+    per_depth = 0.5 * (gripper.max_opening - gripper.base_opening) / gripper.finger_length
+    # the gap's line, not clamped to the fingers: the bounds keep the face between them
+    c0 = 0.5 * (gripper.max_opening - width) - per_depth * (base + gripper.tip_offset)
+    return c0, -sign * per_depth, k
+
+
 def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: float) -> float:
     """Largest ``d <= half`` such that on all of psi0 +- d the object fits between the
     fingers: its width across them, plus twice the sideways shift ``|s| sin(e)`` of a grasp
@@ -219,16 +244,18 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-            tilt: tuple[float, float], margin: float = 0.0) -> tuple[NDArray, NDArray] | str:
+            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None
+            ) -> tuple[NDArray, NDArray] | str:
     """Bounds of theta, or the reason there are none; the palm keeps ``margin`` (m) more
-    clearance from the object."""
+    clearance from the object and the fingers ``floor`` (m, default the gripper's
+    ``finger_clearance``) on each side of it."""
     H = float(target.extents[2])
     alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
     pts = gripper.hand_points()
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
-    reach = gripper.depth_limit(_width(target, psi0)) - margin
+    reach = gripper.depth_limit(_width(target, psi0), floor) - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
     Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
@@ -273,12 +300,13 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
 
 
 def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-                 tilt: tuple[float, float], margin: float) -> tuple[NDArray, NDArray] | str:
+                 tilt: tuple[float, float], margin: float, floor: float
+                 ) -> tuple[NDArray, NDArray] | str:
     """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
-    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin)
-             for k in _TILT_FRACTIONS]
+    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
+                     floor) for k in _TILT_FRACTIONS]
     ok = [b for b in tried if not isinstance(b, str)]
     if not ok:
         return tried[0]
@@ -331,7 +359,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
         raise InvalidInput(f"cylinder_sectors must be an integer >= 1, got {cylinder_sectors!r}")
     if not (math.isfinite(object_margin) and object_margin >= 0.0):
         raise InvalidInput(f"object_margin must be a finite length >= 0 m, got {object_margin!r}")
-    usable = gripper.usable_opening
+    floor = gripper.side_floor(target.width_sigma)
+    usable = gripper.widest(floor)
     out: list[Variant] = []
     rejected: list[Rejection] = []
     # bounds relative to psi0 repeat with a box's pi flip and with every cylinder sector
@@ -343,14 +372,13 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             name = f"{family}@{label}"
             width = _width(target, psi0)
             if width > usable:
-                rejected.append(Rejection(family, name, f"too wide: {width * 1e3:.0f} mm across "
-                                          f"the fingers, usable opening {usable * 1e3:.0f} mm"))
+                rejected.append(Rejection(family, name, _too_wide(width, gripper, floor)))
                 continue
             dpsi = _fitting_half_range(target, psi0, half, usable)
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
                 memo[key] = _tilt_bounds(target, gripper, family, psi0, dpsi, tilt,
-                                         object_margin)
+                                         object_margin, floor)
             b = memo[key]
             if isinstance(b, str):
                 rejected.append(Rejection(family, name, b))
@@ -361,5 +389,13 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             depth = _finger_depth(target, gripper, family, psi0, lo, hi)
             for flipped in ((False, True) if family == "side" else (False,)):
                 out.append(Variant(family, name + ("/up" if flipped else ""), psi0, lo, hi,
-                                   nominal, width, flipped, depth))
+                                   nominal, width, flipped, depth, floor,
+                                   clearance_model(target, gripper, family, psi0)))
     return out, rejected
+
+
+def _too_wide(width: float, gripper: Gripper, floor: float) -> str:
+    opening = gripper.max_opening * 1e3
+    return (f"too wide: {width * 1e3:.1f} mm across the fingers > the {opening:.0f} mm opening "
+            f"minus {floor * 1e3:.1f} mm clearance floor per side "
+            f"({gripper.widest(floor) * 1e3:.1f} mm)")

@@ -28,17 +28,17 @@ class Gripper:
     ``max_opening``: gap between the open fingertips' inner faces (ASSUMED 0.10);
     ``base_opening``: the gap at the finger pivots, which open by turning, so the
     gap narrows from the tips to the pivots (0.078: pivots 90 mm apart, minus a
-    finger's thickness); ``finger_clearance``: the gap kept on each side of the
-    object where it sits deepest in the open fingers (ASSUMED 0.003: the hand gets
-    there straight along its approach, so only tracking and perception errors of a
-    few mm count);
+    finger's thickness); ``finger_clearance``: the mechanical floor of the gap kept
+    on each side of the object where it sits deepest in the open fingers (ASSUMED
+    0.003: the hand gets there straight along its approach, so only the arm's
+    tracking error of a few mm counts); ``clearance_sigmas``: the floor per side
+    grows to this many standard deviations of the perceived half-width when that is
+    larger (:meth:`side_floor`);
     ``finger_length``: pivot to fingertip (ASSUMED 0.09); ``finger_width``
     (along tool x) and ``finger_thickness`` (along y); ``tip_offset``: how far
     the fingertips reach past the grasp point along the approach;
     ``palm_width`` (x), ``palm_height`` (y), ``palm_depth`` (z): the box
-    behind the fingers; ``opening_margin``: the closing width must be this
-    much below ``max_opening`` (ASSUMED 0.02: in MuJoCo, open fingers 5 mm wider
-    than a box push it away on the approach); ``table_clearance``: every part of
+    behind the fingers; ``table_clearance``: every part of
     the hand stays this high above the table (ASSUMED; above the margin that the
     trajectory check keeps for every link, so that a grasp at it passes); ``palm_clearance``:
     the gap kept between the palm and the object (ASSUMED); ``min_contact``: the
@@ -52,6 +52,7 @@ class Gripper:
     max_opening: float = 0.10
     base_opening: float = 0.078
     finger_clearance: float = 0.003
+    clearance_sigmas: float = 3.0
     finger_length: float = 0.09
     finger_width: float = 0.02
     finger_thickness: float = 0.012
@@ -59,7 +60,6 @@ class Gripper:
     palm_width: float = 0.036
     palm_height: float = 0.14
     palm_depth: float = 0.036
-    opening_margin: float = 0.02
     table_clearance: float = 0.004
     palm_clearance: float = 0.005
     min_contact: float = 0.004
@@ -77,9 +77,9 @@ class Gripper:
                      "palm_width", "palm_height", "palm_depth", "max_lever"):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"Gripper.{name} must be > 0 m, got {getattr(self, name)!r}")
-        if self.opening_margin >= self.max_opening:
-            raise InvalidInput(f"Gripper.opening_margin {self.opening_margin} m leaves no opening "
-                               f"of max_opening {self.max_opening} m")
+        if 2.0 * self.finger_clearance >= self.max_opening:
+            raise InvalidInput(f"Gripper.finger_clearance {self.finger_clearance} m per side "
+                               f"leaves no opening of max_opening {self.max_opening} m")
         if self.base_opening > self.max_opening:
             raise InvalidInput(f"Gripper.base_opening {self.base_opening} m is wider than "
                                f"max_opening {self.max_opening} m")
@@ -97,21 +97,42 @@ class Gripper:
             raise InvalidInput(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
         return cls(**dict(values))
 
-    @property
-    def usable_opening(self) -> float:
-        """Widest object (m) the planner will close on: opening minus margin."""
-        return self.max_opening - self.opening_margin
+    def side_floor(self, width_sigma: float) -> float:
+        """Least free clearance (m) kept on each side of an object whose perceived width has
+        the standard deviation ``width_sigma`` (m; :attr:`~optgrasp.grasp.target.
+        GraspTarget.width_sigma`): ``clearance_sigmas`` standard deviations of the
+        half-width (a side's place relative to the box centre, where the fingers close),
+        ``width_sigma / 2``, never below the mechanical ``finger_clearance``."""
+        if not (math.isfinite(width_sigma) and width_sigma >= 0.0):
+            raise InvalidInput(f"width_sigma must be a finite length >= 0 m, got {width_sigma!r}")
+        return max(self.finger_clearance, 0.5 * self.clearance_sigmas * float(width_sigma))
+
+    def widest(self, floor: float) -> float:
+        """Widest object (m) the open fingertips take with ``floor`` (m) free on each side."""
+        return self.max_opening - 2.0 * float(floor)
+
+    def side_clearance(self, width: float, depth: float) -> float:
+        """Free clearance (m) on each side of an object ``width`` m across whose near face is
+        ``depth`` m behind the grasp point along the approach: the fingers' gap there (it
+        narrows linearly from ``max_opening`` at the tips to ``base_opening`` at the pivots;
+        the tips' gap ahead of them, the pivots' behind them) minus the width, halved."""
+        from_tip = min(max(float(depth) + self.tip_offset, 0.0), self.finger_length)
+        gap = self.max_opening - (self.max_opening - self.base_opening) * from_tip \
+            / self.finger_length
+        return 0.5 * (gap - float(width))
 
     @property
     def reach(self) -> float:
         """Distance (m) from the grasp point back to the finger roots (the palm's face)."""
         return self.finger_length - self.tip_offset
 
-    def depth_limit(self, width: float) -> float:
+    def depth_limit(self, width: float, clearance: float | None = None) -> float:
         """How far (m) behind the grasp point, along the approach, the near face of an
         object ``width`` m across may reach: the palm keeps ``palm_clearance``, and the
-        fingers, narrowing toward their pivots, keep ``finger_clearance`` on each side."""
-        need = float(width) + 2.0 * self.finger_clearance - self.base_opening
+        fingers, narrowing toward their pivots, keep ``clearance`` (m; default
+        ``finger_clearance``) free on each side."""
+        side = self.finger_clearance if clearance is None else float(clearance)
+        need = float(width) + 2.0 * side - self.base_opening
         span = self.max_opening - self.base_opening
         if need <= 0.0:
             taper = 0.0

@@ -38,6 +38,8 @@ N_THETA = 4
 #: x's units per SI unit of theta = (psi, alpha, s, h): rad, rad, dm, dm.
 THETA_SCALE = np.array([1.0, 1.0, 1.0 / LENGTH_SCALE, 1.0 / LENGTH_SCALE])
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: Free clearance per side (in clearance floors) below which the clearance term counts.
+CLEARANCE_COMFORT = 2.0
 
 
 @dataclass(frozen=True)
@@ -239,7 +241,13 @@ class CostModel:
     and reference posture; ``q_current`` (or None) with ``travel``; the rest
     are plain weights; ``s_norm``/``h_norm`` (m) normalise the centring term.
     The gravity term is ``sin^2(alpha)``, or ``cos^2(alpha)`` when ``upright`` (a top
-    grasp of a tall object, whose approach is then along gravity).
+    grasp of a tall object, whose approach is then along gravity). The clearance term
+    is ``clearance * (max(0, comfort - c) / floor)^2`` for the free clearance per side
+    ``c = c0 + slope * theta[k]`` (m; ``clear_model = (c0, slope, k)`` of
+    :func:`optgrasp.grasp.candidates.clearance_model`), ``floor`` = ``clear_floor`` and
+    ``comfort`` = :data:`CLEARANCE_COMFORT` floors: zero while the fingers leave the
+    object room, growing as a deeper grasp takes it toward the floor (which the bounds
+    keep).
     """
 
     joint_w: NDArray[np.float64]
@@ -256,6 +264,19 @@ class CostModel:
     h_norm: float
     mu: float = 1e-2
     upright: bool = False
+    clearance: float = 0.0
+    clear_model: tuple[float, float, int] = (math.inf, 0.0, 3)
+    clear_floor: float = 1.0
+
+    def _clearance(self, x: NDArray[np.float64], n: int) -> tuple[float, float, int]:
+        """(shortfall below comfort / floor, its derivative by x[i], i)."""
+        c0, slope, k = self.clear_model
+        i = Layout(n).theta.start + k
+        if not math.isfinite(c0) or self.clearance == 0.0:
+            return 0.0, 0.0, i
+        c = c0 + slope * LENGTH_SCALE * float(x[i])
+        short = max(0.0, CLEARANCE_COMFORT * self.clear_floor - c) / self.clear_floor
+        return short, (-slope * LENGTH_SCALE / self.clear_floor if short > 0 else 0.0), i
 
     def terms(self, x: NDArray[np.float64], n: int) -> dict[str, float]:
         """Each weighted term of the objective at ``x`` (smooth |.| replaced by the exact one)."""
@@ -272,6 +293,7 @@ class CostModel:
                                               + (LENGTH_SCALE * x[L.h] / self.h_norm) ** 2),
             "gravity": self.gravity * (math.cos(float(x[L.alpha])) ** 2 if self.upright
                                        else math.sin(float(x[L.alpha])) ** 2),
+            "clearance": self.clearance * self._clearance(x, n)[0] ** 2,
         }
         return out
 
@@ -318,6 +340,9 @@ class CostModel:
         sign = -1.0 if self.upright else 1.0
         g[L.alpha] += sign * self.gravity * math.sin(2 * x[L.alpha])
         H[L.alpha, L.alpha] += 2 * self.gravity * max(sign * math.cos(2 * x[L.alpha]), 0.0)
+        short, dshort, i = self._clearance(x, n)
+        g[i] += 2 * self.clearance * short * dshort
+        H[i, i] += 2 * self.clearance * dshort * dshort
         return g, H
 
 

@@ -15,6 +15,9 @@ searched for one. The objective is
     centring (s / half depth)^2 + (h / half height)^2 (grasp point off the centre)
     gravity  (approach . up)^2 for a tall object (taken from the side rather than from
              above), else sin^2(alpha), the approach's tilt off its family's direction
+    clearance (shortfall of the fingers' free clearance per side below two floors / floor)^2:
+             a deeper grasp sits where the fingers narrow; the floor itself (the
+             perceived width's uncertainty, or the mechanical minimum) is a bound
 
 each times its weight in :class:`GraspWeights`. The baselines for comparison,
 :func:`plan_position_only` (the old Justina strategy) and :func:`plan_thesis`
@@ -51,7 +54,7 @@ from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.ik.result import pose_errors
 
-TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
+TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity", "clearance")
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,7 @@ class GraspWeights:
     limits: float = 0.02
     centring: float = 0.02
     gravity: float = 0.05
+    clearance: float = 0.05
 
     def __post_init__(self) -> None:
         if not isinstance(self.joint, CostWeights):
@@ -268,11 +272,14 @@ def _check_inputs(robot, gripper, weights, settings, q_current):
 
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
                gripper: Gripper | None = None, q_current=None, *,
-               settings: PlannerSettings | None = None, camera_pose=None) -> GraspPlan:
+               settings: PlannerSettings | None = None, camera_pose=None,
+               camera_position=None) -> GraspPlan:
     """The cheapest feasible grasp of ``obj`` (a ``DetectedObject``) for ``robot``.
 
     ``scene`` gives the table plane (and the frame: a camera-frame scene needs
     ``camera_pose``, the camera optical frame's 4x4 pose in the base frame);
+    ``camera_position`` (base frame, m) of a base-frame scene's camera sets how
+    uncertain the object's width is (:func:`~optgrasp.grasp.target.grasp_target`);
     ``q_current`` (rad) the arm's present configuration. Bad input raises
     :class:`InvalidInput`; an object nothing can grasp gives a plan with
     ``success=False`` and ``reasons`` per family.
@@ -282,7 +289,7 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
         raise InvalidInput(f"scene must be a Scene (with .plane) or None, got {scene!r}")
     gripper, weights, settings, q_current = _check_inputs(robot, gripper, weights, settings,
                                                           q_current)
-    target = grasp_target(obj, scene, camera_pose)
+    target = grasp_target(obj, scene, camera_pose, camera_position=camera_position)
     return plan_for_target(robot, target, weights, gripper, q_current, settings, t0)
 
 
@@ -388,7 +395,8 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
         s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01),
-        upright=v.family == "top" and target.tall)
+        upright=v.family == "top" and target.tall, clearance=weights.clearance,
+        clear_model=v.clearance, clear_floor=v.clearance_floor)
     p = nlp.pack_params(target.frame, v.rotation, v.post, settings.backoff(v),
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter,

@@ -10,8 +10,11 @@ the variables). Two solvers of it share the call ``step(qp) -> d``:
 * :class:`ProxStep` (the default): proxsuite's dense ProxQP with the box as box
   constraints, one solver object per SQP solve, updated and warm-started from the
   previous step at every iteration. A QP whose linearised poses cannot be met inside
-  the box (far from a solution) is solved in proxsuite's closest-feasible mode, so
-  the step still reduces the residual as far as the box allows.
+  the box (far from a solution; proxsuite reports it primal infeasible) takes the
+  elastic step instead: the box-constrained QP with ``J d = -e`` replaced by the
+  penalty ``(rho / 2) |J d + e|^2`` (rho = :data:`ELASTIC_WEIGHT`), which meets the
+  poses as far as the box allows. (proxsuite's own closest-feasible mode takes up to
+  0.7 s on such QPs.)
 * :class:`ActiveSetStep`: the earlier hand-written loop, kept as the baseline of
   ``benchmarks/grasp_qp.py``: the equality-constrained KKT system over the variables
   not held at a bound, fixing a bound variable whose step leaves the box; a free
@@ -98,24 +101,33 @@ class ActiveSetStep:
         return dx
 
 
+#: Weight (per (m or rad)^2 of pose residual) of the elastic step's penalty: the cost
+#: model's curvature is of order 1, so the poses dominate.
+ELASTIC_WEIGHT = 1e4
+
+
 class ProxStep:
     """proxsuite's dense ProxQP on the inner QP, warm-started from its previous step.
 
     ``eps_abs``: proxsuite's absolute accuracy (primal and dual residuals); ``max_iter``
-    of its outer loop.
+    of its outer loop. A QP that is not solved within it (infeasible) takes the elastic
+    step (see the module docstring).
     """
 
     name = "proxqp"
 
-    def __init__(self, m: int, k: int, eps_abs: float = 1e-9, max_iter: int = 1000) -> None:
+    def __init__(self, m: int, k: int, eps_abs: float = 1e-9, max_iter: int = 100) -> None:
         self.m, self.k = m, k
         self._qp = proxqp.dense.QP(m, k, 0, True)
         s = self._qp.settings
         s.eps_abs, s.eps_rel, s.max_iter = eps_abs, 0.0, max_iter
-        s.primal_infeasibility_solving = True
         s.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        self._elastic = proxqp.dense.QP(m, 0, 0, True)
+        e = self._elastic.settings
+        e.eps_abs, e.eps_rel, e.max_iter = eps_abs, 0.0, max_iter
         self._ready = False
         self._eye = np.eye(m)
+        self.elastic_steps = 0
 
     def __call__(self, qp: StepQP) -> NDArray[np.float64]:
         H = qp.H + qp.damping * self._eye
@@ -130,9 +142,20 @@ class ProxStep:
             self._qp.settings.initial_guess = \
                 proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self._ready = True
+        if self._qp.results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+            self.elastic_steps += 1
+            return self._elastic_step(qp, H, lb, ub)
         # proxsuite meets the box to its tolerance only: a variable at its bound stepping out
         # by 1e-11 would stop the whole step at the bound (nlp._to_boundary)
         return np.clip(self._qp.results.x, lb, ub)
+
+    def _elastic_step(self, qp: StepQP, H, lb, ub) -> NDArray[np.float64]:
+        """The box-constrained step with the poses as the penalty ELASTIC_WEIGHT |J d + e|^2/2."""
+        JT = qp.J.T
+        self._elastic.init(H + ELASTIC_WEIGHT * (JT @ qp.J), qp.g + ELASTIC_WEIGHT * (JT @ qp.e),
+                           None, None, None, None, None, lb, ub)
+        self._elastic.solve()
+        return np.clip(self._elastic.results.x, lb, ub)
 
     @property
     def status(self) -> str:

@@ -22,6 +22,37 @@ MIN_POINTS = 20
 #: Largest angle (rad) between an object frame's z axis and the base z axis accepted
 #: without a scene (a camera-frame object is tilted far more than this).
 MAX_UP_TILT = math.radians(15.0)
+#: Distance (m) from the camera assumed for an object whose distance is not known (ASSUMED:
+#: the far end of the design's tabletop region seen from Justina's head at its default
+#: tilt of 0.85 rad; table objects there are 0.76-0.85 m from the Kinect).
+DEFAULT_CAMERA_DISTANCE = 0.85
+#: Standard deviation of a perceived box's width per standard deviation of one depth
+#: reading (ASSUMED sqrt(2), not measured: each of the two sides is fitted to the
+#: outermost points, so each carries about one reading's error, independently).
+WIDTH_SIGMA_PER_DEPTH_SIGMA = math.sqrt(2.0)
+
+
+def kinect_depth_sigma(distance: float) -> float:
+    """Standard deviation (m) of one Kinect (v1) depth reading at ``distance`` m.
+
+    Nguyen, Izadi and Lovell (2012), "Modeling Kinect sensor noise for improved 3D
+    reconstruction and tracking": axial noise sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m for
+    0.4 m <= z (the model the synthetic scenes render with); Khoshelham and Elberink
+    (2012), "Accuracy and resolution of Kinect depth data", likewise find the random error
+    growing with the square of the distance (to about 4 cm at 5 m). Distances below
+    0.4 m, the sensor's near limit, take the 0.4 m value.
+    """
+    if not (math.isfinite(distance) and distance > 0.0):
+        raise InvalidInput(f"camera distance must be a finite length > 0 m, got {distance!r}")
+    return 0.0012 + 0.0019 * max(float(distance) - 0.4, 0.0) ** 2
+
+
+def width_sigma(distance: float | None) -> float:
+    """Standard deviation (m) of a perceived box's width at ``distance`` m from the camera
+    (None: :data:`DEFAULT_CAMERA_DISTANCE`), from :func:`kinect_depth_sigma` (ASSUMED
+    scaling :data:`WIDTH_SIGMA_PER_DEPTH_SIGMA`)."""
+    z = DEFAULT_CAMERA_DISTANCE if distance is None else distance
+    return WIDTH_SIGMA_PER_DEPTH_SIGMA * kinect_depth_sigma(z)
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,7 +63,9 @@ class GraspTarget:
     centre); ``extents``: (length, width, height); ``shape``: "box" or
     "cylinder" (``radius`` > 0); ``table_normal``/``table_offset``: the plane
     ``n . p + d = 0`` (normal up); ``centre_height``: the box centre's height
-    above that plane; ``centroid``: mean of the object's points.
+    above that plane; ``centroid``: mean of the object's points; ``width_sigma``:
+    standard deviation (m) of the box's width (:func:`width_sigma`) at
+    ``camera_distance`` (m; None when not known, then at :data:`DEFAULT_CAMERA_DISTANCE`).
     """
 
     frame: NDArray[np.float64]
@@ -43,6 +76,8 @@ class GraspTarget:
     table_offset: float
     centre_height: float
     centroid: NDArray[np.float64]
+    width_sigma: float = width_sigma(None)
+    camera_distance: float | None = None
 
     @property
     def tall(self) -> bool:
@@ -56,14 +91,18 @@ class GraspTarget:
         return local @ self.frame[:3, :3].T + self.frame[:3, 3]
 
 
-def grasp_target(obj, scene=None, camera_pose=None, min_points: int = MIN_POINTS) -> GraspTarget:
+def grasp_target(obj, scene=None, camera_pose=None, min_points: int = MIN_POINTS, *,
+                 camera_position=None) -> GraspTarget:
     """The object ``obj`` as a :class:`GraspTarget` in the base frame.
 
     ``scene`` (a ``Scene``) gives the table plane; a scene in the camera frame
     needs ``camera_pose`` (4x4 pose of the camera optical frame in the base
     frame). Without a scene, ``camera_pose`` says that ``obj`` is in the
-    camera frame. Raises :class:`InvalidInput` for too few points, non-positive
-    or NaN extents, a NaN or non-rigid frame, or a frame mix-up.
+    camera frame. The object's distance from the camera, which sets the target's
+    ``width_sigma``, is that of its centroid from the camera frame's origin, or from
+    ``camera_position`` (base frame, m) for a base-frame object. Raises
+    :class:`InvalidInput` for too few points, non-positive or NaN extents, a NaN or
+    non-rigid frame, or a frame mix-up.
     """
     for attr in ("frame", "extents", "points"):
         if not hasattr(obj, attr):
@@ -98,6 +137,7 @@ def grasp_target(obj, scene=None, camera_pose=None, min_points: int = MIN_POINTS
         raise InvalidInput("the scene is already in the base frame; camera_pose must be None")
     if scene_frame not in (None, "base", "camera"):
         raise InvalidInput(f"scene.frame must be 'base' or 'camera', got {scene_frame!r}")
+    distance = _camera_distance(centroid, camera_pose, camera_position)
     if camera_pose is not None:
         T = check_pose(camera_pose, "camera_pose")
         frame = T @ frame
@@ -119,13 +159,31 @@ def grasp_target(obj, scene=None, camera_pose=None, min_points: int = MIN_POINTS
     normal = normal / np.linalg.norm(normal)
     centre_height = float(normal @ frame[:3, 3] + offset)
     return GraspTarget(frame, ext, shape, radius if shape == "cylinder" else 0.0, normal, offset,
-                       centre_height, centroid)
+                       centre_height, centroid, width_sigma(distance), distance)
 
 
-def box_target(frame, extents, shape: str = "box", table_height: float | None = None
-               ) -> GraspTarget:
+def _camera_distance(centroid: NDArray, camera_pose, camera_position) -> float | None:
+    """Distance (m) of ``centroid`` (camera frame when ``camera_pose`` is given, else base
+    frame) from the camera, or None when the camera's place is not known."""
+    if camera_pose is not None and camera_position is not None:
+        raise InvalidInput("pass camera_pose (a camera-frame object) or camera_position (a "
+                           "base-frame object), not both")
+    if camera_pose is not None:
+        return float(np.linalg.norm(centroid))
+    if camera_position is None:
+        return None
+    c = np.asarray(camera_position, dtype=float)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise InvalidInput(f"camera_position must be 3 finite coordinates (m), got "
+                           f"{np.asarray(camera_position).tolist()}")
+    return float(np.linalg.norm(centroid - c))
+
+
+def box_target(frame, extents, shape: str = "box", table_height: float | None = None,
+               camera_distance: float | None = None) -> GraspTarget:
     """A target straight from a pose and a size (ground truth, base frame, metres); the table
-    is horizontal at ``table_height`` (default: under the object's bottom face)."""
+    is horizontal at ``table_height`` (default: under the object's bottom face); the width's
+    uncertainty is that of a box seen from ``camera_distance`` m (None: not known)."""
     frame = check_pose(frame, "object frame")
     ext = np.asarray(extents, dtype=float)
     if ext.shape != (3,) or not np.all(np.isfinite(ext)) or np.any(ext <= 0):
@@ -135,4 +193,5 @@ def box_target(frame, extents, shape: str = "box", table_height: float | None = 
     normal = np.array([0.0, 0.0, 1.0])
     z0 = frame[2, 3] - 0.5 * ext[2] if table_height is None else float(table_height)
     return GraspTarget(frame, ext, shape, 0.25 * float(ext[0] + ext[1]) if shape == "cylinder"
-                       else 0.0, normal, -z0, float(frame[2, 3] - z0), frame[:3, 3].copy())
+                       else 0.0, normal, -z0, float(frame[2, 3] - z0), frame[:3, 3].copy(),
+                       width_sigma(camera_distance), camera_distance)
