@@ -126,9 +126,10 @@ def main() -> None:
           + "".join(f" {100 * means[s]:>17.1f}%" for s in COLUMNS))
 
     from optgrasp.grasp.gripper import Gripper
+    from optgrasp.grasp.target import width_sigma
 
     g = Gripper()
-    usable = g.max_opening - g.opening_margin
+    usable = g.widest(g.side_floor(width_sigma(None)))
     wide = [o for o, m in CATALOGUE.items() if min(m.size[:2]) > usable]
     print(f"\nno parallel grasp exists for (narrowest side on the table > the usable opening "
           f"{1000 * usable:.0f} mm of the assumed gripper): {', '.join(wide) or 'none'}; "

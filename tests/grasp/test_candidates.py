@@ -96,7 +96,8 @@ def test_yaw_range_shrinks_to_keep_the_width(make_box_pose):
          if v.label == "top@0"][0]
     d = v.upper[0]
     assert 0.0 <= d < 0.15
-    assert 0.2 * math.sin(d) + 0.075 * math.cos(d) <= JUSTINA_GRIPPER.usable_opening + 1e-12
+    usable = JUSTINA_GRIPPER.widest(JUSTINA_GRIPPER.side_floor(box.width_sigma))
+    assert 0.2 * math.sin(d) + 0.075 * math.cos(d) <= usable + 1e-12
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -119,13 +120,14 @@ def test_side_grasp_of_a_tall_long_box_is_not_held_at_its_very_end():
     T = np.eye(4)
     T[:3, 3] = (0.4, -0.2, 0.87)
     target = box_target(T, (0.19, 0.07, 0.24), "box", 0.75)
-    level = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, 0.0), 0.01)
-    tilted = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.06, (0.0, math.radians(15)),
+    # (the yaw range variants() gives it: turning it widens the box across the fingers)
+    level = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.01, (0.0, 0.0), 0.01)
+    tilted = cand._bounds(target, JUSTINA_GRIPPER, "side", 0.0, 0.01, (0.0, math.radians(15)),
                           0.01)
-    assert tilted == "held too far from its centre: the palm stops the fingers 88 mm from it " \
+    assert tilted == "held too far from its centre: the palm stops the fingers 89 mm from it " \
                      "along the approach (max_lever 40 mm)"
     loose = dataclasses.replace(JUSTINA_GRIPPER, max_lever=0.2)
-    tilted = cand._bounds(target, loose, "side", 0.0, 0.06, (0.0, math.radians(10)), 0.01)
+    tilted = cand._bounds(target, loose, "side", 0.0, 0.01, (0.0, math.radians(10)), 0.01)
     assert tilted[1][2] < level[1][2] - 0.03
     vs, _ = cand.variants(target, JUSTINA_GRIPPER, families=("side",), object_margin=0.01)
     assert vs

@@ -71,3 +71,41 @@ def test_bad_objects_are_named(robot, scenes):
         plan_grasp(robot, _like(obj, shape="cone"), scene)
     with pytest.raises(InvalidInput, match=r"object must have .frame"):
         plan_grasp(robot, object(), scene)
+
+
+def test_width_sigma_follows_the_kinect_noise_model():
+    from optgrasp.grasp.target import (
+        DEFAULT_CAMERA_DISTANCE,
+        WIDTH_SIGMA_PER_DEPTH_SIGMA,
+        kinect_depth_sigma,
+        width_sigma,
+    )
+
+    # Nguyen et al. 2012: 1.2 mm + 1.9 mm (z - 0.4)^2
+    assert kinect_depth_sigma(0.4) == pytest.approx(0.0012)
+    assert kinect_depth_sigma(1.4) == pytest.approx(0.0012 + 0.0019)
+    assert kinect_depth_sigma(0.2) == kinect_depth_sigma(0.4)
+    assert width_sigma(None) == pytest.approx(WIDTH_SIGMA_PER_DEPTH_SIGMA
+                                              * kinect_depth_sigma(DEFAULT_CAMERA_DISTANCE))
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(InvalidInput, match=r"camera distance must be a finite length > 0 m"):
+            kinect_depth_sigma(bad)
+
+
+def test_target_width_sigma_comes_from_the_camera_distance(scenes):
+    from optgrasp.grasp.target import width_sigma
+
+    syn, scene, cam_scene, T = scenes
+    obj = scene.objects[0]
+    unknown = grasp_target(obj, scene)
+    assert unknown.camera_distance is None and unknown.width_sigma == width_sigma(None)
+    seen = grasp_target(obj, scene, camera_position=T[:3, 3])
+    d = float(np.linalg.norm(np.asarray(obj.centroid) - T[:3, 3]))
+    assert seen.camera_distance == pytest.approx(d) and seen.width_sigma == width_sigma(d)
+    # the same object in the camera frame: its distance from the optical centre
+    cam = grasp_target(cam_scene.objects[0], cam_scene, T)
+    assert cam.camera_distance == pytest.approx(d, abs=0.01)
+    with pytest.raises(InvalidInput, match=r"camera_position must be 3 finite coordinates"):
+        grasp_target(obj, scene, camera_position=[0.0, 1.0])
+    with pytest.raises(InvalidInput, match=r"not both"):
+        grasp_target(cam_scene.objects[0], cam_scene, T, camera_position=T[:3, 3])

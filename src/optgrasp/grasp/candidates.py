@@ -52,6 +52,11 @@ _TILT_SAMPLES = 9
 #: deepest of them a grasp may be held to keep a wider range.
 _TILT_FRACTIONS = (1.0, 0.5, 0.25, 0.0)
 _DEPTH_SLACK = 0.01
+#: Share of the room an object leaves between the open fingertips that turning the hand
+#: about the table normal (the yaw tolerance) may take: the fingers' clearance floor holds
+#: over the whole yaw range, and a wider range costs depth (a quarter loses the paper
+#: bag's side grasp: held too far from its centre).
+_TURN_SHARE = 0.1
 
 
 #: The hand turned by pi about its approach axis (a parallel gripper's own symmetry).
@@ -228,6 +233,18 @@ def clearance_model(target: GraspTarget, gripper: Gripper, family: str, psi0: fl
     return c0, -sign * per_depth, k
 
 
+def _turned_width(target: GraspTarget, psi0: float, dpsi: float) -> float:
+    """Widest the object gets across the fingers (m) on psi0 +- dpsi: its width plus twice
+    the sideways shift of a grasp point slid by up to half its depth (as
+    :func:`_fitting_half_range` counts it)."""
+    if target.shape == "cylinder":
+        return 2.0 * target.radius
+    e = np.linspace(-dpsi, dpsi, 9)
+    L, W = target.extents[:2]
+    width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
+    return float(np.max(width + depth_extent(target, psi0) * np.abs(np.sin(e))))
+
+
 def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: float) -> float:
     """Largest ``d <= half`` such that on all of psi0 +- d the object fits between the
     fingers: its width across them, plus twice the sideways shift ``|s| sin(e)`` of a grasp
@@ -255,7 +272,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     pts = gripper.hand_points()
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
-    reach = gripper.depth_limit(_width(target, psi0), floor) - margin
+    reach = gripper.depth_limit(_turned_width(target, psi0, dpsi), floor) - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
     Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
@@ -343,8 +360,9 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
              ) -> tuple[list[Variant], list[Rejection]]:
     """Every variant of ``families`` on ``target`` that ``gripper`` can hold, and the
     rejected ones with their reasons. Angles in rad. ``object_margin`` (m) allows for an
-    uncertain box along the approach: the palm keeps it as extra clearance (the closing
-    width is not widened: an object as wide as the usable opening stays graspable)."""
+    uncertain box along the approach: the palm keeps it as extra clearance. Across the
+    fingers the object keeps :meth:`Gripper.side_floor` of its ``width_sigma`` free on
+    each side; a wider one is rejected with its width, the opening and that floor."""
     families = tuple(families)
     for f in families:
         if f not in FAMILIES:
@@ -374,7 +392,10 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             if width > usable:
                 rejected.append(Rejection(family, name, _too_wide(width, gripper, floor)))
                 continue
-            dpsi = _fitting_half_range(target, psi0, half, usable)
+            # turning may widen the object by a tenth of the room it leaves at the
+            # fingertips: the rest lets it go deeper, where the fingers narrow
+            dpsi = _fitting_half_range(target, psi0, half,
+                                       width + _TURN_SHARE * (usable - width))
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
                 memo[key] = _tilt_bounds(target, gripper, family, psi0, dpsi, tilt,
