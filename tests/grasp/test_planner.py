@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.candidates import FAMILIES
 from optgrasp.grasp.checks import check_grasp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
@@ -17,10 +18,19 @@ from optgrasp.grasp.planner import (
     plan_thesis,
     thesis_hand,
 )
+from optgrasp.grasp.target import grasp_target
 from optgrasp.ik.cost import thesis_cost
 from optgrasp.perception.synthetic import CATALOGUE
 
 JUICE = CATALOGUE["juice box"].size
+
+
+def _backoff(plan, obj) -> float:
+    """The pre-grasp distance of the plan's variant: 0.08 m, or more for a deep grasp."""
+    vs, _ = cand.variants(grasp_target(obj), JUSTINA_GRIPPER, object_margin=0.01)
+    d = PlannerSettings().backoff(next(v for v in vs if v.label == plan.label))
+    assert 0.08 <= d < 0.1
+    return d
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +45,8 @@ def test_plan_poses_configurations_and_cost(robot, juice_plan, make_object):
     np.testing.assert_allclose(robot.fk(plan.q_pregrasp), plan.pregrasp_pose, atol=1e-12)
     np.testing.assert_allclose(robot.fk(plan.q_lift), plan.lift_pose, atol=1e-12)
     back = plan.grasp_pose[:3, 3] - plan.pregrasp_pose[:3, 3]
-    np.testing.assert_allclose(back, 0.08 * plan.grasp_pose[:3, 2], atol=2e-4)
+    np.testing.assert_allclose(back, _backoff(plan, make_object(JUICE, 0.36, -0.22, 0.6))
+                               * plan.grasp_pose[:3, 2], atol=2e-4)
     np.testing.assert_allclose(plan.lift_pose[:3, 3] - plan.grasp_pose[:3, 3], [0, 0, 0.10],
                                atol=2e-4)
     for q in (plan.q, plan.q_pregrasp, plan.q_lift):
@@ -191,7 +202,7 @@ def test_pregrasp_and_lift_have_their_own_tolerance(robot, make_object):
                                                            offset_orientation_tolerance=1e-3))
     assert plan.success
     back = plan.grasp_pose[:3, 3] - plan.pregrasp_pose[:3, 3]
-    np.testing.assert_allclose(back, 0.08 * plan.grasp_pose[:3, 2], atol=1e-4)
+    np.testing.assert_allclose(back, _backoff(plan, obj) * plan.grasp_pose[:3, 2], atol=1e-4)
     with pytest.raises(InvalidInput, match=r"PlannerSettings.offset_position_tolerance must be "
                                            r"a finite number > 0, got 0"):
         PlannerSettings(offset_position_tolerance=0)
