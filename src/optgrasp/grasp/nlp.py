@@ -1,7 +1,8 @@
 """One grasp NLP: joint angles of grasp, pre-grasp and lift plus the grasp parameters.
 
 Variables ``x = (q, q_pre, q_lift, psi, alpha, s/0.1, h/0.1)`` (rad, and
-decimetres so that every variable has a similar scale). Constraints
+decimetres so that every variable has a similar scale; :class:`Layout` names
+the parts, :data:`PARAMS` those of the residual's parameter vector). Constraints
 
     fk(q) = G(theta),  fk(q_pre) = G(theta) Tz(-backoff),  fk(q_lift) = Tup(lift) G(theta)
     lower <= x <= upper
@@ -12,9 +13,9 @@ The 18 pose residuals and their Jacobian are one CasADi SX function (the
 symbolic FK of :mod:`optgrasp.ik.symbolic`), generated as C and cached on
 disk (:mod:`optgrasp.ik.compiled`); the object and family enter as
 parameters, so the function is built once per robot. The iteration is a
-sequential quadratic programme in numpy: each step solves the equality-
-constrained KKT system of the cost's local quadratic model on the variables
-not held at a bound (a projected active set), inside a trust region.
+sequential quadratic programme: each step is the QP of the cost's local
+quadratic model, the linearised poses and the box (:mod:`optgrasp.grasp.sqp_step`;
+proxsuite's ProxQP by default), shortened to a trust region.
 """
 
 from __future__ import annotations
