@@ -338,9 +338,9 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     if searched.success:
         backs.append([wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
                      + [wp(q_home, "home")])
-    routes = [(t, b) for t in theres for b in backs]
     first, walls, why = None, place.region.walls(), []
-    for k, (there, back) in enumerate(routes):
+    for k, (there, back) in enumerate(_ways(robot, q_start, place, table, settings, theres,
+                                             backs)):
         traj = plan_motion(robot, q_start, [*there, *steps, *back], table=table,
                            target=target, settings=settings)
         if traj.success:
@@ -353,6 +353,18 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     if not searched.success:
         why.append(f"no searched way home: {searched.message}")
     return replace(first, message="; ".join(why))
+
+
+def _ways(robot, q_start, place, table, settings, theres, backs):
+    """Every (way there, way home) pair, then, only when asked for (the others failed), a
+    searched way there (the arm clear of the table and of itself; the carried object is
+    checked by the trajectory) with each way home."""
+    yield from ((t, b) for t in theres for b in backs)
+    to = find_route(robot, q_start, place.q_preplace, table=table, motion=settings)
+    if to.success and len(to.vias):
+        there = [Waypoint(q, f"carry_via{i + 1}", object_shapes=OBJECT_NONE, carry=True)
+                 for i, q in enumerate(to.vias)]
+        yield from ((there, b) for b in backs)
 
 
 def _vias_between(robot, q_a, q_b, n: int) -> list:

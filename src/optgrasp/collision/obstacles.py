@@ -50,8 +50,11 @@ from optgrasp.poses import check_pose
 
 #: voxel size (m) of an obstacle's balls
 VOXEL = 0.01
-#: smallest clearance (m) the checks keep to another object or to unexplained points by default
-OBSTACLE_MARGIN = 0.01
+#: smallest clearance (m) the checks keep to another object or to unexplained points by
+#: default. Measured to the balls, which already lie up to sqrt(3) * VOXEL outside the points
+#: (4 mm at the median on the obstacle benchmark), so the clearance to the points is larger;
+#: 10 mm here left touching pairs of objects with no grasp at all
+OBSTACLE_MARGIN = 0.005
 #: pairs farther than this (m) from an obstacle's bounding box are not evaluated exactly
 HORIZON = 0.10
 #: unexplained points: heights (m) above the table plane that count

@@ -11,8 +11,9 @@ from optgrasp.commands.render import console
 from optgrasp.commands.types import float_in, int_in, output_file
 from optgrasp.hardware.samples import MAX_RATE_HZ
 
-#: The embedded default (x, y in m, yaw rad): the juice box and the milk drink touch.
-CLEAR_OBJECTS = (("juice box", 0.42, -0.20, 0.0), ("milk drink", 0.42, -0.2925, 0.0),
+#: The embedded default (x, y in m, yaw rad): two milk drinks touching side by side, and a
+#: game controller lying flat.
+CLEAR_OBJECTS = (("milk drink", 0.42, -0.20, 0.0), ("milk drink", 0.42, -0.265, 0.0),
                  ("game controller", 0.40, -0.47, 0.3))
 
 

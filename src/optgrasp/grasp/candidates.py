@@ -52,6 +52,11 @@ _TILT_SAMPLES = 9
 #: deepest of them a grasp may be held to keep a wider range.
 _TILT_FRACTIONS = (1.0, 0.5, 0.25, 0.0)
 _DEPTH_SLACK = 0.01
+#: Share of the room an object leaves between the open fingertips that turning the hand
+#: about the table normal (the yaw tolerance) may take: the fingers' clearance floor holds
+#: over the whole yaw range, and a wider range costs depth (a quarter loses the paper
+#: bag's side grasp: held too far from its centre).
+_TURN_SHARE = 0.1
 
 
 #: The hand turned by pi about its approach axis (a parallel gripper's own symmetry).
@@ -64,7 +69,10 @@ class Variant:
     (psi, alpha, s, h) in (rad, rad, m, m); ``closing_width`` (m) across the fingers;
     ``flipped``: the hand turned by pi about the approach (side grasps: palm up);
     ``finger_depth`` (m): how far past the object's near face, along the approach, the
-    fingertips reach at the deepest grasp the bounds allow."""
+    fingertips reach at the deepest grasp the bounds allow; ``clearance_floor`` (m): the
+    least free clearance kept on each side of the object (:meth:`Gripper.side_floor`);
+    the free clearance per side is ``clearance[0] + clearance[1] * theta[clearance[2]]``
+    (m; :func:`clearance_model`)."""
 
     family: str
     label: str
@@ -75,6 +83,8 @@ class Variant:
     closing_width: float
     flipped: bool = False
     finger_depth: float = 0.0
+    clearance_floor: float = 0.0
+    clearance: tuple[float, float, int] = (math.inf, 0.0, 3)
 
     def backoff(self, distance: float, clearance: float) -> float:
         """The pre-grasp distance (m) along the approach: ``distance``, or more so that the
@@ -203,6 +213,38 @@ def _symmetries(target: GraspTarget, yaw_tolerance: float, sectors: int
             ("+pi/2", math.pi / 2, yaw_tolerance), ("-pi/2", -math.pi / 2, yaw_tolerance)]
 
 
+def clearance_model(target: GraspTarget, gripper: Gripper, family: str, psi0: float
+                    ) -> tuple[float, float, int]:
+    """The free clearance per side (m) at the nominal yaw as a linear function of one grasp
+    parameter: ``(c0, slope, k)`` with clearance = c0 + slope * theta[k].
+
+    The object's near face sits ``depth`` behind the grasp point (top: H/2 - h; side:
+    s + D/2 for the depth D along the approach; the tilt is left out), where the fingers'
+    gap is :meth:`Gripper.side_clearance`'s, linear in the depth.
+    """
+    width = _width(target, psi0)
+    if family == "top":
+        k, base, sign = 3, float(target.extents[2]) / 2, -1.0
+    else:
+        k, base, sign = 2, depth_extent(target, psi0) / 2, 1.0
+    per_depth = 0.5 * (gripper.max_opening - gripper.base_opening) / gripper.finger_length
+    # the gap's line, not clamped to the fingers: the bounds keep the face between them
+    c0 = 0.5 * (gripper.max_opening - width) - per_depth * (base + gripper.tip_offset)
+    return c0, -sign * per_depth, k
+
+
+def _turned_width(target: GraspTarget, psi0: float, dpsi: float) -> float:
+    """Widest the object gets across the fingers (m) on psi0 +- dpsi: its width plus twice
+    the sideways shift of a grasp point slid by up to half its depth (as
+    :func:`_fitting_half_range` counts it)."""
+    if target.shape == "cylinder":
+        return 2.0 * target.radius
+    e = np.linspace(-dpsi, dpsi, 9)
+    L, W = target.extents[:2]
+    width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
+    return float(np.max(width + depth_extent(target, psi0) * np.abs(np.sin(e))))
+
+
 def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: float) -> float:
     """Largest ``d <= half`` such that on all of psi0 +- d the object fits between the
     fingers: its width across them, plus twice the sideways shift ``|s| sin(e)`` of a grasp
@@ -219,16 +261,18 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-            tilt: tuple[float, float], margin: float = 0.0) -> tuple[NDArray, NDArray] | str:
+            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None
+            ) -> tuple[NDArray, NDArray] | str:
     """Bounds of theta, or the reason there are none; the palm keeps ``margin`` (m) more
-    clearance from the object."""
+    clearance from the object and the fingers ``floor`` (m, default the gripper's
+    ``finger_clearance``) on each side of it."""
     H = float(target.extents[2])
     alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
     pts = gripper.hand_points()
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
-    reach = gripper.depth_limit(_width(target, psi0)) - margin
+    reach = gripper.depth_limit(_turned_width(target, psi0, dpsi), floor) - margin
     Rf = R_FAMILY[family]
     # lowest hand point relative to the grasp point (object z), per tilt
     Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
@@ -273,12 +317,13 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
 
 
 def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-                 tilt: tuple[float, float], margin: float) -> tuple[NDArray, NDArray] | str:
+                 tilt: tuple[float, float], margin: float, floor: float
+                 ) -> tuple[NDArray, NDArray] | str:
     """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
-    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin)
-             for k in _TILT_FRACTIONS]
+    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
+                     floor) for k in _TILT_FRACTIONS]
     ok = [b for b in tried if not isinstance(b, str)]
     if not ok:
         return tried[0]
@@ -315,8 +360,9 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
              ) -> tuple[list[Variant], list[Rejection]]:
     """Every variant of ``families`` on ``target`` that ``gripper`` can hold, and the
     rejected ones with their reasons. Angles in rad. ``object_margin`` (m) allows for an
-    uncertain box along the approach: the palm keeps it as extra clearance (the closing
-    width is not widened: an object as wide as the usable opening stays graspable)."""
+    uncertain box along the approach: the palm keeps it as extra clearance. Across the
+    fingers the object keeps :meth:`Gripper.side_floor` of its ``width_sigma`` free on
+    each side; a wider one is rejected with its width, the opening and that floor."""
     families = tuple(families)
     for f in families:
         if f not in FAMILIES:
@@ -331,7 +377,8 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
         raise InvalidInput(f"cylinder_sectors must be an integer >= 1, got {cylinder_sectors!r}")
     if not (math.isfinite(object_margin) and object_margin >= 0.0):
         raise InvalidInput(f"object_margin must be a finite length >= 0 m, got {object_margin!r}")
-    usable = gripper.usable_opening
+    floor = gripper.side_floor(target.width_sigma)
+    usable = gripper.widest(floor)
     out: list[Variant] = []
     rejected: list[Rejection] = []
     # bounds relative to psi0 repeat with a box's pi flip and with every cylinder sector
@@ -343,14 +390,16 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             name = f"{family}@{label}"
             width = _width(target, psi0)
             if width > usable:
-                rejected.append(Rejection(family, name, f"too wide: {width * 1e3:.0f} mm across "
-                                          f"the fingers, usable opening {usable * 1e3:.0f} mm"))
+                rejected.append(Rejection(family, name, _too_wide(width, gripper, floor)))
                 continue
-            dpsi = _fitting_half_range(target, psi0, half, usable)
+            # turning may widen the object by a tenth of the room it leaves at the
+            # fingertips: the rest lets it go deeper, where the fingers narrow
+            dpsi = _fitting_half_range(target, psi0, half,
+                                       width + _TURN_SHARE * (usable - width))
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
                 memo[key] = _tilt_bounds(target, gripper, family, psi0, dpsi, tilt,
-                                         object_margin)
+                                         object_margin, floor)
             b = memo[key]
             if isinstance(b, str):
                 rejected.append(Rejection(family, name, b))
@@ -361,5 +410,13 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
             depth = _finger_depth(target, gripper, family, psi0, lo, hi)
             for flipped in ((False, True) if family == "side" else (False,)):
                 out.append(Variant(family, name + ("/up" if flipped else ""), psi0, lo, hi,
-                                   nominal, width, flipped, depth))
+                                   nominal, width, flipped, depth, floor,
+                                   clearance_model(target, gripper, family, psi0)))
     return out, rejected
+
+
+def _too_wide(width: float, gripper: Gripper, floor: float) -> str:
+    opening = gripper.max_opening * 1e3
+    return (f"too wide: {width * 1e3:.1f} mm across the fingers > the {opening:.0f} mm opening "
+            f"minus {floor * 1e3:.1f} mm clearance floor per side "
+            f"({gripper.widest(floor) * 1e3:.1f} mm)")

@@ -15,6 +15,9 @@ searched for one. The objective is
     centring (s / half depth)^2 + (h / half height)^2 (grasp point off the centre)
     gravity  (approach . up)^2 for a tall object (taken from the side rather than from
              above), else sin^2(alpha), the approach's tilt off its family's direction
+    clearance (shortfall of the fingers' free clearance per side below two floors / floor)^2:
+             a deeper grasp sits where the fingers narrow; the floor itself (the
+             perceived width's uncertainty, or the mechanical minimum) is a bound
 
 each times its weight in :class:`GraspWeights`. The baselines for comparison,
 :func:`plan_position_only` (the old Justina strategy) and :func:`plan_thesis`
@@ -47,13 +50,14 @@ from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.neighbours import NeighbourCheck
+from optgrasp.grasp.sqp_step import STEPS
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.perception.orientation import thesis_grasp_angles
 from optgrasp.poses import pose_errors
 
-TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity")
+TERMS = ("joint", "travel", "approach", "limits", "centring", "gravity", "clearance")
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,7 @@ class GraspWeights:
     limits: float = 0.02
     centring: float = 0.02
     gravity: float = 0.05
+    clearance: float = 0.05
 
     def __post_init__(self) -> None:
         if not isinstance(self.joint, CostWeights):
@@ -115,7 +120,8 @@ class PlannerSettings:
     ``offset_position_tolerance`` and ``offset_orientation_tolerance`` of the
     pre-grasp and lift poses, which only route the hand (their plan poses are
     where the configurations put the hand, and are checked there); ``compile``
-    the NLP to C.
+    the NLP to C; ``qp_solver``: the SQP's inner-QP solver
+    (:data:`optgrasp.grasp.sqp_step.STEPS`: "proxqp", or the "active_set" baseline).
     """
 
     families: tuple[str, ...] = cand.FAMILIES
@@ -139,6 +145,7 @@ class PlannerSettings:
     offset_position_tolerance: float = 0.01
     offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
+    qp_solver: str = "proxqp"
 
     def backoff(self, variant: cand.Variant) -> float:
         """Pre-grasp distance (m) of ``variant``: ``pregrasp_distance``, or longer when its
@@ -170,6 +177,9 @@ class PlannerSettings:
                 or om < 0:
             raise InvalidInput(f"PlannerSettings.obstacle_margin must be a finite length >= 0 m, "
                                f"got {om!r}")
+        if self.qp_solver not in STEPS:
+            raise InvalidInput(f"PlannerSettings.qp_solver must be one of {sorted(STEPS)}, "
+                               f"got {self.qp_solver!r}")
         if self.min_lift_height > self.lift_height:
             raise InvalidInput(f"PlannerSettings.min_lift_height {self.min_lift_height!r} m must "
                                f"not exceed lift_height {self.lift_height!r} m")
@@ -277,11 +287,13 @@ def _check_inputs(robot, gripper, weights, settings, q_current):
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
                gripper: Gripper | None = None, q_current=None, *,
                settings: PlannerSettings | None = None, camera_pose=None,
-               obstacles=None) -> GraspPlan:
+               obstacles=None, camera_position=None) -> GraspPlan:
     """The cheapest feasible grasp of ``obj`` (a ``DetectedObject``) for ``robot``.
 
     ``scene`` gives the table plane (and the frame: a camera-frame scene needs
     ``camera_pose``, the camera optical frame's 4x4 pose in the base frame);
+    ``camera_position`` (base frame, m) of a base-frame scene's camera sets how
+    uncertain the object's width is (:func:`~optgrasp.grasp.target.grasp_target`);
     ``q_current`` (rad) the arm's present configuration; ``obstacles``
     (:class:`~optgrasp.collision.obstacles.Obstacles`, base frame) what the hand and the
     arm keep ``settings.obstacle_margin`` from; None takes the scene's other objects
@@ -294,7 +306,7 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
         raise InvalidInput(f"scene must be a Scene (with .plane) or None, got {scene!r}")
     gripper, weights, settings, q_current = _check_inputs(robot, gripper, weights, settings,
                                                           q_current)
-    target = grasp_target(obj, scene, camera_pose)
+    target = grasp_target(obj, scene, camera_pose, camera_position=camera_position)
     if obstacles is None and scene is not None and getattr(scene, "objects", None):
         obstacles = scene_obstacles(scene, None, obj, camera_pose=camera_pose)
     return plan_for_target(robot, target, weights, gripper, q_current, settings, t0,
@@ -398,11 +410,10 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
     or costs more."""
     v = st.variant
-    scale = np.array([1.0, 1.0, 1.0 / nlp.LENGTH_SCALE, 1.0 / nlp.LENGTH_SCALE])
+    lay = nlp.Layout(n)
     lo_q, hi_q = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
-    lower = np.concatenate([np.tile(lo_q, 3), v.lower * scale])
-    upper = np.concatenate([np.tile(hi_q, 3), v.upper * scale])
-    x0 = np.concatenate([st.q, st.q_pre, st.q_lift, st.theta * scale])
+    lower, upper = lay.pack_bounds(lo_q, v.lower), lay.pack_bounds(hi_q, v.upper)
+    x0 = lay.pack(st.q, st.q_pre, st.q_lift, st.theta)
     depth = cand.depth_extent(target, v.psi0)
     cost = nlp.CostModel(
         joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
@@ -410,13 +421,14 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
         mid=0.5 * (lo_q + hi_q), half_range=0.5 * (hi_q - lo_q),
         s_norm=max(0.5 * depth, 0.01), h_norm=max(0.5 * float(target.extents[2]), 0.01),
-        upright=v.family == "top" and target.tall)
+        upright=v.family == "top" and target.tall, clearance=weights.clearance,
+        clear_model=v.clearance, clear_floor=v.clearance_floor)
     p = nlp.pack_params(target.frame, v.rotation, v.post, settings.backoff(v),
                         settings.lift_height)
-    sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter)
-    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale, sol.iterations,
-                        neighbours)
-    k = 3 * n + 3  # the grasp height h: the NLP does not see the arm's links, so when one
+    sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter,
+                    qp=settings.qp_solver)
+    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations, neighbours)
+    k = lay.h  # the grasp height h: the NLP does not see the arm's links, so when one
     for _ in range(_RAISES):  # dips to the table, the grasp is raised and solved again
         if c is not None or not why.startswith("collides with the table"):
             break
@@ -425,22 +437,23 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         if lower[k] <= sol.x[k]:
             break
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
-                        max_iter=settings.max_iter)
-        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, scale,
-                            sol.iterations, neighbours)
+                        max_iter=settings.max_iter, qp=settings.qp_solver)
+        c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations,
+                            neighbours)
     # the start's own checks only when it could be kept (its cost is that of a candidate)
     if st.complete and (c is None or sum(cost.terms(x0, n).values()) < c.cost):
-        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, scale, 0, neighbours)
+        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, 0, neighbours)
         if c0 is not None and (c is None or c0.cost < c.cost):
             return c0, ""
     return c, why
 
 
-def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, iterations,
-                neighbours: NeighbourCheck):
+def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations,
+               neighbours: NeighbourCheck):
     """The grasp at ``x`` if every pose is met within tolerance, the posture holds and the
     hand and the arm keep clear of the table and of ``neighbours``' obstacles."""
-    q, q_pre, q_lift, theta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] / scale
+    d = nlp.Layout(n).unpack(x)
+    q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
     poses = []
@@ -465,8 +478,8 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, scale, ite
     if why:
         return None, why
     terms = cost.terms(x, n)
-    return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q.copy(),
-                          q_pre.copy(), q_lift.copy(), float(sum(terms.values())), terms,
+    return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
+                          float(sum(terms.values())), terms,
                           theta, iterations), ""
 
 
