@@ -17,9 +17,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.collision import geometry as col
+from optgrasp.collision.checker import ArmChecker
 from optgrasp.collision.geometry import arm_geometry
-from optgrasp.motion.route import _Checker
+from optgrasp.collision.selfcollision import self_collision, self_collision_unavailable
 from optgrasp.motion.settings import MotionSettings
+
+
+def route_checker(robot, table, target, motion: MotionSettings, resolution: float) -> ArmChecker:
+    """The checker ``find_route`` uses: the table, the target and the robot's own links."""
+    return ArmChecker(arm_geometry(robot), table=None if table is None else col.as_obstacle(table),
+                      target=None if target is None else col.as_box(target, "target"),
+                      table_margin=motion.table_margin, arm_table_margin=motion.arm_table_margin,
+                      object_margin=motion.object_margin, resolution=resolution,
+                      self_collision=None if self_collision_unavailable(robot)
+                      else self_collision(robot))
 
 
 @dataclass(frozen=True)
@@ -69,7 +80,7 @@ def _toward(q_from, q_to, step):
     return (q_to, True) if dist <= step else (q_from + d * (step / dist), False)
 
 
-def _connect(tree: _Tree, q, checker: _Checker, step: float, capacity: int) -> int | None:
+def _connect(tree: _Tree, q, checker: ArmChecker, step: float, capacity: int) -> int | None:
     k = tree.nearest(q)
     while tree.n < capacity:
         q_next, reached = _toward(tree.q[k], q, step)
@@ -81,7 +92,7 @@ def _connect(tree: _Tree, q, checker: _Checker, step: float, capacity: int) -> i
     return None
 
 
-def _shortcut(path, checker: _Checker):
+def _shortcut(path, checker: ArmChecker):
     out, i = [path[0]], 0
     while i < len(path) - 1:
         j = len(path) - 1
@@ -100,9 +111,7 @@ def find_route_rrt(robot, q_from, q_to, *, table=None, target=None,
     motion = MotionSettings() if motion is None else motion
     settings = BaselineSettings() if settings is None else settings
     a, b = robot.check_q(q_from, "q_from"), robot.check_q(q_to, "q_to")
-    checker = _Checker(arm_geometry(robot), None if table is None else col.as_obstacle(table),
-                       None if target is None else col.as_box(target, "target"), motion,
-                       settings.resolution)
+    checker = route_checker(robot, table, target, motion, settings.resolution)
 
     def done(vias, ok, message, nodes=0):
         vias = np.asarray(vias, dtype=float).reshape(-1, robot.nq)

@@ -53,7 +53,7 @@ def test_a_neighbour_at_the_hand_is_named(robot, scene_q):
     c = ArmChecker(arm_geometry(robot), obstacles=obstacles)
     assert not c.clear(scene_q["home"])
     why = c.why(scene_q["home"])
-    assert "from object 3 (margin 10.0 mm)" in why and "finger" in why
+    assert "from object 3 (margin 5.0 mm)" in why and "finger" in why
     assert not c.line(scene_q["pregrasp"], scene_q["home"])
     assert ArmChecker(arm_geometry(robot), obstacle_margin=0.0,
                       obstacles=obstacles).clear(scene_q["pregrasp"])
@@ -66,8 +66,8 @@ def test_a_held_object_that_sweeps_a_neighbour_needs_another_route(robot, scene_
         raised = POSES[k].copy()
         raised[2, 3] += 0.05
         np.testing.assert_allclose(robot.fk(np.array(q)), raised, atol=1e-3)
-    holding = ArmChecker(geom, obstacles=low_neighbour, held=carried)
-    empty = ArmChecker(geom, obstacles=low_neighbour)
+    holding = ArmChecker(geom, obstacles=low_neighbour, held=carried, obstacle_margin=0.01)
+    empty = ArmChecker(geom, obstacles=low_neighbour, obstacle_margin=0.01)
     lift, retreat = scene_q["lift"], scene_q["retreat"]
     assert holding.clear(np.stack([lift, retreat]))
     assert empty.line(lift, retreat)  # the arm alone passes over it

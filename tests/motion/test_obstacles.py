@@ -65,15 +65,16 @@ def test_approaching_through_a_neighbour_is_reported(robot, pick_plan, scene_q):
     assert traj.status == "obstacle_collision"
     assert traj.segments[0].status == "obstacle_collision"
     assert traj.message.startswith("segment 'approach': ")
-    assert "mm from object 2 at t = " in traj.message and "(margin 10.0 mm)" in traj.message
+    assert "mm from object 2 at t = " in traj.message and "(margin 5.0 mm)" in traj.message
     # a zero margin lets the fingers brush past it
     assert plan_motion(robot, scene_q["home"], pick_plan, obstacles=Obstacles()).success
 
 
 def test_a_carried_object_that_sweeps_a_neighbour_is_blocked(robot, scene_q):
     carry = Waypoint(scene_q["retreat"], "retreat", carry=True, object_shapes="none")
+    wide = MotionSettings(obstacle_margin=0.01)  # the carried object passes 5-10 mm above it
     traj = plan_motion(robot, scene_q["lift"], [carry], target=LIFTED,
-                       obstacles=_neighbour(LOW))
+                       obstacles=_neighbour(LOW), settings=wide)
     assert traj.status == "obstacle_collision"
     assert traj.message.startswith("segment 'retreat': carried_object is ")
     assert "mm from neighbour at t = " in traj.message
@@ -81,7 +82,7 @@ def test_a_carried_object_that_sweeps_a_neighbour_is_blocked(robot, scene_q):
     # the arm alone passes over it
     bare = Waypoint(scene_q["retreat"], "retreat", object_shapes="none")
     assert plan_motion(robot, scene_q["lift"], [bare], target=LIFTED,
-                       obstacles=_neighbour(LOW)).success
+                       obstacles=_neighbour(LOW), settings=wide).success
 
 
 def test_a_carried_object_goes_over_the_neighbour(robot, scene_q):
@@ -115,7 +116,7 @@ def test_route_from_a_configuration_touching_a_neighbour(robot, scene_q):
     r = find_route(robot, scene_q["home"], scene_q["pregrasp"], obstacles=touching)
     assert not r.success
     assert r.message.startswith("the start configuration is in collision: ")
-    assert "from object 4 (margin 10.0 mm)" in r.message
+    assert "from object 4 (margin 5.0 mm)" in r.message
 
 
 def test_bad_obstacles(robot, pick_plan, scene_q):
