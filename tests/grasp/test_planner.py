@@ -307,3 +307,32 @@ def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_obj
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
     full = plan_grasp(robot, obj, settings=PlannerSettings(min_lift_height=0.10))
     assert not full.success and "unreachable" in full.reasons["top"]
+
+
+def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice_plan,
+                                                                   make_object, monkeypatch):
+    from optgrasp.collision.selfcollision import self_contact
+    from optgrasp.grasp import planner as planner_module
+
+    assert self_contact(robot, (juice_plan.q, juice_plan.q_pregrasp, juice_plan.q_lift)) == ""
+    # a stand-in for the check that finds the chosen posture inside the torso
+    chosen = np.asarray(juice_plan.q)
+
+    def inside_when_chosen(robot_, configurations, margin=0.002):
+        hit = any(np.allclose(q, chosen, atol=1e-3) for q in configurations)
+        return "right_arm_link5 is 6.7 mm into torso_link" if hit else ""
+
+    monkeypatch.setattr(planner_module, "self_contact", inside_when_chosen)
+    other = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6))
+    assert not np.allclose(other.q, chosen, atol=1e-3)
+    assert any("the arm would touch the robot itself: right_arm_link5 is 6.7 mm into torso"
+               in r for r in other.reasons.values()) or other.success
+
+
+def test_self_contact_names_the_links_of_a_posture_through_the_torso(robot):
+    from optgrasp.collision.selfcollision import self_collision, self_contact
+
+    Q = robot.random_q(400, np.random.default_rng(4))
+    inside = Q[int(np.argmin(self_collision(robot).distances(Q).distance))]
+    assert " mm into " in self_contact(robot, [inside])
+    assert self_contact(robot, [inside], margin=-1.0) == ""

@@ -307,3 +307,15 @@ def self_collision_unavailable(robot: Robot) -> str | None:
         except (InvalidInput, ValueError, RuntimeError) as exc:
             _NO_SELF[robot] = " ".join(str(exc).split())
     return _NO_SELF[robot]
+
+
+def self_contact(robot: Robot, configurations, margin: float = SELF_MARGIN) -> str:
+    """Why one of ``configurations`` (k, nq; rad) brings the arm closer than ``margin`` (m)
+    to the robot's own links, e.g. "right_arm_link5 is 6.7 mm into torso_link"; "" when
+    none does or the robot has no self-collision check."""
+    if self_collision_unavailable(robot) is not None:
+        return ""
+    sc = self_collision(robot)
+    Q = np.atleast_2d(np.asarray(configurations, dtype=float))
+    ok = sc.clear(Q, margin)
+    return "" if ok.all() else sc.why(Q[int(np.flatnonzero(~ok)[0])], margin)

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.collision import geometry as col
-from optgrasp.collision.selfcollision import SELF_MARGIN, self_collision, self_collision_unavailable
+from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
 from optgrasp.grasp.planner import GraspWeights, PlannerSettings
@@ -349,17 +349,6 @@ def _arm_clearance(robot, configurations, boxes) -> tuple[float, str]:
     return best, name
 
 
-def _self_contact(robot, configurations) -> str:
-    """Why one of ``configurations`` brings the arm closer than the self-collision margin to
-    the robot's own links ("" when none does, or the robot has no such check)."""
-    if self_collision_unavailable(robot):
-        return ""
-    sc = self_collision(robot)
-    Q = np.asarray(configurations, dtype=float)
-    ok = sc.clear(Q, SELF_MARGIN)
-    return "" if ok.all() else sc.why(Q[int(np.flatnonzero(~ok)[0])], SELF_MARGIN)
-
-
 def _shifted(T, offset) -> NDArray[np.float64]:
     out = np.array(T, float)
     out[:3, 3] += offset
@@ -464,7 +453,7 @@ def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
         if d < settings.margin:
             last = f"{shape} comes {d * 1e3:.1f} mm from another object"
             continue
-        inside = _self_contact(robot, (q, r_pre.q, r_ret.q))
+        inside = self_contact(robot, (q, r_pre.q, r_ret.q))
         if inside:
             last = f"the arm would touch itself: {inside}"
             continue

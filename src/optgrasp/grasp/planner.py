@@ -45,6 +45,7 @@ from optgrasp.collision.geometry import (
     worst_clearance,
 )
 from optgrasp.collision.obstacles import OBSTACLE_MARGIN, as_obstacles, scene_obstacles
+from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
@@ -451,7 +452,8 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
 def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations,
                neighbours: NeighbourCheck):
     """The grasp at ``x`` if every pose is met within tolerance, the posture holds and the
-    hand and the arm keep clear of the table and of ``neighbours``' obstacles."""
+    hand and the arm keep clear of the table, of ``neighbours``' obstacles and of the
+    robot's own body (at the grasp, pre-grasp and lift configurations)."""
     d = nlp.Layout(n).unpack(x)
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
@@ -477,6 +479,9 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations
     why = neighbours.why(q, q_pre, q_lift)
     if why:
         return None, why
+    why = self_contact(robot, (q, q_pre, q_lift))
+    if why:
+        return None, f"the arm would touch the robot itself: {why}"
     terms = cost.terms(x, n)
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
                           float(sum(terms.values())), terms,
