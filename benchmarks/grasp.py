@@ -50,9 +50,11 @@ import numpy as np
 from oracle import Oracle, object_shape
 
 from optgrasp.grasp import candidates as cand
+from optgrasp.grasp.baselines import plan_position_only, plan_thesis
 from optgrasp.grasp.checks import check_grasp
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.planner import PlannerSettings, plan_grasp, plan_position_only, plan_thesis
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.settings import PlannerSettings
 from optgrasp.grasp.target import box_target
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.solve import get_solver

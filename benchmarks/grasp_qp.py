@@ -37,7 +37,8 @@ import numpy as np
 
 from optgrasp.grasp import sqp_step
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.planner import GraspWeights, PlannerSettings, plan_for_target, plan_grasp
+from optgrasp.grasp.planner import plan_for_target, plan_grasp
+from optgrasp.grasp.settings import GraspWeights, PlannerSettings
 from optgrasp.grasp.target import box_target
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.problems import build_scene, load_problem

@@ -152,7 +152,7 @@ def test_bad_input_raises_before_anything_moves(robot, table_scene):
 
 
 def test_a_baseline_planner_runs_through_the_same_pipeline(robot, table_scene):
-    from optgrasp.grasp.planner import plan_position_only, plan_thesis
+    from optgrasp.grasp.baselines import plan_position_only, plan_thesis
 
     for planner, strategy in ((plan_thesis, "thesis"), (plan_position_only, "position_only")):
         rep = pick(robot, table_scene.cloud, planner=planner)

@@ -40,7 +40,9 @@ import numpy as np
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import Gripper
-from optgrasp.grasp.planner import GraspPlan, GraspWeights, PlannerSettings, plan_grasp
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.results import GraspPlan
+from optgrasp.grasp.settings import GraspWeights, PlannerSettings
 from optgrasp.ik.cost import CostWeights
 from optgrasp.perception import load_cloud, make_scene, perceive
 from optgrasp.perception.cloud import check_pose

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.planner import GraspWeights, plan_grasp
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.settings import GraspWeights
 from optgrasp.ik.cost import CostWeights
 from optgrasp.parallel import check_workers, run_trials
 from optgrasp.problems import Problem, build_scene, load_problem

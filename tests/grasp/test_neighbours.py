@@ -14,7 +14,8 @@ from optgrasp.collision.obstacles import Obstacles, box_obstacle
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.grasp.neighbours import NeighbourCheck, hand_boxes, tool_reach
-from optgrasp.grasp.planner import PlannerSettings, plan_grasp
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.settings import PlannerSettings
 from optgrasp.perception.synthetic import CATALOGUE
 
 JUICE = CATALOGUE["juice box"].size

@@ -7,6 +7,7 @@ import pytest
 
 from optgrasp.collision.geometry import BoxObstacle, as_box
 from optgrasp.errors import InvalidInput
+from optgrasp.grasp.baselines import FIXED_HAND
 from optgrasp.grasp.place import (
     HeldObject,
     PlaceRegion,
@@ -15,7 +16,6 @@ from optgrasp.grasp.place import (
     footprint_clearance,
     plan_place,
 )
-from optgrasp.grasp.planner import FIXED_HAND
 
 JUICE = (0.095, 0.06, 0.135)
 TABLE = (np.eye(4), np.array([1.0, 1.2, 0.04]))

@@ -5,19 +5,18 @@ import pytest
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
-from optgrasp.grasp.candidates import FAMILIES
-from optgrasp.grasp.checks import check_grasp
-from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
-from optgrasp.grasp.planner import (
+from optgrasp.grasp.baselines import (
     FIXED_HAND,
     HALF_TURN,
-    GraspWeights,
-    PlannerSettings,
-    plan_grasp,
     plan_position_only,
     plan_thesis,
     thesis_hand,
 )
+from optgrasp.grasp.candidates import FAMILIES
+from optgrasp.grasp.checks import check_grasp
+from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.settings import GraspWeights, PlannerSettings
 from optgrasp.grasp.target import grasp_target
 from optgrasp.ik.cost import thesis_cost
 from optgrasp.perception.synthetic import CATALOGUE
@@ -336,3 +335,10 @@ def test_self_contact_names_the_links_of_a_posture_through_the_torso(robot):
     inside = Q[int(np.argmin(self_collision(robot).distances(Q).distance))]
     assert " mm into " in self_contact(robot, [inside])
     assert self_contact(robot, [inside], margin=-1.0) == ""
+
+
+def test_a_plan_carries_its_chosen_candidate(juice_plan):
+    best = juice_plan.best
+    assert best is not None and best.label == juice_plan.label
+    np.testing.assert_array_equal(best.q, juice_plan.q)
+    assert best.cost == juice_plan.cost

@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.planner import GraspWeights, PlannerSettings, plan_for_target
+from optgrasp.grasp.planner import plan_for_target
+from optgrasp.grasp.settings import GraspWeights, PlannerSettings
 from optgrasp.grasp.target import box_target
 
 G = JUSTINA_GRIPPER

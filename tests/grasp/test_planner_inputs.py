@@ -15,7 +15,7 @@ def test_a_scene_that_is_not_a_scene_is_refused(robot, scene):
 
 
 def test_min_lift_height_above_lift_height_is_refused():
-    from optgrasp.grasp.planner import PlannerSettings
+    from optgrasp.grasp.settings import PlannerSettings
 
     with pytest.raises(InvalidInput, match=r"min_lift_height 0\.2 m must not exceed lift_height "
                                            r"0\.1 m"):

@@ -5,7 +5,7 @@ import pytest
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.planner import PlannerSettings
+from optgrasp.grasp.settings import PlannerSettings
 from optgrasp.grasp.target import box_target
 from optgrasp.grasp.warmstart import WarmStarter, offset_poses
 from optgrasp.ik.cost import CostWeights

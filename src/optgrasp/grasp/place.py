@@ -5,7 +5,7 @@ from the grasp. A place pose stands it upright (its z along base z) at a positio
 on a :class:`PlaceRegion` (a rectangle of the table, or a bin it is released above). Every
 position of a grid over the region and every yaw is a candidate; each is solved with the
 planner's IK (:class:`~optgrasp.grasp.warmstart.WarmStarter`) and scored with the grasp
-objective's terms (:class:`~optgrasp.grasp.planner.GraspWeights`: the thesis' joint cost,
+objective's terms (:class:`~optgrasp.grasp.settings.GraspWeights`: the thesis' joint cost,
 travel from ``q_current``, joint limits) plus a clearance term to the other objects'
 boxes; a hard ``margin`` keeps the object's footprint (and the arm at the place, pre-place
 and retreat) clear of every other box, so nothing is ever put or dropped on top of another
@@ -28,7 +28,7 @@ from optgrasp.collision import geometry as col
 from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER, Gripper
-from optgrasp.grasp.planner import GraspWeights, PlannerSettings
+from optgrasp.grasp.settings import GraspWeights, PlannerSettings
 from optgrasp.grasp.warmstart import WarmStarter
 from optgrasp.ik.cost import thesis_cost
 from optgrasp.poses import check_pose

@@ -18,7 +18,7 @@ import numpy as np
 from optgrasp.clear import JUSTINA_BIN as BIN
 from optgrasp.clear import clear_table
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.planner import plan_thesis
+from optgrasp.grasp.baselines import plan_thesis
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.sim.camera import Kinect

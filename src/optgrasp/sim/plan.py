@@ -4,8 +4,8 @@ Each strategy is :func:`optgrasp.pipeline.pick` (perceive, select, plan the
 grasp, motion with its routes and alternatives; then, given a driver such as
 :class:`~optgrasp.sim.driver.SimArm`, execute) with its own grasp planner
 (:func:`strategy_planner`): :func:`~optgrasp.grasp.planner.plan_grasp` (``optimised``),
-:func:`~optgrasp.grasp.planner.plan_position_only` and
-:func:`~optgrasp.grasp.planner.plan_thesis` (their single grasp). Poses in the
+:func:`~optgrasp.grasp.baselines.plan_position_only` and
+:func:`~optgrasp.grasp.baselines.plan_thesis` (their single grasp). Poses in the
 base frame.
 """
 
@@ -19,7 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.planner import GraspWeights, plan_grasp, plan_position_only, plan_thesis
+from optgrasp.grasp.baselines import plan_position_only, plan_thesis
+from optgrasp.grasp.planner import plan_grasp
+from optgrasp.grasp.settings import GraspWeights
 from optgrasp.pipeline import pick
 
 STRATEGIES = ("position_only", "thesis", "optimised")
