@@ -311,7 +311,7 @@ def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_obj
 def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice_plan,
                                                                    make_object, monkeypatch):
     from optgrasp.collision.selfcollision import self_contact
-    from optgrasp.grasp import planner as planner_module
+    from optgrasp.grasp import limits as limits_module
 
     assert self_contact(robot, (juice_plan.q, juice_plan.q_pregrasp, juice_plan.q_lift)) == ""
     # a stand-in for the check that finds the chosen posture inside the torso
@@ -321,7 +321,7 @@ def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice
         hit = any(np.allclose(q, chosen, atol=1e-3) for q in configurations)
         return "right_arm_link5 is 6.7 mm into torso_link" if hit else ""
 
-    monkeypatch.setattr(planner_module, "self_contact", inside_when_chosen)
+    monkeypatch.setattr(limits_module, "self_contact", inside_when_chosen)
     other = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6))
     assert not np.allclose(other.q, chosen, atol=1e-3)
     assert any("the arm would touch the robot itself: right_arm_link5 is 6.7 mm into torso"
@@ -342,3 +342,24 @@ def test_a_plan_carries_its_chosen_candidate(juice_plan):
     assert best is not None and best.label == juice_plan.label
     np.testing.assert_array_equal(best.q, juice_plan.q)
     assert best.cost == juice_plan.cost
+
+
+def test_the_limits_answer_with_the_first_one_broken(robot, juice_plan, make_object):
+    from optgrasp.collision.obstacles import Obstacles
+    from optgrasp.grasp.gripper import JUSTINA_GRIPPER
+    from optgrasp.grasp.limits import GraspLimits, SelfLimit, TableLimit
+    from optgrasp.grasp.neighbours import NeighbourCheck
+    from optgrasp.grasp.target import grasp_target
+
+    class Never:
+        def why(self, q, q_pre, q_lift):
+            return "never"
+
+    target = grasp_target(make_object(JUICE, 0.36, -0.22, 0.6), None, None)
+    q = (juice_plan.q, juice_plan.q_pregrasp, juice_plan.q_lift)
+    neighbours = NeighbourCheck(robot, JUSTINA_GRIPPER, Obstacles(), 0.005, 0.005)
+    limits = GraspLimits(TableLimit(robot, target, 0.01), neighbours, (SelfLimit(robot),))
+    assert limits.why(*q) == ""
+    assert GraspLimits(TableLimit(robot, target, 0.01), neighbours, (Never(),)).why(*q) == "never"
+    high = GraspLimits(TableLimit(robot, target, 0.5), neighbours, (Never(),))
+    assert high.why(*q).startswith("collides with the table: ")  # asked before the others

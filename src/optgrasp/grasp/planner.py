@@ -35,19 +35,14 @@ from dataclasses import asdict, replace
 import numpy as np
 
 from optgrasp.collision.geometry import (
-    FINGER_TABLE_MARGIN,
-    HalfSpace,
-    arm_geometry,
     arm_geometry_unavailable,
-    table_margins,
-    worst_clearance,
 )
 from optgrasp.collision.obstacles import as_obstacles, scene_obstacles
-from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp
 from optgrasp.grasp.gripper import Gripper
+from optgrasp.grasp.limits import GraspLimits, SelfLimit, TableLimit
 from optgrasp.grasp.neighbours import NeighbourCheck
 from optgrasp.grasp.results import GraspCandidate, GraspPlan, failed_plan, plan_of
 from optgrasp.grasp.settings import GraspWeights, PlannerSettings, check_inputs
@@ -93,22 +88,24 @@ def plan_for_target(robot, target: GraspTarget, weights: GraspWeights, gripper: 
     t0 = time.perf_counter() if t0 is None else t0
     neighbours = NeighbourCheck(robot, gripper, as_obstacles(obstacles),
                                 settings.obstacle_margin, settings.obstacle_step)
+    limits = GraspLimits(TableLimit(robot, target, settings.arm_table_margin), neighbours,
+                         (SelfLimit(robot),))
     variants, rejected = cand.variants(target, gripper, settings.families, settings.max_tilt,
                                        settings.yaw_tolerance, settings.cylinder_sectors,
                                        settings.object_margin)
     warm = WarmStarter(robot, settings, weights.joint, search="golden")
     return _plan(robot, target, weights, gripper, q_current, settings, t0, variants, rejected,
-                 warm, time.perf_counter(), neighbours)
+                 warm, time.perf_counter(), limits)
 
 
 def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q_current,
           settings: PlannerSettings, t0: float, variants, rejected, warm: WarmStarter,
-          t_var: float, neighbours: NeighbourCheck) -> GraspPlan:
+          t_var: float, limits: GraspLimits) -> GraspPlan:
     """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
     the retry with a lower lift)."""
     info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
             "arm_table_check": _arm_check_setting(robot),
-            "obstacles": list(neighbours.obstacles.names)}
+            "obstacles": list(limits.neighbours.obstacles.names)}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
     fn = nlp.residual_function(robot, settings.compile)
@@ -118,7 +115,7 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
 
     def refine(family: str, family_starts: list[Start]) -> None:
         for st in family_starts[: settings.starts_per_family]:
-            c, why = _refine(robot, fn, target, st, weights, q_current, settings, n, neighbours)
+            c, why = _refine(robot, fn, target, st, weights, q_current, settings, n, limits)
             if c is not None:
                 found.append(c)
                 if not settings.refine_all:
@@ -146,7 +143,7 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
     if not found and variants and settings.min_lift_height < settings.lift_height:
         lower = replace(settings, lift_height=settings.min_lift_height)
         plan = _plan(robot, target, weights, gripper, q_current, lower, t0, variants, rejected,
-                     warm.with_settings(lower), time.perf_counter(), neighbours)
+                     warm.with_settings(lower), time.perf_counter(), limits)
         if plan.success:
             return plan
     if not found:
@@ -177,7 +174,7 @@ _RAISES, _RAISE_STEP = 3, 0.02
 
 
 def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
-            settings: PlannerSettings, n: int, neighbours: NeighbourCheck
+            settings: PlannerSettings, n: int, limits: GraspLimits
             ) -> tuple[GraspCandidate | None, str]:
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
     or costs more."""
@@ -199,7 +196,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
                         settings.lift_height)
     sol = nlp.solve(fn, p, x0, lower, upper, cost, n, max_iter=settings.max_iter,
                     qp=settings.qp_solver)
-    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations, neighbours)
+    c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations, limits)
     k = lay.h  # the grasp height h: the NLP does not see the arm's links, so when one
     for _ in range(_RAISES):  # dips to the table, the grasp is raised and solved again
         if c is not None or not why.startswith("collides with the table"):
@@ -211,20 +208,19 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
                         max_iter=settings.max_iter, qp=settings.qp_solver)
         c, why = _candidate(robot, target, v, sol.x, cost, settings, n, sol.iterations,
-                            neighbours)
+                            limits)
     # the start's own checks only when it could be kept (its cost is that of a candidate)
     if st.complete and (c is None or sum(cost.terms(x0, n).values()) < c.cost):
-        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, 0, neighbours)
+        c0, _ = _candidate(robot, target, v, x0, cost, settings, n, 0, limits)
         if c0 is not None and (c is None or c0.cost < c.cost):
             return c0, ""
     return c, why
 
 
 def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations,
-               neighbours: NeighbourCheck):
-    """The grasp at ``x`` if every pose is met within tolerance, the posture holds and the
-    hand and the arm keep clear of the table, of ``neighbours``' obstacles and of the
-    robot's own body (at the grasp, pre-grasp and lift configurations)."""
+               limits: GraspLimits):
+    """The grasp at ``x`` if every pose is met within tolerance, the posture holds and
+    every one of ``limits`` holds (the table, the other objects, the robot's own body)."""
     d = nlp.Layout(n).unpack(x)
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
@@ -244,15 +240,9 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
-    why = _arm_below_table(robot, target, (q, q_pre, q_lift), settings.arm_table_margin)
+    why = limits.why(q, q_pre, q_lift)
     if why:
         return None, why
-    why = neighbours.why(q, q_pre, q_lift)
-    if why:
-        return None, why
-    why = self_contact(robot, (q, q_pre, q_lift))
-    if why:
-        return None, f"the arm would touch the robot itself: {why}"
     terms = cost.terms(x, n)
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
                           float(sum(terms.values())), terms,
@@ -263,24 +253,3 @@ def _arm_check_setting(robot) -> str:
     """The arm-table check as recorded in a plan's settings: "on" or why it is skipped."""
     why = arm_geometry_unavailable(robot)
     return "on" if why is None else f"skipped: {why}"
-
-
-def _arm_below_table(robot, target: GraspTarget, configurations, margin: float) -> str:
-    """Why an arm link comes closer than ``margin`` (m; the fingers: the trajectory check's
-    ``table_margin``) to the table plane at one of ``configurations`` (grasp, pre-grasp,
-    lift), or "" when none does (or when the robot's geometry cannot be checked, see
-    :func:`~optgrasp.collision.geometry.arm_geometry_unavailable`)."""
-    if arm_geometry_unavailable(robot):
-        return ""
-    geom = arm_geometry(robot)
-    margins = table_margins(geom, FINGER_TABLE_MARGIN, margin)
-    slack, d, k, j = worst_clearance(HalfSpace(target.table_normal, target.table_offset),
-                                     geom.shapes, geom.poses(np.array(configurations)), margins)
-    if slack >= 0.0:
-        return ""
-    pose = ("grasp", "pre-grasp", "lift")[k]
-    return (f"collides with the table: {geom.shapes[j].name} is {d * 1e3:.1f} mm "
-            f"from it at the {pose} (margin {margins[j] * 1e3:.1f} mm)")
-
-
-# -- baselines -------------------------------------------------------------------------------
