@@ -83,8 +83,11 @@ def test_bad_inputs_name_the_value():
 
 
 def _outcome(r):
-    """A trial's result without its measured wall-clock times."""
-    return replace(r, plan_time_s=0.0, physics_time_s=0.0)
+    """A trial's result without its measured wall-clock times, its measured lengths (m)
+    and times (s) to the nanometre and nanosecond: two processes may differ in the last
+    bits of a floating-point sum (2e-15 m in the lift was seen)."""
+    return replace(r, plan_time_s=0.0, physics_time_s=0.0, lift=round(r.lift, 9),
+                   track_error=round(r.track_error, 9), sim_time_s=round(r.sim_time_s, 9))
 
 
 def test_two_worker_processes_give_the_serial_results_in_trial_order():
