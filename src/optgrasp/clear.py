@@ -44,7 +44,7 @@ from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
 from optgrasp.perception import PointCloud, perceive
 from optgrasp.perception.table import robot_table_prior, table_box
 from optgrasp.pipeline import PickState, pick
-from optgrasp.profile import JUSTINA_READY
+from optgrasp.profile import profile_of
 
 #: Justina's bin (base frame): 0.28 x 0.30 m, its floor 0.60 m up and its rim 0.10 m above,
 #: at the robot's right hip, in front of the table's right corner and below its top;
@@ -277,7 +277,7 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
     if not place.success:
         return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
                       place)
-    q_ready = JUSTINA_READY if robot.arm is not None else None
+    q_ready = profile_of(robot).ready
     traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready)
     if not traj.success:
         return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
