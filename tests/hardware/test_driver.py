@@ -62,3 +62,12 @@ def test_the_recording_driver_refuses_what_a_real_arm_would(robot):
     with pytest.raises(InvalidInput, match="one value per joint of the servo map"):
         RecordingDriver(robot.lower[:6], robot.upper[:6])
     assert d.commands == []
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), True, "1"])
+def test_every_driver_refuses_the_same_bad_durations(bad):
+    from optgrasp.hardware.samples import check_duration
+
+    with pytest.raises(InvalidInput, match=r"wait needs a finite duration >= 0 \(s\), got "):
+        check_duration(bad)
+    assert check_duration(0) == 0.0 and check_duration(0.25) == 0.25

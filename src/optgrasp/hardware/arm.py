@@ -30,6 +30,7 @@ from optgrasp.hardware.samples import (
     ServoStatus,
     StopAction,
     StopReport,
+    check_duration,
     check_q,
     check_rate,
     check_samples,
@@ -472,10 +473,7 @@ class ArmDriver:
     def wait(self, seconds: float) -> None:
         """Let ``seconds`` (s, wall clock) pass with every goal held, e.g. while the
         gripper closes."""
-        number = isinstance(seconds, numbers.Real) and not isinstance(seconds, bool)
-        if not number or not math.isfinite(seconds) or seconds < 0:
-            raise InvalidInput(f"wait needs a finite duration >= 0 (s), got {seconds!r}")
-        time.sleep(float(seconds))
+        time.sleep(check_duration(seconds))
 
     # --- gripper ----------------------------------------------------------------------------
     def _gripper(self, angle: float, torque_limit: float | None) -> GripperState:

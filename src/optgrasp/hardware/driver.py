@@ -9,7 +9,6 @@ Joint values in rad, in the servo map's joint order.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -28,6 +27,7 @@ from optgrasp.hardware.samples import (
     ServoStatus,
     StopAction,
     StopReport,
+    check_duration,
     check_q,
     check_rate,
     check_samples,
@@ -154,10 +154,7 @@ class RecordingDriver:
     def wait(self, seconds: float) -> None:
         """Record the wait (nothing sleeps), in which the fingers reach their goal;
         InvalidInput unless ``seconds`` >= 0 is finite."""
-        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or \
-                not math.isfinite(seconds) or seconds < 0:
-            raise InvalidInput(f"wait needs a finite duration >= 0 (s), got {seconds!r}")
-        self.commands.append(Command("wait", float(seconds)))
+        self.commands.append(Command("wait", check_duration(seconds)))
         self.finger = dict(self.finger_goal)
 
     def stop(self, *, torque_off: bool = True) -> StopReport:

@@ -42,6 +42,14 @@ def check_rate(rate_hz: float) -> float:
     return float(rate_hz)
 
 
+def check_duration(seconds: float, what: str = "wait") -> float:
+    """``seconds`` (s) as a float; InvalidInput unless it is a finite real number >= 0."""
+    number = isinstance(seconds, numbers.Real) and not isinstance(seconds, bool)
+    if not number or not math.isfinite(seconds) or seconds < 0:
+        raise InvalidInput(f"{what} needs a finite duration >= 0 (s), got {seconds!r}")
+    return float(seconds)
+
+
 def _real(values: ArrayLike, what: str) -> NDArray[np.float64]:
     """``values`` as a float array; InvalidInput for complex, boolean or non-numeric input
     (a complex value would otherwise lose its imaginary part without a word)."""

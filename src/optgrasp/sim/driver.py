@@ -34,6 +34,7 @@ from optgrasp.hardware.samples import (
     ServoStatus,
     StopAction,
     StopReport,
+    check_duration,
     check_q,
     check_rate,
     check_samples,
@@ -190,10 +191,7 @@ class SimArm:
     def wait(self, seconds: float) -> None:
         """Hold every set point and step the physics for ``seconds`` (s, simulated;
         rounded up to whole timesteps)."""
-        number = isinstance(seconds, numbers.Real) and not isinstance(seconds, bool)
-        if not number or not math.isfinite(seconds) or seconds < 0:
-            raise InvalidInput(f"wait needs a finite duration >= 0 (s), got {seconds!r}")
-        self._advance(int(math.ceil(seconds / self.timestep - 1e-9)))
+        self._advance(int(math.ceil(check_duration(seconds) / self.timestep - 1e-9)))
 
     # --- state --------------------------------------------------------------------------
     def read_state(self) -> ArmState:
