@@ -26,9 +26,9 @@ import time
 import coal
 import numpy as np
 import pinocchio as pin
-from baselines.rrt_connect import BaselineSettings, find_route_rrt, route_checker
+from baselines.rrt_connect import BaselineSettings, find_route_rrt
 
-from optgrasp.motion.route import RouteSettings, find_route
+from optgrasp.motion.route import RouteSettings, find_route, route_checker
 from optgrasp.motion.settings import MotionSettings
 
 TABLE = (np.array([[1, 0, 0, 0.70], [0, 1, 0, -0.20], [0, 0, 1, 0.73], [0, 0, 0, 1.0]]),
@@ -48,7 +48,8 @@ def problems(robot, n_random: int, n_seeds: int, rng: np.random.Generator) -> li
     out = [{"kind": "test scene", "a": Q_READY, "b": Q_TOP, "table": TABLE, "target": None,
             "seed": s} for s in range(n_seeds)]
     for kind, target in (("random", OBJECT), ("random tall", TALL)):
-        checker = route_checker(robot, TABLE, target, MotionSettings(), 0.005)
+        checker = route_checker(robot, table=TABLE, target=target, motion=MotionSettings(),
+                                resolution=0.005)
         free = [q for q in robot.random_q(40 * max(n_random, 1), rng)
                 if checker.clear(q[None])]
         k = found = 0

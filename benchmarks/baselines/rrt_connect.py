@@ -16,21 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.collision import geometry as col
 from optgrasp.collision.checker import ArmChecker
-from optgrasp.collision.geometry import arm_geometry
-from optgrasp.collision.selfcollision import self_collision, self_collision_unavailable
+from optgrasp.motion.route import route_checker
 from optgrasp.motion.settings import MotionSettings
-
-
-def route_checker(robot, table, target, motion: MotionSettings, resolution: float) -> ArmChecker:
-    """The checker ``find_route`` uses: the table, the target and the robot's own links."""
-    return ArmChecker(arm_geometry(robot), table=None if table is None else col.as_obstacle(table),
-                      target=None if target is None else col.as_box(target, "target"),
-                      table_margin=motion.table_margin, arm_table_margin=motion.arm_table_margin,
-                      object_margin=motion.object_margin, resolution=resolution,
-                      self_collision=None if self_collision_unavailable(robot)
-                      else self_collision(robot))
 
 
 @dataclass(frozen=True)
@@ -111,7 +99,8 @@ def find_route_rrt(robot, q_from, q_to, *, table=None, target=None,
     motion = MotionSettings() if motion is None else motion
     settings = BaselineSettings() if settings is None else settings
     a, b = robot.check_q(q_from, "q_from"), robot.check_q(q_to, "q_to")
-    checker = route_checker(robot, table, target, motion, settings.resolution)
+    checker = route_checker(robot, table=table, target=target, motion=motion,
+                            resolution=settings.resolution)
 
     def done(vias, ok, message, nodes=0):
         vias = np.asarray(vias, dtype=float).reshape(-1, robot.nq)

@@ -170,3 +170,16 @@ def test_bad_ends_and_arguments(robot):
         find_route(robot, Q_READY, Q_TOP, motion={})
     with pytest.raises(InvalidInput, match="settings must be a RouteSettings, got int"):
         find_route(robot, Q_READY, Q_TOP, settings=3)
+
+
+def test_an_edge_check_asking_where_the_edge_stops_is_refused():
+    from types import SimpleNamespace
+
+    from optgrasp.motion.route import PLANNERS, _EdgeValidator
+
+    whole = SimpleNamespace(checker=SimpleNamespace(line=lambda a, b: True), nq=1, accepted=0)
+    state = [0.0]
+    assert _EdgeValidator.checkMotion(whole, state, state) and whole.accepted == 1
+    with pytest.raises(NotImplementedError, match=r"edges are checked whole: the planners of "):
+        _EdgeValidator.checkMotion(whole, state, state, object())
+    assert "KPIECE1" not in PLANNERS and "BKPIECE1" not in PLANNERS

@@ -127,8 +127,9 @@ class _EdgeValidator(ob.MotionValidator):
         self.checker, self.nq, self.accepted = checker, nq, 0
 
     def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:  # OMPL's name
-        if last_valid:  # the variant that reports where the edge stops is not used here
-            raise NotImplementedError("checkMotion with a last valid state")
+        if last_valid:  # asked only by planners outside PLANNERS (KPIECE, BKPIECE, ...)
+            raise NotImplementedError(f"edges are checked whole: the planners of {PLANNERS} "
+                                      "do, a planner asking where an edge stops does not")
         ok = self.checker.line(_q(s1, self.nq), _q(s2, self.nq))
         self.accepted += ok
         return ok
@@ -204,6 +205,19 @@ def _search(robot: Robot, a: NDArray[np.float64], b: NDArray[np.float64], checke
         ou.setLogLevel(level)
 
 
+def route_checker(robot: Robot, *, table: Any = None, target: Any = None, obstacles: Any = None,
+                  motion: MotionSettings, resolution: float) -> ArmChecker:
+    """The checker of a route's states and lines: ``motion``'s margins (m) to ``table``,
+    ``target`` and ``obstacles`` (base frame), the robot's own links apart, lines checked
+    every ``resolution`` (m) of shape motion."""
+    return ArmChecker(arm_geometry(robot), table=table, target=target, obstacles=obstacles,
+                      table_margin=motion.table_margin, arm_table_margin=motion.arm_table_margin,
+                      object_margin=motion.object_margin, obstacle_margin=motion.obstacle_margin,
+                      resolution=resolution,
+                      self_collision=None if self_collision_unavailable(robot) else
+                      self_collision(robot))
+
+
 def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any = None,
                target: Any = None, obstacles: Any = None, motion: MotionSettings | None = None,
                settings: RouteSettings | None = None) -> Route:
@@ -230,13 +244,8 @@ def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any =
             raise InvalidInput(f"{name} is outside the joint limits: {np.round(q, 4).tolist()}")
         ends.append(q)
     a, b = ends
-    checker = ArmChecker(arm_geometry(robot), table=table, target=target, obstacles=obstacles,
-                         table_margin=motion.table_margin,
-                         arm_table_margin=motion.arm_table_margin,
-                         object_margin=motion.object_margin,
-                         obstacle_margin=motion.obstacle_margin, resolution=settings.resolution,
-                         self_collision=None if self_collision_unavailable(robot) else
-                         self_collision(robot))
+    checker = route_checker(robot, table=table, target=target, obstacles=obstacles,
+                            motion=motion, resolution=settings.resolution)
 
     def done(path, ok, message, nodes=0, simplify_s=0.0):
         path = np.asarray(path, dtype=float).reshape(-1, robot.nq)
