@@ -543,9 +543,8 @@ def _sample_segment(seg, dt: float, lower, upper):
 
 def _report(state: PickState, reason: str, run: _Run, record: _Record,
             settings: dict) -> PickReport:
-    return PickReport(state=state, reason=reason, stages=tuple(run.stages),
-                      cloud=record.cloud, scene=record.scene, object_index=record.object_index,
-                      plan=record.plan, grasp_index=record.grasp_index,
-                      trajectory=record.trajectory, executions=tuple(record.executions),
-                      settings=settings, arm_state=record.arm_state, stop=record.stop,
-                      gripper=record.gripper)
+    # every field of the record but the obstacles (the plan's settings name them)
+    kept = {f.name: getattr(record, f.name) for f in fields(_Record) if f.name != "obstacles"}
+    kept["executions"] = tuple(kept["executions"])
+    return PickReport(state=state, reason=reason, stages=tuple(run.stages), settings=settings,
+                      **kept)
