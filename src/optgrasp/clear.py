@@ -23,8 +23,10 @@ from optgrasp.collision.geometry import (
     arm_geometry,
     arm_geometry_unavailable,
     as_box,
+    attached_box,
     clearance,
 )
+from optgrasp.collision.obstacles import Obstacles, box_obstacle, scene_obstacles
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.grasp.place import (
@@ -122,17 +124,20 @@ class ClearReport:
         return sum(o.placed for o in self.objects)
 
 
-def pick_order(scene, reference=None, skip=()) -> list[int]:
-    """Indices of ``scene``'s objects (base frame) in the order to try them: objects
-    nothing stands on, the tops of stacks first, then the least obstructed (largest
-    footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then the nearest to
-    ``reference`` (x, y; default the origin); an object another stands on after those.
-    Objects near a centre of ``skip`` (box centres that failed before) come last."""
+def pick_order(scene, reference=None, skip=(), among=None) -> list[int]:
+    """Indices of ``scene``'s objects (base frame; only those of ``among`` when given) in
+    the order to try them: objects nothing stands on, the tops of stacks first, then the
+    least obstructed (largest footprint gap to a neighbour, up to :data:`OBSTRUCTED`), then
+    the nearest to ``reference`` (x, y; default the origin); an object another stands on
+    after those. Objects near a centre of ``skip`` (box centres that failed before) come
+    last."""
     objs = scene.objects
     ref = np.zeros(2) if reference is None else np.asarray(reference, float)[:2]
     below = {o.supported_by for o in objs if o.supported_by is not None}
     keys = []
     for i, o in enumerate(objs):
+        if among is not None and i not in among:
+            continue
         # the neighbours, without the object it stands on and those standing on it
         others = [as_box(p) for j, p in enumerate(objs)
                   if j != i and j != o.supported_by and p.supported_by != i]
@@ -188,7 +193,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
                            (), -1)
 
     def done(state: ClearState, reason: str, scene=None) -> ClearReport:
-        n = len(scene.objects) if scene is not None else -1
+        n = len(on_table(scene, cloud)) if scene is not None else -1
         return ClearReport(state, reason, tuple(reports), n, scene, len(reports),
                            time.perf_counter() - t0)
 
@@ -196,20 +201,21 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         cloud, scene = _look(robot, cloud_source, T_base_camera)
         if scene is None:
             return done(ClearState.NO_TABLE, cloud)
-        if not scene.objects:
+        on = on_table(scene, cloud)
+        if not on:
             return done(ClearState.EMPTY, "the table is empty", scene)
         if len(reports) >= max_rounds:
             return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene)
-        k = pick_order(scene, ref, failed)[0]
+        k = pick_order(scene, ref, failed, on)[0]
         obj = scene.objects[k]
         if any(np.linalg.norm(obj.box_centre - f) < SAME_OBJECT for f in failed):
-            return done(ClearState.STUCK, f"{len(scene.objects)} object(s) left that could "
-                        "not be taken", scene)
+            return done(ClearState.STUCK, f"{len(on)} object(s) left that could not be "
+                        "taken", scene)
         rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
                          place_settings, motion_settings, options, len(reports) + 1, q_home)
         reports.append(rep)
         if rep.placed:
-            in_bin.append(BoxObstacle(rep.place.object_pose, np.asarray(obj.extents, float)))
+            in_bin.append(BoxObstacle(rep.place.rest_pose, np.asarray(obj.extents, float)))
             failed.clear()  # the table changed: what a neighbour blocked may be free now
         elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
             return done(ClearState.ARM_FAILED, rep.reason, scene)
@@ -217,6 +223,20 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             return done(ClearState.HOLDING, rep.reason, scene)
         else:
             failed.append(np.asarray(obj.box_centre, float))
+
+
+def on_table(scene, cloud) -> list[int]:
+    """Indices of ``scene``'s objects (base frame) that stand on the table: their box
+    centre over the table top's rectangle (:func:`~optgrasp.perception.table.table_box`
+    of the plane's inliers in ``cloud``). What stands above the plane's height beside the
+    table (the objects in a bin at its side) is not on it."""
+    if not scene.objects:
+        return []
+    T, ext = table_box(scene.plane, cloud)
+    c = np.array([o.box_centre for o in scene.objects], float)
+    local = (c - T[:3, 3]) @ T[:3, :3]
+    inside = np.all(np.abs(local[:, :2]) <= 0.5 * ext[:2], axis=1)
+    return [int(i) for i in np.flatnonzero(inside)]
 
 
 def _look(robot, cloud_source, T_base_camera):
@@ -268,8 +288,12 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
                       f"{held.grip_width * 1e3:.0f} mm of the object, wider than the "
                       f"{opening * 1e3:.0f} mm opening: it is not held as planned")
     table = table_box(r.scene.plane, r.cloud)
+    try:  # where the arm is now: it may have settled since the pick's last reading
+        q_now = np.asarray(driver.read_state().q, float)
+    except BusError as exc:
+        return report(ClearOutcome.EXECUTION_FAILED, f"reading the arm after the pick: {exc}")
     # measured: a joint at its limit can read a hair beyond it
-    q_now = np.clip(np.asarray(r.arm_state.q, float), robot.lower, robot.upper)
+    q_now = np.clip(q_now, robot.lower, robot.upper)
     if place_settings is None:
         place_settings = BIN_SETTINGS if region.kind == "bin" else PlaceSettings()
     place = plan_place(robot, held, r.scene, region, exclude=k, obstacles=tuple(in_bin),
@@ -278,7 +302,9 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
         return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
                       place)
     q_ready = profile_of(robot).ready
-    traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready)
+    obstacles = _carry_obstacles(r, obj, in_bin, options.get("avoid_obstacles", True))
+    traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready,
+                        obstacles)
     if not traj.success:
         return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
                       place, traj)
@@ -289,18 +315,29 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
     return report(ClearOutcome.PLACED, f"placed in {region.name}", place, traj)
 
 
+def _carry_obstacles(r, obj, in_bin, avoid: bool) -> Obstacles:
+    """What the carry keeps clear of: the objects left on the table and the unexplained
+    points of the pick's cloud (unless the pick was blind to them), and the objects already
+    in the bin (base frame)."""
+    table_side = scene_obstacles(r.scene, r.cloud, obj) if avoid else Obstacles()
+    return Obstacles([*table_side.items,
+                      *[box_obstacle(b, name=f"object {i + 1} in the bin")
+                        for i, b in enumerate(in_bin)]])
+
+
 def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
-                 settings=None, q_home=None, q_ready=None):
+                 settings=None, q_home=None, q_ready=None, obstacles=None):
     """The trajectory from ``q_start`` (rad, holding ``held``) to ``place``'s pre-place, down
     to the place, the release (the gripper opens to ``place.release_width``) and the
     withdrawal, then out of the bin and through ``q_ready`` (rad, optional; the posture pick
-    passes on its way out) to ``q_home`` (default ``q_start``); the carried
-    object is checked against ``table`` (a box, base frame). The ways there: straight, or
-    raised 0.15 m and across above the pre-place (directly, or through tool poses on the
-    line between); the ways home: straight, back through
-    ``q_start``, or along a searched route (:func:`~optgrasp.motion.route.find_route`). The
-    first pair that is clear of the table and of the bin's walls (:func:`walls_hit`), else
-    the first tried."""
+    passes on its way out) to ``q_home`` (default ``q_start``); the arm and the carried
+    object are checked against ``table`` (a box, base frame) and ``obstacles``
+    (:class:`~optgrasp.collision.obstacles.Obstacles`: what is left on the table and in the
+    bin). The ways there (:func:`_ways_there`): straight, raised and across, through the
+    ready posture, or along a route searched with the object in the hand; the ways home:
+    straight, back through ``q_start``, or along a searched route
+    (:func:`~optgrasp.motion.route.find_route`). The first pair that is clear of the table,
+    the obstacles and the bin's walls (:func:`walls_hit`), else the first tried."""
 
     settings = MotionSettings() if settings is None else settings
     q_start = np.asarray(q_start, float)
@@ -315,34 +352,19 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     q_out = raised_configuration(robot, place.retreat_pose, place.q_retreat, 0.10)
     steps.append(Waypoint(place.q_preplace if q_out is None else q_out, "lift_out",
                           near=True, object_shapes=OBJECT_NONE))
-
-    def wp(q, name, carry=False):
-        return Waypoint(q, name, object_shapes=OBJECT_NONE, carry=carry)
-
-    # the ways there: straight, or up 0.15 m, across above the pre-place and down
-    theres = [[]]
-    q_up = raised_configuration(robot, robot.fk(q_start), q_start, 0.15)
-    q_high = raised_configuration(robot, place.preplace_pose, place.q_preplace, 0.15)
-    if q_up is not None and q_high is not None:
-        theres.append([wp(q_up, "raise", carry=True), wp(q_high, "across", carry=True)])
-        between = _vias_between(robot, q_up, q_high, 2)
-        if between:
-            theres.append([wp(q_up, "raise", carry=True),
-                           *[wp(q, f"across{i + 1}", carry=True) for i, q in enumerate(between)],
-                           wp(q_high, "across", carry=True)])
     # the ways home: through the ready posture, back over the table first, or searched
-    ready = [] if q_ready is None else [wp(q_ready, "ready")]
-    backs = [[*ready, wp(q_home, "home")], [wp(q_start, "back"), *ready, wp(q_home, "home")]]
-    searched = find_route(robot, steps[-1].q, q_home, table=table,
+    ready = [] if q_ready is None else [_wp(q_ready, "ready")]
+    backs = [[*ready, _wp(q_home, "home")], [_wp(q_start, "back"), *ready, _wp(q_home, "home")]]
+    searched = find_route(robot, steps[-1].q, q_home, table=table, obstacles=obstacles,
                           target=place.region.bounds(), motion=settings)
     if searched.success:
-        backs.append([wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
-                     + [wp(q_home, "home")])
+        backs.append([_wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
+                     + [_wp(q_home, "home")])
     first, walls, why = None, place.region.walls(), []
-    for k, (there, back) in enumerate(_ways(robot, q_start, place, table, settings, theres,
-                                             backs)):
+    for k, (there, back) in enumerate(_ways(robot, q_start, place, table, settings, target,
+                                             obstacles, q_ready, backs)):
         traj = plan_motion(robot, q_start, [*there, *steps, *back], table=table,
-                           target=target, settings=settings)
+                           target=target, obstacles=obstacles, settings=settings)
         if traj.success:
             hit = walls_hit(robot, traj, walls, settings.object_margin)
             if not hit:
@@ -355,15 +377,44 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     return replace(first, message="; ".join(why))
 
 
-def _ways(robot, q_start, place, table, settings, theres, backs):
+def _wp(q, name: str, carry: bool = False) -> Waypoint:
+    return Waypoint(q, name, object_shapes=OBJECT_NONE, carry=carry)
+
+
+def _ways_there(robot, q_start, place, q_ready) -> list[list[Waypoint]]:
+    """The ways from ``q_start`` to the pre-place tried first: straight; up 0.15 m (or
+    less, near the top of the reach), across above the pre-place (directly, or through
+    tool poses on the line between) and down; up and through the ready posture."""
+    theres = [[]]
+    q_up = next((q for h in (0.15, 0.06, 0.03)
+                 if (q := raised_configuration(robot, robot.fk(q_start), q_start, h))
+                 is not None), None)
+    q_high = raised_configuration(robot, place.preplace_pose, place.q_preplace, 0.15)
+    rise = [] if q_up is None else [_wp(q_up, "raise", carry=True)]
+    if q_up is not None and q_high is not None:
+        theres.append([*rise, _wp(q_high, "across", carry=True)])
+        between = _vias_between(robot, q_up, q_high, 2)
+        if between:
+            theres.append([*rise, *[_wp(q, f"across{i + 1}", carry=True)
+                                    for i, q in enumerate(between)],
+                           _wp(q_high, "across", carry=True)])
+    if q_ready is not None:
+        theres.append([*rise, _wp(q_ready, "carry_ready", carry=True)])
+    return theres
+
+
+def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, backs):
     """Every (way there, way home) pair, then, only when asked for (the others failed), a
-    searched way there (the arm clear of the table and of itself; the carried object is
-    checked by the trajectory) with each way home."""
-    yield from ((t, b) for t in theres for b in backs)
-    to = find_route(robot, q_start, place.q_preplace, table=table, motion=settings)
+    searched way there (the arm and the object in the hand clear of the table, the
+    obstacles and the arm itself) with each way home."""
+    yield from ((t, b) for t in _ways_there(robot, q_start, place, q_ready) for b in backs)
+    held = None
+    if not arm_geometry_unavailable(robot):
+        held = attached_box(arm_geometry(robot), target, q_start)
+    to = find_route(robot, q_start, place.q_preplace, table=table, obstacles=obstacles,
+                    held=held, motion=settings)
     if to.success and len(to.vias):
-        there = [Waypoint(q, f"carry_via{i + 1}", object_shapes=OBJECT_NONE, carry=True)
-                 for i, q in enumerate(to.vias)]
+        there = [_wp(q, f"carry_via{i + 1}", carry=True) for i, q in enumerate(to.vias)]
         yield from ((there, b) for b in backs)
 
 

@@ -220,6 +220,17 @@ class PlacePlan:
     def success(self) -> bool:
         return self.status is PlaceStatus.OK
 
+    @property
+    def rest_pose(self) -> NDArray[np.float64] | None:
+        """Where the object comes to rest (4x4, base frame): :attr:`object_pose` lowered
+        from the release height onto the region's surface (a bin's floor); None without a
+        place."""
+        if self.object_pose is None:
+            return None
+        T = np.array(self.object_pose, float)
+        T[2, 3] -= self.region.release_height - self.region.centre[2]
+        return T
+
 
 def _rot_z(a: float) -> NDArray[np.float64]:
     c, s = math.cos(a), math.sin(a)
@@ -349,6 +360,13 @@ def _arm_clearance(robot, configurations, boxes) -> tuple[float, str]:
     return best, name
 
 
+def _down_and_out(q_pre, q, q_ret, n: int = 8) -> NDArray[np.float64]:
+    """Configurations (rad) along the straight joint-space lines the place and the retreat
+    move on (pre-place -> place -> retreat), ``n`` per line, ends included."""
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return np.concatenate([q_pre + s * (q - q_pre), q + s[1:] * (q_ret - q)])
+
+
 def _shifted(T, offset) -> NDArray[np.float64]:
     out = np.array(T, float)
     out[:3, 3] += offset
@@ -449,7 +467,7 @@ def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
         if change > max_change:
             last = f"the pre-place or the retreat needs another posture ({change:.2f} rad)"
             continue
-        d, shape = _arm_clearance(robot, (q, r_pre.q, r_ret.q), [*boxes, *walls])
+        d, shape = _arm_clearance(robot, _down_and_out(r_pre.q, q, r_ret.q), [*boxes, *walls])
         if d < settings.margin:
             last = f"{shape} comes {d * 1e3:.1f} mm from another object"
             continue

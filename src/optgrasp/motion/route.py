@@ -35,7 +35,7 @@ except ImportError as exc:  # a core dependency: say how to get it
                       "pip install 'ompl>=2.0,<3'") from exc
 
 from optgrasp.collision.checker import ArmChecker
-from optgrasp.collision.geometry import arm_geometry
+from optgrasp.collision.geometry import Shape, arm_geometry
 from optgrasp.collision.selfcollision import self_collision, self_collision_unavailable
 from optgrasp.errors import InvalidInput
 from optgrasp.motion.settings import MotionSettings
@@ -206,11 +206,14 @@ def _search(robot: Robot, a: NDArray[np.float64], b: NDArray[np.float64], checke
 
 
 def route_checker(robot: Robot, *, table: Any = None, target: Any = None, obstacles: Any = None,
-                  motion: MotionSettings, resolution: float) -> ArmChecker:
+                  held: Shape | None = None, motion: MotionSettings,
+                  resolution: float) -> ArmChecker:
     """The checker of a route's states and lines: ``motion``'s margins (m) to ``table``,
-    ``target`` and ``obstacles`` (base frame), the robot's own links apart, lines checked
-    every ``resolution`` (m) of shape motion."""
+    ``target`` and ``obstacles`` (base frame), the robot's own links apart, with ``held``
+    (a shape on the arm's last joint: the object carried) kept off the table and the
+    obstacles too; lines checked every ``resolution`` (m) of shape motion."""
     return ArmChecker(arm_geometry(robot), table=table, target=target, obstacles=obstacles,
+                      held=held,
                       table_margin=motion.table_margin, arm_table_margin=motion.arm_table_margin,
                       object_margin=motion.object_margin, obstacle_margin=motion.obstacle_margin,
                       resolution=resolution,
@@ -219,14 +222,17 @@ def route_checker(robot: Robot, *, table: Any = None, target: Any = None, obstac
 
 
 def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any = None,
-               target: Any = None, obstacles: Any = None, motion: MotionSettings | None = None,
+               target: Any = None, obstacles: Any = None, held: Shape | None = None,
+               motion: MotionSettings | None = None,
                settings: RouteSettings | None = None) -> Route:
     """Via configurations (rad) that take the arm from ``q_from`` to ``q_to`` along straight
     joint-space lines that keep ``motion``'s table and object margins (m) to ``table`` (a
     plane or a box) and ``target`` (the object's box), and its obstacle margin to
     ``obstacles`` (:class:`~optgrasp.collision.obstacles.Obstacles`: the other objects and
     unexplained points), base frame, and the robot's own links apart, searched by OMPL's
-    ``settings.planner``. Every arm shape is kept off the object, fingers included. Bad input raises
+    ``settings.planner``. Every arm shape is kept off the object, fingers included; ``held``
+    (:func:`~optgrasp.collision.geometry.attached_box`: the object in the hand) is kept off
+    the table and the obstacles like the fingers. Bad input raises
     :class:`~optgrasp.errors.InvalidInput`; an end in collision or a search that runs out
     of time or nodes gives ``success`` False with the reason."""
 
@@ -245,7 +251,7 @@ def find_route(robot: Robot, q_from: ArrayLike, q_to: ArrayLike, *, table: Any =
         ends.append(q)
     a, b = ends
     checker = route_checker(robot, table=table, target=target, obstacles=obstacles,
-                            motion=motion, resolution=settings.resolution)
+                            held=held, motion=motion, resolution=settings.resolution)
 
     def done(path, ok, message, nodes=0, simplify_s=0.0):
         path = np.asarray(path, dtype=float).reshape(-1, robot.nq)

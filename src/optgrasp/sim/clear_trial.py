@@ -17,8 +17,10 @@ import numpy as np
 
 from optgrasp.clear import JUSTINA_BIN as BIN
 from optgrasp.clear import clear_table
+from optgrasp.collision.geometry import BoxObstacle
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp.baselines import plan_thesis
+from optgrasp.grasp.place import footprint_clearance
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.perception.synthetic import CATALOGUE
 from optgrasp.sim.camera import Kinect
@@ -27,8 +29,10 @@ from optgrasp.sim.scene import reset
 from optgrasp.sim.trial import Q_REST
 
 CLEAR_STRATEGIES = ("clutter", "blind", "thesis")
-#: where the objects stand (x, y ranges, m, base frame): the front right of the table
-CLUTTER_REGION = ((0.32, 0.60), (-0.52, 0.02))
+#: where the objects stand (x, y ranges, m, base frame): the front right of the table, no
+#: deeper than the arm reaches into it (beyond x = 0.48 m its grasps of the catalogue
+#: objects, alone on the table, fail one time in three and more; the robot would step closer)
+CLUTTER_REGION = ((0.30, 0.48), (-0.52, 0.02))
 FLAT = ("book", "game controller", "chocolate bar")
 ON_TOP = ("milk drink", "juice box")
 #: head angles (pan, tilt; rad): the table only, and one that also sees the floor
@@ -68,9 +72,18 @@ class ClearTrialResult:
     rounds_detail: tuple[dict, ...] = field(default=(), repr=False)
 
 
-def _footprint_radius(name: str) -> float:
-    s = CATALOGUE[name].size
-    return 0.5 * math.hypot(s[0], s[1])
+#: least gap (m) between the footprints of two objects that do not touch on purpose
+SPACING = 0.02
+
+
+def _footprint(o: ClutterObject) -> BoxObstacle:
+    """``o``'s footprint as an upright box at its (x, y, yaw) (base frame; its height does
+    not matter to :func:`~optgrasp.grasp.place.footprint_clearance`)."""
+    c, s = math.cos(o.yaw), math.sin(o.yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = (o.x, o.y)
+    return BoxObstacle(T, np.asarray(o.size, float))
 
 
 def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
@@ -105,8 +118,8 @@ def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
 
 
 def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject] | None:
-    """The objects after the touching pair at random free spots (2 cm between footprint
-    circles); a stacked one on its support. None when one finds no spot in 200 draws."""
+    """The objects after the touching pair at random free spots (:data:`SPACING` between
+    footprints); a stacked one on its support. None when one finds no spot in 200 draws."""
     (x0, x1), (y0, y1) = CLUTTER_REGION
     out = list(objects[:2])
     for o in objects[2:]:
@@ -115,12 +128,13 @@ def _scatter(objects: list[ClutterObject], rng) -> list[ClutterObject] | None:
             out.append(ClutterObject(o.name, s.x, s.y, s.yaw + float(rng.uniform(-0.3, 0.3)),
                                      o.on))
             continue
-        r = _footprint_radius(o.name)
+        feet = [_footprint(p) for p in out if p.on is None]
         for _ in range(200):
-            x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
-            if all(math.hypot(x - p.x, y - p.y) > r + _footprint_radius(p.name) + 0.02
-                   for p in out):
-                out.append(ClutterObject(o.name, x, y, float(rng.uniform(-1.5, 1.5))))
+            c = ClutterObject(o.name, float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                              float(rng.uniform(-1.5, 1.5)))
+            f = _footprint(c)
+            if footprint_clearance(f.frame, f.extents, feet) > SPACING:
+                out.append(c)
                 break
         else:
             return None
