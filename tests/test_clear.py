@@ -130,3 +130,21 @@ def test_the_synthetic_table_loses_only_the_object_a_grasp_holds():
     assert world.take(T) is None and len(world.objects) == 2
     T[:3, 3] = (0.4, -0.3, 0.79)
     assert world.take(T).name == "milk drink" and [o.name for o in world.objects] == ["juice box"]
+
+
+def test_what_stands_beside_the_table_is_not_on_it():
+    from types import SimpleNamespace
+
+    from optgrasp.clear import on_table
+
+    syn = make_scene([place("milk drink", 0.40, -0.30), place("juice box", 0.40, -0.10)],
+                     camera_pose=HEAD, rng=0)
+    scene = perceive(syn.cloud)
+    assert on_table(scene, syn.cloud) == [0, 1]
+    # an object in the bin at the table's side, its top above the table's height
+    in_bin = SimpleNamespace(box_centre=np.array([0.10, -0.60, 0.80]))
+    beside = SimpleNamespace(plane=scene.plane, objects=[scene.objects[0], in_bin,
+                                                         scene.objects[1]])
+    assert on_table(beside, syn.cloud) == [0, 2]
+    assert pick_order(beside, among=on_table(beside, syn.cloud)) in ([0, 2], [2, 0])
+    assert on_table(SimpleNamespace(plane=scene.plane, objects=[]), syn.cloud) == []

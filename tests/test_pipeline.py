@@ -427,3 +427,26 @@ def test_the_trajectory_s_gripper_width_reaches_the_driver(robot, table_scene):
     assert rep.state is PickState.DONE, rep.reason
     opens = [c.data for c in drv.commands if c.kind == "open_gripper"]
     assert opens == [pytest.approx(gripper_angle(drv.servo_map.gripper, 0.08))]
+
+
+def test_a_fixture_is_kept_clear_by_the_grasp_and_the_motion(robot, table_scene):
+    # a board standing on the table between the two objects, which the camera does not see
+    board = np.eye(4)
+    board[:3, 3] = (0.38, -0.35, 0.75 + 0.075)
+    rep = pick(robot, table_scene.cloud, select=0, fixtures=((board, (0.20, 0.01, 0.15)),))
+    assert rep.state is PickState.PLANNED, rep.reason
+    assert "fixture 1" in rep.plan.settings["obstacles"]
+    # the side grasp chosen without the board would put the arm through it
+    assert rep.plan.label != pick(robot, table_scene.cloud, select=0).plan.label
+    margin = MotionSettings().obstacle_margin
+    for seg in rep.trajectory.segments:
+        assert seg.clearance.obstacle >= margin
+    # seen by the blind pick too: fixtures are known, not perceived
+    blind = pick(robot, table_scene.cloud, select=0, avoid_obstacles=False,
+                 fixtures=((board, (0.20, 0.01, 0.15)),))
+    assert blind.state is PickState.PLANNED, blind.reason
+    assert list(blind.plan.settings["obstacles"]) == ["fixture 1"]
+    with pytest.raises(InvalidInput, match="fixtures must be a tuple of boxes, got dict"):
+        pick(robot, table_scene.cloud, fixtures={})
+    with pytest.raises(InvalidInput, match=r"fixtures\[0\] extents must be three sizes > 0"):
+        pick(robot, table_scene.cloud, fixtures=((board, (0.2, 0.0, 0.1)),))

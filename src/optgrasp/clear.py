@@ -132,15 +132,15 @@ def pick_order(scene, reference=None, skip=(), among=None) -> list[int]:
     after those. Objects near a centre of ``skip`` (box centres that failed before) come
     last."""
     objs = scene.objects
+    pool = range(len(objs)) if among is None else among
     ref = np.zeros(2) if reference is None else np.asarray(reference, float)[:2]
-    below = {o.supported_by for o in objs if o.supported_by is not None}
+    below = {objs[i].supported_by for i in pool if objs[i].supported_by is not None}
     keys = []
-    for i, o in enumerate(objs):
-        if among is not None and i not in among:
-            continue
+    for i in pool:
+        o = objs[i]
         # the neighbours, without the object it stands on and those standing on it
-        others = [as_box(p) for j, p in enumerate(objs)
-                  if j != i and j != o.supported_by and p.supported_by != i]
+        others = [as_box(objs[j]) for j in pool
+                  if j != i and j != o.supported_by and objs[j].supported_by != i]
         gap = footprint_clearance(o.frame, o.extents, others) if others else np.inf
         failed = any(np.linalg.norm(o.box_centre - np.asarray(s)) < SAME_OBJECT for s in skip)
         keys.append((failed, i in below, o.supported_by is None, -min(gap, OBSTRUCTED),
@@ -180,6 +180,9 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     for bad in ("driver", "select", "T_base_camera", "rate_hz"):
         if bad in options:
             raise InvalidInput(f"pick_options must not set {bad!r}: clear_table sets it")
+    # the bin is a known fixture: the picks and the carries keep clear of its walls
+    fixtures = tuple(options.get("fixtures", ()))
+    options["fixtures"] = (*fixtures, *bin_region.walls())
     t0 = time.perf_counter()
     reports: list[ObjectReport] = []
     failed: list[np.ndarray] = []
@@ -211,8 +214,9 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         if any(np.linalg.norm(obj.box_centre - f) < SAME_OBJECT for f in failed):
             return done(ClearState.STUCK, f"{len(on)} object(s) left that could not be "
                         "taken", scene)
-        rep = _clear_one(robot, cloud, k, driver, bin_region, in_bin, on_picked, rate_hz,
-                         place_settings, motion_settings, options, len(reports) + 1, q_home)
+        rep = _clear_one(robot, cloud, k, driver, bin_region, (in_bin, fixtures), on_picked,
+                         rate_hz, place_settings, motion_settings, options, len(reports) + 1,
+                         q_home)
         reports.append(rep)
         if rep.placed:
             in_bin.append(BoxObstacle(rep.place.rest_pose, np.asarray(obj.extents, float)))
@@ -259,10 +263,12 @@ def _look(robot, cloud_source, T_base_camera):
 _PLANNING_FAILURES = (PickState.NO_OBJECT, PickState.UNREACHABLE, PickState.TRAJECTORY_INVALID)
 
 
-def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_picked,
+def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, known, on_picked,
                rate_hz: float, place_settings, motion_settings, options: dict,
                round_: int, q_home) -> ObjectReport:
-    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and go to ``q_home``."""
+    """Pick object ``k`` of ``cloud``'s scene, put it on ``region`` and go to ``q_home``;
+    ``known``: the boxes in the bin and the fixtures other than the bin (base frame)."""
+    in_bin, fixtures = known
     t0 = time.perf_counter()
     r = pick(robot, cloud, driver=driver, select=k, rate_hz=rate_hz,
              motion_settings=motion_settings, **options)
@@ -302,7 +308,7 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
         return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
                       place)
     q_ready = profile_of(robot).ready
-    obstacles = _carry_obstacles(r, obj, in_bin, options.get("avoid_obstacles", True))
+    obstacles = _carry_obstacles(r, obj, in_bin, fixtures, options)
     traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready,
                         obstacles)
     if not traj.success:
@@ -315,14 +321,18 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, in_bin, on_pic
     return report(ClearOutcome.PLACED, f"placed in {region.name}", place, traj)
 
 
-def _carry_obstacles(r, obj, in_bin, avoid: bool) -> Obstacles:
+def _carry_obstacles(r, obj, in_bin, fixtures, options: dict) -> Obstacles:
     """What the carry keeps clear of: the objects left on the table and the unexplained
-    points of the pick's cloud (unless the pick was blind to them), and the objects already
-    in the bin (base frame)."""
-    table_side = scene_obstacles(r.scene, r.cloud, obj) if avoid else Obstacles()
-    return Obstacles([*table_side.items,
+    points of the pick's cloud (unless the pick was blind to them: ``avoid_obstacles``
+    False), the objects already in the bin and the ``fixtures`` (boxes; base frame). The
+    bin's walls are checked by :func:`walls_hit`."""
+    table_side = (scene_obstacles(r.scene, r.cloud, obj).items
+                  if options.get("avoid_obstacles", True) else ())
+    return Obstacles([*table_side,
                       *[box_obstacle(b, name=f"object {i + 1} in the bin")
-                        for i, b in enumerate(in_bin)]])
+                        for i, b in enumerate(in_bin)],
+                      *[box_obstacle(b, name=f"fixture {i + 1}")
+                        for i, b in enumerate(fixtures)]])
 
 
 def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,

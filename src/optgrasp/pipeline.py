@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.collision.obstacles import Obstacles, scene_obstacles
+from optgrasp.collision.geometry import as_box
+from optgrasp.collision.obstacles import Obstacles, box_obstacle, scene_obstacles
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
@@ -200,7 +201,9 @@ class PickConfig:
     ``perceive_options`` go to :func:`~optgrasp.perception.perceive`; ``avoid_obstacles``:
     the grasp (default planner) and the motion keep clear of the scene's other objects and
     of the points no object explains (False: only the table and the target count, as
-    before clutter was modelled).
+    before clutter was modelled); ``fixtures``: known solid boxes beside the table
+    (``.frame``/``.extents``, base frame; e.g. a bin's walls) that the grasp and the
+    motion always keep clear of.
     """
 
     select: str | int = "nearest"
@@ -216,9 +219,15 @@ class PickConfig:
     above: float = 0.10
     perceive_options: dict[str, Any] | None = None
     avoid_obstacles: bool = True
+    fixtures: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rate_hz", check_rate(self.rate_hz))
+        if not isinstance(self.fixtures, (tuple, list)):
+            raise InvalidInput(f"fixtures must be a tuple of boxes, got "
+                               f"{type(self.fixtures).__name__}")
+        object.__setattr__(self, "fixtures", tuple(
+            as_box(b, f"fixtures[{i}]") for i, b in enumerate(self.fixtures)))
         if not isinstance(self.avoid_obstacles, bool):
             raise InvalidInput(f"avoid_obstacles must be True or False, got "
                                f"{self.avoid_obstacles!r}")
@@ -331,8 +340,10 @@ class _Stages:
         object explains (base frame; the baselines, or a given planner, take none)."""
         cfg, record = self.cfg, self.record
         # none: an empty set, so that the planner does not derive them from the scene
-        record.obstacles = (scene_obstacles(record.scene, record.cloud, obj)
-                            if cfg.avoid_obstacles else Obstacles())
+        seen = (scene_obstacles(record.scene, record.cloud, obj).items
+                if cfg.avoid_obstacles else ())
+        record.obstacles = Obstacles([*seen, *(box_obstacle(b, name=f"fixture {i + 1}")
+                                               for i, b in enumerate(cfg.fixtures))])
         extra = {} if cfg.planner is not None else {"obstacles": record.obstacles}
         return _feasible(cfg.planner or plan_grasp, self.robot, obj, record.scene,
                          weights=cfg.weights, gripper=cfg.gripper, q_current=self.q_start,

@@ -10,6 +10,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp.baselines import FIXED_HAND
 from optgrasp.grasp.place import (
     HeldObject,
+    PlacePlan,
     PlaceRegion,
     PlaceSettings,
     PlaceStatus,
@@ -116,6 +117,12 @@ def test_a_bin_releases_the_object_above_its_rim(robot, make_object):
     plan = plan_place(robot, held, None, b, q_current=(-0.9, 0.2, 0.3, 2.0, 0.0, 0.5, 0.0))
     assert plan.success, plan.reason
     assert plan.object_pose[2, 3] - JUICE[2] / 2 == pytest.approx(0.55 + 0.12 + 0.03)
+    # where it lands: on the bin's floor, below the release pose
+    rest = plan.rest_pose
+    assert rest[2, 3] - JUICE[2] / 2 == pytest.approx(0.55)
+    np.testing.assert_allclose(rest[:3, :3], plan.object_pose[:3, :3])
+    np.testing.assert_allclose(rest[:2, 3], plan.object_pose[:2, 3])
+    assert PlacePlan(PlaceStatus.UNREACHABLE, "", b).rest_pose is None
 
 
 def test_a_held_object_wider_than_the_opening_is_refused(robot, make_object):

@@ -183,3 +183,45 @@ def test_an_edge_check_asking_where_the_edge_stops_is_refused():
     with pytest.raises(NotImplementedError, match=r"edges are checked whole: the planners of "):
         _EdgeValidator.checkMotion(whole, state, state, object())
     assert "KPIECE1" not in PLANNERS and "BKPIECE1" not in PLANNERS
+
+
+def _held_clearance(robot, path, held, obstacle, step=0.002):
+    """Densely sampled clearance (m) of the held box along the polyline ``path``."""
+    geom = arm_geometry(robot)
+    obstacle = col.as_obstacle(obstacle)
+    worst = np.inf
+    for qa, qb in zip(path[:-1], path[1:], strict=True):
+        n = int(np.ceil(np.abs(qb - qa) @ geom.reach() / step)) + 1
+        Q = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
+        poses = geom.joint_frames(Q)[:, held.joint] @ held.placement
+        worst = min(worst, col.clearance(obstacle, (held,), poses[:, None])[0])
+    return worst
+
+
+def test_a_held_object_that_would_clip_the_table_edge_gets_a_route_around_it(robot):
+    # a 4 cm box hanging 1 cm below the hand at the top-down pre-grasp, carried down past
+    # the table's near edge: the arm alone may go straight, the box may not
+    T = robot.fk(Q_TOP)
+    frame = np.eye(4)
+    frame[:3, 3] = T[:3, 3] - (0.0, 0.0, 0.03)
+    held = col.attached_box(arm_geometry(robot), col.BoxObstacle(frame, np.array(
+        [0.05, 0.05, 0.04])), Q_TOP)
+    q_down = np.array([0.962, 0.315, -0.261, -0.429, 0.447, -1.35, 0.1])
+    assert find_route(robot, Q_TOP, q_down, table=TABLE).vias.shape == (0, robot.nq)
+    assert _held_clearance(robot, [Q_TOP, q_down], held, TABLE) < 0.0
+    r = find_route(robot, Q_TOP, q_down, table=TABLE, held=held)
+    assert r.success, r.message
+    assert len(r.vias) >= 1
+    path = [Q_TOP, *r.vias, q_down]
+    assert _held_clearance(robot, path, held, TABLE) >= MotionSettings().table_margin - 1e-4
+    assert _min_clearance(robot, path, TABLE) >= MotionSettings().table_margin - 1e-4
+
+
+def test_a_held_shape_on_another_link_is_refused(robot):
+    geom = arm_geometry(robot)
+    box = col.BoxObstacle(robot.fk(Q_TOP), np.array([0.05, 0.05, 0.04]))
+    wrong = col.attached_box(geom, box, Q_TOP)
+    wrong = col.Shape(wrong.name, wrong.link, 0, wrong.placement, wrong.kind, wrong.half,
+                      wrong.radius, wrong.geometry)
+    with pytest.raises(InvalidInput, match="held must be a Shape attached to the arm's last"):
+        find_route(robot, Q_TOP, Q_READY, table=TABLE, held=wrong)
