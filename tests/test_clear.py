@@ -148,3 +148,13 @@ def test_what_stands_beside_the_table_is_not_on_it():
     assert on_table(beside, syn.cloud) == [0, 2]
     assert pick_order(beside, among=on_table(beside, syn.cloud)) in ([0, 2], [2, 0])
     assert on_table(SimpleNamespace(plane=scene.plane, objects=[]), syn.cloud) == []
+
+
+def test_an_object_still_on_the_table_after_its_carry_was_missed_not_placed():
+    # the world keeps the object where it was: the grasp held nothing
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    report = clear_table(ROBOT, world, mujoco_arm(), JUSTINA_BIN)
+    assert [o.outcome for o in report.objects] == [ClearOutcome.MISSED]
+    assert "still on the table where it was picked" in report.objects[0].reason
+    assert report.placed == 0 and not report.success
+    assert report.state is ClearState.STUCK and report.remaining == 1

@@ -27,6 +27,7 @@ from optgrasp.collision.geometry import (
     clearance,
 )
 from optgrasp.collision.obstacles import Obstacles, box_obstacle, scene_obstacles
+from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.grasp.place import (
@@ -53,8 +54,9 @@ from optgrasp.profile import profile_of
 #: objects are released 3 cm above the rim
 JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_height=0.10,
                           drop_height=0.03, name="bin")
-#: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm)
-BIN_SETTINGS = PlaceSettings(margin=0.01)
+#: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm), packed
+#: against the walls and each other rather than spread
+BIN_SETTINGS = PlaceSettings(margin=0.01, soft_clearance=0.0, pack=1.0)
 #: a footprint gap (m) below which an object counts as obstructed by a neighbour
 OBSTRUCTED = 0.05
 #: two detections whose box centres are this close (m) are taken as the same object
@@ -65,6 +67,7 @@ class ClearOutcome(StrEnum):
     """What happened to one object."""
 
     PLACED = "placed"
+    MISSED = "missed"                      # the pick and the carry ran, but the object stayed
     PICK_FAILED = "pick_failed"            # the pick ended in a failure state
     NO_PLACE = "no_place"                  # no place pose for it (it stays in the hand)
     CARRY_FAILED = "carry_failed"          # no collision-free motion to the place pose
@@ -169,20 +172,9 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     it, withdraws and goes back to where the arm stood when clearing began (so that every
     pick starts from there). It ends when the table is empty, when every object left has
     failed, when the arm fails or an object could not be put down (it is still in the hand), or
-    after ``max_rounds`` rounds."""
-    if not isinstance(bin_region, PlaceRegion):
-        raise InvalidInput(f"bin_region must be a PlaceRegion, got {type(bin_region).__name__}")
-    if driver is None:
-        raise InvalidInput("clear_table needs a driver: the objects are moved, not only planned")
-    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
-        raise InvalidInput(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
-    options = dict(pick_options or {})
-    for bad in ("driver", "select", "T_base_camera", "rate_hz"):
-        if bad in options:
-            raise InvalidInput(f"pick_options must not set {bad!r}: clear_table sets it")
-    # the bin is a known fixture: the picks and the carries keep clear of its walls
-    fixtures = tuple(options.get("fixtures", ()))
-    options["fixtures"] = (*fixtures, *bin_region.walls())
+    after ``max_rounds`` rounds. An object found again where it was picked, after its
+    carry, was not held: its report says MISSED."""
+    options, fixtures = _clear_options(driver, bin_region, max_rounds, pick_options)
     t0 = time.perf_counter()
     reports: list[ObjectReport] = []
     failed: list[np.ndarray] = []
@@ -205,6 +197,12 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         if scene is None:
             return done(ClearState.NO_TABLE, cloud)
         on = on_table(scene, cloud)
+        if reports and reports[-1].placed and _still_there(reports[-1], scene, on):
+            reports[-1] = replace(reports[-1], outcome=ClearOutcome.MISSED, reason=(
+                "the object is still on the table where it was picked: the grasp did not "
+                "hold it"))
+            in_bin.pop()
+            failed.append(reports[-1].centre)
         if not on:
             return done(ClearState.EMPTY, "the table is empty", scene)
         if len(reports) >= max_rounds:
@@ -227,6 +225,33 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             return done(ClearState.HOLDING, rep.reason, scene)
         else:
             failed.append(np.asarray(obj.box_centre, float))
+
+
+def _clear_options(driver, bin_region, max_rounds, pick_options) -> tuple[dict, tuple]:
+    """The checked pick options, the bin's walls among their fixtures, and the fixtures
+    given (InvalidInput naming a bad argument)."""
+    if not isinstance(bin_region, PlaceRegion):
+        raise InvalidInput(f"bin_region must be a PlaceRegion, got {type(bin_region).__name__}")
+    if driver is None:
+        raise InvalidInput("clear_table needs a driver: the objects are moved, not only planned")
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
+        raise InvalidInput(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
+    options = dict(pick_options or {})
+    for bad in ("driver", "select", "T_base_camera", "rate_hz"):
+        if bad in options:
+            raise InvalidInput(f"pick_options must not set {bad!r}: clear_table sets it")
+    # the bin is a known fixture: the picks and the carries keep clear of its walls
+    fixtures = tuple(options.get("fixtures", ()))
+    options["fixtures"] = (*fixtures, *bin_region.walls())
+    return options, fixtures
+
+
+def _still_there(rep: ObjectReport, scene, on) -> bool:
+    """Whether an object of ``scene`` on the table (indices ``on``) stands where ``rep``'s
+    object was picked: its box centre within :data:`SAME_OBJECT`, its extents alike."""
+    return any(np.linalg.norm(scene.objects[i].box_centre - rep.centre) < SAME_OBJECT
+               and np.all(np.abs(np.sort(scene.objects[i].extents) - np.sort(rep.extents))
+                          < SAME_OBJECT) for i in on)
 
 
 def on_table(scene, cloud) -> list[int]:
@@ -360,8 +385,9 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
                       object_shapes=OBJECT_NONE),
              Waypoint(place.q_retreat, "withdraw", near=True, object_shapes=OBJECT_NONE)]
     q_out = raised_configuration(robot, place.retreat_pose, place.q_retreat, 0.10)
-    steps.append(Waypoint(place.q_preplace if q_out is None else q_out, "lift_out",
-                          near=True, object_shapes=OBJECT_NONE))
+    if q_out is None or self_contact(robot, (q_out,)):
+        q_out = place.q_preplace  # checked by plan_place
+    steps.append(Waypoint(q_out, "lift_out", near=True, object_shapes=OBJECT_NONE))
     # the ways home: through the ready posture, back over the table first, or searched
     ready = [] if q_ready is None else [_wp(q_ready, "ready")]
     backs = [[*ready, _wp(q_home, "home")], [_wp(q_start, "back"), *ready, _wp(q_home, "home")]]
@@ -421,7 +447,11 @@ def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, ba
     held = None
     if not arm_geometry_unavailable(robot):
         held = attached_box(arm_geometry(robot), target, q_start)
-    to = find_route(robot, q_start, place.q_preplace, table=table, obstacles=obstacles,
+    # the arm kept off the whole bin as walls_hit wants it, the object off its walls
+    walls = [box_obstacle(w, name=f"the bin's wall {i + 1}")
+             for i, w in enumerate(place.region.walls())]
+    to = find_route(robot, q_start, place.q_preplace, table=table,
+                    target=place.region.bounds(), obstacles=Obstacles([*obstacles.items, *walls]),
                     held=held, motion=settings)
     if to.success and len(to.vias):
         there = [_wp(q, f"carry_via{i + 1}", carry=True) for i, q in enumerate(to.vias)]

@@ -13,6 +13,7 @@ from optgrasp.ik.solve import solve_ik  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
 from optgrasp.sim.clear_trial import (  # noqa: E402
     CLEAR_STRATEGIES,
+    CLUTTER_REGION,
     draw_scene,
     strategy_options,
 )
@@ -83,9 +84,14 @@ def test_scenes_have_touching_pairs_stacks_and_the_floor():
     specs = [draw_scene(i, rng) for i in range(6)]
     for s in specs:
         assert 3 <= len(s.objects) <= 6
-        a, b = s.objects[:2]  # side by side, 1 mm apart
-        assert np.hypot(a.x - b.x, a.y - b.y) == pytest.approx(
-            0.5 * (a.size[1] + b.size[1]) + 0.001)
+        a, b = s.objects[:2]  # end to end along their x axes, 1 mm apart
+        assert a.yaw == b.yaw
+        along = np.array([np.cos(a.yaw), np.sin(a.yaw)])
+        np.testing.assert_allclose(np.array([b.x - a.x, b.y - a.y]),
+                                   (0.5 * (a.size[0] + b.size[0]) + 0.001) * along)
+        (x0, x1), (y0, y1) = CLUTTER_REGION
+        for o in s.objects:  # within the region the arm reaches
+            assert x0 - 1e-9 <= o.x <= x1 + 1e-9 and y0 - 1e-9 <= o.y <= y1 + 1e-9
     assert [s.stack for s in specs] == [True, False, False, True, False, False]
     assert [s.floor for s in specs] == [True, False] * 3
     assert all(any(o.on is not None for o in s.objects) for s in specs if s.stack)

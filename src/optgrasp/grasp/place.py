@@ -166,7 +166,9 @@ class PlaceSettings:
     that term's weight; ``approach_height``: the pre-place is that much above the place;
     ``retreat``: after the release the hand backs off this far along its approach;
     ``release_gap``: the fingers open this much wider than the object;
-    ``max_candidates``: most candidates whose pre-place and retreat are solved."""
+    ``max_candidates``: most candidates whose pre-place and retreat are solved; ``pack``:
+    weight of a term that prefers snug spots (the footprint near a wall of the region or
+    another object, leaving room for the next: a bin's packing), 0 for none."""
 
     step: float = 0.03
     yaws: int = 16
@@ -177,10 +179,11 @@ class PlaceSettings:
     retreat: float = 0.08
     release_gap: float = 0.02
     max_candidates: int = 40
+    pack: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("step", "margin", "soft_clearance", "approach_height", "retreat",
-                     "release_gap", "clearance"):
+                     "release_gap", "clearance", "pack"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0) or \
                     (name == "step" and v <= 0):
@@ -332,8 +335,10 @@ def box_distance(pose, extents, box: col.BoxObstacle) -> float:
 
 
 def _cost(robot, q, q_current, weights: GraspWeights, gap: float,
-          settings: PlaceSettings) -> dict[str, float]:
-    """The grasp objective's joint, travel and limit terms at ``q`` and the clearance term."""
+          settings: PlaceSettings, snug: float = 0.0) -> dict[str, float]:
+    """The grasp objective's joint, travel and limit terms at ``q``, the clearance term and,
+    with ``settings.pack``, the packing term of the spot's ``snug`` (0 touching a wall or
+    another object .. 1 far from every one)."""
     lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     terms = {"joint": float(thesis_cost(q, weights.joint)),
@@ -342,6 +347,8 @@ def _cost(robot, q, q_current, weights: GraspWeights, gap: float,
         terms["travel"] = weights.travel * float(np.sum((q - q_current) ** 2))
     short = max(0.0, settings.soft_clearance - gap) / max(settings.soft_clearance, 1e-9)
     terms["clearance"] = settings.clearance * short ** 2
+    if settings.pack:
+        terms["pack"] = settings.pack * snug
     return terms
 
 
@@ -422,7 +429,7 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
                              region, time_s=time.perf_counter() - t0)
     T_obj_tool = np.linalg.inv(held.T_tool_object)
     found, why = _best_place(robot, held, spots, T_obj_tool, boxes, q_current, weights,
-                             settings, region.walls())
+                             settings, region)
     width = min(gripper.max_opening, held.grip_width + settings.release_gap)
     if isinstance(found, PlaceStatus):
         return PlacePlan(found, why, region, candidates=len(spots),
@@ -431,10 +438,22 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
                      time_s=time.perf_counter() - t0, **found)
 
 
+def _wall_gaps(region: PlaceRegion, spots, extents) -> NDArray[np.float64]:
+    """Gap (m) between each spot's footprint (upright, ``extents``) and the nearest edge of
+    ``region``."""
+    local = (spots[:, :3, 3] - np.asarray(region.centre)) @ region.frame[:3, :3]
+    R = np.swapaxes(region.frame[:3, :3], 0, 1) @ spots[:, :3, :3]
+    reach = np.abs(R[:, :2, :2]) @ (0.5 * np.asarray(extents, float)[:2])
+    return np.min(0.5 * np.asarray(region.size) - np.abs(local[:, :2]) - reach, axis=1)
+
+
 def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
-                weights: GraspWeights, settings: PlaceSettings, walls=()):
+                weights: GraspWeights, settings: PlaceSettings, region: PlaceRegion):
     """The cheapest feasible spot as PlacePlan fields, or (status, reason) of the failure."""
+    walls = region.walls()
     gaps = np.array([footprint_clearance(T, held.extents, boxes) for T in spots])
+    scale = 0.5 * min(region.size)
+    snug = np.clip(np.minimum(gaps, _wall_gaps(region, spots, held.extents)) / scale, 0.0, 1.0)
     free = np.flatnonzero(gaps >= settings.margin)
     if free.size == 0:
         return PlaceStatus.OCCUPIED, (
@@ -448,7 +467,7 @@ def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
         tool = spots[i] @ T_obj_tool
         res = warm.ik(tool, q_current)
         if res.success and robot.within_limits(res.q, tol=1e-9):
-            terms = _cost(robot, res.q, q_current, weights, gaps[i], settings)
+            terms = _cost(robot, res.q, q_current, weights, gaps[i], settings, snug[i])
             scored.append((sum(terms.values()), int(i), tool, res.q, terms))
     if not scored:
         return PlaceStatus.UNREACHABLE, (

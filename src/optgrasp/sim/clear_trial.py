@@ -88,17 +88,21 @@ def _footprint(o: ClutterObject) -> BoxObstacle:
 
 def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
     """Scene ``index``: 3-6 catalogue objects in :data:`CLUTTER_REGION`, the first two
-    touching side by side; every third scene a stack (a small object on a flat one);
+    touching end to end (side by side along their narrow faces, two boxes longer than the
+    gripper's opening leave no grasp of either: the fingers would have to pass between
+    them); every third scene a stack (a small object on a flat one);
     every other scene seen with the floor in view."""
     (x0, x1), (y0, y1) = CLUTTER_REGION
     n = int(rng.integers(3, 7))
     stack = index % 3 == 0
     names = [str(nm) for nm in rng.choice(sorted(CATALOGUE), size=n)]
-    a = ClutterObject(names[0], float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
-                      float(rng.uniform(-0.4, 0.4)))
-    wa, wb = CATALOGUE[a.name].size[1], CATALOGUE[names[1]].size[1]
-    d = 0.5 * (wa + wb) + 0.001  # side by side along a's y axis, 1 mm apart
-    b = ClutterObject(names[1], a.x - d * math.sin(a.yaw), a.y + d * math.cos(a.yaw), a.yaw)
+    # end to end along their long (x) axes, 1 mm apart, the pair across the table
+    yaw = 0.5 * math.pi + float(rng.uniform(-0.4, 0.4))
+    d = 0.5 * (CATALOGUE[names[0]].size[0] + CATALOGUE[names[1]].size[0]) + 0.001
+    dx, dy = d * math.cos(yaw), d * math.sin(yaw)
+    a = ClutterObject(names[0], float(rng.uniform(max(x0, x0 - dx), min(x1, x1 - dx))),
+                      float(rng.uniform(y0, y1 - dy)), yaw)
+    b = ClutterObject(names[1], a.x + dx, a.y + dy, yaw)
     objects = [a, b]
     if stack:
         bottom = str(rng.choice(FLAT))
