@@ -158,3 +158,26 @@ def test_an_object_still_on_the_table_after_its_carry_was_missed_not_placed():
     assert "still on the table where it was picked" in report.objects[0].reason
     assert report.placed == 0 and not report.success
     assert report.state is ClearState.STUCK and report.remaining == 1
+
+
+def test_an_object_the_bin_cannot_take_is_put_back_where_it_was_picked():
+    from optgrasp.grasp.place import PlaceRegion
+
+    far = PlaceRegion((1.6, -1.0, 0.4), (0.3, 0.3), kind="bin", wall_height=0.2,
+                      drop_height=0.05, name="far bin")
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    arm = mujoco_arm()
+    q0 = arm.read_state().q
+    report = clear_table(ROBOT, world, arm, far, on_picked=world.take,
+                         on_put_back=world.put_back)
+    (rep,) = report.objects
+    assert rep.outcome is ClearOutcome.NO_PLACE and rep.put_back
+    assert "place unreachable" in rep.reason and "put back where it was picked" in rep.reason
+    names = [s.name for s in rep.carry.segments]
+    assert names[:4] == ["put_back", "put_down", "let_go", "back_off"] and names[-1] == "home"
+    (cmd,) = [s.gripper for s in rep.carry.segments if s.gripper is not None]
+    assert cmd.action == "open" and cmd.width > 0.065  # wider than the 65 mm drink
+    # the world has it back, the clearing ends stuck rather than holding, the arm at home
+    assert [o.name for o in world.objects] == ["milk drink"]
+    assert report.state is ClearState.STUCK and report.remaining == 1
+    np.testing.assert_allclose(arm.read_state().q, q0, atol=0.05)

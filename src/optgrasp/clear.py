@@ -88,7 +88,9 @@ class ClearState(StrEnum):
 @dataclass(frozen=True, eq=False)
 class ObjectReport:
     """One object tried: the round, where it stood (box centre, extents; base frame), the
-    outcome and why, the pick's report and the place plan (None when not reached)."""
+    outcome and why, the pick's report and the place plan (None when not reached);
+    ``put_back``: an object that could not be put down in the bin was set down again where
+    it was picked."""
 
     round: int
     centre: np.ndarray
@@ -99,6 +101,7 @@ class ObjectReport:
     place: PlacePlan | None = field(default=None, repr=False)
     carry: Any = field(default=None, repr=False)
     time_s: float = 0.0
+    put_back: bool = False
 
     @property
     def placed(self) -> bool:
@@ -157,6 +160,7 @@ class _ArmFault(Exception):
 
 def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: PlaceRegion, *,
                 T_base_camera=None, on_picked: Callable[[np.ndarray], None] | None = None,
+                on_put_back: Callable[[], None] | None = None,
                 max_rounds: int = 20, rate_hz: float = 100.0,
                 place_settings: PlaceSettings | None = None, motion_settings=None,
                 pick_options: dict | None = None) -> ClearReport:
@@ -171,8 +175,9 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     taking the object off its table), plans the place, carries the object there, releases
     it, withdraws and goes back to where the arm stood when clearing began (so that every
     pick starts from there). It ends when the table is empty, when every object left has
-    failed, when the arm fails or an object could not be put down (it is still in the hand), or
-    after ``max_rounds`` rounds. An object found again where it was picked, after its
+    failed, when the arm fails or an object could neither be put in the bin nor back where it
+    was picked (it is still in the hand; ``on_put_back()`` is called after it was put back),
+    or after ``max_rounds`` rounds. An object found again where it was picked, after its
     carry, was not held: its report says MISSED."""
     options, fixtures = _clear_options(driver, bin_region, max_rounds, pick_options)
     t0 = time.perf_counter()
@@ -221,9 +226,12 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             failed.clear()  # the table changed: what a neighbour blocked may be free now
         elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
             return done(ClearState.ARM_FAILED, rep.reason, scene)
-        elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED):
+        elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED) and \
+                not rep.put_back:
             return done(ClearState.HOLDING, rep.reason, scene)
         else:
+            if rep.put_back and on_put_back is not None:
+                on_put_back()
             failed.append(np.asarray(obj.box_centre, float))
 
 
@@ -329,21 +337,57 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, known, on_pick
         place_settings = BIN_SETTINGS if region.kind == "bin" else PlaceSettings()
     place = plan_place(robot, held, r.scene, region, exclude=k, obstacles=tuple(in_bin),
                        table=table, q_current=q_now, settings=place_settings)
-    if not place.success:
-        return report(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}",
-                      place)
     q_ready = profile_of(robot).ready
     obstacles = _carry_obstacles(r, obj, in_bin, fixtures, options)
+
+    def give_up(outcome, reason, traj=None) -> ObjectReport:
+        """Set the object down where it was picked, when that motion is clear."""
+        back = put_back_motion(robot, q_now, r.trajectory, held, table, obstacles,
+                               motion_settings, q_home, q_ready)
+        if back.success:
+            try:
+                execute_segments(driver, robot, back, rate_hz)
+            except _ArmFault as exc:
+                return report(ClearOutcome.EXECUTION_FAILED, f"{reason}; putting it back: "
+                              f"{exc}", place, traj)
+            rep = report(outcome, f"{reason}; put back where it was picked", place, back)
+            return replace(rep, put_back=True)
+        return report(outcome, f"{reason}; not put back: {back.message}", place, traj)
+
+    if not place.success:
+        return give_up(ClearOutcome.NO_PLACE, f"place {place.status.value}: {place.reason}")
     traj = carry_motion(robot, q_now, place, held, table, motion_settings, q_home, q_ready,
                         obstacles)
     if not traj.success:
-        return report(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}",
-                      place, traj)
+        return give_up(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: {traj.message}", traj)
     try:
         execute_segments(driver, robot, traj, rate_hz)
     except _ArmFault as exc:
         return report(ClearOutcome.EXECUTION_FAILED, str(exc), place, traj)
     return report(ClearOutcome.PLACED, f"placed in {region.name}", place, traj)
+
+
+def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacles=None,
+                    settings=None, q_home=None, q_ready=None):
+    """The way back from ``q_start`` (rad, holding ``held``, where the pick left the arm) to
+    the pick's lift and grasp configurations, the release (the gripper opens 2 cm wider
+    than the object, at most fully), the pick's pre-grasp, ``q_ready`` and ``q_home``: the
+    pick's own checked lines walked backwards, checked again against ``table`` and
+    ``obstacles`` (base frame). Its ``success`` False says why it cannot be taken."""
+    settings = MotionSettings() if settings is None else settings
+    q_of = {seg.name: seg.q_to for seg in pick_traj.segments}
+    width = min(JUSTINA_GRIPPER.max_opening, held.grip_width + 0.02)
+    steps = [_wp(q_of["lift"], "put_back", carry=True),
+             Waypoint(q_of["grasp"], "put_down", near=True, object_shapes=OBJECT_NONE),
+             Waypoint(q_of["grasp"], "let_go", hold=settings.gripper_time,
+                      gripper=GripperCommand("open", float(width)), object_shapes=OBJECT_NONE),
+             Waypoint(q_of["approach"], "back_off", near=True, object_shapes=OBJECT_NONE)]
+    steps += [] if q_ready is None else [_wp(q_ready, "ready")]
+    steps.append(_wp(q_start if q_home is None else q_home, "home"))
+    target = BoxObstacle(robot.fk(np.asarray(q_start, float)) @ held.T_tool_object,
+                         np.asarray(held.extents))
+    return plan_motion(robot, q_start, steps, table=table, target=target,
+                       obstacles=obstacles, settings=settings)
 
 
 def _carry_obstacles(r, obj, in_bin, fixtures, options: dict) -> Obstacles:

@@ -76,6 +76,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
         arm.connect()
         with con.status("perceive -> pick -> place, until the table is empty"):
             report = clear_table(robot, world, arm, region, on_picked=world.take,
+                                 on_put_back=world.put_back,
                                  rate_hz=args.rate, max_rounds=args.rounds)
     con.print(report_table(report))
     if args.html or args.view:

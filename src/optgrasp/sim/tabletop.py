@@ -55,3 +55,11 @@ class SyntheticTable:
             return None
         self.taken.append(self.objects.pop(k))
         return self.taken[-1]
+
+    def put_back(self) -> SceneObject | None:
+        """Return the object taken last to where it stood (the robot set it down again where
+        it picked it); None when nothing was taken."""
+        if not self.taken:
+            return None
+        self.objects.append(self.taken.pop())
+        return self.objects[-1]
