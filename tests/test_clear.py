@@ -174,7 +174,11 @@ def test_an_object_the_bin_cannot_take_is_put_back_where_it_was_picked():
     assert rep.outcome is ClearOutcome.NO_PLACE and rep.put_back
     assert "place unreachable" in rep.reason and "put back where it was picked" in rep.reason
     names = [s.name for s in rep.carry.segments]
-    assert names[:4] == ["put_back", "put_down", "let_go", "back_off"] and names[-1] == "home"
+    assert names[:4] == ["put_back", "put_down", "let_go", "back_grasp"] and names[-1] == "home"
+    # the pick's way in, walked backwards
+    way_in = [s.name for s in rep.pick.trajectory.segments if not s.is_hold]
+    way_in = way_in[:way_in.index("grasp") + 1]
+    assert names[3:-1] == [f"back_{n}" for n in reversed(way_in)]
     (cmd,) = [s.gripper for s in rep.carry.segments if s.gripper is not None]
     assert cmd.action == "open" and cmd.width > 0.065  # wider than the 65 mm drink
     # the world has it back, the clearing ends stuck rather than holding, the arm at home

@@ -343,7 +343,7 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, known, on_pick
     def give_up(outcome, reason, traj=None) -> ObjectReport:
         """Set the object down where it was picked, when that motion is clear."""
         back = put_back_motion(robot, q_now, r.trajectory, held, table, obstacles,
-                               motion_settings, q_home, q_ready)
+                               motion_settings, q_home)
         if back.success:
             try:
                 execute_segments(driver, robot, back, rate_hz)
@@ -368,21 +368,25 @@ def _clear_one(robot, cloud, k: int, driver, region: PlaceRegion, known, on_pick
 
 
 def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacles=None,
-                    settings=None, q_home=None, q_ready=None):
+                    settings=None, q_home=None):
     """The way back from ``q_start`` (rad, holding ``held``, where the pick left the arm) to
     the pick's lift and grasp configurations, the release (the gripper opens 2 cm wider
-    than the object, at most fully), the pick's pre-grasp, ``q_ready`` and ``q_home``: the
-    pick's own checked lines walked backwards, checked again against ``table`` and
-    ``obstacles`` (base frame). Its ``success`` False says why it cannot be taken."""
+    than the object, at most fully), then the pick's way in backwards to where it started,
+    and ``q_home``: the pick's own checked lines walked backwards, checked again against
+    ``table`` and ``obstacles`` (base frame). Its ``success`` False says why it cannot be
+    taken."""
     settings = MotionSettings() if settings is None else settings
-    q_of = {seg.name: seg.q_to for seg in pick_traj.segments}
+    segs = [seg for seg in pick_traj.segments if not seg.is_hold]
+    q_of = {seg.name: seg.q_to for seg in segs}
     width = min(JUSTINA_GRIPPER.max_opening, held.grip_width + 0.02)
     steps = [_wp(q_of["lift"], "put_back", carry=True),
              Waypoint(q_of["grasp"], "put_down", near=True, object_shapes=OBJECT_NONE),
              Waypoint(q_of["grasp"], "let_go", hold=settings.gripper_time,
-                      gripper=GripperCommand("open", float(width)), object_shapes=OBJECT_NONE),
-             Waypoint(q_of["approach"], "back_off", near=True, object_shapes=OBJECT_NONE)]
-    steps += [] if q_ready is None else [_wp(q_ready, "ready")]
+                      gripper=GripperCommand("open", float(width)), object_shapes=OBJECT_NONE)]
+    # then every segment of the way in, from the grasp back to where the pick started
+    way_in = segs[:next(i for i, seg in enumerate(segs) if seg.name == "grasp") + 1]
+    steps += [Waypoint(seg.q_from, f"back_{seg.name}", near=seg.near,
+                       object_shapes=OBJECT_NONE) for seg in reversed(way_in)]
     steps.append(_wp(q_start if q_home is None else q_home, "home"))
     target = BoxObstacle(robot.fk(np.asarray(q_start, float)) @ held.T_tool_object,
                          np.asarray(held.extents))
