@@ -11,7 +11,7 @@ objects rather than to the table. Needs an organized cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from optgrasp.perception.orientation import min_area_rectangle
 
@@ -35,12 +35,22 @@ def merge_fragments(
     min_hidden_fraction: float = 0.7,
     max_area_ratio: float = 2.0,
     max_gap: float = 0.15,
+    lows: np.ndarray | None = None,
+    max_inside: float = 0.5,
+    min_gap: float = 0.01,
 ) -> list[np.ndarray]:
     """Merge groups (flat pixel indices) that are pieces of one occluded object.
 
     ``heights`` are the groups' top heights (m), ``uv`` their points projected
     on the table plane, ``object_pixels`` / ``table_pixels`` flat boolean masks
-    of the pixels above the table and on it.
+    of the pixels above the table and on it. With ``lows`` (the groups' lowest
+    heights, m) two pieces are not merged when another group that reaches
+    below their top has at least ``max_inside`` of its footprint inside their
+    union's rectangle: an object standing between them (a row of touching
+    boxes) rather than in front of them (one lying across them, its bottom at
+    their top, does not count). Pieces whose footprints come nearer than
+    ``min_gap`` (m) are not merged either: the hidden part of an object leaves
+    a gap between its visible pieces, two faces that touch are two objects.
     """
     n = len(groups)
     if n < 2:
@@ -60,8 +70,14 @@ def merge_fragments(
             reach = (rects[i].length + rects[j].length) / 2 + max_gap
             if np.linalg.norm(ci - cj) > reach:
                 continue
+            if _footprint_gap(uv[i], uv[j]) < min_gap:
+                continue
             union = min_area_rectangle(np.concatenate([uv[i], uv[j]]))
             if union.area > max_area_ratio * (rects[i].area + rects[j].area):
+                continue
+            if lows is not None and _stands_between(union, uv, lows, i, j,
+                                                    min(heights[i], heights[j]) - height_tol,
+                                                    max_inside):
                 continue
             hidden = _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels,
                                       table_pixels)
@@ -73,6 +89,30 @@ def merge_fragments(
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged
+
+
+def _footprint_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance (m) between the points ``a`` and ``b`` (plane coordinates)."""
+    d, _ = cKDTree(a).query(b, k=1)
+    return float(d.min())
+
+
+def _stands_between(union, uv: list[np.ndarray], lows: np.ndarray, i: int, j: int,
+                    below: float, max_inside: float, shrink: float = 0.01) -> bool:
+    """Whether a group other than i and j that reaches below ``below`` (m) has at least
+    ``max_inside`` of its points inside the rectangle ``union`` shrunk by ``shrink`` (m)."""
+    c, s = np.cos(union.angle), np.sin(union.angle)
+    axes = np.array([[c, s], [-s, c]])
+    half = np.array([union.length, union.width]) / 2 - shrink
+    if np.any(half <= 0):
+        return False
+    for k, p in enumerate(uv):
+        if k in (i, j) or lows[k] >= below:
+            continue
+        local = (p - union.centre) @ axes.T
+        if np.mean(np.all(np.abs(local) <= half, axis=1)) >= max_inside:
+            return True
+    return False
 
 
 def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,

@@ -26,6 +26,12 @@ from optgrasp.perception.orientation import Features, describe, plane_basis, top
 from optgrasp.perception.plane import Plane, dot3, main_regions
 from optgrasp.perception.support import Layout, nested_pieces, supports
 
+#: the smallest step (m) between neighbouring tops on the footprint grid that separates them,
+#: about three times the Kinect's depth noise at 1 m (with the median-filtered height map)
+HEIGHT_FLOOR = 0.006
+#: the narrowest footprint (m) that is an object
+MIN_WIDTH = 0.015
+
 
 @dataclass(frozen=True, eq=False)
 class DetectedObject(Features):
@@ -212,9 +218,11 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
     by a nearer one re-joined (``merge_occluded``), largest first."""
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
-        heights = np.array([np.percentile(s[g], 98) for g in groups])
+        thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
+        heights = np.array([np.percentile(h, 98) for h in thin])
+        lows = np.array([np.percentile(h, 2) for h in thin])
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1))
+                                 plane.inliers.reshape(-1), lows=lows)
     if k > 1:
         groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
@@ -264,13 +272,23 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
 
 
 def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length, min_inside,
-               margin) -> bool:
-    """Whether a piece is large enough, not longer than ``max_length`` and over the visible
-    table, or standing on it just beyond the visible part."""
+               margin, min_width: float = MIN_WIDTH) -> bool:
+    """Whether a piece is large enough, not longer than ``max_length`` nor narrower than
+    ``min_width`` (a strip of mixed pixels along an edge) and over the visible table, or
+    standing on it just beyond the visible part."""
     if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
-            or np.ptp(u, axis=0).max() > max_length:
+            or np.ptp(u, axis=0).max() > max_length or _width(u) < min_width:
         return False
     return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
+
+
+def _width(uv: np.ndarray) -> float:
+    """Width (m) of a footprint: the spread of its points across their main axis, as the
+    width of a uniformly filled strip (sqrt(12) standard deviations)."""
+    q = uv[:: max(1, uv.shape[0] // 2000)]
+    if q.shape[0] < 3:
+        return 0.0
+    return float(np.sqrt(12.0 * max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
 
 
 def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
@@ -380,7 +398,7 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     seen = np.isfinite(hmap)
     occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
-    labels, n_comp = _height_components(occ, hmap, height_step)
+    labels, n_comp = _height_components(occ, hmap, height_step, HEIGHT_FLOOR)
     if neck_cells > 0 and n_comp > 0:
         labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
     if query is not None:
@@ -401,18 +419,30 @@ def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
 
-def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[np.ndarray, int]:
-    """Label occupied cells, 8-connected where the top heights differ by less than ``step``."""
+
+def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
+                       floor: float = np.inf, factor: float = 3.0) -> tuple[np.ndarray, int]:
+    """Label occupied cells, 8-connected unless their top heights differ by ``step`` or more,
+    or by ``floor`` or more and ``factor`` times the steps just before and after them in the
+    same direction (a step between two flat tops, not a slope)."""
     rows, cols = occ.shape
     node = np.full(occ.shape, -1, dtype=np.int64)
     n_nodes = int(np.count_nonzero(occ))
     node[occ] = np.arange(n_nodes)
+    if np.isfinite(floor):
+        hmap = _median_heights(occ, hmap)
+    hp = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
     src, dst = [], []
-    for di, dj in _OFFSETS:
+    # 4-connected when steps are tested (a diagonal link would cross a one-cell cut line)
+    for di, dj in _OFFSETS if not np.isfinite(floor) else _OFFSETS[:2]:
         a = (slice(0, rows - di), slice(max(0, -dj), cols - max(0, dj)))
         b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
         with np.errstate(invalid="ignore"):
-            ok = occ[a] & occ[b] & (np.abs(hmap[a] - hmap[b]) < step)
+            cut = np.abs(hmap[a] - hmap[b]) >= step
+            if np.isfinite(floor):
+                ra, ca = np.mgrid[a[0], a[1]]
+                cut |= _height_step(hp, ra + 3, ca + 3, di, dj, floor, factor)
+            ok = occ[a] & occ[b] & ~cut
         src.append(node[a][ok])
         dst.append(node[b][ok])
     src_all, dst_all = np.concatenate(src), np.concatenate(dst)
@@ -422,6 +452,34 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[
     labels = np.zeros(occ.shape, dtype=np.int64)
     labels[occ] = comp + 1
     return labels, int(n_comp)
+
+
+def _height_step(hp: np.ndarray, ra: np.ndarray, ca: np.ndarray, di: int, dj: int,
+                 floor: float, factor: float) -> np.ndarray:
+    """Whether the link from cells (ra, ca) to the next ones along (di, dj) on the padded height
+    map ``hp`` crosses a step: over the link, or over it and one cell either side (a cell
+    holding both tops), the height changes by ``floor`` or more and by ``factor`` times the
+    change over the next cell out on either side (the slope there; NaN counts as flat)."""
+    def h(k: int) -> np.ndarray:
+        return hp[ra + k * di, ca + k * dj]
+
+    def slope(x: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(np.abs(x), nan=0.0)
+
+    near = np.fmax(slope(h(0) - h(-1)), slope(h(2) - h(1)))
+    d1 = np.abs(h(1) - h(0))
+    far = np.fmax(slope(h(-1) - h(-2)), slope(h(3) - h(2)))
+    d3 = np.abs(h(2) - h(-1))
+    return ((d1 >= floor) & (d1 > factor * near)) | ((d3 >= floor) & (d3 > (factor + 1) * far))
+
+
+def _median_heights(occ: np.ndarray, hmap: np.ndarray) -> np.ndarray:
+    """The height map median-filtered over 3 x 3 cells (steps kept, the noise of the per-cell
+    maximum reduced); cells outside ``occ`` take their nearest occupied cell's value first."""
+    if not occ.any():
+        return hmap
+    _, (ii, jj) = ndimage.distance_transform_edt(~occ, return_indices=True)
+    return ndimage.median_filter(hmap[ii, jj], size=3, mode="nearest")
 
 
 def _solidity(mask: np.ndarray) -> float:
