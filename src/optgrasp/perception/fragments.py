@@ -38,6 +38,7 @@ def merge_fragments(
     lows: np.ndarray | None = None,
     max_inside: float = 0.5,
     min_gap: float = 0.01,
+    touch_step: float = 0.006,
 ) -> list[np.ndarray]:
     """Merge groups (flat pixel indices) that are pieces of one occluded object.
 
@@ -49,8 +50,8 @@ def merge_fragments(
     union's rectangle: an object standing between them (a row of touching
     boxes) rather than in front of them (one lying across them, its bottom at
     their top, does not count). Pieces whose footprints come nearer than
-    ``min_gap`` (m) are not merged either: the hidden part of an object leaves
-    a gap between its visible pieces, two faces that touch are two objects.
+    ``min_gap`` (m) and whose tops differ by ``touch_step`` (m) or more are not
+    merged either: two tops that touch with a step between them are two objects.
     """
     n = len(groups)
     if n < 2:
@@ -70,7 +71,8 @@ def merge_fragments(
             reach = (rects[i].length + rects[j].length) / 2 + max_gap
             if np.linalg.norm(ci - cj) > reach:
                 continue
-            if _footprint_gap(uv[i], uv[j]) < min_gap:
+            if abs(heights[i] - heights[j]) >= touch_step and \
+                    _footprint_gap(uv[i], uv[j]) < min_gap:
                 continue
             union = min_area_rectangle(np.concatenate([uv[i], uv[j]]))
             if union.area > max_area_ratio * (rects[i].area + rects[j].area):

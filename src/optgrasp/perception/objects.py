@@ -31,6 +31,9 @@ from optgrasp.perception.support import Layout, nested_pieces, supports
 HEIGHT_FLOOR = 0.006
 #: the narrowest footprint (m) that is an object
 MIN_WIDTH = 0.015
+#: the least share of an object's image pixels that are inside it (all four neighbours in it):
+#: a streak of mixed pixels along an occluding edge, one or two pixels wide, has none
+MIN_INTERIOR = 0.2
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,9 +209,11 @@ def segment_objects(
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
     if cells is None and len(pieces) > 1:
         pieces = _join_nested(pieces, s)
+    interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
-                          min_inside, margin)]
+                          min_inside, margin)
+            and (interior is None or interior[g].mean() >= MIN_INTERIOR)]
     return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
 
 
@@ -280,6 +285,24 @@ def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_lengt
             or np.ptp(u, axis=0).max() > max_length or _width(u) < min_width:
         return False
     return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
+
+
+def _image_interior(cloud: PointCloud, cand: np.ndarray, label: np.ndarray,
+                    k: int) -> np.ndarray | None:
+    """Flat mask (cloud size) of the candidates whose four neighbours on the work grid (every
+    ``k``-th pixel) are candidates with the same label; None for an unorganized cloud."""
+    if not cloud.organized:
+        return None
+    H, W = cloud.shape
+    img = np.zeros((H // k + 3, W // k + 3), dtype=np.int64)
+    r, c = cand // W // k + 1, cand % W // k + 1
+    img[r, c] = label + 1
+    mine = img[r, c]
+    same = ((img[r - 1, c] == mine) & (img[r + 1, c] == mine)
+            & (img[r, c - 1] == mine) & (img[r, c + 1] == mine))
+    out = np.zeros(cloud.size, dtype=bool)
+    out[cand] = same
+    return out
 
 
 def _width(uv: np.ndarray) -> float:
@@ -400,7 +423,7 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
     labels, n_comp = _height_components(occ, hmap, height_step, HEIGHT_FLOOR)
     if neck_cells > 0 and n_comp > 0:
-        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
+        labels = _split_necks(seen, labels, n_comp, neck_cells, min_part_cells)
     if query is not None:
         ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
     return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
@@ -429,9 +452,11 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
     node = np.full(occ.shape, -1, dtype=np.int64)
     n_nodes = int(np.count_nonzero(occ))
     node[occ] = np.arange(n_nodes)
-    if np.isfinite(floor):
-        hmap = _median_heights(occ, hmap)
-    hp = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
+    # the step test runs on the median-filtered map, and needs the step in the raw map too (the
+    # filter moves a tall object's edge cells to the lower neighbour's height)
+    smooth = _median_heights(occ, hmap) if np.isfinite(floor) else hmap
+    hp = np.pad(np.where(occ, smooth, np.nan), 3, constant_values=np.nan)
+    hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
     src, dst = [], []
     # 4-connected when steps are tested (a diagonal link would cross a one-cell cut line)
     for di, dj in _OFFSETS if not np.isfinite(floor) else _OFFSETS[:2]:
@@ -441,7 +466,8 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
             cut = np.abs(hmap[a] - hmap[b]) >= step
             if np.isfinite(floor):
                 ra, ca = np.mgrid[a[0], a[1]]
-                cut |= _height_step(hp, ra + 3, ca + 3, di, dj, floor, factor)
+                cut |= (_height_step(hp, ra + 3, ca + 3, di, dj, floor, factor)
+                        & _height_step(hr, ra + 3, ca + 3, di, dj, floor / 2, 0.0))
             ok = occ[a] & occ[b] & ~cut
         src.append(node[a][ok])
         dst.append(node[b][ok])
