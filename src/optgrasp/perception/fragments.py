@@ -61,7 +61,7 @@ def merge_fragments(
     for k, g in enumerate(groups):
         owner[g] = k
     uv = [p[:: max(1, len(p) // 1500)] for p in uv]
-    rects = [min_area_rectangle(p) for p in uv]
+    rects = _LazyRectangles(uv)
     parent = list(range(n))
     for i in range(n):
         for j in range(i + 1, n):
@@ -91,6 +91,19 @@ def merge_fragments(
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged
+
+
+class _LazyRectangles:
+    """The minimum-area rectangles of footprints, computed when first asked for."""
+
+    def __init__(self, uv: list[np.ndarray]):
+        self.uv = uv
+        self.done: dict[int, object] = {}
+
+    def __getitem__(self, k: int):
+        if k not in self.done:
+            self.done[k] = min_area_rectangle(self.uv[k])
+        return self.done[k]
 
 
 def _footprint_gap(a: np.ndarray, b: np.ndarray) -> float:

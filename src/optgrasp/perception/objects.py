@@ -24,7 +24,7 @@ from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
-from optgrasp.perception.support import Layout, nested_pieces, supports
+from optgrasp.perception.support import Layout, nested_pieces, percentiles, supports
 
 #: the smallest step (m) between neighbouring tops on the footprint grid that separates them,
 #: about three times the Kinect's depth noise at 1 m (with the median-filtered height map)
@@ -111,8 +111,8 @@ def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
                 max_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers,
-    or None.
+    """Vertices (V, 2, counter-clockwise) and bounding box of the convex hull of the projected
+    inliers, or None.
 
     On an organized cloud only the table's main regions in the image count
     (:func:`optgrasp.perception.plane.main_regions`), so that a strip of a
@@ -132,7 +132,7 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     except QhullError:
         return None
     corners = uv[hull.vertices]
-    return hull.equations, corners.min(axis=0), corners.max(axis=0)
+    return corners, corners.min(axis=0), corners.max(axis=0)
 
 
 def segment_objects(
@@ -224,8 +224,7 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
         thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
-        heights = np.array([np.percentile(h, 98) for h in thin])
-        lows = np.array([np.percentile(h, 2) for h in thin])
+        heights, lows = percentiles(thin, 98.0), percentiles(thin, 2.0)
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
                                  plane.inliers.reshape(-1), lows=lows)
     if k > 1:
@@ -269,11 +268,28 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
     is over the table (None without a hull) and that box, in plane coordinates."""
     if hull is None:
         return cand, uv, None, None
-    eq, lo_box, hi_box = hull
+    corners, lo_box, hi_box = hull
     in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
     cand, uv = cand[in_box], uv[in_box]
-    inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
+    inside = inside_convex(uv, corners, hull_margin)
     return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
+
+
+def inside_convex(uv: np.ndarray, corners: np.ndarray, margin: float) -> np.ndarray:
+    """Whether each point ``uv`` (N, 2) lies inside the convex polygon ``corners`` (V, 2,
+    counter-clockwise) grown by ``margin`` (m): each point is tested against the one edge
+    facing it from the polygon's centre."""
+    c = corners.mean(axis=0)
+    ang = np.arctan2(corners[:, 1] - c[1], corners[:, 0] - c[0])
+    start = int(np.argmin(ang))
+    corners, ang = np.roll(corners, -start, axis=0), np.roll(ang, -start)
+    a = np.arctan2(uv[:, 1] - c[1], uv[:, 0] - c[0])
+    k = (np.searchsorted(ang, a, side="right") - 1) % len(corners)  # sector: edge k -> k + 1
+    p0, p1 = corners[k], corners[(k + 1) % len(corners)]
+    e = p1 - p0
+    # outward distance from the edge's line (the polygon lies to the left of each edge)
+    cross = e[:, 0] * (uv[:, 1] - p0[:, 1]) - e[:, 1] * (uv[:, 0] - p0[:, 0])
+    return -cross / np.maximum(np.hypot(e[:, 0], e[:, 1]), 1e-12) <= margin
 
 
 def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length, min_inside,
@@ -464,10 +480,10 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
         b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
         with np.errstate(invalid="ignore"):
             cut = np.abs(hmap[a] - hmap[b]) >= step
-            if np.isfinite(floor):
-                ra, ca = np.mgrid[a[0], a[1]]
-                cut |= (_height_step(hp, ra + 3, ca + 3, di, dj, floor, factor)
-                        & _height_step(hr, ra + 3, ca + 3, di, dj, floor / 2, 0.0))
+            if np.isfinite(floor):  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
+                shape = (rows - di, cols - dj)
+                cut |= (_height_step(hp, shape, di, dj, floor, factor)
+                        & _height_step(hr, shape, di, dj, floor / 2, 0.0))
             ok = occ[a] & occ[b] & ~cut
         src.append(node[a][ok])
         dst.append(node[b][ok])
@@ -480,14 +496,16 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
     return labels, int(n_comp)
 
 
-def _height_step(hp: np.ndarray, ra: np.ndarray, ca: np.ndarray, di: int, dj: int,
+def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
                  floor: float, factor: float) -> np.ndarray:
-    """Whether the link from cells (ra, ca) to the next ones along (di, dj) on the padded height
-    map ``hp`` crosses a step: over the link, or over it and one cell either side (a cell
-    holding both tops), the height changes by ``floor`` or more and by ``factor`` times the
-    change over the next cell out on either side (the slope there; NaN counts as flat)."""
+    """Whether the links from the cells of the top-left ``shape`` block to the next ones along
+    (di, dj) on the height map ``hp`` (padded by 3 NaN cells) cross a step: over the link, or
+    over it and one cell either side (a cell holding both tops), the height changes by
+    ``floor`` or more and by ``factor`` times the change over the next cell out on either side
+    (the slope there; NaN counts as flat)."""
     def h(k: int) -> np.ndarray:
-        return hp[ra + k * di, ca + k * dj]
+        r, c = 3 + k * di, 3 + k * dj
+        return hp[r:r + shape[0], c:c + shape[1]]
 
     def slope(x: np.ndarray) -> np.ndarray:
         return np.nan_to_num(np.abs(x), nan=0.0)

@@ -43,22 +43,26 @@ class Rectangle:
         return self.length * self.width
 
 
-def min_area_rectangle(uv: np.ndarray, trim: float = 0.005) -> Rectangle:
+def min_area_rectangle(uv: np.ndarray, trim: float = 0.005,
+                       hull_points: int | None = None) -> Rectangle:
     """Minimum-area bounding rectangle of 2-D points (rotating calipers on the convex hull).
 
-    The orientation comes from the hull; the sides are then placed at the
+    The orientation comes from the hull (of an even subsample of at most
+    ``hull_points`` of them, if given); the sides are then placed at the
     ``trim`` and ``1 - trim`` quantiles of the points along each axis, so that a
     few stray pixels do not inflate the box.
     """
     uv = np.asarray(uv, dtype=float)
     if uv.ndim != 2 or uv.shape[1] != 2 or uv.shape[0] < 3:
         raise InvalidInput(f"min_area_rectangle needs (M >= 3, 2) points, got shape {uv.shape}")
+    hp = uv if hull_points is None or uv.shape[0] <= hull_points else \
+        uv[:: -(-uv.shape[0] // hull_points)]
     try:
-        hull = ConvexHull(uv)
-        poly = uv[hull.vertices]
+        hull = ConvexHull(hp)
+        poly = hp[hull.vertices]
         hull_area = float(hull.volume)
     except QhullError:  # collinear points: a degenerate rectangle along their direction
-        poly = uv
+        poly = hp
         hull_area = 0.0
     edges = np.roll(poly, -1, axis=0) - poly
     angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
@@ -230,7 +234,7 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     q = p[:: -(-p.shape[0] // max_points)] if p.shape[0] > max_points else p
     h = q @ n + offset
     uv = np.stack([q @ e1, q @ e2], axis=1)
-    rect = min_area_rectangle(uv)
+    rect = min_area_rectangle(uv, hull_points=2000)
     height = max(top_height(h) - bottom, 0.0)
     origin = -offset * n + bottom * n
     box_centre = origin + rect.centre[0] * e1 + rect.centre[1] * e2 + 0.5 * height * n

@@ -41,20 +41,55 @@ class Layout:
     """Footprints and height ranges of segments above the table (plane coordinates, metres).
 
     ``low``/``top`` are the 2nd / 98th percentiles of each segment's heights
-    above the table.
+    above the table; the footprints' hulls are computed when first needed.
     """
 
     def __init__(self, uv: list[np.ndarray], heights: list[np.ndarray]):
         self.uv = uv
         thin = [h[:: max(1, h.size // 2000)] for h in heights]  # percentiles need no more
-        self.low = np.array([np.percentile(h, 2) for h in thin])
-        self.top = np.array([np.percentile(h, 98) for h in thin])
-        self.hulls = [hull_equations(u) for u in uv]
+        self.low, self.top = percentiles(thin, 2.0), percentiles(thin, 98.0)
+        self._hulls: dict[int, np.ndarray | None] = {}
         self.sizes = np.array([u.shape[0] for u in uv])
+        self.boxes = np.array([np.concatenate([u.min(axis=0), u.max(axis=0)]) if u.size
+                               else [np.inf, np.inf, -np.inf, -np.inf] for u in uv])
+
+    def hull(self, b: int) -> np.ndarray | None:
+        """Half-plane equations of segment ``b``'s footprint hull (:func:`hull_equations`)."""
+        if b not in self._hulls:
+            self._hulls[b] = hull_equations(self.uv[b])
+        return self._hulls[b]
+
+    @property
+    def hulls(self) -> list[np.ndarray | None]:
+        return [self.hull(b) for b in range(len(self.uv))]
 
     def over(self, a: int, b: int, margin: float) -> float:
         """Share of segment ``a``'s footprint over segment ``b``'s."""
-        return inside_share(self.uv[a], self.hulls[b], margin)
+        ba, bb = self.boxes[a], self.boxes[b]
+        if np.any(ba[:2] > bb[2:] + margin) or np.any(ba[2:] < bb[:2] - margin):
+            return 0.0  # the bounding boxes do not even meet
+        return inside_share(self.uv[a], self.hull(b), margin)
+
+
+def percentiles(values: list[np.ndarray], q: float) -> np.ndarray:
+    """The ``q``-th percentile (linear interpolation, as numpy's default) of each array, in one
+    sort of them all."""
+    if not values:
+        return np.zeros(0)
+    sizes = np.array([v.size for v in values])
+    if np.any(sizes == 0):
+        raise ValueError("percentiles of an empty array")
+    flat = np.concatenate(values).astype(float)
+    lo_v, span = flat.min(), np.ptp(flat) + 1.0
+    # one sort: each array's values scaled into [0, 0.5) and offset by its index
+    key = np.repeat(np.arange(len(values), dtype=float), sizes) + 0.5 * (flat - lo_v) / span
+    srt = flat[np.argsort(key)]
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    pos = (sizes - 1) * q / 100.0
+    lo = np.floor(pos).astype(np.int64)
+    hi = np.minimum(lo + 1, sizes - 1)
+    frac = pos - lo
+    return srt[start + lo] * (1 - frac) + srt[start + hi] * frac
 
 
 def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
