@@ -23,14 +23,19 @@ from scipy import ndimage
 
 
 def _box_mean(points: np.ndarray, valid: np.ndarray, size: int) -> np.ndarray:
-    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid (H, W, 3)."""
-    w = ndimage.uniform_filter(valid.astype(np.float32), size=size, mode="constant")
-    out = np.empty_like(points)
-    filled = np.where(valid[..., None], points, 0.0).astype(np.float32)
-    for k in range(3):
-        out[..., k] = ndimage.uniform_filter(filled[..., k], size=size, mode="constant")
+    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid (H, W, 3), from
+    one integral image of the points and the valid count."""
+    h, w = valid.shape
+    r = size // 2
+    f = np.zeros((h + 2 * r, w + 2 * r, 4))
+    f[r:r + h, r:r + w, :3] = np.where(valid[..., None], points, 0.0)
+    f[r:r + h, r:r + w, 3] = valid
+    S = np.zeros((h + 2 * r + 1, w + 2 * r + 1, 4))
+    np.cumsum(f, axis=0, out=f)
+    np.cumsum(f, axis=1, out=S[1:, 1:])
+    win = S[size:size + h, size:size + w] - S[:h, size:size + w] - S[size:size + h, :w] + S[:h, :w]
     with np.errstate(invalid="ignore", divide="ignore"):
-        out /= w[..., None]
+        out = (win[..., :3] / win[..., 3:]).astype(np.float32)
     out[~valid] = np.nan
     return out
 
@@ -51,7 +56,7 @@ def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5,
     dv[reach:-reach] = ps[2 * reach:] - ps[: -2 * reach]
     n = -np.cross(du, dv)
     with np.errstate(invalid="ignore", divide="ignore"):
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        n /= np.sqrt(np.einsum("ijk,ijk->ij", n, n))[..., None]
     return n
 
 
@@ -95,15 +100,16 @@ def _jumps_along(points: np.ndarray, axis: int, factor: float, floor: float) -> 
     angle has long but even steps, an occluding edge one long step between
     short ones. A missing neighbour step counts as short.
     """
-    d = np.linalg.norm(np.diff(points, axis=axis), axis=-1)
+    diff = np.diff(points, axis=axis)
+    d = np.einsum("ijk,ijk->ij", diff, diff)  # squared step lengths
     d = np.where(np.isnan(d), np.inf, d)  # a step to an invalid pixel is a boundary
-    n = d.shape[axis]
     pad = [(0, 0), (0, 0)]
     pad[axis] = (1, 1)
     dp = np.pad(np.where(np.isinf(d), 0.0, d), pad, constant_values=0.0)
-    before = np.take(dp, np.arange(0, n), axis=axis)
-    after = np.take(dp, np.arange(2, n + 2), axis=axis)
-    return (d > floor) & (d > factor * np.maximum(before, after))
+    n = d.shape[axis]
+    before = dp[:n] if axis == 0 else dp[:, :n]
+    after = dp[2:] if axis == 0 else dp[:, 2:]
+    return (d > floor * floor) & (d > factor * factor * np.maximum(before, after))
 
 
 def jump_pixels(points: np.ndarray, valid: np.ndarray, factor: float, floor: float) -> np.ndarray:
@@ -126,7 +132,7 @@ def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray, threshold: float
     """Pixels where the colour changes sharply (Sobel magnitude of the mean RGB above
     ``threshold``, 0-255 scale) and the surface turns by more than ``min_turn_deg``
     across them: print on one face of a box is not an edge, a crease with a colour change is."""
-    g = colors.astype(np.float32).mean(axis=-1)
+    g = colors.sum(axis=-1, dtype=np.float32) / np.float32(3.0)
     mag = np.hypot(ndimage.sobel(g, axis=0), ndimage.sobel(g, axis=1)) / 8.0
     turn = np.zeros(g.shape, dtype=bool)
     cos_t = np.float32(np.cos(np.radians(min_turn_deg)))

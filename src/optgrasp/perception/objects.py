@@ -334,8 +334,8 @@ def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np
                       above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
                       footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
     """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
-    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint label
-    (None with the grid)."""
+    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint
+    label (None with the grid)."""
     cell, height_step, neck_cells, min_part_cells = footprint
     if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
         full = np.flatnonzero(above)
@@ -380,15 +380,22 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     for j, g in enumerate(groups):
         cells[g] = j + 1
     work = cells.reshape(H, W)[::k, ::k]
-    lab = np.pad(work, 1)
+    rows, cols = np.flatnonzero(work.any(axis=1)), np.flatnonzero(work.any(axis=0))
+    idx = np.flatnonzero(above)
+    if rows.size == 0:
+        return []
+    # the work is confined to the groups' bounding box on the work grid, one cell around
+    r0, c0 = max(rows[0] - 1, 0), max(cols[0] - 1, 0)
+    r1, c1 = min(rows[-1] + 2, work.shape[0]), min(cols[-1] + 2, work.shape[1])
+    lab = np.pad(work[r0:r1, c0:c1], 1)
     hi = ndimage.maximum_filter(lab, size=3)
     lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
-    idx = np.flatnonzero(above)
-    ri, ci = (idx // W) // k + 1, (idx % W) // k + 1
+    ri, ci = (idx // W) // k - r0 + 1, (idx % W) // k - c0 + 1
+    near = (ri >= 0) & (ri < lab.shape[0]) & (ci >= 0) & (ci < lab.shape[1])
+    idx, ri, ci = idx[near], ri[near], ci[near]
     owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
     mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
     if mixed.size:
-        rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
         p = points.reshape(-1, 3)[idx[mixed]]
         rm, cm = ri[mixed], ci[mixed]
         best = np.full(mixed.size, max_gap**2, dtype=np.float32)
@@ -396,7 +403,9 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
         for di in (-1, 0, 1):
             for dj in (-1, 0, 1):
                 lj = lab[rm + di, cm + dj]
-                d = p - rep[rm + di, cm + dj]
+                rep = points[np.clip((rm + di - 1 + r0) * k, 0, H - 1),
+                             np.clip((cm + dj - 1 + c0) * k, 0, W - 1)]
+                d = p - rep
                 d2 = np.einsum("ij,ij->i", d, d)
                 better = (lj > 0) & (d2 < best)
                 best[better], pick[better] = d2[better], lj[better]

@@ -137,22 +137,30 @@ def main_regions(mask_flat: np.ndarray, shape: tuple[int, ...], share: float = 0
     ``share`` of the largest one's cells; a strip of a wall or of furniture at
     the table's height is a small separate region and would tilt the fit.
     """
+    allowed = region_mask(mask_flat, shape, share)
+    return mask_flat if allowed is None else (mask_flat.reshape(shape) & allowed).reshape(-1)
+
+
+def region_mask(mask_flat: np.ndarray, shape: tuple[int, ...],
+                share: float = 0.25) -> np.ndarray | None:
+    """The pixels (``shape``) of :func:`main_regions`' kept regions, or None when it keeps the
+    whole mask."""
     if len(shape) != 2 or shape[0] < 8 or shape[1] < 8:
-        return mask_flat
+        return None
     mask = mask_flat.reshape(shape)
     h4, w4 = shape[0] // 4, shape[1] // 4
     coarse = mask[: 4 * h4, : 4 * w4].reshape(h4, 4, w4, 4).any(axis=(1, 3))
     comp, n = ndimage.label(coarse)
     if n < 2:
-        return mask_flat
+        return None
     sizes = np.bincount(comp.ravel())
     sizes[0] = 0
     keep = sizes >= share * sizes.max()
     if keep.sum() == n:
-        return mask_flat
+        return None
     full = np.ones(shape, dtype=bool)  # rows and columns beyond the coarse grid are kept
     full[: 4 * h4, : 4 * w4] = np.repeat(np.repeat(keep[comp], 4, axis=0), 4, axis=1)
-    return (mask & full).reshape(-1)
+    return full
 
 
 def dot3(points: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -233,7 +241,7 @@ def ransac_table(
     if not top or top[0][0] == 0:
         raise NoTableFound(_no_hypothesis_message(drawn, tilt, up, height_range, n_valid))
 
-    n, d, support = _best_refitted(cloud, valid_idx, top, up, cos_tilt, threshold, rng,
+    n, d, allowed = _best_refitted(cloud, valid_idx, top, up, cos_tilt, threshold, rng,
                                    rescore_points, refine_points)
     s = _distances(flat, n, d)
     inliers = np.abs(s) < threshold
@@ -242,7 +250,8 @@ def ransac_table(
         offset=d,
         inliers=inliers.reshape(cloud.shape),
         inlier_count=int(np.count_nonzero(inliers)),
-        support=(support & inliers).reshape(cloud.shape),
+        support=(inliers if allowed is None
+                 else inliers & allowed.reshape(-1)).reshape(cloud.shape),
         iterations=drawn,
         time_s=time.perf_counter() - t0,
         method="ransac",
@@ -341,7 +350,7 @@ def _hypotheses(sample, up, cos_tilt, height_range, threshold, confidence, max_i
 def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, rng,
                    rescore_points, refine_points):
     """The best of ``top`` re-scored on evenly spread valid points, refitted by least squares
-    on its main inlier regions: (normal, offset, support mask)."""
+    on its main inlier regions: (normal, offset, the main regions' pixels or None)."""
     flat = cloud.flat
     n_valid = valid_idx.size
     best = None
@@ -352,13 +361,35 @@ def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, r
         if best is None or count > best[0]:
             best = (count, n, d)
     _, n, d = best
-    s = _distances(flat, n, d)
-    support = main_regions(np.abs(s) < threshold, cloud.shape)
-    n, d = _refine(flat, support, up, rng, refine_points)
+    fit, allowed = _support(cloud, n, d, threshold)
+    n, d = _refine(flat, fit, up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
-    return n, d, support
+    return n, d, allowed
+
+
+def _support(cloud: PointCloud, n: np.ndarray, d: float,
+             threshold: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """The inliers in the plane's main image regions (:func:`main_regions`) to refit it on
+    (flat mask), and the pixels (image shape) of those regions (None: all of them).
+
+    On an organized cloud the inliers are found on every second row and column
+    only (its 4x coarser cells for the regions are 8x coarser on the full grid).
+    """
+    if not cloud.organized or min(cloud.shape) < 16:
+        near = np.abs(_distances(cloud.flat, n, d)) < threshold
+        allowed = region_mask(near, cloud.shape)
+        return near if allowed is None else near & allowed.reshape(-1), allowed
+    H, W = cloud.shape
+    sub = cloud.points[::2, ::2]
+    near = (np.abs(_distances(sub.reshape(-1, 3), n, d)) < threshold).reshape(sub.shape[:2])
+    allowed = region_mask(near.reshape(-1), sub.shape[:2])
+    fit = np.zeros((H, W), dtype=bool)
+    fit[::2, ::2] = near if allowed is None else near & allowed
+    if allowed is not None:
+        allowed = np.repeat(np.repeat(allowed, 2, axis=0), 2, axis=1)[:H, :W]
+    return fit.reshape(-1), allowed
 
 
 def thesis_ransac(
