@@ -33,7 +33,7 @@ def merge_fragments(
     *,
     height_tol: float = 0.015,
     min_hidden_fraction: float = 0.7,
-    max_area_ratio: float = 2.0,
+    max_area_ratio: float = 4.0,
     max_gap: float = 0.15,
     lows: np.ndarray | None = None,
     max_inside: float = 0.5,
@@ -112,22 +112,23 @@ def _footprint_gap(a: np.ndarray, b: np.ndarray) -> float:
     return float(d.min())
 
 
-def _stands_between(union, uv: list[np.ndarray], lows: np.ndarray, i: int, j: int,
-                    below: float, max_inside: float, shrink: float = 0.01) -> bool:
-    """Whether a group other than i and j that reaches below ``below`` (m) has at least
-    ``max_inside`` of its points inside the rectangle ``union`` shrunk by ``shrink`` (m)."""
-    c, s = np.cos(union.angle), np.sin(union.angle)
-    axes = np.array([[c, s], [-s, c]])
-    half = np.array([union.length, union.width]) / 2 - shrink
+def _inside_rectangle(rect, uv: np.ndarray, shrink: float = 0.01) -> np.ndarray:
+    """Whether each point ``uv`` (M, 2) lies inside ``rect`` shrunk by ``shrink`` (m)."""
+    c, s = np.cos(rect.angle), np.sin(rect.angle)
+    half = np.array([rect.length, rect.width]) / 2 - shrink
     if np.any(half <= 0):
-        return False
-    for k, p in enumerate(uv):
-        if k in (i, j) or lows[k] >= below:
-            continue
-        local = (p - union.centre) @ axes.T
-        if np.mean(np.all(np.abs(local) <= half, axis=1)) >= max_inside:
-            return True
-    return False
+        return np.zeros(uv.shape[0], dtype=bool)
+    local = (uv - rect.centre) @ np.array([[c, s], [-s, c]]).T
+    return np.all(np.abs(local) <= half, axis=1)
+
+
+def _stands_between(union, uv: list[np.ndarray], lows: np.ndarray, i: int, j: int,
+                    below: float, max_inside: float) -> bool:
+    """Whether a group other than i and j that reaches below ``below`` (m) has at least
+    ``max_inside`` of its points inside the rectangle ``union`` shrunk by 1 cm."""
+    return any(k not in (i, j) and lows[k] < below
+               and np.mean(_inside_rectangle(union, p)) >= max_inside
+               for k, p in enumerate(uv))
 
 
 def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,
