@@ -71,7 +71,7 @@ def test_object_precision_recall_f1(mosd_results):
     good, found = sum(r[4] for r in mosd_results), sum(r[5] for r in mosd_results)
     precision, recall = good / found, matched / total
     f1 = 2 * precision * recall / (precision + recall)
-    assert f1 >= 0.88, (precision, recall, f1)
+    assert f1 >= 0.9, (precision, recall, f1)
 
 
 @needs_mosd

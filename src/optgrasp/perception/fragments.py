@@ -36,7 +36,8 @@ def merge_fragments(
     max_area_ratio: float = 4.0,
     max_gap: float = 0.15,
     lows: np.ndarray | None = None,
-    max_inside: float = 0.5,
+    middles: np.ndarray | None = None,
+    min_thickness: float = 0.015,
     min_gap: float = 0.01,
     touch_step: float = 0.006,
 ) -> list[np.ndarray]:
@@ -44,12 +45,13 @@ def merge_fragments(
 
     ``heights`` are the groups' top heights (m), ``uv`` their points projected
     on the table plane, ``object_pixels`` / ``table_pixels`` flat boolean masks
-    of the pixels above the table and on it. With ``lows`` (the groups' lowest
-    heights, m) two pieces are not merged when another group that reaches
-    below their top has at least ``max_inside`` of its footprint inside their
-    union's rectangle: an object standing between them (a row of touching
-    boxes) rather than in front of them (one lying across them, its bottom at
-    their top, does not count). Pieces whose footprints come nearer than
+    of the pixels above the table and on it. With ``lows`` and ``middles`` (the
+    groups' 2nd percentile and median heights, m) two pieces are not merged
+    when another group has the centre of its footprint inside their union's
+    rectangle and stands between them (a row of touching boxes), not on them:
+    one lying across them reaches no lower than their top, or has most of its
+    points above it and its top at least ``min_thickness`` higher (the face of
+    the lower object below it may have joined it). Pieces whose footprints come nearer than
     ``min_gap`` (m) and whose tops differ by ``touch_step`` (m) or more are not
     merged either: two tops that touch with a step between them are two objects.
     """
@@ -77,9 +79,8 @@ def merge_fragments(
             union = min_area_rectangle(np.concatenate([uv[i], uv[j]]))
             if union.area > max_area_ratio * (rects[i].area + rects[j].area):
                 continue
-            if lows is not None and _stands_between(union, uv, lows, i, j,
-                                                    min(heights[i], heights[j]) - height_tol,
-                                                    max_inside):
+            if lows is not None and middles is not None and _stands_between(
+                    union, rects, (heights, lows, middles), i, j, height_tol, min_thickness):
                 continue
             hidden = _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels,
                                       table_pixels)
@@ -122,13 +123,21 @@ def _inside_rectangle(rect, uv: np.ndarray, shrink: float = 0.01) -> np.ndarray:
     return np.all(np.abs(local) <= half, axis=1)
 
 
-def _stands_between(union, uv: list[np.ndarray], lows: np.ndarray, i: int, j: int,
-                    below: float, max_inside: float) -> bool:
-    """Whether a group other than i and j that reaches below ``below`` (m) has at least
-    ``max_inside`` of its points inside the rectangle ``union`` shrunk by 1 cm."""
-    return any(k not in (i, j) and lows[k] < below
-               and np.mean(_inside_rectangle(union, p)) >= max_inside
-               for k, p in enumerate(uv))
+def _stands_between(union, rects, profile, i: int, j: int, tol: float,
+                    min_thickness: float) -> bool:
+    """Whether a group other than i and j stands between them: the centre of its footprint
+    rectangle (``rects[k]``) is inside the rectangle ``union`` shrunk by 1 cm and it does not
+    lie on them (see :func:`merge_fragments`; ``profile`` = tops, lows, medians, m)."""
+    tops, lows, middles = profile
+    top = min(tops[i], tops[j])
+    for k in range(len(tops)):
+        if k in (i, j) or lows[k] >= top - tol:
+            continue
+        if middles[k] >= top - tol and tops[k] >= top + min_thickness:
+            continue
+        if _inside_rectangle(union, rects[k].centre[None])[0]:
+            return True
+    return False
 
 
 def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,

@@ -226,7 +226,8 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
         thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
         heights, lows = percentiles(thin, 98.0), percentiles(thin, 2.0)
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1), lows=lows)
+                                 plane.inliers.reshape(-1), lows=lows,
+                                 middles=percentiles(thin, 50.0))
     if k > 1:
         groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
@@ -511,7 +512,8 @@ def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
     (di, dj) on the height map ``hp`` (padded by 3 NaN cells) cross a step: over the link, or
     over it and one cell either side (a cell holding both tops), the height changes by
     ``floor`` or more and by ``factor`` times the change over the next cell out on either side
-    (the slope there; NaN counts as flat)."""
+    (the slope there; NaN counts as flat). The cell beside a sharp step is so cut from both
+    sides: it may hold the edge of either top, and the image grid decides its pixels."""
     def h(k: int) -> np.ndarray:
         r, c = 3 + k * di, 3 + k * dj
         return hp[r:r + shape[0], c:c + shape[1]]

@@ -1,0 +1,100 @@
+"""Clutter: rows of touching boxes whose tops differ by less than 2 cm, a thin book on a box, and
+the rules that keep touching or neighbouring objects apart (footprint steps, fragments)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from optgrasp.perception import perceive
+from optgrasp.perception.fragments import merge_fragments
+from optgrasp.perception.objects import _height_components
+from optgrasp.perception.synthetic import SceneObject, make_scene, object_label
+
+
+def _best_iou(scene, objects, k):
+    gt = scene.labels == object_label(k)
+    return max(((gt & o.mask(gt.shape)).sum() / (gt | o.mask(gt.shape)).sum() for o in objects),
+               default=0.0)
+
+
+def test_a_row_of_touching_boxes_a_centimetre_apart_in_height_is_one_object_each():
+    sizes = [(0.11, 0.065, 0.16), (0.12, 0.06, 0.17), (0.10, 0.07, 0.16), (0.115, 0.06, 0.17)]
+    objs, y = [], -0.13
+    for k, (L, W, H) in enumerate(sizes):  # faces touching along y, tops 1 cm apart
+        objs.append(SceneObject(f"box{k}", "box", (L, W, H), 0.62, y + W / 2))
+        y += W
+    scene = make_scene(objs, rng=21)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 4
+    for k, (obj, pose) in enumerate(zip(scene.objects, scene.poses, strict=True)):
+        assert _best_iou(scene, objects, k) > 0.8
+        found = max(objects, key=lambda o: (o.mask(scene.labels.shape)
+                                            & (scene.labels == object_label(k))).sum())
+        assert np.linalg.norm(found.box_centre - pose[:3, 3]) < 0.02
+        assert found.height == pytest.approx(obj.size[2], abs=0.01)
+
+
+def test_a_thin_book_on_a_box_stands_on_it_with_its_own_height():
+    base = SceneObject("box", "box", (0.20, 0.14, 0.08), 0.62, 0.0, 0.2)
+    book = SceneObject("book", "box", (0.12, 0.08, 0.022), 0.62, 0.0, 0.5, z=0.75 + 0.08)
+    scene = make_scene([base, book], rng=22)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    low, high = sorted(objects, key=lambda o: o.bottom)
+    assert low.supported_by is None and objects[high.supported_by] is low
+    assert low.height == pytest.approx(0.08, abs=0.008)
+    assert high.bottom == pytest.approx(0.08, abs=0.008)
+    assert high.height == pytest.approx(0.022, abs=0.008)
+
+
+def _map(heights: np.ndarray, rng: np.random.Generator, noise: float = 0.001):
+    occ = np.isfinite(heights)
+    return occ, np.where(occ, heights + noise * rng.standard_normal(heights.shape), -np.inf)
+
+
+def test_footprint_steps_separate_flat_tops_but_not_a_slope():
+    rng = np.random.default_rng(0)
+    tops = np.full((20, 30), 0.16)
+    tops[:, 15:] = 0.168  # two touching tops 8 mm apart
+    occ, hmap = _map(tops, rng)
+    labels, n = _height_components(occ, hmap, 0.02, 0.006)
+    # the two tops apart; the cell column beside the step (it may hold either top's edge) apart
+    # from both
+    assert n == 3 and labels[0, 0] != labels[0, 29]
+    assert len(np.unique(labels[:, :15])) == 1 and len(np.unique(labels[:, 16:])) == 1
+    slope = np.tile(0.05 + 0.007 * np.arange(30), (20, 1))  # a 7 mm rise per cell
+    occ, hmap = _map(slope, rng)
+    assert _height_components(occ, hmap, 0.02, 0.006)[1] == 1
+    # without the step test (floor inf) the 8 mm step is bridged, as before
+    occ, hmap = _map(tops, rng)
+    assert _height_components(occ, hmap, 0.02)[1] == 1
+
+
+def _fragments_case(gap: float, middle_low: float, middle_height: float):
+    """Three groups in a row on the plane (plane coordinates), the outer two at one height."""
+    W = 60
+    H = 20
+    pix = np.arange(H * W).reshape(H, W)
+    groups = [pix[:, :20].ravel(), pix[:, 40:].ravel(), pix[:, 20:40].ravel()]
+    def uv(x0, x1):
+        x, y = np.meshgrid(np.linspace(x0, x1, 20), np.linspace(0, 0.06, 20))
+        return np.stack([x.ravel(), y.ravel()], axis=1)
+    w = 0.06
+    uvs = [uv(0, w), uv(2 * w + 2 * gap, 3 * w + 2 * gap), uv(w + gap, 2 * w + gap)]
+    heights = np.array([0.16, 0.16, 0.17])
+    lows = np.array([0.0, 0.0, middle_low])
+    middles = np.array([0.08, 0.08, middle_height])
+    objects = np.ones(H * W, dtype=bool)
+    table = np.zeros(H * W, dtype=bool)
+    return merge_fragments(groups, (H, W), heights, uvs, objects, table, lows=lows,
+                           middles=middles)
+
+
+def test_an_object_standing_between_two_others_does_not_join_them():
+    assert len(_fragments_case(0.0, 0.0, 0.09)) == 3
+
+
+def test_the_pieces_either_side_of_an_object_lying_across_them_are_joined():
+    # the middle one rests on them (its lowest points at their top): one object under it
+    assert len(_fragments_case(0.0, 0.16, 0.165)) == 2
