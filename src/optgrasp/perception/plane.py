@@ -235,7 +235,6 @@ def ransac_table(
     sample = flat[valid_idx[rng.integers(0, n_valid, min(sample_size, max(n_valid, 3)))]]
     sample = sample.astype(np.float64)
     cos_tilt = math.cos(math.radians(tilt))
-
     top, drawn, accepted = _hypotheses(sample, up, cos_tilt, height_range, threshold,
                                        confidence, max_iterations, rescore, rng)
     if not top or top[0][0] == 0:
@@ -245,13 +244,13 @@ def ransac_table(
                                    rescore_points, refine_points)
     s = _distances(flat, n, d)
     inliers = np.abs(s) < threshold
+    support = inliers if allowed is None else inliers & allowed.reshape(-1)
     return Plane(
         normal=n,
         offset=d,
         inliers=inliers.reshape(cloud.shape),
         inlier_count=int(np.count_nonzero(inliers)),
-        support=(inliers if allowed is None
-                 else inliers & allowed.reshape(-1)).reshape(cloud.shape),
+        support=support.reshape(cloud.shape),
         iterations=drawn,
         time_s=time.perf_counter() - t0,
         method="ransac",
