@@ -11,7 +11,7 @@ objects rather than to the table. Needs an organized cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from optgrasp.perception.orientation import min_area_rectangle
 
@@ -33,14 +33,27 @@ def merge_fragments(
     *,
     height_tol: float = 0.015,
     min_hidden_fraction: float = 0.7,
-    max_area_ratio: float = 2.0,
+    max_area_ratio: float = 4.0,
     max_gap: float = 0.15,
+    lows: np.ndarray | None = None,
+    middles: np.ndarray | None = None,
+    min_thickness: float = 0.015,
+    min_gap: float = 0.01,
+    touch_step: float = 0.006,
 ) -> list[np.ndarray]:
     """Merge groups (flat pixel indices) that are pieces of one occluded object.
 
     ``heights`` are the groups' top heights (m), ``uv`` their points projected
     on the table plane, ``object_pixels`` / ``table_pixels`` flat boolean masks
-    of the pixels above the table and on it.
+    of the pixels above the table and on it. With ``lows`` and ``middles`` (the
+    groups' 2nd percentile and median heights, m) two pieces are not merged
+    when another group has the centre of its footprint inside their union's
+    rectangle and stands between them (a row of touching boxes), not on them:
+    one lying across them reaches no lower than their top, or has most of its
+    points above it and its top at least ``min_thickness`` higher (the face of
+    the lower object below it may have joined it). Pieces whose footprints come nearer than
+    ``min_gap`` (m) and whose tops differ by ``touch_step`` (m) or more are not
+    merged either: two tops that touch with a step between them are two objects.
     """
     n = len(groups)
     if n < 2:
@@ -50,7 +63,7 @@ def merge_fragments(
     for k, g in enumerate(groups):
         owner[g] = k
     uv = [p[:: max(1, len(p) // 1500)] for p in uv]
-    rects = [min_area_rectangle(p) for p in uv]
+    rects = _LazyRectangles(uv)
     parent = list(range(n))
     for i in range(n):
         for j in range(i + 1, n):
@@ -60,8 +73,14 @@ def merge_fragments(
             reach = (rects[i].length + rects[j].length) / 2 + max_gap
             if np.linalg.norm(ci - cj) > reach:
                 continue
+            if abs(heights[i] - heights[j]) >= touch_step and \
+                    _footprint_gap(uv[i], uv[j]) < min_gap:
+                continue
             union = min_area_rectangle(np.concatenate([uv[i], uv[j]]))
             if union.area > max_area_ratio * (rects[i].area + rects[j].area):
+                continue
+            if lows is not None and middles is not None and _stands_between(
+                    union, rects, (heights, lows, middles), i, j, height_tol, min_thickness):
                 continue
             hidden = _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels,
                                       table_pixels)
@@ -73,6 +92,52 @@ def merge_fragments(
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged
+
+
+class _LazyRectangles:
+    """The minimum-area rectangles of footprints, computed when first asked for."""
+
+    def __init__(self, uv: list[np.ndarray]):
+        self.uv = uv
+        self.done: dict[int, object] = {}
+
+    def __getitem__(self, k: int):
+        if k not in self.done:
+            self.done[k] = min_area_rectangle(self.uv[k])
+        return self.done[k]
+
+
+def _footprint_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance (m) between the points ``a`` and ``b`` (plane coordinates)."""
+    d, _ = cKDTree(a).query(b, k=1)
+    return float(d.min())
+
+
+def _inside_rectangle(rect, uv: np.ndarray, shrink: float = 0.01) -> np.ndarray:
+    """Whether each point ``uv`` (M, 2) lies inside ``rect`` shrunk by ``shrink`` (m)."""
+    c, s = np.cos(rect.angle), np.sin(rect.angle)
+    half = np.array([rect.length, rect.width]) / 2 - shrink
+    if np.any(half <= 0):
+        return np.zeros(uv.shape[0], dtype=bool)
+    local = (uv - rect.centre) @ np.array([[c, s], [-s, c]]).T
+    return np.all(np.abs(local) <= half, axis=1)
+
+
+def _stands_between(union, rects, profile, i: int, j: int, tol: float,
+                    min_thickness: float) -> bool:
+    """Whether a group other than i and j stands between them: the centre of its footprint
+    rectangle (``rects[k]``) is inside the rectangle ``union`` shrunk by 1 cm and it does not
+    lie on them (see :func:`merge_fragments`; ``profile`` = tops, lows, medians, m)."""
+    tops, lows, middles = profile
+    top = min(tops[i], tops[j])
+    for k in range(len(tops)):
+        if k in (i, j) or lows[k] >= top - tol:
+            continue
+        if middles[k] >= top - tol and tops[k] >= top + min_thickness:
+            continue
+        if _inside_rectangle(union, rects[k].centre[None])[0]:
+            return True
+    return False
 
 
 def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,

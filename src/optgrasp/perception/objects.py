@@ -24,7 +24,16 @@ from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
-from optgrasp.perception.support import Layout, nested_pieces, supports
+from optgrasp.perception.support import Layout, nested_pieces, percentiles, supports
+
+#: the smallest step (m) between neighbouring tops on the footprint grid that separates them,
+#: about three times the Kinect's depth noise at 1 m (with the median-filtered height map)
+HEIGHT_FLOOR = 0.006
+#: the narrowest footprint (m) that is an object
+MIN_WIDTH = 0.015
+#: the least share of an object's image pixels that are inside it (all four neighbours in it):
+#: a streak of mixed pixels along an occluding edge, one or two pixels wide, has none
+MIN_INTERIOR = 0.2
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,8 +111,8 @@ def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
 
 def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
                 max_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Half-plane equations (F, 3) and bounding box of the convex hull of the projected inliers,
-    or None.
+    """Vertices (V, 2, counter-clockwise) and bounding box of the convex hull of the projected
+    inliers, or None.
 
     On an organized cloud only the table's main regions in the image count
     (:func:`optgrasp.perception.plane.main_regions`), so that a strip of a
@@ -123,7 +132,7 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     except QhullError:
         return None
     corners = uv[hull.vertices]
-    return hull.equations, corners.min(axis=0), corners.max(axis=0)
+    return corners, corners.min(axis=0), corners.max(axis=0)
 
 
 def segment_objects(
@@ -200,9 +209,11 @@ def segment_objects(
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
     if cells is None and len(pieces) > 1:
         pieces = _join_nested(pieces, s)
+    interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
-                          min_inside, margin)]
+                          min_inside, margin)
+            and (interior is None or interior[g].mean() >= MIN_INTERIOR)]
     return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
 
 
@@ -212,9 +223,11 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
     by a nearer one re-joined (``merge_occluded``), largest first."""
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
-        heights = np.array([np.percentile(s[g], 98) for g in groups])
+        thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
+        heights, lows = percentiles(thin, 98.0), percentiles(thin, 2.0)
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1))
+                                 plane.inliers.reshape(-1), lows=lows,
+                                 middles=percentiles(thin, 50.0))
     if k > 1:
         groups = _full_resolution(groups, above, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
@@ -256,29 +269,74 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
     is over the table (None without a hull) and that box, in plane coordinates."""
     if hull is None:
         return cand, uv, None, None
-    eq, lo_box, hi_box = hull
+    corners, lo_box, hi_box = hull
     in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
     cand, uv = cand[in_box], uv[in_box]
-    inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= hull_margin, axis=1)
+    inside = inside_convex(uv, corners, hull_margin)
     return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
 
 
+def inside_convex(uv: np.ndarray, corners: np.ndarray, margin: float) -> np.ndarray:
+    """Whether each point ``uv`` (N, 2) lies inside the convex polygon ``corners`` (V, 2,
+    counter-clockwise) grown by ``margin`` (m): each point is tested against the one edge
+    facing it from the polygon's centre."""
+    c = corners.mean(axis=0)
+    ang = np.arctan2(corners[:, 1] - c[1], corners[:, 0] - c[0])
+    start = int(np.argmin(ang))
+    corners, ang = np.roll(corners, -start, axis=0), np.roll(ang, -start)
+    a = np.arctan2(uv[:, 1] - c[1], uv[:, 0] - c[0])
+    k = (np.searchsorted(ang, a, side="right") - 1) % len(corners)  # sector: edge k -> k + 1
+    p0, p1 = corners[k], corners[(k + 1) % len(corners)]
+    e = p1 - p0
+    # outward distance from the edge's line (the polygon lies to the left of each edge)
+    cross = e[:, 0] * (uv[:, 1] - p0[:, 1]) - e[:, 1] * (uv[:, 0] - p0[:, 0])
+    return -cross / np.maximum(np.hypot(e[:, 0], e[:, 1]), 1e-12) <= margin
+
+
 def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length, min_inside,
-               margin) -> bool:
-    """Whether a piece is large enough, not longer than ``max_length`` and over the visible
-    table, or standing on it just beyond the visible part."""
+               margin, min_width: float = MIN_WIDTH) -> bool:
+    """Whether a piece is large enough, not longer than ``max_length`` nor narrower than
+    ``min_width`` (a strip of mixed pixels along an edge) and over the visible table, or
+    standing on it just beyond the visible part."""
     if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
-            or np.ptp(u, axis=0).max() > max_length:
+            or np.ptp(u, axis=0).max() > max_length or _width(u) < min_width:
         return False
     return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
+
+
+def _image_interior(cloud: PointCloud, cand: np.ndarray, label: np.ndarray,
+                    k: int) -> np.ndarray | None:
+    """Flat mask (cloud size) of the candidates whose four neighbours on the work grid (every
+    ``k``-th pixel) are candidates with the same label; None for an unorganized cloud."""
+    if not cloud.organized:
+        return None
+    H, W = cloud.shape
+    img = np.zeros((H // k + 3, W // k + 3), dtype=np.int64)
+    r, c = cand // W // k + 1, cand % W // k + 1
+    img[r, c] = label + 1
+    mine = img[r, c]
+    same = ((img[r - 1, c] == mine) & (img[r + 1, c] == mine)
+            & (img[r, c - 1] == mine) & (img[r, c + 1] == mine))
+    out = np.zeros(cloud.size, dtype=bool)
+    out[cand] = same
+    return out
+
+
+def _width(uv: np.ndarray) -> float:
+    """Width (m) of a footprint: the spread of its points across their main axis, as the
+    width of a uniformly filled strip (sqrt(12) standard deviations)."""
+    q = uv[:: max(1, uv.shape[0] // 2000)]
+    if q.shape[0] < 3:
+        return 0.0
+    return float(np.sqrt(12.0 * max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
 
 
 def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
                       above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
                       footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
     """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
-    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint label
-    (None with the grid)."""
+    the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint
+    label (None with the grid)."""
     cell, height_step, neck_cells, min_part_cells = footprint
     if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
         full = np.flatnonzero(above)
@@ -323,15 +381,22 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     for j, g in enumerate(groups):
         cells[g] = j + 1
     work = cells.reshape(H, W)[::k, ::k]
-    lab = np.pad(work, 1)
+    rows, cols = np.flatnonzero(work.any(axis=1)), np.flatnonzero(work.any(axis=0))
+    idx = np.flatnonzero(above)
+    if rows.size == 0:
+        return []
+    # the work is confined to the groups' bounding box on the work grid, one cell around
+    r0, c0 = max(rows[0] - 1, 0), max(cols[0] - 1, 0)
+    r1, c1 = min(rows[-1] + 2, work.shape[0]), min(cols[-1] + 2, work.shape[1])
+    lab = np.pad(work[r0:r1, c0:c1], 1)
     hi = ndimage.maximum_filter(lab, size=3)
     lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
-    idx = np.flatnonzero(above)
-    ri, ci = (idx // W) // k + 1, (idx % W) // k + 1
+    ri, ci = (idx // W) // k - r0 + 1, (idx % W) // k - c0 + 1
+    near = (ri >= 0) & (ri < lab.shape[0]) & (ci >= 0) & (ci < lab.shape[1])
+    idx, ri, ci = idx[near], ri[near], ci[near]
     owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
     mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
     if mixed.size:
-        rep = np.pad(points[::k, ::k], ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
         p = points.reshape(-1, 3)[idx[mixed]]
         rm, cm = ri[mixed], ci[mixed]
         best = np.full(mixed.size, max_gap**2, dtype=np.float32)
@@ -339,7 +404,9 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
         for di in (-1, 0, 1):
             for dj in (-1, 0, 1):
                 lj = lab[rm + di, cm + dj]
-                d = p - rep[rm + di, cm + dj]
+                rep = points[np.clip((rm + di - 1 + r0) * k, 0, H - 1),
+                             np.clip((cm + dj - 1 + c0) * k, 0, W - 1)]
+                d = p - rep
                 d2 = np.einsum("ij,ij->i", d, d)
                 better = (lj > 0) & (d2 < best)
                 best[better], pick[better] = d2[better], lj[better]
@@ -380,9 +447,9 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     seen = np.isfinite(hmap)
     occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
-    labels, n_comp = _height_components(occ, hmap, height_step)
+    labels, n_comp = _height_components(occ, hmap, height_step, HEIGHT_FLOOR)
     if neck_cells > 0 and n_comp > 0:
-        labels = _split_necks(occ, labels, n_comp, neck_cells, min_part_cells)
+        labels = _split_necks(seen, labels, n_comp, neck_cells, min_part_cells)
     if query is not None:
         ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
     return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
@@ -401,18 +468,33 @@ def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
 
-def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[np.ndarray, int]:
-    """Label occupied cells, 8-connected where the top heights differ by less than ``step``."""
+
+def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
+                       floor: float = np.inf, factor: float = 3.0) -> tuple[np.ndarray, int]:
+    """Label occupied cells, 8-connected unless their top heights differ by ``step`` or more,
+    or by ``floor`` or more and ``factor`` times the steps just before and after them in the
+    same direction (a step between two flat tops, not a slope)."""
     rows, cols = occ.shape
     node = np.full(occ.shape, -1, dtype=np.int64)
     n_nodes = int(np.count_nonzero(occ))
     node[occ] = np.arange(n_nodes)
+    # the step test runs on the median-filtered map, and needs the step in the raw map too (the
+    # filter moves a tall object's edge cells to the lower neighbour's height)
+    smooth = _median_heights(occ, hmap) if np.isfinite(floor) else hmap
+    hp = np.pad(np.where(occ, smooth, np.nan), 3, constant_values=np.nan)
+    hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
     src, dst = [], []
-    for di, dj in _OFFSETS:
+    # 4-connected when steps are tested (a diagonal link would cross a one-cell cut line)
+    for di, dj in _OFFSETS if not np.isfinite(floor) else _OFFSETS[:2]:
         a = (slice(0, rows - di), slice(max(0, -dj), cols - max(0, dj)))
         b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
         with np.errstate(invalid="ignore"):
-            ok = occ[a] & occ[b] & (np.abs(hmap[a] - hmap[b]) < step)
+            cut = np.abs(hmap[a] - hmap[b]) >= step
+            if np.isfinite(floor):  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
+                shape = (rows - di, cols - dj)
+                cut |= (_height_step(hp, shape, di, dj, floor, factor)
+                        & _height_step(hr, shape, di, dj, floor / 2, 0.0))
+            ok = occ[a] & occ[b] & ~cut
         src.append(node[a][ok])
         dst.append(node[b][ok])
     src_all, dst_all = np.concatenate(src), np.concatenate(dst)
@@ -422,6 +504,37 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float) -> tuple[
     labels = np.zeros(occ.shape, dtype=np.int64)
     labels[occ] = comp + 1
     return labels, int(n_comp)
+
+
+def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
+                 floor: float, factor: float) -> np.ndarray:
+    """Whether the links from the cells of the top-left ``shape`` block to the next ones along
+    (di, dj) on the height map ``hp`` (padded by 3 NaN cells) cross a step: over the link, or
+    over it and one cell either side (a cell holding both tops), the height changes by
+    ``floor`` or more and by ``factor`` times the change over the next cell out on either side
+    (the slope there; NaN counts as flat). The cell beside a sharp step is so cut from both
+    sides: it may hold the edge of either top, and the image grid decides its pixels."""
+    def h(k: int) -> np.ndarray:
+        r, c = 3 + k * di, 3 + k * dj
+        return hp[r:r + shape[0], c:c + shape[1]]
+
+    def slope(x: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(np.abs(x), nan=0.0)
+
+    near = np.fmax(slope(h(0) - h(-1)), slope(h(2) - h(1)))
+    d1 = np.abs(h(1) - h(0))
+    far = np.fmax(slope(h(-1) - h(-2)), slope(h(3) - h(2)))
+    d3 = np.abs(h(2) - h(-1))
+    return ((d1 >= floor) & (d1 > factor * near)) | ((d3 >= floor) & (d3 > (factor + 1) * far))
+
+
+def _median_heights(occ: np.ndarray, hmap: np.ndarray) -> np.ndarray:
+    """The height map median-filtered over 3 x 3 cells (steps kept, the noise of the per-cell
+    maximum reduced); cells outside ``occ`` take their nearest occupied cell's value first."""
+    if not occ.any():
+        return hmap
+    _, (ii, jj) = ndimage.distance_transform_edt(~occ, return_indices=True)
+    return ndimage.median_filter(hmap[ii, jj], size=3, mode="nearest")
 
 
 def _solidity(mask: np.ndarray) -> float:
