@@ -76,7 +76,7 @@ def _motion_to(robot, q_start, grasp, via, scene, retreat, above, settings,
     q_retreat = retreat_configuration(robot, grasp, retreat)
     q_above = raised_configuration(robot, grasp.pregrasp_pose, grasp.q_pregrasp, above)
     routes = [via] + ([via + (Waypoint(q_above, "above"),)] if q_above is not None else [])
-    transit_blocked = False
+    transit_blocked, searched_once = False, False
     while routes:
         route = routes.pop(0)
         for q_ret in (q_retreat, grasp.q_lift):
@@ -91,13 +91,14 @@ def _motion_to(robot, q_start, grasp, via, scene, retreat, above, settings,
             if _failed_segment(traj) != "retreat":
                 break  # staying at the lift pose cannot help
         transit_blocked |= _blocked_in_transit(traj, route)
-        if not routes and transit_blocked:
+        if not routes and transit_blocked and not searched_once:
+            # once: a searched route whose trajectory still fails is not searched again
+            searched_once = True
             searched = searched_route(robot, q_start, via, grasp, scene, settings)
             if isinstance(searched, Infeasible):
                 attempts.append(f"{grasp.label} via a searched route: {searched.reason}")
             else:
                 routes.append(searched)
-                transit_blocked = False
     return traj
 
 
