@@ -52,13 +52,14 @@ def test_grid_of_an_unreachable_wrist_is_empty(grid):
 def test_search_answer_reproduces_the_target_within_limits(search, q):
     T = dh.JUSTINA_ARM.fk(q)
     w, r = 0.5 * np.ones(7), np.zeros(7)
-    qs, score, length = search(T[:3, :4], LO, HI, w, r, np.zeros(7), 0.0, C4_MIN)
+    qs, score, length, cost = search(T[:3, :4], LO, HI, w, r, np.zeros(7), 0.0, C4_MIN)
     qs, score = np.asarray(qs).ravel(), float(score)
     assert float(length) > 0.0
+    assert np.all(qs >= LO) and np.all(qs <= HI)             # clipped
+    assert float(cost) == pytest.approx(float(np.abs(qs) @ w), abs=1e-12)
     if score < INFEASIBLE:
-        assert np.all(qs >= LO - LIMIT_SLACK) and np.all(qs <= HI + LIMIT_SLACK)
         np.testing.assert_allclose(dh.JUSTINA_ARM.fk(qs), T, atol=1e-9)
-        assert score == pytest.approx(float(np.abs(qs) @ w), abs=1e-12)
+        assert score == pytest.approx(float(np.abs(qs) @ w), abs=LIMIT_SLACK)
 
 
 def test_search_finds_most_in_limit_targets(search):

@@ -33,7 +33,9 @@ from optgrasp.errors import OptgraspError
 
 log = logging.getLogger(__name__)
 
-_CFLAGS = ("-O2", "-shared", "-fPIC")
+#: -fno-math-errno lets sqrt be one instruction, -fno-semantic-interposition lets gcc inline
+#: the small helpers (casadi_sq, casadi_fabs, ...) of a shared object; IEEE results unchanged
+_CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-fPIC")
 _locks: dict[str, threading.Lock] = {}
 _locks_guard = threading.Lock()
 _fallback: Path | None = None

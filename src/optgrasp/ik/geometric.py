@@ -186,16 +186,28 @@ class GeometricIK(SolverBase):
         self._search_fn = compiled(fn) if compile else fn
         self._g_in = [np.zeros(12), self._lo.copy(), self._hi.copy(), np.zeros(7), np.zeros(7),
                       np.zeros(7), np.zeros(1), np.array([C4_MIN])]
-        self._g_out = [np.zeros(7), np.zeros(1), np.zeros(1)]
+        self._g_out = [np.zeros(7), np.zeros(1), np.zeros(1), np.zeros(1)]
         self._g_buf, self._g_eval = self._search_fn.buffer()
         for i, arr in enumerate(self._g_in):
             self._g_buf.set_arg(i, memoryview(arr))
         for i, arr in enumerate(self._g_out):
             self._g_buf.set_res(i, memoryview(arr))
+        # the search's T input (DH frame 0, column-major 3 x 4) seen as a 3 x 4 array, and
+        # the rows of the base-to-DH-frame-0 transform that give it from a target
+        self._g_T = self._g_in[0].reshape(4, 3).T
+        # mirror_pose(B T) = M B T M: the rows of M B, then column 1 negated
+        to_dh0 = dh.MIRROR_Y @ self._base_inv if self._mirror else self._base_inv
+        self._g_rows = np.ascontiguousarray(to_dh0[:3])
+        self._g_wr: tuple | None = None
 
     def search_inputs(self, weights: CostWeights | None = None):
         """(w, r): per-joint weights and reference posture of ``weights``, cached."""
-        weights = weights or DEFAULT_WEIGHTS
+        if weights is None or weights is DEFAULT_WEIGHTS:
+            wr = self._weights.get(None)
+            if wr is None:
+                wr = self._weights[None] = (DEFAULT_WEIGHTS.joint_weights(7),
+                                            DEFAULT_WEIGHTS.reference_posture(7))
+            return wr
         wr = self._weights.get(weights)
         if wr is None:
             if len(self._weights) > 64:
@@ -259,7 +271,7 @@ class GeometricIK(SolverBase):
             ins[0][e - s:] = ins[0][e - s - 1]
             ins[5][: e - s] = seeds[:, s:e].T
             ins[5][e - s:] = ins[5][e - s - 1]
-            q, sc, ln = call()
+            q, sc, ln, _ = call()
             Q[s:e], score[s:e], length[s:e] = q[: e - s], sc[: e - s, 0], ln[: e - s, 0]
         return Q, score, length
 
@@ -316,28 +328,42 @@ class GeometricIK(SolverBase):
         :class:`CostWeights` or ``None``; nothing is checked then.
         """
         t0 = time.perf_counter()
-        target, seed, weights = self._inputs(target, seed, weights, validate)
+        if validate:
+            target, seed, weights = self._inputs(target, seed, weights, validate)
+        weights = weights or DEFAULT_WEIGHTS
         w, r = self.search_inputs(weights)
         seed_w = weights.seed_weight if seed is not None else 0.0
+        if self.search == "golden":
+            return self._golden_solve(target, seed, seed_w, weights, w, r, t0)
         T_dh = self.to_dh(target)
         if not _may_reach(T_dh):
             return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
                                 "wrist centre out of reach")
-        if self.search == "golden":
-            g = self._g_in
-            g[0][:] = T_dh[:3, :4].ravel(order="F")
-            g[3][:], g[4][:], g[6][0] = w, r, seed_w
-            g[5][:] = 0.0 if seed is None else seed
-            self._g_eval()
-            q, score, length = self._g_out
-            if length[0] <= 0.0:
-                return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
-                                    "wrist centre out of reach")
-            if score[0] < justina_search.INFEASIBLE:
-                q = np.clip(q, self._lo, self._hi)
-                cost = float(np.abs(q - r) @ w)
-                return self._result(IKStatus.SOLVED, q, target, weights, 1, t0, "", cost)
         return self._grid(target, T_dh, seed, seed_w, weights, w, r, t0)
+
+    def _golden_solve(self, target, seed, seed_w, weights, w, r, t0) -> IKResult:
+        """The compiled search of ``target`` (base frame), the grid search where it finds no
+        in-limit branch."""
+        g = self._g_in
+        np.matmul(self._g_rows, target, out=self._g_T)
+        if self._mirror:
+            self._g_T[:, 1] *= -1.0
+        wr = self._g_wr             # the cached arrays of the weights last copied in
+        if wr is None or wr[0] is not w or wr[1] is not r:
+            g[3][:], g[4][:] = w, r
+            self._g_wr = (w, r)
+        if seed_w > 0.0 or g[6][0] != 0.0:
+            g[6][0] = seed_w
+            g[5][:] = 0.0 if seed is None else seed
+        self._g_eval()
+        q, score, length, cost = self._g_out
+        if score[0] < justina_search.INFEASIBLE:
+            return self._result(IKStatus.SOLVED, q.copy(), target, weights, 1, t0, "",
+                                float(cost[0]))
+        if length[0] <= 0.0:
+            return self._result(IKStatus.UNREACHABLE, None, target, weights, 0, t0,
+                                "wrist centre out of reach")
+        return self._grid(target, self.to_dh(target), seed, seed_w, weights, w, r, t0)
 
     def _grid(self, target, T_dh, seed, seed_w, weights, w, r, t0) -> IKResult:
         """The sampled search (``search="grid"``) of ``target`` (``T_dh`` in DH frame 0)."""

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from optgrasp import dh
+from optgrasp.ik import fastmath
 
 A = dh.JUSTINA_ARM.rows[0].a          # shoulder offset (m)
 L1 = dh.JUSTINA_ARM.rows[2].d         # upper arm (m)
@@ -144,7 +145,16 @@ class CasadiOps:
         self._ca = ca
 
     def clip(self, x, lo, hi):
-        return self._ca.fmin(self._ca.fmax(x, lo), hi)
+        return fastmath.fmin(fastmath.fmax(x, lo), hi)
+
+
+class FastCasadiOps(CasadiOps):
+    """:class:`CasadiOps` with the polynomial ``atan2`` and ``acos`` of
+    :mod:`optgrasp.ik.fastmath` (error below 1e-11 rad): for ranking candidates only."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.atan2, self.acos = fastmath.atan2, fastmath.acos
 
 
 def scored_branches_function(n: int):
@@ -163,7 +173,7 @@ def scored_branches_function(n: int):
     for wrist in (0, 1):
         for part in parts:
             qv = ca.vertcat(*part[wrist])
-            v = ca.sum1(ca.fmax(lo - qv, 0.0) + ca.fmax(qv - hi, 0.0))
+            v = ca.sum1(fastmath.fmax(lo - qv, 0.0) + fastmath.fmax(qv - hi, 0.0))
             cols.append(qv)
             viols.append(ca.if_else(part[2], v, 1e6))
             costs.append(ca.sum1(wt * ca.fabs(qv - ref)))

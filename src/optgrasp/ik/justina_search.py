@@ -20,7 +20,8 @@ import math
 
 import casadi as ca
 
-from optgrasp.ik.justina_branches import L1, L2, L3, A, CasadiOps, branches
+from optgrasp.ik.fastmath import fmax
+from optgrasp.ik.justina_branches import L1, L2, L3, A, CasadiOps, FastCasadiOps, branches
 
 #: violation (rad) counted as rounding, as the grid search does
 LIMIT_SLACK = 1e-7
@@ -41,7 +42,7 @@ def _score(qv, exists, lo, hi, w, r, seed, sw, penalty=None):
     """Cost of ``qv`` when within the limits (up to LIMIT_SLACK), else INFEASIBLE + violation
     (1e6 for a branch that does not exist); with ``penalty`` also the merit
     ``cost + penalty * violation`` that ranks samples next to narrow in-limit windows."""
-    viol = ca.sum1(ca.fmax(lo - qv, 0.0) + ca.fmax(qv - hi, 0.0))
+    viol = ca.sum1(fmax(lo - qv, 0.0) + fmax(qv - hi, 0.0))
     viol = ca.if_else(exists, viol, 1e6)
     cost = ca.sum1(w * ca.fabs(qv - r)) + sw * ca.sumsqr(qv - seed)
     score = ca.if_else(viol <= LIMIT_SLACK, cost, INFEASIBLE + viol)
@@ -55,8 +56,9 @@ def _geometry(T):
 
 def sample_function(penalty: float) -> ca.Function:
     """``(x, T, lo, hi, w, r, seed, sw) -> (scores[8], merits[8])`` of the 8 branches at
-    ``q1 = x`` (see :func:`_score`)."""
-    ops, P = CasadiOps(), _params()
+    ``q1 = x`` (see :func:`_score`), with the polynomial angles of
+    :class:`~optgrasp.ik.justina_branches.FastCasadiOps`."""
+    ops, P = FastCasadiOps(), _params()
     x = ca.SX.sym("x")
     R, wc = _geometry(P[0])
     scores, merits = [], []
@@ -70,10 +72,11 @@ def sample_function(penalty: float) -> ca.Function:
                        ca.cse([ca.vertcat(*scores), ca.vertcat(*merits)]))
 
 
-def branch_function() -> ca.Function:
+def branch_function(fast: bool = False) -> ca.Function:
     """``(x, s4, s3, wrist, T, lo, hi, w, r, seed, sw) -> (score, q[7])`` of one branch
-    chosen by its signs (``wrist`` 0 or 1) at ``q1 = x``."""
-    ops, P = CasadiOps(), _params()
+    chosen by its signs (``wrist`` 0 or 1) at ``q1 = x``; with ``fast`` the angles are the
+    polynomial ones of :class:`~optgrasp.ik.justina_branches.FastCasadiOps`."""
+    ops, P = (FastCasadiOps() if fast else CasadiOps()), _params()
     x, s4, s3, wrist = (ca.SX.sym(n) for n in ("x", "s4", "s3", "wrist"))
     R, wc = _geometry(P[0])
     first, second, ok = branches(ops, R, wc, x, s4, s3)
@@ -91,14 +94,12 @@ def _pick(better, new, old):
     return tuple(ca.if_else(better, a, b) for a, b in zip(new, old, strict=True))
 
 
-def refine_function(m: int, top: int, iters: int) -> ca.Function:
-    """``(q1[m], S[8 x m], M[8 x m], T, lo, hi, w, r, seed, sw) -> (q[7], score)``: the best
-    sample of every branch by the scores ``S`` on the grid ``q1``, then golden-section steps
-    on the score of the ``top`` branches whose best sample has the lowest merit ``M``,
-    between the neighbours of that sample."""
-    P = _params()
+def pick_function(m: int, top: int) -> ca.Function:
+    """``(q1[m], S[8 x m], M[8 x m]) -> (best[5], picks[5 x top])``: ``best`` is the lowest
+    score of the grid ``q1`` as ``(score, q1, s4, s3, wrist)``; column ``k`` of ``picks`` is
+    ``(s4, s3, wrist, left, right)`` of the branch with the ``k``-th lowest merit ``M`` at
+    its best sample (by ``S``), between the neighbours of that sample."""
     q1, S, M = ca.SX.sym("q1", m), ca.SX.sym("S", 8, m), ca.SX.sym("M", 8, m)
-    one = branch_function()
     best = []                   # per branch, its best sample: (score, q1, merit, left, right)
     for b in range(8):
         cur = (S[b, 0], q1[0], M[b, 0], q1[0], q1[min(1, m - 1)])
@@ -111,31 +112,72 @@ def refine_function(m: int, top: int, iters: int) -> ca.Function:
         overall = _pick(best[b][0] < overall[0], best[b][:2] + _signs(b), overall)
     # rank by merit: a branch whose best sample is just outside a narrow in-limit window
     # competes with the in-limit ones
-    scores = [c[2] for c in best]
-    for _ in range(min(top, 8)):
-        sel = (scores[0], 0.0) + _signs(0) + best[0][3:]
+    merits, picks = [c[2] for c in best], []
+    for _ in range(top):
+        sel = (merits[0], 0.0) + _signs(0) + best[0][3:]
         for b in range(1, 8):
-            sel = _pick(scores[b] < sel[0], (scores[b], float(b)) + _signs(b) + best[b][3:], sel)
-        _, index, s4, s3, wrist, a, bb = sel
-        scores = [ca.if_else(index == b, math.inf, scores[b]) for b in range(8)]
+            sel = _pick(merits[b] < sel[0], (merits[b], float(b)) + _signs(b) + best[b][3:],
+                        sel)
+        merits = [ca.if_else(sel[1] == b, math.inf, merits[b]) for b in range(8)]
+        picks.append(ca.vertcat(*sel[2:]))
+    return ca.Function("justina_pick", [q1, S, M], [ca.vertcat(*overall), ca.horzcat(*picks)])
 
-        def f(x, s4=s4, s3=s3, wrist=wrist):
-            return one(x, s4, s3, wrist, *P)[0]
 
-        c, d = bb - _INVPHI * (bb - a), a + _INVPHI * (bb - a)
-        fc, fd = f(c), f(d)
-        for x, fx in ((c, fc), (d, fd)):
-            overall = _pick(fx < overall[0], (fx, x, s4, s3, wrist), overall)
-        for _ in range(iters):
-            left = fc < fd
-            a, bb = ca.if_else(left, a, c), ca.if_else(left, d, bb)
-            x = ca.if_else(left, bb - _INVPHI * (bb - a), a + _INVPHI * (bb - a))
-            fx = f(x)
-            c, d = ca.if_else(left, x, d), ca.if_else(left, c, x)
-            fc, fd = ca.if_else(left, fx, fd), ca.if_else(left, fc, fx)
-            overall = _pick(fx < overall[0], (fx, x, s4, s3, wrist), overall)
-    score, q = one(*overall[1:], *P)
-    return ca.Function("justina_refine", [q1, S, M] + P, [q, score])
+def _golden_state(a, b, c, d, fc, fd):
+    """The state ``(a, b, c, d, fc, fd, f_best, x_best)`` of a golden-section search."""
+    first = fc <= fd
+    return ca.vertcat(a, b, c, d, fc, fd, ca.if_else(first, fc, fd), ca.if_else(first, c, d))
+
+
+def golden_function(iters: int) -> ca.Function:
+    """``(pick[5], T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: ``iters`` golden-section
+    steps on the (polynomial-angle) score of the branch ``pick = (s4, s3, wrist, left,
+    right)`` between ``left`` and ``right``."""
+    fast, P = branch_function(fast=True), _params()
+    pick = ca.SX.sym("pick", 5)
+    s4, s3, wrist, a, b = (pick[i] for i in range(5))
+
+    def f(x):
+        return fast(x, s4, s3, wrist, *P)[0]
+
+    c, d = b - _INVPHI * (b - a), a + _INVPHI * (b - a)
+    init = ca.Function("justina_golden_init", [pick] + P, [_golden_state(a, b, c, d, f(c), f(d))])
+    X = ca.SX.sym("X", 8)
+    a, b, c, d, fc, fd, fbest, xbest = (X[i] for i in range(8))
+    left = fc < fd
+    a, b = ca.if_else(left, a, c), ca.if_else(left, d, b)
+    x = ca.if_else(left, b - _INVPHI * (b - a), a + _INVPHI * (b - a))
+    fx = f(x)
+    c, d = ca.if_else(left, x, d), ca.if_else(left, c, x)
+    fc, fd = ca.if_else(left, fx, fd), ca.if_else(left, fc, fx)
+    better = fx < fbest
+    nxt = ca.vertcat(a, b, c, d, fc, fd, ca.if_else(better, fx, fbest),
+                     ca.if_else(better, x, xbest))
+    step = ca.Function("justina_golden_step", [X, pick] + P, [nxt])
+    # calls of one C function, not the steps' expressions inlined ``iters`` times
+    pick_mx = ca.MX.sym("pick", 5)
+    P_mx = [ca.MX.sym(n, v.sparsity()) for n, v in zip(_ARGS, P, strict=True)]
+    state = init(pick_mx, *P_mx)
+    for _ in range(iters):
+        state = step(state, pick_mx, *P_mx)
+    return ca.Function("justina_golden", [pick_mx] + P_mx, [state[6], state[7]])
+
+
+def finish_function(top: int) -> ca.Function:
+    """``(best[5], picks[5 x top], G[2 x top], T, lo, hi, w, r, seed, sw) -> (q[7], score,
+    cost)``: the lowest of the grid's best and the golden searches' ``G = (f_best, x_best)``,
+    evaluated again with the exact angles: ``q`` clipped into the limits, its ``score`` and
+    ``cost = sum w |q - r|``."""
+    P = _params()
+    best, picks, G = ca.SX.sym("best", 5), ca.SX.sym("picks", 5, top), ca.SX.sym("G", 2, top)
+    overall = tuple(best[i] for i in range(5))
+    for k in range(top):
+        cand = (G[0, k], G[1, k], picks[0, k], picks[1, k], picks[2, k])
+        overall = _pick(cand[0] < overall[0], cand, overall)
+    score, q = branch_function()(*overall[1:], *P)
+    q = ca.fmin(ca.fmax(q, P[1]), P[2])
+    cost = ca.sum1(P[3] * ca.fabs(q - P[4]))
+    return ca.Function("justina_finish", [best, picks, G] + P, [q, score, cost])
 
 
 def grid_function(m: int) -> ca.Function:
@@ -192,7 +234,7 @@ def grid_function(m: int) -> ca.Function:
 
 
 def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0) -> ca.Function:
-    """``(T[3x4], lo, hi, w, r, seed, sw, c4_min) -> (q[7], score, length)``.
+    """``(T[3x4], lo, hi, w, r, seed, sw, c4_min) -> (q[7], score, length, cost)``.
 
     ``T`` is the tool pose in DH frame 0 (rotation, then position), ``lo``/``hi``
     the joint limits, ``w`` the per-joint cost weights, ``r`` the reference
@@ -200,15 +242,42 @@ def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0)
     largest elbow angle. ``score`` is the cost of ``q`` when it is within the limits (up to
     ``LIMIT_SLACK``), else ``INFEASIBLE`` plus the least violation found; ``length`` is
     that of the reachable ``q1`` set (0: the wrist centre is out of reach, ``q`` is junk).
+    ``q`` is clipped into the limits and ``cost = sum_i w_i |q_i - r_i|`` (the thesis cost
+    without the seed term). Candidates are ranked with polynomial angles
+    (:mod:`optgrasp.ik.fastmath`); ``q``, ``score`` and ``cost`` are exact.
     """
     T = ca.MX.sym("T", 3, 4)
     rest = [ca.MX.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed")] + [ca.MX.sym("sw")]
     c4min = ca.MX.sym("c4min")
     q1, length = grid_function(m)(T, rest[0][0], rest[1][0], c4min)
+    name = f"justina_search_{m}_{top}_{iters}_{penalty:g}".replace(".", "p")
+    # the search runs only when the wrist centre is in reach (a conditional call in C)
+    search = ca.Function.if_else(f"{name}_if_reach", _in_reach(m, min(top, 8), iters, penalty),
+                                 _out_of_reach(m))
+    q, score, cost = search(length > 0.0, q1, T, *rest)
+    return ca.Function(name, [T] + rest + [c4min], [q, score, length, cost],
+                       ["T", "lo", "hi", "w", "r", "seed", "sw", "c4min"],
+                       ["q", "score", "length", "cost"])
+
+
+def _in_reach(m: int, top: int, iters: int, penalty: float) -> ca.Function:
+    """``(q1[m], T, lo, hi, w, r, seed, sw) -> (q, score, cost)``: the grid, the golden
+    searches and the exact evaluation of the best point (see :func:`search_function`)."""
+    q1, T = ca.MX.sym("q1", m), ca.MX.sym("T", 3, 4)
+    rest = [ca.MX.sym(n, 7) for n in _ARGS[1:6]] + [ca.MX.sym("sw")]
     grid = sample_function(penalty).map(m, [False] + [True] * 7, [False, False], {})
     S, M = grid(q1.T, T, *rest)
-    q, score = refine_function(m, top, iters)(q1, S, M, T, *rest)
-    name = f"justina_search_{m}_{top}_{iters}_{penalty:g}".replace(".", "p")
-    return ca.Function(name, [T] + rest + [c4min], [q, score, length],
-                       ["T", "lo", "hi", "w", "r", "seed", "sw", "c4min"],
-                       ["q", "score", "length"])
+    best, picks = pick_function(m, top)(q1, S, M)
+    golden = golden_function(iters).map(top, [False] + [True] * 7, [False, False], {})
+    G = ca.vertcat(*golden(picks, T, *rest))
+    q, score, cost = finish_function(top)(best, picks, G, T, *rest)
+    return ca.Function("justina_in_reach", [q1, T] + rest, [q, score, cost])
+
+
+def _out_of_reach(m: int) -> ca.Function:
+    """What :func:`_in_reach` is replaced by out of reach: zeros, a score above any
+    configuration's."""
+    q1, T = ca.MX.sym("q1", m), ca.MX.sym("T", 3, 4)
+    rest = [ca.MX.sym(n, 7) for n in _ARGS[1:6]] + [ca.MX.sym("sw")]
+    return ca.Function("justina_out_of_reach", [q1, T] + rest,
+                       [ca.MX.zeros(7), ca.MX(INFEASIBLE + 1e6), ca.MX(0.0)])
