@@ -66,9 +66,21 @@ def rotation_angle(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> float:
 
 
 def pose_errors(T: NDArray[np.float64], target: NDArray[np.float64]) -> tuple[float, float]:
-    """The norms of :func:`pose_error`: (position error in m, orientation error in rad)."""
-    d = T[:3, 3] - target[:3, 3]
-    return math.sqrt(float(d @ d)), rotation_angle(T[:3, :3], target[:3, :3])
+    """The norms of :func:`pose_error`: (position error in m, orientation error in rad).
+
+    The same formulas as :func:`rotation_angle`, on Python floats (a 4x4 pair is too small
+    for numpy to pay off)."""
+    (a0, a1, a2, ax), (a3, a4, a5, ay), (a6, a7, a8, az), _ = T.tolist()
+    (b0, b1, b2, bx), (b3, b4, b5, by), (b6, b7, b8, bz), _ = target.tolist()
+    pe = math.sqrt((ax - bx) ** 2 + (ay - by) ** 2 + (az - bz) ** 2)
+    # E = Ra^T Rb, E[k][l] = sum_m Ra[m][k] Rb[m][l]: its skew part and trace
+    e01, e10 = a0 * b1 + a3 * b4 + a6 * b7, a1 * b0 + a4 * b3 + a7 * b6
+    e02, e20 = a0 * b2 + a3 * b5 + a6 * b8, a2 * b0 + a5 * b3 + a8 * b6
+    e12, e21 = a1 * b2 + a4 * b5 + a7 * b8, a2 * b1 + a5 * b4 + a8 * b7
+    trace = a0 * b0 + a3 * b3 + a6 * b6 + a1 * b1 + a4 * b4 + a7 * b7 + a2 * b2 + a5 * b5 \
+        + a8 * b8
+    s = 0.5 * math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2)
+    return pe, math.atan2(s, 0.5 * (trace - 1.0))
 
 
 def pose_errors_batch(T: NDArray[np.float64], targets: NDArray[np.float64]):

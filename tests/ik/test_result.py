@@ -39,9 +39,31 @@ def test_valid_target_passes():
     np.testing.assert_array_equal(check_target(T), T)
 
 
+def test_valid_target_is_copied_and_a_huge_translation_still_passes():
+    T = np.eye(4)
+    out = check_target(T)
+    out[0, 3] = 1.0
+    assert T[0, 3] == 0.0
+    T[:2, 3] = 1e308                      # the fast check's sum overflows: the careful one
+    np.testing.assert_array_equal(check_target(T), T)
+
+
+def test_pose_errors_match_rotation_angle_and_the_distance():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        A, B = np.eye(4), np.eye(4)
+        A[:3, :3], B[:3, :3] = rot_z(rng.uniform(-3, 3)), rot_z(rng.uniform(-3, 3))
+        A[:3, :3] = A[:3, :3][[1, 2, 0]][:, [1, 2, 0]] @ rot_z(0.3)
+        A[:3, 3], B[:3, 3] = rng.normal(size=3), rng.normal(size=3)
+        pe, oe = pose_errors(A, B)
+        assert pe == pytest.approx(float(np.linalg.norm(A[:3, 3] - B[:3, 3])), abs=1e-15)
+        assert oe == pytest.approx(rotation_angle(A[:3, :3], B[:3, :3]), abs=1e-15)
+
+
 @pytest.mark.parametrize("target, match", [
     (np.eye(3), r"4x4 .* shape \(3, 3\)"),
     (np.full((4, 4), np.nan), "NaN or inf"),
+    (np.where(np.eye(4) > 0, 1.0, np.array([[0, 0, 0, np.inf]] * 4)), "NaN or inf"),
     ("pose", "not a numeric 4x4 pose"),
     (np.diag([2.0, 1.0, 1.0, 1.0]), "not orthonormal"),
     (np.diag([1.0, 1.0, -1.0, 1.0]), "reflection"),

@@ -62,25 +62,24 @@ def check_target(target: ArrayLike, name: str = "target", tol: float = 1e-6) -> 
     names what is wrong.
     """
     if type(target) is np.ndarray and target.shape == (4, 4) and target.dtype == np.float64:
-        rows = target.tolist()
-        if _is_rigid(rows, tol):
-            return np.array(rows)
+        if _is_rigid(target.tolist(), tol):
+            return target.copy()
     return check_pose(target, name, tol)
 
 
 def _is_rigid(rows: list[list[float]], tol: float) -> bool:
     """True when the 4x4 ``rows`` are finite, end in [0, 0, 0, 1] and hold a proper
     rotation whose columns are orthonormal within ``tol``."""
-    if not all(math.isfinite(v) for row in rows for v in row):
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), (l0, l1, l2, l3) = rows
+    # one sum is finite only when every term is (a sum that overflows is sent to the
+    # careful check, which accepts it if it is a pose)
+    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z + l0 + l1 + l2 + l3):
         return False
-    last = rows[3]
-    if max(abs(last[0]), abs(last[1]), abs(last[2]), abs(last[3] - 1.0)) > tol:
+    if max(abs(l0), abs(l1), abs(l2), abs(l3 - 1.0)) > tol:
         return False
-    (a, b, c, _), (d, e, f, _), (g, h, i, _) = rows[0], rows[1], rows[2]
-    gram = (a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0,
-            c * c + f * f + i * i - 1.0, a * b + d * e + g * h, a * c + d * f + g * i,
-            b * c + e * f + h * i)
-    if max(abs(x) for x in gram) > tol:
+    if max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0),
+           abs(c * c + f * f + i * i - 1.0), abs(a * b + d * e + g * h),
+           abs(a * c + d * f + g * i), abs(b * c + e * f + h * i)) > tol:
         return False
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
 

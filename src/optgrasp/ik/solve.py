@@ -7,11 +7,12 @@ targets pays the set-up (and, for the NLP, the compilation) only once.
 from __future__ import annotations
 
 import math
+import operator
 import weakref
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights
@@ -81,6 +82,37 @@ def check_tolerances(position_tolerance: float, orientation_tolerance: float) ->
             "orientation_tolerance": orientation_tolerance}
 
 
+def check_seed(robot, seed: ArrayLike, name: str = "seed") -> NDArray[np.float64]:
+    """``seed`` as a float array ``(nq,)`` within ``robot``'s joint limits (rad or m);
+    :class:`InvalidInput` naming the joints otherwise."""
+    if type(seed) is np.ndarray and seed.dtype == np.float64 and seed.shape == (robot.nq,):
+        lo, hi = _limit_lists(robot)
+        # NaN fails every comparison and goes on to the message below
+        if all(map(operator.le, lo, s := seed.tolist())) and all(map(operator.le, s, hi)):
+            return seed
+    seed = robot.check_q(seed, name)
+    out = (seed < robot.lower) | (seed > robot.upper)
+    if out.any():
+        bad = [robot.joint_names[i] for i in np.flatnonzero(out)]
+        raise InvalidInput(f"{name} is outside the joint limits at {bad}: {seed.tolist()}")
+    return seed
+
+
+_LIMITS: weakref.WeakKeyDictionary[Any, tuple[list[float], list[float]]] = \
+    weakref.WeakKeyDictionary()
+
+
+def _limit_lists(robot) -> tuple[list[float], list[float]]:
+    lims = _LIMITS.get(robot)
+    if lims is None:
+        lims = _LIMITS[robot] = (robot.lower.tolist(), robot.upper.tolist())
+    return lims
+
+
+_DEFAULT_TOL = {"position_tolerance": POSITION_TOLERANCE,
+                "orientation_tolerance": ORIENTATION_TOLERANCE}
+
+
 def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | None = None,
              weights: CostWeights | None = None, *,
              position_tolerance: float = POSITION_TOLERANCE,
@@ -101,14 +133,14 @@ def solve_ik(robot, target: ArrayLike, method: str = "auto", seed: ArrayLike | N
         raise InvalidInput(f"unknown IK method {method!r}; choose one of {METHODS}")
     target = check_target(target)
     if seed is not None:
-        seed = robot.check_q(seed, "seed")
-        if ((seed < robot.lower) | (seed > robot.upper)).any():
-            bad = [robot.joint_names[i] for i in
-                   np.flatnonzero((seed < robot.lower) | (seed > robot.upper))]
-            raise InvalidInput(f"seed is outside the joint limits at {bad}: {seed.tolist()}")
+        seed = check_seed(robot, seed)
     if weights is not None and not isinstance(weights, CostWeights):
         raise InvalidInput(f"weights must be a CostWeights, got {type(weights).__name__}")
-    tol = check_tolerances(position_tolerance, orientation_tolerance)
+    if position_tolerance is POSITION_TOLERANCE and orientation_tolerance is \
+            ORIENTATION_TOLERANCE:
+        tol = _DEFAULT_TOL
+    else:
+        tol = check_tolerances(position_tolerance, orientation_tolerance)
     if method == "geometric":
         options.setdefault("search", DEFAULT_SEARCH)
     if method != "auto":
