@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from optgrasp.ik import compiled as mod
 from optgrasp.ik.compiled import CacheWarning, compiled
 
 
@@ -134,3 +135,17 @@ def test_eight_threads_build_solvers_concurrently(tmp_path, monkeypatch, justina
     target = justina.fk(np.array([0.1, 0.2, 0.0, 1.2, 0.1, 0.4, 0.0]))
     assert all(s.solve(target).success for s in solvers)
     assert all(p.suffix == ".so" for p in Path(cache).iterdir())
+
+
+@pytest.mark.parametrize("machine, flags, want", [
+    ("x86_64", "fpu sse2 avx2 fma bmi2", ("-mfma", "-mavx2")),
+    ("x86_64", "fpu sse2 avx", ()),
+    ("aarch64", "fp asimd fma avx2", ()),
+])
+def test_fused_multiply_add_only_where_the_processor_has_it(tmp_path, monkeypatch, machine,
+                                                           flags, want):
+    info = tmp_path / "cpuinfo"
+    info.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
+    monkeypatch.setattr(mod.platform, "machine", lambda: machine)
+    assert mod._cpu_flags(str(info)) == want
+    assert mod._cpu_flags(str(tmp_path / "missing")) == ()

@@ -20,6 +20,7 @@ import atexit
 import hashlib
 import logging
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -33,9 +34,26 @@ from optgrasp.errors import OptgraspError
 
 log = logging.getLogger(__name__)
 
+def _cpu_flags(cpuinfo: str = "/proc/cpuinfo") -> tuple[str, ...]:
+    """``-mfma -mavx2`` on an x86-64 processor that has both (fused multiply-adds: about a
+    fifth fewer instructions in the IK searches), else nothing. They are part of the cache
+    key, so an object built with them is never loaded by a machine that computed a key
+    without them."""
+    if platform.machine() not in ("x86_64", "AMD64"):
+        return ()
+    try:
+        with open(cpuinfo) as f:
+            flags = next((line.split(":", 1)[1].split() for line in f
+                          if line.startswith("flags")), [])
+    except OSError:
+        return ()
+    return ("-mfma", "-mavx2") if {"fma", "avx2"} <= set(flags) else ()
+
+
 #: -fno-math-errno lets sqrt be one instruction, -fno-semantic-interposition lets gcc inline
-#: the small helpers (casadi_sq, casadi_fabs, ...) of a shared object; IEEE results unchanged
-_CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-fPIC")
+#: the small helpers (casadi_sq, casadi_fabs, ...) of a shared object
+_CFLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", *_cpu_flags(), "-shared",
+           "-fPIC")
 _locks: dict[str, threading.Lock] = {}
 _locks_guard = threading.Lock()
 _fallback: Path | None = None

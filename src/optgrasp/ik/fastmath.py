@@ -42,23 +42,26 @@ def fmin(a, b):
 
 def _atan_unit(t):
     """atan of ``0 <= t <= 1``."""
-    big = t > _TAN_PI_8
-    u = ca.if_else(big, (t - 1.0) / (t + 1.0), t)
+    big = t > _TAN_PI_8                   # 1.0 or 0.0: arithmetic instead of selects
+    u = t + big * ((t - 1.0) / (t + 1.0) - t)
     s = u * u
     p = ATAN_COEFFS[-1]
     for c in reversed(ATAN_COEFFS[:-1]):
         p = p * s + c
-    return u * p + ca.if_else(big, math.pi / 4, 0.0)
+    return u * p + big * (math.pi / 4)
 
 
 def atan2(y, x):
-    """``atan2(y, x)`` in ``[-pi, pi]`` (rad) for CasADi scalars; 0 at the origin."""
+    """``atan2(y, x)`` in ``[-pi, pi]`` (rad) for CasADi scalars; 0 at the origin.
+
+    Branch-free: the octant is undone with 0/1 comparisons as factors."""
     ax, ay = ca.fabs(x), ca.fabs(y)
-    hi, lo = fmax(ax, ay), fmin(ax, ay)
-    r = _atan_unit(lo / ca.if_else(hi > 0.0, hi, 1.0))
-    r = ca.if_else(ay > ax, math.pi / 2 - r, r)
-    r = ca.if_else(x < 0.0, math.pi - r, r)
-    return ca.if_else(y < 0.0, -r, r)
+    gap = ca.fabs(ax - ay)
+    lo, hi = 0.5 * (ax + ay - gap), 0.5 * (ax + ay + gap)
+    r = _atan_unit(lo / (hi + 1e-300))
+    r = r + (ay > ax) * (math.pi / 2 - 2.0 * r)
+    r = r + (x < 0.0) * (math.pi - 2.0 * r)
+    return r * (1.0 - 2.0 * (y < 0.0))
 
 
 def acos(c):

@@ -20,7 +20,6 @@ import math
 
 import casadi as ca
 
-from optgrasp.ik.fastmath import fmax
 from optgrasp.ik.justina_branches import L1, L2, L3, A, CasadiOps, FastCasadiOps, branches
 
 #: violation (rad) counted as rounding, as the grid search does
@@ -28,22 +27,23 @@ LIMIT_SLACK = 1e-7
 #: score offset of a configuration outside the limits (above any in-limit cost)
 INFEASIBLE = 1e3
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
-_ARGS = ("T", "lo", "hi", "w", "r", "seed", "sw")
 
 
-def _params():
-    """Symbols of the target (DH frame 0, 3 x 4) and the cost settings."""
-    T = ca.SX.sym("T", 3, 4)
-    lo, hi, w, r, seed = (ca.SX.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed"))
-    return [T, lo, hi, w, r, seed, ca.SX.sym("sw")]
+def _params(kind=ca.SX):
+    """Symbols (``kind``: SX or MX) of the target (DH frame 0, 3 x 4) and the cost
+    settings."""
+    T = kind.sym("T", 3, 4)
+    lo, hi, w, r, seed = (kind.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed"))
+    return [T, lo, hi, w, r, seed, kind.sym("sw")]
 
 
 def _score(qv, exists, lo, hi, w, r, seed, sw, penalty=None):
     """Cost of ``qv`` when within the limits (up to LIMIT_SLACK), else INFEASIBLE + violation
     (1e6 for a branch that does not exist); with ``penalty`` also the merit
     ``cost + penalty * violation`` that ranks samples next to narrow in-limit windows."""
-    viol = ca.sum1(fmax(lo - qv, 0.0) + fmax(qv - hi, 0.0))
-    viol = ca.if_else(exists, viol, 1e6)
+    # sum_i max(lo_i - q_i, 0) + max(q_i - hi_i, 0), branch-free: (|q - mid| - half)_+
+    d = ca.fabs(qv - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
+    viol = ca.if_else(exists, ca.sum1(0.5 * (d + ca.fabs(d))), 1e6)
     cost = ca.sum1(w * ca.fabs(qv - r)) + sw * ca.sumsqr(qv - seed)
     score = ca.if_else(viol <= LIMIT_SLACK, cost, INFEASIBLE + viol)
     return score if penalty is None else (score, cost + penalty * viol)
@@ -72,11 +72,10 @@ def sample_function(penalty: float) -> ca.Function:
                        ca.cse([ca.vertcat(*scores), ca.vertcat(*merits)]))
 
 
-def branch_function(fast: bool = False) -> ca.Function:
+def branch_function() -> ca.Function:
     """``(x, s4, s3, wrist, T, lo, hi, w, r, seed, sw) -> (score, q[7])`` of one branch
-    chosen by its signs (``wrist`` 0 or 1) at ``q1 = x``; with ``fast`` the angles are the
-    polynomial ones of :class:`~optgrasp.ik.justina_branches.FastCasadiOps`."""
-    ops, P = (FastCasadiOps() if fast else CasadiOps()), _params()
+    chosen by its signs (``wrist`` 0 or 1) at ``q1 = x``, with the exact angles."""
+    ops, P = CasadiOps(), _params()
     x, s4, s3, wrist = (ca.SX.sym(n) for n in ("x", "s4", "s3", "wrist"))
     R, wc = _geometry(P[0])
     first, second, ok = branches(ops, R, wc, x, s4, s3)
@@ -89,6 +88,14 @@ def _signs(b: int) -> tuple[float, float, float]:
     return (1.0, -1.0)[(b // 2) % 2], (1.0, -1.0)[b % 2], float(b // 4)
 
 
+def _fast_score(b: int, x, P):
+    """Score (polynomial angles) of branch ``b`` at ``q1 = x``, its signs as constants."""
+    s4, s3, wrist = _signs(b)
+    R, wc = _geometry(P[0])
+    part = branches(FastCasadiOps(), R, wc, x, s4, s3)
+    return _score(ca.vertcat(*part[int(wrist)]), part[2], *P[1:])
+
+
 def _pick(better, new, old):
     """Elementwise ``new if better else old`` over tuples of SX."""
     return tuple(ca.if_else(better, a, b) for a, b in zip(new, old, strict=True))
@@ -97,8 +104,8 @@ def _pick(better, new, old):
 def pick_function(m: int, top: int) -> ca.Function:
     """``(q1[m], S[8 x m], M[8 x m]) -> (best[5], picks[5 x top])``: ``best`` is the lowest
     score of the grid ``q1`` as ``(score, q1, s4, s3, wrist)``; column ``k`` of ``picks`` is
-    ``(s4, s3, wrist, left, right)`` of the branch with the ``k``-th lowest merit ``M`` at
-    its best sample (by ``S``), between the neighbours of that sample."""
+    ``(s4, s3, wrist, left, right, b)`` of the branch ``b`` with the ``k``-th lowest merit
+    ``M`` at its best sample (by ``S``), between the neighbours of that sample."""
     q1, S, M = ca.SX.sym("q1", m), ca.SX.sym("S", 8, m), ca.SX.sym("M", 8, m)
     best = []                   # per branch, its best sample: (score, q1, merit, left, right)
     for b in range(8):
@@ -119,7 +126,7 @@ def pick_function(m: int, top: int) -> ca.Function:
             sel = _pick(merits[b] < sel[0], (merits[b], float(b)) + _signs(b) + best[b][3:],
                         sel)
         merits = [ca.if_else(sel[1] == b, math.inf, merits[b]) for b in range(8)]
-        picks.append(ca.vertcat(*sel[2:]))
+        picks.append(ca.vertcat(*sel[2:], sel[1]))
     return ca.Function("justina_pick", [q1, S, M], [ca.vertcat(*overall), ca.horzcat(*picks)])
 
 
@@ -129,47 +136,52 @@ def _golden_state(a, b, c, d, fc, fd):
     return ca.vertcat(a, b, c, d, fc, fd, ca.if_else(first, fc, fd), ca.if_else(first, c, d))
 
 
-def golden_function(iters: int) -> ca.Function:
-    """``(pick[5], T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: ``iters`` golden-section
-    steps on the (polynomial-angle) score of the branch ``pick = (s4, s3, wrist, left,
-    right)`` between ``left`` and ``right``."""
-    fast, P = branch_function(fast=True), _params()
-    pick = ca.SX.sym("pick", 5)
-    s4, s3, wrist, a, b = (pick[i] for i in range(5))
-
-    def f(x):
-        return fast(x, s4, s3, wrist, *P)[0]
-
-    c, d = b - _INVPHI * (b - a), a + _INVPHI * (b - a)
-    init = ca.Function("justina_golden_init", [pick] + P, [_golden_state(a, b, c, d, f(c), f(d))])
+def _golden_branch(b: int, iters: int) -> ca.Function:
+    """``(left, right, T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: ``iters``
+    golden-section steps on the (polynomial-angle) score of branch ``b`` between ``left``
+    and ``right``; the steps are calls of one C function."""
+    P = _params()
+    a, b_ = ca.SX.sym("left"), ca.SX.sym("right")
+    c, d = b_ - _INVPHI * (b_ - a), a + _INVPHI * (b_ - a)
+    init = ca.Function(f"justina_golden_init_{b}", [a, b_] + P,
+                       [_golden_state(a, b_, c, d, _fast_score(b, c, P), _fast_score(b, d, P))])
     X = ca.SX.sym("X", 8)
-    a, b, c, d, fc, fd, fbest, xbest = (X[i] for i in range(8))
+    a, b_, c, d, fc, fd, fbest, xbest = (X[i] for i in range(8))
     left = fc < fd
-    a, b = ca.if_else(left, a, c), ca.if_else(left, d, b)
-    x = ca.if_else(left, b - _INVPHI * (b - a), a + _INVPHI * (b - a))
-    fx = f(x)
+    a, b_ = ca.if_else(left, a, c), ca.if_else(left, d, b_)
+    x = ca.if_else(left, b_ - _INVPHI * (b_ - a), a + _INVPHI * (b_ - a))
+    fx = _fast_score(b, x, P)
     c, d = ca.if_else(left, x, d), ca.if_else(left, c, x)
     fc, fd = ca.if_else(left, fx, fd), ca.if_else(left, fc, fx)
     better = fx < fbest
-    nxt = ca.vertcat(a, b, c, d, fc, fd, ca.if_else(better, fx, fbest),
+    nxt = ca.vertcat(a, b_, c, d, fc, fd, ca.if_else(better, fx, fbest),
                      ca.if_else(better, x, xbest))
-    step = ca.Function("justina_golden_step", [X, pick] + P, [nxt])
-    # calls of one C function, not the steps' expressions inlined ``iters`` times
-    pick_mx = ca.MX.sym("pick", 5)
-    P_mx = [ca.MX.sym(n, v.sparsity()) for n, v in zip(_ARGS, P, strict=True)]
-    state = init(pick_mx, *P_mx)
+    step = ca.Function(f"justina_golden_step_{b}", [X] + P, [nxt])
+    ends, P_mx = [ca.MX.sym("left"), ca.MX.sym("right")], _params(ca.MX)
+    state = init(*ends, *P_mx)
     for _ in range(iters):
-        state = step(state, pick_mx, *P_mx)
-    return ca.Function("justina_golden", [pick_mx] + P_mx, [state[6], state[7]])
+        state = step(state, *P_mx)
+    return ca.Function(f"justina_golden_{b}", ends + P_mx, [state[6], state[7]])
+
+
+def golden_function(iters: int) -> ca.Function:
+    """``(pick[6], T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: the golden-section
+    search of :func:`_golden_branch` on the branch ``pick[5]`` between ``pick[3]`` and
+    ``pick[4]`` (a switch over the 8 branches in C, each with its signs folded in)."""
+    per_branch = [_golden_branch(b, iters) for b in range(8)]
+    switch = ca.Function.conditional("justina_golden_switch", per_branch, per_branch[0])
+    pick, P_mx = ca.MX.sym("pick", 6), _params(ca.MX)
+    f, x = switch(pick[5], pick[3], pick[4], *P_mx)
+    return ca.Function("justina_golden", [pick] + P_mx, [f, x])
 
 
 def finish_function(top: int) -> ca.Function:
-    """``(best[5], picks[5 x top], G[2 x top], T, lo, hi, w, r, seed, sw) -> (q[7], score,
+    """``(best[5], picks[6 x top], G[2 x top], T, lo, hi, w, r, seed, sw) -> (q[7], score,
     cost)``: the lowest of the grid's best and the golden searches' ``G = (f_best, x_best)``,
     evaluated again with the exact angles: ``q`` clipped into the limits, its ``score`` and
     ``cost = sum w |q - r|``."""
     P = _params()
-    best, picks, G = ca.SX.sym("best", 5), ca.SX.sym("picks", 5, top), ca.SX.sym("G", 2, top)
+    best, picks, G = ca.SX.sym("best", 5), ca.SX.sym("picks", 6, top), ca.SX.sym("G", 2, top)
     overall = tuple(best[i] for i in range(5))
     for k in range(top):
         cand = (G[0, k], G[1, k], picks[0, k], picks[1, k], picks[2, k])
@@ -246,8 +258,7 @@ def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0)
     without the seed term). Candidates are ranked with polynomial angles
     (:mod:`optgrasp.ik.fastmath`); ``q``, ``score`` and ``cost`` are exact.
     """
-    T = ca.MX.sym("T", 3, 4)
-    rest = [ca.MX.sym(n, 7) for n in ("lo", "hi", "w", "r", "seed")] + [ca.MX.sym("sw")]
+    T, *rest = _params(ca.MX)
     c4min = ca.MX.sym("c4min")
     q1, length = grid_function(m)(T, rest[0][0], rest[1][0], c4min)
     name = f"justina_search_{m}_{top}_{iters}_{penalty:g}".replace(".", "p")
@@ -263,8 +274,7 @@ def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0)
 def _in_reach(m: int, top: int, iters: int, penalty: float) -> ca.Function:
     """``(q1[m], T, lo, hi, w, r, seed, sw) -> (q, score, cost)``: the grid, the golden
     searches and the exact evaluation of the best point (see :func:`search_function`)."""
-    q1, T = ca.MX.sym("q1", m), ca.MX.sym("T", 3, 4)
-    rest = [ca.MX.sym(n, 7) for n in _ARGS[1:6]] + [ca.MX.sym("sw")]
+    q1, (T, *rest) = ca.MX.sym("q1", m), _params(ca.MX)
     grid = sample_function(penalty).map(m, [False] + [True] * 7, [False, False], {})
     S, M = grid(q1.T, T, *rest)
     best, picks = pick_function(m, top)(q1, S, M)
@@ -277,7 +287,6 @@ def _in_reach(m: int, top: int, iters: int, penalty: float) -> ca.Function:
 def _out_of_reach(m: int) -> ca.Function:
     """What :func:`_in_reach` is replaced by out of reach: zeros, a score above any
     configuration's."""
-    q1, T = ca.MX.sym("q1", m), ca.MX.sym("T", 3, 4)
-    rest = [ca.MX.sym(n, 7) for n in _ARGS[1:6]] + [ca.MX.sym("sw")]
+    q1, (T, *rest) = ca.MX.sym("q1", m), _params(ca.MX)
     return ca.Function("justina_out_of_reach", [q1, T] + rest,
                        [ca.MX.zeros(7), ca.MX(INFEASIBLE + 1e6), ca.MX(0.0)])
