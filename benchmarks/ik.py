@@ -16,8 +16,8 @@ thesis cost against TRAC-IK (pytracik, Speed 5 ms and Distance 5 ms; skipped
 when pytracik is missing). Part 3: targets out of reach, time to reject.
 Part 4: the NLP's default iteration alone and polished by sqpmethod / ipopt.
 Part 5 (speed, the table of issue 15): on both arms, the same random in-limit
-targets with mid-limit seeds solved by each solver in turn, target after target
-(so a change of the machine's load hits every solver alike): single solves
+targets with mid-limit seeds solved by each solver in turn, target after target, in a
+random order per target (so a change of the machine's load hits every solver alike): single solves
 through ``solve_ik`` and through the solvers' checked-input path
 (``validate=False``), the grid search the geometric solver used before, TRAC-IK
 Speed 5 ms; ``solve_ik_batch`` on batches of 1000 (time per target); targets
@@ -345,8 +345,11 @@ def speed_rows(robot, urdf, base, tip, n, n_batch, reps, rng, label) -> dict:
     times = {k: np.empty(n) for k in solvers}
     qs = {k: [None] * n for k in solvers}
     names = list(solvers)
-    for i in range(n):          # interleaved, order rotated: same load and cache for everyone
-        for name in names[i % len(names):] + names[: i % len(names)]:
+    order = np.random.default_rng(7)
+    # interleaved, in a fresh random order per target: the same load and caches for everyone,
+    # and no solver always runs right after TRAC-IK (whose second thread may still be stopping)
+    for i in range(n):
+        for name in order.permutation(names):
             q, times[name][i] = solvers[name](targets[i], seed, quats[i])
             qs[name][i] = q if check(robot, q, targets[i]) else None
     rows = {name: _row(label, "single", name, qs[name], times[name]) for name in solvers}
