@@ -79,7 +79,7 @@ class IKBatchResult:
     @property
     def success(self) -> NDArray[np.bool_]:
         """``(N,)``: True where the status is ``solved``."""
-        return np.array([s is IKStatus.SOLVED for s in self.status], dtype=bool)
+        return np.asarray(self.status == IKStatus.SOLVED, dtype=bool)
 
     def __len__(self) -> int:
         return len(self.status)
@@ -91,14 +91,13 @@ class BatchAnswers:
     def __init__(self, robot, n: int) -> None:
         self.q = np.full((n, robot.nq), np.nan)
         self.status = np.empty(n, dtype=object)
-        for i in range(n):          # np.full would turn the str-enum into a plain str
-            self.status[i] = IKStatus.UNREACHABLE
+        self.status[:] = IKStatus.UNREACHABLE       # np.full would make it a plain str
         self.pe, self.oe, self.cost = np.full(n, math.inf), np.full(n, math.inf), \
             np.full(n, math.inf)
         self.detail = [""] * n
 
     def status_is(self, status: IKStatus) -> NDArray[np.bool_]:
-        return np.array([s is status for s in self.status], dtype=bool)
+        return np.asarray(self.status == status, dtype=bool)
 
     def put(self, i: int, res: IKResult) -> None:
         self.status[i], self.detail[i] = res.status, res.detail
@@ -131,8 +130,8 @@ def geometric_batch(geo, targets, seeds, weights, threads, out: BatchAnswers) ->
     out.q[idx] = Q[idx]
     out.pe[idx], out.oe[idx] = pe, oe
     out.cost[idx] = np.abs(Q[idx] - r) @ w
-    for i, g in zip(idx, good, strict=True):
-        out.status[i] = IKStatus.SOLVED if g else IKStatus.NO_CONVERGENCE
+    out.status[idx[good]] = IKStatus.SOLVED
+    out.status[idx[~good]] = IKStatus.NO_CONVERGENCE
     for i in idx[~good]:
         out.detail[i] = geo.lost_precision
     for i in np.flatnonzero(~may | (length <= 0.0)):
