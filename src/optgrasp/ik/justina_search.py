@@ -7,8 +7,14 @@ sample (lowest cost among the in-limit ones, else the least limit violation)
 and refines the ``top`` best branches by a golden-section search of ``iters``
 steps between the neighbours of their best sample. The answer is the best
 point evaluated anywhere, coarse or refined, so it is never worse than the
-coarse grid. One call from Python, no Python loop; ``solve_ik_batch`` maps the
-compiled function over many targets.
+coarse grid, and more steps never make it worse. One call from Python, no Python
+loop; ``solve_ik_batch`` maps the compiled function over many targets.
+
+Cost in C: candidates are ranked with the polynomial angles of
+:mod:`optgrasp.ik.fastmath` (error below 1e-11 rad) and only the winner is
+evaluated with the C library's; each branch's golden-section step is one small C
+function called ``iters`` times (a switch picks the branch), not ``iters``
+inlined copies; out of reach, a conditional skips everything after the grid.
 
 Branch ``b`` has wrist sign ``b // 4``, q4 sign ``(b // 2) % 2`` and q3 sign
 ``b % 2`` (0: positive, 1: negative), as in :func:`all_branches_np`.
