@@ -71,3 +71,20 @@ def test_search_finds_most_in_limit_targets(search):
                              C4_MIN)[1])
         found.append(score < INFEASIBLE)
     assert np.mean(found) >= 0.8
+
+
+def test_more_golden_steps_never_raise_the_score(search):
+    longer = search_function(16, 2, 9)
+    rng = np.random.default_rng(5)
+    args = (LO, HI, 0.5 * np.ones(7), np.zeros(7), np.zeros(7), 0.0, C4_MIN)
+    for q in rng.uniform(LO, HI, size=(15, 7)):
+        T = dh.JUSTINA_ARM.fk(q)[:3, :4]
+        assert float(longer(T, *args)[1]) <= float(search(T, *args)[1]) + 1e-9
+
+
+def test_an_unreachable_wrist_skips_the_search(search):
+    T = np.eye(4)
+    T[:3, 3] = (2.0, 0.0, 0.0)
+    q, score, length, cost = search(T[:3, :4], LO, HI, 0.5 * np.ones(7), np.zeros(7),
+                                    np.zeros(7), 0.0, C4_MIN)
+    assert float(length) == 0.0 and float(score) > INFEASIBLE
