@@ -56,6 +56,14 @@ def test_bad_seed(justina, seed, match):
         solve_ik(justina, justina.fk(Q), seed=seed)
 
 
+def test_seeds_on_the_limits_and_as_lists_are_accepted(justina):
+    T = justina.fk(Q)
+    for seed in (justina.lower.copy(), justina.upper.copy(), list(justina.mid)):
+        assert solve_ik(justina, T, seed=seed).success
+    with pytest.raises(InvalidInput, match=r"outside the joint limits at \['right_arm_j7'\]"):
+        solve_ik(justina, T, seed=np.append(justina.mid[:6], justina.upper[6] + 1e-9))
+
+
 @pytest.mark.parametrize("target, match", [
     (np.eye(3), "4x4"), (np.full((4, 4), np.nan), "NaN"),
     (np.diag([1.0, 2.0, 1.0, 1.0]), "not orthonormal")])
