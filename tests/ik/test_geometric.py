@@ -218,3 +218,15 @@ def test_a_dh_table_of_another_structure_is_refused_when_the_solver_is_built(rob
     monkeypatch.setattr(dh, "JUSTINA_ARM", replace(dh.JUSTINA_ARM, rows=tuple(rows)))
     with pytest.raises(InvalidInput, match="assumes Justina's DH structure"):
         GeometricIK(robot, compile=False)
+
+
+def test_golden_solves_do_not_carry_a_seed_pull_over(golden, justina):
+    rng = np.random.default_rng(41)
+    T = justina.fk(justina.random_q(1, rng)[0])
+    seed = justina.random_q(1, rng)[0]
+    plain = golden.solve(T)
+    pulled = golden.solve(T, seed=seed, weights=CostWeights(alpha=0.0, seed_weight=1.0))
+    again = golden.solve(T, seed=seed)          # a seed, but no seed weight
+    assert plain.success and pulled.success
+    assert np.linalg.norm(pulled.q - seed) <= np.linalg.norm(plain.q - seed) + 1e-9
+    np.testing.assert_array_equal(again.q, plain.q)

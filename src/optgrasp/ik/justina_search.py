@@ -43,14 +43,16 @@ def _params(kind=ca.SX):
     return [T, lo, hi, w, r, seed, kind.sym("sw")]
 
 
-def _score(qv, exists, lo, hi, w, r, seed, sw, penalty=None):
+def _score(qv, exists, lo, hi, w, r, seed, sw, penalty=None, seeded=True):
     """Cost of ``qv`` when within the limits (up to LIMIT_SLACK), else INFEASIBLE + violation
     (1e6 for a branch that does not exist); with ``penalty`` also the merit
     ``cost + penalty * violation`` that ranks samples next to narrow in-limit windows."""
     # sum_i max(lo_i - q_i, 0) + max(q_i - hi_i, 0), branch-free: (|q - mid| - half)_+
     d = ca.fabs(qv - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
     viol = ca.if_else(exists, ca.sum1(0.5 * (d + ca.fabs(d))), 1e6)
-    cost = ca.sum1(w * ca.fabs(qv - r)) + sw * ca.sumsqr(qv - seed)
+    cost = ca.sum1(w * ca.fabs(qv - r))
+    if seeded:                  # without it, the variant for sw = 0 (the same numbers)
+        cost = cost + sw * ca.sumsqr(qv - seed)
     score = ca.if_else(viol <= LIMIT_SLACK, cost, INFEASIBLE + viol)
     return score if penalty is None else (score, cost + penalty * viol)
 
@@ -60,7 +62,7 @@ def _geometry(T):
     return R, [T[i, 3] - L3 * T[i, 2] for i in range(3)]
 
 
-def sample_function(penalty: float) -> ca.Function:
+def sample_function(penalty: float, seeded: bool = True) -> ca.Function:
     """``(x, T, lo, hi, w, r, seed, sw) -> (scores[8], merits[8])`` of the 8 branches at
     ``q1 = x`` (see :func:`_score`), with the polynomial angles of
     :class:`~optgrasp.ik.justina_branches.FastCasadiOps`."""
@@ -71,10 +73,11 @@ def sample_function(penalty: float) -> ca.Function:
     parts = [branches(ops, R, wc, x, s4, s3) for s4 in (1.0, -1.0) for s3 in (1.0, -1.0)]
     for b in range(8):
         part = parts[b % 4]
-        s, mer = _score(ca.vertcat(*part[b // 4]), part[2], *P[1:], penalty=penalty)
+        s, mer = _score(ca.vertcat(*part[b // 4]), part[2], *P[1:], penalty=penalty,
+                        seeded=seeded)
         scores.append(s)
         merits.append(mer)
-    return ca.Function("justina_samples", [x] + P,
+    return ca.Function(f"justina_samples{'_seeded' * seeded}", [x] + P,
                        ca.cse([ca.vertcat(*scores), ca.vertcat(*merits)]))
 
 
@@ -94,12 +97,12 @@ def _signs(b: int) -> tuple[float, float, float]:
     return (1.0, -1.0)[(b // 2) % 2], (1.0, -1.0)[b % 2], float(b // 4)
 
 
-def _fast_score(b: int, x, P):
+def _fast_score(b: int, x, P, seeded: bool):
     """Score (polynomial angles) of branch ``b`` at ``q1 = x``, its signs as constants."""
     s4, s3, wrist = _signs(b)
     R, wc = _geometry(P[0])
     part = branches(FastCasadiOps(), R, wc, x, s4, s3)
-    return _score(ca.vertcat(*part[int(wrist)]), part[2], *P[1:])
+    return _score(ca.vertcat(*part[int(wrist)]), part[2], *P[1:], seeded=seeded)
 
 
 def _pick(better, new, old):
@@ -142,43 +145,46 @@ def _golden_state(a, b, c, d, fc, fd):
     return ca.vertcat(a, b, c, d, fc, fd, ca.if_else(first, fc, fd), ca.if_else(first, c, d))
 
 
-def _golden_branch(b: int, iters: int) -> ca.Function:
+def _golden_branch(b: int, iters: int, seeded: bool) -> ca.Function:
     """``(left, right, T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: ``iters``
     golden-section steps on the (polynomial-angle) score of branch ``b`` between ``left``
     and ``right``; the steps are calls of one C function."""
     P = _params()
     a, b_ = ca.SX.sym("left"), ca.SX.sym("right")
     c, d = b_ - _INVPHI * (b_ - a), a + _INVPHI * (b_ - a)
-    init = ca.Function(f"justina_golden_init_{b}", [a, b_] + P,
-                       [_golden_state(a, b_, c, d, _fast_score(b, c, P), _fast_score(b, d, P))])
+    tag = f"{b}{'_seeded' * seeded}"
+    init = ca.Function(f"justina_golden_init_{tag}", [a, b_] + P,
+                       [_golden_state(a, b_, c, d, _fast_score(b, c, P, seeded),
+                                      _fast_score(b, d, P, seeded))])
     X = ca.SX.sym("X", 8)
     a, b_, c, d, fc, fd, fbest, xbest = (X[i] for i in range(8))
     left = fc < fd
     a, b_ = ca.if_else(left, a, c), ca.if_else(left, d, b_)
     x = ca.if_else(left, b_ - _INVPHI * (b_ - a), a + _INVPHI * (b_ - a))
-    fx = _fast_score(b, x, P)
+    fx = _fast_score(b, x, P, seeded)
     c, d = ca.if_else(left, x, d), ca.if_else(left, c, x)
     fc, fd = ca.if_else(left, fx, fd), ca.if_else(left, fc, fx)
     better = fx < fbest
     nxt = ca.vertcat(a, b_, c, d, fc, fd, ca.if_else(better, fx, fbest),
                      ca.if_else(better, x, xbest))
-    step = ca.Function(f"justina_golden_step_{b}", [X] + P, [nxt])
+    step = ca.Function(f"justina_golden_step_{tag}", [X] + P, [nxt])
     ends, P_mx = [ca.MX.sym("left"), ca.MX.sym("right")], _params(ca.MX)
     state = init(*ends, *P_mx)
     for _ in range(iters):
         state = step(state, *P_mx)
-    return ca.Function(f"justina_golden_{b}", ends + P_mx, [state[6], state[7]])
+    return ca.Function(f"justina_golden_{tag}", ends + P_mx, [state[6], state[7]])
 
 
-def golden_function(iters: int) -> ca.Function:
+def golden_function(iters: int, seeded: bool = True) -> ca.Function:
     """``(pick[6], T, lo, hi, w, r, seed, sw) -> (f_best, x_best)``: the golden-section
     search of :func:`_golden_branch` on the branch ``pick[5]`` between ``pick[3]`` and
     ``pick[4]`` (a switch over the 8 branches in C, each with its signs folded in)."""
-    per_branch = [_golden_branch(b, iters) for b in range(8)]
-    switch = ca.Function.conditional("justina_golden_switch", per_branch, per_branch[0])
+    per_branch = [_golden_branch(b, iters, seeded) for b in range(8)]
+    switch = ca.Function.conditional(f"justina_golden_switch{'_seeded' * seeded}", per_branch,
+                                     per_branch[0])
     pick, P_mx = ca.MX.sym("pick", 6), _params(ca.MX)
     f, x = switch(pick[5], pick[3], pick[4], *P_mx)
-    return ca.Function("justina_golden", [pick] + P_mx, [f, x])
+    return ca.Function(f"justina_golden{'_seeded' * seeded}", [pick] + P_mx, [f, x])
 
 
 def finish_function(top: int) -> ca.Function:
@@ -269,25 +275,31 @@ def search_function(m: int, top: int = 4, iters: int = 12, penalty: float = 2.0)
     q1, length = grid_function(m)(T, rest[0][0], rest[1][0], c4min)
     name = f"justina_search_{m}_{top}_{iters}_{penalty:g}".replace(".", "p")
     # the search runs only when the wrist centre is in reach (a conditional call in C)
-    search = ca.Function.if_else(f"{name}_if_reach", _in_reach(m, min(top, 8), iters, penalty),
-                                 _out_of_reach(m))
-    q, score, cost = search(length > 0.0, q1, T, *rest)
+    # a switch in C: nothing after the grid out of reach, the seed term only where sw > 0
+    top = min(top, 8)
+    search = ca.Function.conditional(
+        f"{name}_switch", [_out_of_reach(m), _in_reach(m, top, iters, penalty, False),
+                           _in_reach(m, top, iters, penalty, True)], _out_of_reach(m))
+    case = (length > 0.0) * (1.0 + (rest[5] > 0.0))
+    q, score, cost = search(case, q1, T, *rest)
     return ca.Function(name, [T] + rest + [c4min], [q, score, length, cost],
                        ["T", "lo", "hi", "w", "r", "seed", "sw", "c4min"],
                        ["q", "score", "length", "cost"])
 
 
-def _in_reach(m: int, top: int, iters: int, penalty: float) -> ca.Function:
+def _in_reach(m: int, top: int, iters: int, penalty: float, seeded: bool) -> ca.Function:
     """``(q1[m], T, lo, hi, w, r, seed, sw) -> (q, score, cost)``: the grid, the golden
     searches and the exact evaluation of the best point (see :func:`search_function`)."""
     q1, (T, *rest) = ca.MX.sym("q1", m), _params(ca.MX)
-    grid = sample_function(penalty).map(m, [False] + [True] * 7, [False, False], {})
+    grid = sample_function(penalty, seeded).map(m, [False] + [True] * 7, [False, False], {})
     S, M = grid(q1.T, T, *rest)
     best, picks = pick_function(m, top)(q1, S, M)
-    golden = golden_function(iters).map(top, [False] + [True] * 7, [False, False], {})
+    golden = golden_function(iters, seeded).map(top, [False] + [True] * 7, [False, False],
+                                                {})
     G = ca.vertcat(*golden(picks, T, *rest))
     q, score, cost = finish_function(top)(best, picks, G, T, *rest)
-    return ca.Function("justina_in_reach", [q1, T] + rest, [q, score, cost])
+    return ca.Function(f"justina_in_reach{'_seeded' * seeded}", [q1, T] + rest,
+                       [q, score, cost])
 
 
 def _out_of_reach(m: int) -> ca.Function:
