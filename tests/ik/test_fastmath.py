@@ -10,6 +10,7 @@ ATAN2 = ca.Function("atan2", [_y, _x], [fastmath.atan2(_y, _x)])
 ACOS = ca.Function("acos", [_x], [fastmath.acos(_x)])
 FMAX = ca.Function("fmax", [_y, _x], [fastmath.fmax(_y, _x)])
 FMIN = ca.Function("fmin", [_y, _x], [fastmath.fmin(_y, _x)])
+SINCOS = ca.Function("sincos", [_x], [fastmath.sin(_x), fastmath.cos(_x)])
 
 
 def test_atan2_is_within_its_bound_over_all_octants_and_scales():
@@ -39,3 +40,11 @@ def test_acos_is_within_its_bound_up_to_the_ends():
 def test_fmin_fmax_match_the_builtins(a, b):
     assert float(FMAX(a, b)) == max(a, b)
     assert float(FMIN(a, b)) == min(a, b)
+
+
+def test_sin_cos_are_within_their_bound_over_many_turns():
+    x = np.concatenate([np.linspace(-30.0, 30.0, 60_001),
+                        np.arange(-16, 17) * (np.pi / 4)])      # quadrant edges
+    s, c = SINCOS.map(x.size)(x)
+    assert np.abs(np.asarray(s).ravel() - np.sin(x)).max() <= 1e-13
+    assert np.abs(np.asarray(c).ravel() - np.cos(x)).max() <= 1e-13

@@ -1,4 +1,5 @@
-"""Polynomial ``atan2`` and ``acos`` for CasADi expressions, accurate to about 1e-11 rad,
+"""Polynomial ``atan2``, ``acos``, ``sin`` and ``cos`` for CasADi expressions, accurate to about
+1e-11,
 and ``fmin``/``fmax`` that compile to inline code.
 
 The closed-form search of :mod:`optgrasp.ik.justina_search` ranks hundreds of
@@ -27,6 +28,8 @@ ATAN_COEFFS = (0.9999999998481695, -0.3333332999064535, 0.19999786241516626,
 #: bound (rad) on the error of :func:`atan2` and :func:`acos` checked by the tests
 MAX_ERROR = 1e-11
 _TAN_PI_8 = math.tan(math.pi / 8)
+#: pi/2 split in two for an exact-enough reduction ``x - k pi/2`` (Cody and Waite)
+_PIO2_HI, _PIO2_LO = 1.5707963267341256, 6.077100506506192e-11
 
 
 def fmax(a, b):
@@ -62,6 +65,39 @@ def atan2(y, x):
     r = r + (ay > ax) * (math.pi / 2 - 2.0 * r)
     r = r + (x < 0.0) * (math.pi - 2.0 * r)
     return r * (1.0 - 2.0 * (y < 0.0))
+
+
+def _quadrant(x):
+    """``(k mod 4, r)`` with ``x = k pi/2 + r``, ``|r| <= pi/4`` (rounding aside)."""
+    k = ca.floor(x * (2.0 / math.pi) + 0.5)
+    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    return k - 4.0 * ca.floor(0.25 * k), r
+
+
+def _sin_cos_reduced(r):
+    """Taylor series of sin and cos on ``|r| <= pi/4`` (degrees 13 and 14: error < 1e-13)."""
+    s2 = r * r
+    sp, cp = 1.0 / math.factorial(13), 1.0 / math.factorial(14)
+    for n in range(11, 0, -2):
+        sp = sp * s2 * (-1.0) + 1.0 / math.factorial(n)
+        cp = cp * s2 * (-1.0) + 1.0 / math.factorial(n + 1)
+    return r * sp, cp * s2 * (-1.0) + 1.0
+
+
+def sin(x):
+    """``sin(x)`` for CasADi scalars of moderate size (error < 1e-13 for ``|x| < 100``)."""
+    q, r = _quadrant(x)
+    s, c = _sin_cos_reduced(r)
+    swap = (q == 1.0) + (q == 3.0)
+    return (1.0 - 2.0 * (q >= 2.0)) * (s + swap * (c - s))
+
+
+def cos(x):
+    """``cos(x)`` as :func:`sin` computes it (the two share their reduction after CSE)."""
+    q, r = _quadrant(x)
+    s, c = _sin_cos_reduced(r)
+    swap = (q == 1.0) + (q == 3.0)
+    return (1.0 - 2.0 * ((q == 1.0) + (q == 2.0))) * (c + swap * (s - c))
 
 
 def acos(c):

@@ -149,12 +149,13 @@ class CasadiOps:
 
 
 class FastCasadiOps(CasadiOps):
-    """:class:`CasadiOps` with the polynomial ``atan2`` and ``acos`` of
-    :mod:`optgrasp.ik.fastmath` (error below 1e-11 rad): for ranking candidates only."""
+    """:class:`CasadiOps` with the polynomial ``atan2``, ``acos``, ``sin`` and ``cos`` of
+    :mod:`optgrasp.ik.fastmath` (error below 1e-11): for ranking candidates only."""
 
     def __init__(self) -> None:
         super().__init__()
         self.atan2, self.acos = fastmath.atan2, fastmath.acos
+        self.sin, self.cos = fastmath.sin, fastmath.cos
 
 
 def scored_branches_function(n: int):

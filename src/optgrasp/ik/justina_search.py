@@ -154,8 +154,8 @@ def _golden_branch(b: int, iters: int, seeded: bool) -> ca.Function:
     c, d = b_ - _INVPHI * (b_ - a), a + _INVPHI * (b_ - a)
     tag = f"{b}{'_seeded' * seeded}"
     init = ca.Function(f"justina_golden_init_{tag}", [a, b_] + P,
-                       [_golden_state(a, b_, c, d, _fast_score(b, c, P, seeded),
-                                      _fast_score(b, d, P, seeded))])
+                       ca.cse([_golden_state(a, b_, c, d, _fast_score(b, c, P, seeded),
+                                             _fast_score(b, d, P, seeded))]))
     X = ca.SX.sym("X", 8)
     a, b_, c, d, fc, fd, fbest, xbest = (X[i] for i in range(8))
     left = fc < fd
@@ -167,7 +167,7 @@ def _golden_branch(b: int, iters: int, seeded: bool) -> ca.Function:
     better = fx < fbest
     nxt = ca.vertcat(a, b_, c, d, fc, fd, ca.if_else(better, fx, fbest),
                      ca.if_else(better, x, xbest))
-    step = ca.Function(f"justina_golden_step_{tag}", [X] + P, [nxt])
+    step = ca.Function(f"justina_golden_step_{tag}", [X] + P, ca.cse([nxt]))
     ends, P_mx = [ca.MX.sym("left"), ca.MX.sym("right")], _params(ca.MX)
     state = init(*ends, *P_mx)
     for _ in range(iters):
