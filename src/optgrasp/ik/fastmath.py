@@ -1,6 +1,5 @@
-"""Polynomial ``atan2``, ``acos``, ``sin`` and ``cos`` for CasADi expressions, accurate to about
-1e-11,
-and ``fmin``/``fmax`` that compile to inline code.
+"""Polynomial ``atan2``, ``acos``, ``sin`` and ``cos`` for CasADi expressions (accurate to
+about 1e-11), and ``fmin``/``fmax`` that compile to inline code.
 
 The closed-form search of :mod:`optgrasp.ik.justina_search` ranks hundreds of
 candidate configurations per target and spends most of its time in the C
