@@ -136,7 +136,7 @@ class GeometricIK(SolverBase):
     def __init__(self, robot, n_samples: int = 96, n_refine: int = 16, windows: int = 4,
                  refine_levels: int = 0,
                  rescue_levels: int = 40, compile: bool = True, search: str = "grid",
-                 coarse: int = 32, top: int = 4, golden: int = 14,
+                 coarse: int = 32, top: int = 4, golden: int = 12,
                  position_tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE) -> None:
         if not profile_of(robot).closed_form_ik:
