@@ -118,11 +118,15 @@ def pick_function(m: int, top: int) -> ca.Function:
     q1, S, M = ca.SX.sym("q1", m), ca.SX.sym("S", 8, m), ca.SX.sym("M", 8, m)
     best = []                   # per branch, its best sample: (score, q1, merit, left, right)
     for b in range(8):
-        cur = (S[b, 0], q1[0], M[b, 0], q1[0], q1[min(1, m - 1)])
+        score, at = S[b, 0], 0.0            # the first lowest score and its index
         for k in range(1, m):
-            cand = (S[b, k], q1[k], M[b, k], q1[k - 1], q1[min(k + 1, m - 1)])
-            cur = _pick(cand[0] < cur[0], cand, cur)
-        best.append(cur)
+            score, at = _pick(S[b, k] < score, (S[b, k], float(k)), (score, at))
+        hit = [at == k for k in range(m)]   # 1.0 at the index: sums of hit * value pick it
+        best.append((score,) + tuple(
+            sum(h * v for h, v in zip(hit, values, strict=True))
+            for values in ([q1[k] for k in range(m)], [M[b, k] for k in range(m)],
+                           [q1[max(k - 1, 0)] for k in range(m)],
+                           [q1[min(k + 1, m - 1)] for k in range(m)])))
     overall = best[0][:2] + _signs(0)                # (score, x, s4, s3, wrist)
     for b in range(1, 8):
         overall = _pick(best[b][0] < overall[0], best[b][:2] + _signs(b), overall)
