@@ -2,12 +2,12 @@
 to the neighbours, and the thesis' strategy, on the same scenes.
 
 Each scene holds 3-6 catalogue objects within the arm's reach, the first two touching end to
-end; every third a stack, every other one seen with the floor in view; the head's simulated
-Kinect sees it anew after every round. Graded from MuJoCo, outside the planner: objects that end in the bin, picks that
-move a neighbour > 2 cm or topple it, rounds in which the arm touches anything but the
-object it takes, objects knocked off the table, wall-clock and simulated time. Prints the
-per-scene and total table and a paired t-test across scenes of the cleared fractions;
-writes benchmarks/results/sim_clear.json.
+end; every third a stack, every other one seen with more of the floor in view; the head's
+simulated Kinect sees it anew after every round. Graded from MuJoCo, outside the planner:
+objects that end in the bin, picks that move a neighbour > 2 cm or topple it, rounds in
+which the arm touches anything but the object it takes, objects knocked off the table,
+wall-clock and simulated time. Prints the per-scene and total table and a paired t-test
+across scenes of the cleared fractions; writes benchmarks/results/sim_clear.json.
 
 The "clutter" column is the default pick: the grasp and the motion keep clear of the other
 objects and of the points no object explains; "blind" sees only the table and the target

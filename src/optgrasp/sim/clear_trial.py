@@ -35,8 +35,11 @@ CLEAR_STRATEGIES = ("clutter", "blind", "thesis")
 CLUTTER_REGION = ((0.30, 0.48), (-0.52, 0.02))
 FLAT = ("book", "game controller", "chocolate bar")
 ON_TOP = ("milk drink", "juice box")
-#: head angles (pan, tilt; rad): the table only, and one that also sees the floor
-HEAD_TABLE, HEAD_FLOOR = (-0.3, 0.85), (-0.6, 0.7)
+#: head angles (pan, tilt; rad) looking down at the clutter region, both with the floor in
+#: view beyond the table's edges, the second more of it; of the 132 footprints of the first
+#: 30 scenes, 128 and 123 are wholly inside the image (at (-0.6, 0.7), looking over the
+#: region, only 57 were, and cut objects are perceived cut)
+HEAD_TABLE, HEAD_FLOOR = (-0.45, 0.95), (-0.6, 0.95)
 
 
 @dataclass(frozen=True)
@@ -91,7 +94,7 @@ def draw_scene(index: int, rng: np.random.Generator) -> ClutterSpec:
     touching end to end (side by side along their narrow faces, two boxes longer than the
     gripper's opening leave no grasp of either: the fingers would have to pass between
     them); every third scene a stack (a small object on a flat one);
-    every other scene seen with the floor in view."""
+    every other scene seen from the view with more of the floor (both see some)."""
     (x0, x1), (y0, y1) = CLUTTER_REGION
     n = int(rng.integers(3, 7))
     stack = index % 3 == 0
