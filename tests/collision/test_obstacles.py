@@ -170,6 +170,25 @@ def test_scene_obstacles_are_the_other_objects_and_the_unexplained_points():
     assert len(ob.scene_obstacles(scene, None, scene.objects[1])) == 1
 
 
+def test_points_beside_the_table_are_not_above_it():
+    # the robot's own arm beside the table, as high as the objects, is no obstacle
+    scene, cloud, stray = _scene()
+    rng = np.random.default_rng(1)
+    body = rng.uniform([0.0, -0.25, 0.80], [0.05, -0.15, 1.10], (60, 3))
+    pts = np.vstack([np.asarray(cloud.points, float), body])
+    table_idx = np.arange(550, 650)  # the table points of _scene
+    plane = SimpleNamespace(normal=scene.plane.normal, offset=scene.plane.offset,
+                            signed_distance=scene.plane.signed_distance,
+                            inliers=table_idx)
+    seen = SimpleNamespace(plane=plane, objects=scene.objects, frame="base")
+    with_body = SimpleNamespace(points=pts, flat=pts, frame="base")
+    unexplained = ob.unexplained_points(with_body, seen, scene.objects[0])
+    np.testing.assert_allclose(np.sort(unexplained, axis=0), np.sort(stray, axis=0), atol=1e-6)
+    # a plane without inliers (a hand-made one) keeps every point above it
+    assert len(ob.unexplained_points(SimpleNamespace(points=pts, frame="base"), scene,
+                                     scene.objects[0])) == len(stray) + len(body)
+
+
 def test_a_camera_frame_scene_gives_base_frame_obstacles(robot):
     T = robot.camera_pose(-0.3, 0.85)
     base, base_cloud, _ = _scene()

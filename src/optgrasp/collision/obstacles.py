@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.collision.geometry import BoxObstacle, Shape, as_box, box_point_distance
 from optgrasp.errors import InvalidInput
+from optgrasp.perception.table import table_box
 from optgrasp.poses import check_pose
 
 #: voxel size (m) of an obstacle's balls
@@ -395,10 +396,12 @@ def _to_base(points: NDArray[np.float64], T: NDArray[np.float64] | None) -> NDAr
 def unexplained_points(cloud: Any, scene: Any, target: Any = None, *,
                        min_height: float = MIN_HEIGHT, max_height: float = MAX_HEIGHT,
                        target_pad: float = TARGET_PAD) -> NDArray[np.float64]:
-    """Points (K, 3) of ``cloud`` (the one ``scene`` was perceived in, same frame) between
-    ``min_height`` and ``max_height`` m above the scene's table plane that belong to none of
-    its objects and lie farther than ``target_pad`` m from ``target``'s box (its leftovers);
-    in the scene's frame."""
+    """Points (K, 3) of ``cloud`` (the one ``scene`` was perceived in, same frame) above the
+    table: between ``min_height`` and ``max_height`` m above the scene's table plane and over
+    its top (the rectangle of the plane's inliers, :func:`~optgrasp.perception.table.table_box`;
+    what stands beside the table, the robot's own body included, is not on it), that belong to
+    none of its objects and lie farther than ``target_pad`` m from ``target``'s box (its
+    leftovers); in the scene's frame."""
     for name, v in (("min_height", min_height), ("max_height", max_height),
                     ("target_pad", target_pad)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
@@ -412,6 +415,7 @@ def unexplained_points(cloud: Any, scene: Any, target: Any = None, *,
     flat = np.asarray(cloud.points).reshape(-1, 3)
     height = np.asarray(scene.plane.signed_distance(flat), dtype=float)
     keep = np.isfinite(height) & (height >= min_height) & (height <= max_height)
+    keep[keep] = _over_table(scene.plane, cloud, flat[keep])
     for o in scene.objects:
         keep[np.asarray(o.indices)] = False
     pts = flat[keep].astype(float)
@@ -420,6 +424,16 @@ def unexplained_points(cloud: Any, scene: Any, target: Any = None, *,
                      "target")
         pts = pts[box_point_distance(box, pts) > target_pad]
     return pts
+
+
+def _over_table(plane: Any, cloud: Any, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which ``points`` project into the table top's rectangle (the plane's inliers in
+    ``cloud``); all of them when the plane carries no inliers."""
+    if getattr(plane, "inliers", None) is None or not np.size(plane.inliers) or not len(points):
+        return np.ones(len(points), bool)
+    T, extents = table_box(plane, cloud)
+    local = (points - T[:3, 3]) @ T[:3, :3]
+    return np.all(np.abs(local[:, :2]) <= 0.5 * extents[:2], axis=1)
 
 
 def scene_obstacles(scene: Any, cloud: Any = None, target: Any = None, *,
