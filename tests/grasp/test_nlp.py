@@ -83,7 +83,7 @@ def test_cost_gradient_matches_finite_differences(robot, upright):
     assert np.all(np.linalg.eigvalsh(H) >= -1e-9)
 
 
-@pytest.mark.parametrize("qp", ["proxqp", "active_set"])
+@pytest.mark.parametrize("qp", ["daqp", "proxqp", "active_set"])
 def test_sqp_reaches_the_poses_from_a_nearby_start(robot, target, qp):
     from optgrasp.ik.solve import get_solver
 

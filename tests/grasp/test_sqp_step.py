@@ -4,7 +4,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
-from optgrasp.grasp.sqp_step import STEPS, ActiveSetStep, ProxStep, StepQP, make_step
+from optgrasp.grasp.sqp_step import (
+    STEPS,
+    ActiveSetStep,
+    DaqpStep,
+    ProxStep,
+    StepQP,
+    make_step,
+)
 
 M, K = 12, 5
 
@@ -62,6 +69,33 @@ def test_proxqp_step_solves_the_box_constrained_qp(seed):
         _kkt_check(qp, d, 1e-5)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1))
+def test_daqp_step_gives_the_proxqp_step(seed):
+    # the damped model is strictly convex: a feasible QP has one solution, and an
+    # infeasible one takes the (also strictly convex) elastic step in both solvers
+    qp = _qp(seed, 0.4)
+    daqp_step, prox_step = DaqpStep(M, K), ProxStep(M, K)
+    d, ref = daqp_step(qp), prox_step(qp)
+    np.testing.assert_allclose(d, ref, atol=1e-6)
+    assert daqp_step.elastic_steps == prox_step.elastic_steps
+    eq, out = qp.violation(d)
+    assert out == 0.0
+    if daqp_step.elastic_steps == 0:
+        assert eq < 1e-8
+        _kkt_check(qp, d, 1e-6)
+
+
+def test_daqp_step_meets_the_poses_as_far_as_the_box_allows():
+    # J d = -e needs d[0] = 1 (one equality on one variable), the box stops it at 0.25
+    qp = StepQP(np.eye(2), np.zeros(2), np.array([[1.0, 0.0]]), np.array([-1.0]),
+                np.zeros(2), np.array([-0.25, -1.0]), np.array([0.25, 1.0]), 1e-3)
+    step = DaqpStep(2, 1)
+    d = step(qp)
+    assert step.elastic_steps == 1 and step.exitflag < 1
+    np.testing.assert_allclose(d, [0.25, 0.0], atol=1e-9)
+
+
 def test_proxqp_warm_start_gives_the_same_steps_as_fresh_solvers():
     warm = ProxStep(M, K)
     for seed in range(5):
@@ -81,7 +115,7 @@ def test_objective_and_violation_of_a_step():
 
 
 def test_unknown_solver_is_rejected():
-    assert set(STEPS) == {"proxqp", "active_set"}
+    assert set(STEPS) == {"daqp", "proxqp", "active_set"}
     with pytest.raises(InvalidInput, match=r"unknown inner-QP solver 'osqp'; choose from "
-                                           r"\['active_set', 'proxqp'\]"):
+                                           r"\['active_set', 'daqp', 'proxqp'\]"):
         make_step("osqp", M, K)

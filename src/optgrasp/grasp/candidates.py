@@ -29,6 +29,7 @@ held by its very end turns in the fingers under its own weight.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -233,13 +234,18 @@ def clearance_model(target: GraspTarget, gripper: Gripper, family: str, psi0: fl
     return c0, -sign * per_depth, k
 
 
+#: the yaw samples of the fitting tests as fractions of a half range: -1..1 and 1..0
+_UNIT9 = np.linspace(-1.0, 1.0, 9)
+_DOWN16 = np.linspace(1.0, 0.0, 16)
+
+
 def _turned_width(target: GraspTarget, psi0: float, dpsi: float) -> float:
     """Widest the object gets across the fingers (m) on psi0 +- dpsi: its width plus twice
     the sideways shift of a grasp point slid by up to half its depth (as
     :func:`_fitting_half_range` counts it)."""
     if target.shape == "cylinder":
         return 2.0 * target.radius
-    e = np.linspace(-dpsi, dpsi, 9)
+    e = dpsi * _UNIT9
     L, W = target.extents[:2]
     width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
     return float(np.max(width + depth_extent(target, psi0) * np.abs(np.sin(e))))
@@ -252,8 +258,8 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
     if target.shape == "cylinder":
         return half
     depth = depth_extent(target, psi0)
-    ds = np.linspace(half, 0.0, 16)
-    e = np.stack([np.linspace(-d, d, 9) for d in ds])                 # (16, 9)
+    ds = half * _DOWN16
+    e = ds[:, None] * _UNIT9                                          # (16, 9)
     L, W = target.extents[:2]
     width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
     fits = np.all(width + depth * np.abs(np.sin(e)) <= usable, axis=1)
@@ -269,7 +275,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     H = float(target.extents[2])
     alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
-    pts = gripper.hand_points()
+    pts = _hand_points(gripper)
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
     reach = gripper.depth_limit(_turned_width(target, psi0, dpsi), floor) - margin
@@ -316,19 +322,30 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     return lower, upper
 
 
+@functools.lru_cache(maxsize=16)
+def _hand_points(gripper: Gripper) -> NDArray[np.float64]:
+    """:meth:`Gripper.hand_points`, computed once per gripper (read-only)."""
+    pts = gripper.hand_points()
+    pts.flags.writeable = False
+    return pts
+
+
 def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
                  tilt: tuple[float, float], margin: float, floor: float
                  ) -> tuple[NDArray, NDArray] | str:
     """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
-    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
-                     floor) for k in _TILT_FRACTIONS]
+    tried = []
+    for k in _TILT_FRACTIONS:
+        b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
+                    floor)
+        if family != "side" and not isinstance(b, str):
+            return b                      # a top grasp takes the widest range that has bounds
+        tried.append(b)
     ok = [b for b in tried if not isinstance(b, str)]
     if not ok:
         return tried[0]
-    if family != "side":
-        return ok[0]
     deepest = min(0.0, max(float(b[1][2]) for b in ok))
     return next(b for b in ok if float(b[1][2]) >= deepest - _DEPTH_SLACK)
 

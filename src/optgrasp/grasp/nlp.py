@@ -15,7 +15,7 @@ disk (:mod:`optgrasp.ik.compiled`); the object and family enter as
 parameters, so the function is built once per robot. The iteration is a
 sequential quadratic programme: each step is the QP of the cost's local
 quadratic model, the linearised poses and the box (:mod:`optgrasp.grasp.sqp_step`;
-proxsuite's ProxQP by default), shortened to a trust region.
+DAQP by default), shortened to a trust region.
 """
 
 from __future__ import annotations
@@ -298,46 +298,56 @@ class CostModel:
         }
         return out
 
-    def model(self, x: NDArray[np.float64], n: int) -> tuple[NDArray, NDArray]:
-        """Gradient and a positive semi-definite Hessian model of the smoothed objective."""
-        m = x.size
-        g = np.zeros(m)
-        H = np.zeros((m, m))
+    def _quadratic(self, n: int) -> tuple[NDArray, NDArray]:
+        """``(H0, g0)`` of the objective's terms that are quadratic in x (travel, approach,
+        centring): their gradient is ``H0 x + g0``, their Hessian ``H0``; built once per
+        model and arm size."""
+        # a cache in the instance's dict, not a field: the model stays frozen and compares
+        # by its fields
+        cache = self.__dict__.setdefault("_quadratic_cache", {})
+        if n in cache:
+            return cache[n]
         L = Layout(n)
-        q, qp, ql = x[L.q], x[L.q_pre], x[L.q_lift]
-        d = q - self.joint_ref
-        r = np.sqrt(d * d + self.mu * self.mu)
-        g[L.q] += self.joint_w * d / r
+        m = L.size
+        H, g0 = np.zeros((m, m)), np.zeros(m)
         idx = np.arange(L.q.start, L.q.stop)
-        # curvature of the quadratic majoriser of |d| at d (reweighted least squares): the
-        # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
-        H[idx, idx] += self.joint_w / r
         if self.q_current is not None and self.travel > 0:
-            g[L.q] += 2 * self.travel * (q - self.q_current)
             H[idx, idx] += 2 * self.travel
+            g0[L.q] -= 2 * self.travel * np.asarray(self.q_current, float)
         if self.approach > 0:
             a = self.approach
-            for sl, qk in ((L.q_pre, qp), (L.q_lift, ql)):
+            for sl in (L.q_pre, L.q_lift):
                 j = np.arange(sl.start, sl.stop)
-                diff = qk - q
-                g[j] += 2 * a * diff
-                g[L.q] -= 2 * a * diff
                 H[j, j] += 2 * a
                 H[idx, idx] += 2 * a
                 H[idx, j] -= 2 * a
                 H[j, idx] -= 2 * a
-        if self.limits > 0:
-            u = (x[L.joints] - np.tile(self.mid, 3)) / np.tile(self.half_range, 3)
-            hr = np.tile(self.half_range, 3)
-            c = self.limits / (3 * n)
-            j = np.arange(L.joints.start, L.joints.stop)
-            g[j] += c * 4 * u ** 3 / hr
-            H[j, j] += c * 12 * u ** 2 / hr ** 2
         ks, kh = LENGTH_SCALE / self.s_norm, LENGTH_SCALE / self.h_norm
-        g[L.s] += 2 * self.centring * ks * ks * x[L.s]
-        g[L.h] += 2 * self.centring * kh * kh * x[L.h]
         H[L.s, L.s] += 2 * self.centring * ks * ks
         H[L.h, L.h] += 2 * self.centring * kh * kh
+        H.flags.writeable = g0.flags.writeable = False
+        cache[n] = (H, g0)
+        return H, g0
+
+    def model(self, x: NDArray[np.float64], n: int) -> tuple[NDArray, NDArray]:
+        """Gradient and a positive semi-definite Hessian model of the smoothed objective."""
+        H0, g0 = self._quadratic(n)
+        g = H0 @ x + g0
+        H = H0.copy()
+        L = Layout(n)
+        d = x[L.q] - self.joint_ref
+        r = np.sqrt(d * d + self.mu * self.mu)
+        g[L.q] += self.joint_w * d / r
+        diag = H.reshape(-1)[:: x.size + 1]       # a view of H's diagonal
+        # curvature of the quadratic majoriser of |d| at d (reweighted least squares): the
+        # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
+        diag[L.q] += self.joint_w / r
+        if self.limits > 0:
+            hr = np.tile(self.half_range, 3)
+            u = (x[L.joints] - np.tile(self.mid, 3)) / hr
+            c = self.limits / (3 * n)
+            g[L.joints] += c * 4 * u ** 3 / hr
+            diag[L.joints] += c * 12 * u ** 2 / hr ** 2
         sign = -1.0 if self.upright else 1.0
         g[L.alpha] += sign * self.gravity * math.sin(2 * x[L.alpha])
         H[L.alpha, L.alpha] += 2 * self.gravity * max(sign * math.cos(2 * x[L.alpha]), 0.0)
@@ -360,7 +370,7 @@ class SqpResult:
 def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
           cost: CostModel, n: int, max_iter: int = 30, trust: float = 0.5,
           damping: float = 1e-3, tol: float = 2e-6, step_tol: float = 2e-3,
-          give_up: tuple[int, float] = (12, 0.02), qp: str = "proxqp") -> SqpResult:
+          give_up: tuple[int, float] = (12, 0.02), qp: str = "daqp") -> SqpResult:
     """SQP from ``x0`` (see the module docstring); ``qp`` names the inner-QP solver
     (:data:`optgrasp.grasp.sqp_step.STEPS`).
 

@@ -78,7 +78,8 @@ class PlannerSettings:
     pre-grasp and lift poses, which only route the hand (their plan poses are
     where the configurations put the hand, and are checked there); ``compile``
     the NLP to C; ``qp_solver``: the SQP's inner-QP solver
-    (:data:`optgrasp.grasp.sqp_step.STEPS`: "proxqp", or the "active_set" baseline).
+    (:data:`optgrasp.grasp.sqp_step.STEPS`: "daqp", "proxqp", or the "active_set"
+    baseline).
     """
 
     families: tuple[str, ...] = cand.FAMILIES
@@ -102,7 +103,7 @@ class PlannerSettings:
     offset_position_tolerance: float = 0.01
     offset_orientation_tolerance: float = math.radians(3.0)
     compile: bool = True
-    qp_solver: str = "proxqp"
+    qp_solver: str = "daqp"
 
     def backoff(self, variant: cand.Variant) -> float:
         """Pre-grasp distance (m) of ``variant``: ``pregrasp_distance``, or longer when its

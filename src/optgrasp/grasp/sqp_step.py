@@ -5,9 +5,13 @@ Each SQP iteration of :func:`optgrasp.grasp.nlp.solve` takes the step ``d`` of
     min 0.5 d^T (H + damping I) d + g^T d   s.t.   J d = -e,   lower - x <= d <= upper - x
 
 (the cost's local quadratic model, the linearised pose residual and the box of
-the variables). Two solvers of it share the call ``step(qp) -> d``:
+the variables). Three solvers of it share the call ``step(qp) -> d``:
 
-* :class:`ProxStep` (the default): proxsuite's dense ProxQP with the box as box
+* :class:`DaqpStep` (the default): DAQP's dual active-set method, the box as simple
+  bounds and ``J d = -e`` as equality constraints; it reports an infeasible QP itself,
+  which then takes the elastic step below (with DAQP on the box alone). It gives
+  ProxQP's steps (to its tolerance) in a fifth of the time on these small dense QPs.
+* :class:`ProxStep`: proxsuite's dense ProxQP with the box as box
   constraints, one solver object per SQP solve, updated and warm-started from the
   previous step at every iteration. A QP whose linearised poses cannot be met inside
   the box (far from a solution; proxsuite reports it primal infeasible) takes the
@@ -26,6 +30,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 from numpy.typing import NDArray
 from proxsuite import proxqp
@@ -163,8 +168,44 @@ class ProxStep:
         return self._qp.results.info.status.name
 
 
+class DaqpStep:
+    """DAQP (dual active set) on the inner QP; an infeasible one takes the elastic step
+    (see the module docstring). ``primal_tol``: DAQP's primal feasibility tolerance (the
+    equalities and the box are met to it); ``elastic_steps`` counts the elastic steps."""
+
+    name = "daqp"
+
+    def __init__(self, m: int, k: int, primal_tol: float = 1e-9) -> None:
+        self.m, self.k, self.primal_tol = m, k, float(primal_tol)
+        self._eye = np.eye(m)
+        self._sense = np.concatenate([np.zeros(m, np.intc), np.full(k, 5, np.intc)])
+        self._box_sense = np.zeros(m, np.intc)
+        self._no_rows = np.zeros((0, m))
+        self.exitflag = 0
+        self.elastic_steps = 0
+
+    def __call__(self, qp: StepQP) -> NDArray[np.float64]:
+        H = qp.H + qp.damping * self._eye
+        lb, ub = qp.lower - qp.x, qp.upper - qp.x
+        b = -qp.e
+        d, _, self.exitflag, _ = daqp.solve(H, qp.g, np.ascontiguousarray(qp.J),
+                                            np.concatenate([ub, b]), np.concatenate([lb, b]),
+                                            self._sense, primal_tol=self.primal_tol)
+        if self.exitflag < 1:
+            self.elastic_steps += 1
+            JT = qp.J.T
+            d, _, flag, _ = daqp.solve(H + ELASTIC_WEIGHT * (JT @ qp.J),
+                                       qp.g + ELASTIC_WEIGHT * (JT @ qp.e), self._no_rows,
+                                       ub, lb, self._box_sense, primal_tol=self.primal_tol)
+            if flag < 1:    # never seen (the box QP is strictly convex, d = 0 feasible):
+                return np.zeros(self.m)     # no step, which ends the SQP
+        # DAQP meets the box to its tolerance only (see ProxStep)
+        return np.clip(d, lb, ub)
+
+
 #: The inner-QP solvers by name: ``factory(m, k)`` for m variables and k equalities.
 STEPS: dict[str, Callable[[int, int], Callable[[StepQP], NDArray[np.float64]]]] = {
+    DaqpStep.name: DaqpStep,
     ProxStep.name: ProxStep,
     ActiveSetStep.name: ActiveSetStep,
 }
