@@ -47,6 +47,31 @@ def test_joint_frames_match_pinocchio(robot, seed):
                                        atol=1e-12)
 
 
+@settings(max_examples=15, deadline=None)
+@given(SEEDS)
+def test_link_frames_tool_is_the_chains_forward_kinematics(robot, seed):
+    Q = _random_q(robot, seed, 5)
+    lf = col.link_frames(robot)
+    assert col.link_frames(robot) is lf
+    np.testing.assert_allclose(lf.tool(Q), robot.chain.fk(Q), atol=1e-12)
+    np.testing.assert_allclose(lf.tool(Q[:1])[0], robot.fk(Q[0]), atol=1e-12)
+
+
+def test_link_frames_move_a_prismatic_joint_along_its_axis():
+    from optgrasp.chain import PRISMATIC, REVOLUTE, SerialChain
+
+    P = np.tile(np.eye(4), (3, 1, 1))
+    P[1, :3, 3] = [0.0, 0.0, 0.5]
+    P[2, :3, 3] = [0.2, 0.0, 0.0]
+    chain = SerialChain(P, np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]), (REVOLUTE, PRISMATIC),
+                        ("turn", "slide"))
+    Q = np.array([[np.pi / 2, 0.3], [0.0, -0.1], [1.0, 0.0]])
+    np.testing.assert_allclose(col.LinkFrames(chain).tool(Q), chain.fk(Q), atol=1e-12)
+    # a quarter turn, then 0.5 m up and 0.3 m along the turned x, then the tip's 0.2 m
+    np.testing.assert_allclose(col.LinkFrames(chain).tool(Q[:1])[0, :3, 3], [0.0, 0.5, 0.5],
+                               atol=1e-12)
+
+
 def test_finger_shape_poses_follow_the_finger_frames(robot):
     geom = arm_geometry(robot)
     q = _random_q(robot, 3, 1)[0]

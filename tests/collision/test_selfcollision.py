@@ -131,6 +131,23 @@ def test_batch_equals_one_by_one(sc):
     np.testing.assert_allclose(batch.distance, one)
 
 
+def test_given_arm_poses_give_the_same_distances(sc):
+    Q = sc.robot.random_q(20, np.random.default_rng(5))
+    ref = sc.distances(Q, cutoff=0.01)
+    given_poses = sc.distances(Q, cutoff=0.01, arm_poses=sc.arm.poses(Q))
+    np.testing.assert_array_equal(given_poses.distance, ref.distance)
+    np.testing.assert_array_equal(given_poses.pair, ref.pair)
+    np.testing.assert_array_equal(sc.clear(Q, 0.01, sc.arm.poses(Q)), sc.clear(Q, 0.01))
+
+
+def test_arm_poses_of_the_wrong_shape_are_refused(sc):
+    Q = sc.robot.random_q(3, np.random.default_rng(6))
+    n = len(sc.arm.shapes)
+    with pytest.raises(InvalidInput, match=rf"arm_poses must have shape \(3, {n}, 4, 4\) for 3 "
+                                           rf"configurations, got \(2, {n}, 4, 4\)"):
+        sc.distances(Q, arm_poses=sc.arm.poses(Q[:2]))
+
+
 def test_srdf_adjacent_pairs_are_the_trees(sc):
     root = ET.parse(justina_urdf()).getroot()
     with_geometry = {ln.get("name") for ln in root.iter("link") if ln.find("collision")

@@ -317,7 +317,7 @@ def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice
     # a stand-in for the check that finds the chosen posture inside the torso
     chosen = np.asarray(juice_plan.q)
 
-    def inside_when_chosen(robot_, configurations, margin=0.002):
+    def inside_when_chosen(robot_, configurations, margin=0.002, arm_poses=None):
         hit = any(np.allclose(q, chosen, atol=1e-3) for q in configurations)
         return "right_arm_link5 is 6.7 mm into torso_link" if hit else ""
 

@@ -142,7 +142,10 @@ class ArmChecker:
                 if first:
                     return out
         if self.self_collision is not None:
-            ok = self.self_collision.clear(Q, self.self_margin)
+            # the arm's shape poses are the first of this check's (not computed again)
+            same = self.self_collision.arm is self.geometry
+            ok = self.self_collision.clear(Q, self.self_margin,
+                                           poses[:, :n_arm] if same else None)
             if not ok.all():
                 i = int(np.flatnonzero(~ok)[0])
                 out.append(self.self_collision.why(Q[i], self.self_margin))

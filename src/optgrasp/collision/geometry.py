@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.chain import joint_motion
+from optgrasp.chain import PRISMATIC, SerialChain
 from optgrasp.errors import InvalidInput
 from optgrasp.poses import check_pose
 from optgrasp.robot import Robot
@@ -109,6 +109,62 @@ def as_obstacle(table: Any) -> Obstacle:
     return as_plane(table, "table")
 
 
+class LinkFrames:
+    """Vectorised forward kinematics of a :class:`~optgrasp.chain.SerialChain`, the frame
+    of every joint after its motion, with the per-joint factors computed once.
+
+    Joint ``i`` moves its frame by ``P_i J_i(q) = A_i + f(q) B_i + g(q) C_i`` (``P_i``
+    its fixed placement): for a revolute joint ``f, g = sin q, 1 - cos q`` and
+    ``B_i, C_i = P_i K, P_i K^2`` (Rodrigues, ``K`` the axis' cross-product matrix);
+    for a prismatic one ``f = q`` and ``B_i`` the placement's move along the axis.
+    """
+
+    def __init__(self, chain: SerialChain) -> None:
+        self.chain, n = chain, chain.n
+        self._A = np.asarray(chain.placements[:n], float).copy()
+        self._B, self._C = np.zeros((n, 4, 4)), np.zeros((n, 4, 4))
+        self._revolute = np.array([k != PRISMATIC for k in chain.kinds])
+        for i in range(n):
+            a = chain.axes[i]
+            K = np.zeros((4, 4))
+            if self._revolute[i]:
+                K[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+                self._C[i] = self._A[i] @ K @ K
+            else:
+                K[:3, 3] = a
+            self._B[i] = self._A[i] @ K
+        self._tip = np.asarray(chain.placements[n], float)
+
+    def joints(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Frames of every joint after its motion for ``Q`` (N, nq): (N, nq, 4, 4)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        f = np.where(self._revolute, np.sin(Q), Q)
+        g = np.where(self._revolute, 1.0 - np.cos(Q), 0.0)
+        local = (self._A[None] + f[..., None, None] * self._B[None]
+                 + g[..., None, None] * self._C[None])            # (N, nq, 4, 4)
+        out = np.empty_like(local)
+        T = local[:, 0]
+        out[:, 0] = T
+        for i in range(1, local.shape[1]):
+            T = out[:, i] = T @ local[:, i]
+        return out
+
+    def tool(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Tool poses (N, 4, 4) of ``Q`` (N, nq): the chain's forward kinematics."""
+        return self.joints(Q)[:, -1] @ self._tip
+
+
+_LINK_FRAMES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def link_frames(robot: Robot) -> LinkFrames:
+    """The (cached) :class:`LinkFrames` of ``robot``'s arm chain."""
+    lf = _LINK_FRAMES.get(robot)
+    if lf is None:
+        lf = _LINK_FRAMES[robot] = LinkFrames(robot.chain)
+    return lf
+
+
 @dataclass(frozen=True, eq=False)
 class Shape:
     """One collision primitive rigidly attached to joint ``joint`` (0-based) of the arm."""
@@ -145,6 +201,9 @@ class ArmGeometry:
         self.shapes: tuple[Shape, ...] = tuple(shapes)
         self.is_finger = np.array([finger_key in s.link for s in shapes])
         self._chain = robot.chain
+        self._frames = link_frames(robot)
+        self._joint_of = np.array([s.joint for s in self.shapes])
+        self._placements = np.stack([s.placement for s in self.shapes])
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -152,16 +211,7 @@ class ArmGeometry:
 
     def joint_frames(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Frames of every joint (after its motion) for ``Q`` (N, nq): (N, nq, 4, 4)."""
-        Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        c = self._chain
-        out = np.empty(Q.shape[:1] + (c.n, 4, 4))
-        T = np.broadcast_to(c.placements[0], Q.shape[:1] + (4, 4))
-        for i in range(c.n):
-            if i > 0:
-                T = T @ c.placements[i]
-            T = T @ joint_motion(c.axes[i], c.kinds[i], Q[:, i])
-            out[:, i] = T
-        return out
+        return self._frames.joints(Q)
 
     def reach(self, shapes: tuple[Shape, ...] | None = None) -> NDArray[np.float64]:
         """Upper bound (m) of the distance from each joint's origin to any point of the
@@ -183,10 +233,7 @@ class ArmGeometry:
 
     def poses(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Poses of every shape for ``Q`` (N, nq): (N, S, 4, 4) in the base frame."""
-        J = self.joint_frames(Q)
-        idx = np.array([s.joint for s in self.shapes])
-        P = np.stack([s.placement for s in self.shapes])
-        return J[:, idx] @ P
+        return self.joint_frames(Q)[:, self._joint_of] @ self._placements
 
 
 def _shape(go: Any, link: str, joint: int, placement: NDArray[np.float64]) -> Shape:

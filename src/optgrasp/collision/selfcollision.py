@@ -148,9 +148,11 @@ class SelfCollision:
                                f"{np.flatnonzero(bad)[:5].tolist()}")
         return arr
 
-    def poses(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Poses (n, S, 4, 4) of every shape (the arm's, then the fixed ones), base frame."""
-        moving = self.arm.poses(Q)
+    def poses(self, Q: NDArray[np.float64],
+              arm_poses: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Poses (n, S, 4, 4) of every shape (the arm's, then the fixed ones), base frame;
+        ``arm_poses``: the arm's own, ``self.arm.poses(Q)``, when the caller has them."""
+        moving = self.arm.poses(Q) if arm_poses is None else arm_poses
         fixed = np.broadcast_to(self.fixed_poses, (len(Q),) + self.fixed_poses.shape)
         return np.concatenate([moving, fixed], axis=1)
 
@@ -203,15 +205,21 @@ class SelfCollision:
             self.shapes[j].geometry, coal.Transform3s(Tj[:3, :3], Tj[:3, 3]),
             self._req, self._res))
 
-    def distances(self, Q: ArrayLike, cutoff: float = np.inf) -> SelfDistances:
+    def distances(self, Q: ArrayLike, cutoff: float = np.inf,
+                  arm_poses: NDArray[np.float64] | None = None) -> SelfDistances:
         """Smallest distance (m) over the checked pairs for each configuration of ``Q``
         (n, nq), exact where it is below ``cutoff`` (m); where it is not, the value is a
-        lower bound >= ``cutoff`` (cheaper: coal runs only on pairs that may be that close)."""
+        lower bound >= ``cutoff`` (cheaper: coal runs only on pairs that may be that close).
+        ``arm_poses`` (n, len(arm.shapes), 4, 4): ``self.arm.poses(Q)`` when the caller has
+        them (not computed again)."""
         Q = self.check_q(Q)
         n = len(Q)
         if self._a.size == 0:
             return SelfDistances(np.full(n, np.inf), np.full(n, -1), self.pairs)
-        P = self.poses(Q)
+        if arm_poses is not None and np.shape(arm_poses) != (n, len(self.arm.shapes), 4, 4):
+            raise InvalidInput(f"arm_poses must have shape ({n}, {len(self.arm.shapes)}, 4, 4) "
+                               f"for {n} configurations, got {np.shape(arm_poses)}")
+        P = self.poses(Q, arm_poses)
         bound = self._bounds(P, cutoff)
         dist = bound.min(axis=1)
         pair = bound.argmin(axis=1)
@@ -233,10 +241,11 @@ class SelfCollision:
                 best, where = d, int(k)
         return best, where
 
-    def clear(self, Q: ArrayLike, margin: float = 0.0) -> NDArray[np.bool_]:
+    def clear(self, Q: ArrayLike, margin: float = 0.0,
+              arm_poses: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
         """Whether each configuration of ``Q`` keeps every checked pair at least ``margin``
-        (m) apart: (n,) bools."""
-        return self.distances(Q, cutoff=margin).distance >= margin
+        (m) apart: (n,) bools (``arm_poses`` as :meth:`distances` takes them)."""
+        return self.distances(Q, cutoff=margin, arm_poses=arm_poses).distance >= margin
 
     def why(self, q: ArrayLike, margin: float = 0.0) -> str:
         """Why ``q`` (nq,) is not clear by ``margin`` (m), e.g. ``"right_arm_link5 is 4.0 mm
@@ -309,13 +318,16 @@ def self_collision_unavailable(robot: Robot) -> str | None:
     return _NO_SELF[robot]
 
 
-def self_contact(robot: Robot, configurations, margin: float = SELF_MARGIN) -> str:
+def self_contact(robot: Robot, configurations, margin: float = SELF_MARGIN,
+                 arm_poses: NDArray[np.float64] | None = None) -> str:
     """Why one of ``configurations`` (k, nq; rad) brings the arm closer than ``margin`` (m)
     to the robot's own links, e.g. "right_arm_link5 is 6.7 mm into torso_link"; "" when
-    none does or the robot has no self-collision check."""
+    none does or the robot has no self-collision check. ``arm_poses``: the poses of
+    :func:`~optgrasp.collision.geometry.arm_geometry`'s shapes at the configurations, when
+    the caller has them."""
     if self_collision_unavailable(robot) is not None:
         return ""
     sc = self_collision(robot)
     Q = np.atleast_2d(np.asarray(configurations, dtype=float))
-    ok = sc.clear(Q, margin)
+    ok = sc.clear(Q, margin, arm_poses)
     return "" if ok.all() else sc.why(Q[int(np.flatnonzero(~ok)[0])], margin)

@@ -28,7 +28,10 @@ from optgrasp.grasp.target import GraspTarget
 
 
 class GraspLimit(Protocol):
-    """Anything that says why a grasp breaks it ("" when it holds)."""
+    """Anything that says why a grasp breaks it ("" when it holds). A limit whose
+    ``takes_arm_poses`` is true also takes the keyword ``arm_poses`` (3, S, 4, 4): the
+    poses of :func:`~optgrasp.collision.geometry.arm_geometry`'s shapes at the three
+    configurations, which :class:`GraspLimits` computes once for all its limits."""
 
     def why(self, q: NDArray[np.float64], q_pre: NDArray[np.float64],
             q_lift: NDArray[np.float64]) -> str: ...
@@ -39,18 +42,21 @@ class TableLimit:
     ``table_margin``) above the target's table plane; nothing is checked for a robot
     without primitive collision geometry."""
 
+    takes_arm_poses = True
+
     def __init__(self, robot, target: GraspTarget, margin: float) -> None:
         self.geometry = None if arm_geometry_unavailable(robot) else arm_geometry(robot)
         self.plane = HalfSpace(target.table_normal, target.table_offset)
         self.margins = None if self.geometry is None else \
             table_margins(self.geometry, FINGER_TABLE_MARGIN, margin)
 
-    def why(self, q, q_pre, q_lift) -> str:
+    def why(self, q, q_pre, q_lift, arm_poses=None) -> str:
         if self.geometry is None:
             return ""
         geom = self.geometry
-        slack, d, k, j = worst_clearance(self.plane, geom.shapes,
-                                         geom.poses(np.array((q, q_pre, q_lift))), self.margins)
+        if arm_poses is None:
+            arm_poses = geom.poses(np.array((q, q_pre, q_lift)))
+        slack, d, k, j = worst_clearance(self.plane, geom.shapes, arm_poses, self.margins)
         if slack >= 0.0:
             return ""
         pose = ("grasp", "pre-grasp", "lift")[k]
@@ -61,11 +67,13 @@ class TableLimit:
 class SelfLimit:
     """The arm keeps ``margin`` (m) from the robot's own links (torso, head, other arm)."""
 
+    takes_arm_poses = True
+
     def __init__(self, robot, margin: float = SELF_MARGIN) -> None:
         self.robot, self.margin = robot, float(margin)
 
-    def why(self, q, q_pre, q_lift) -> str:
-        why = self_contact(self.robot, (q, q_pre, q_lift), self.margin)
+    def why(self, q, q_pre, q_lift, arm_poses=None) -> str:
+        why = self_contact(self.robot, (q, q_pre, q_lift), self.margin, arm_poses)
         return f"the arm would touch the robot itself: {why}" if why else ""
 
 
@@ -79,9 +87,13 @@ class GraspLimits:
         self.items: tuple[GraspLimit, ...] = (table, neighbours, *others)
 
     def why(self, q, q_pre, q_lift) -> str:
-        """The first broken limit's reason, "" when every one holds."""
+        """The first broken limit's reason, "" when every one holds (the arm is posed once
+        for all of them)."""
+        geom = self.table.geometry
+        poses = None if geom is None else geom.poses(np.array((q, q_pre, q_lift)))
         for limit in self.items:
-            why = limit.why(q, q_pre, q_lift)
+            why = (limit.why(q, q_pre, q_lift, arm_poses=poses)
+                   if getattr(limit, "takes_arm_poses", False) else limit.why(q, q_pre, q_lift))
             if why:
                 return why
         return ""

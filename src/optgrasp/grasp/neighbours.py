@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.collision.geometry import arm_geometry, arm_geometry_unavailable
+from optgrasp.collision.geometry import arm_geometry, arm_geometry_unavailable, link_frames
 from optgrasp.collision.obstacles import Obstacles
 from optgrasp.grasp.gripper import Gripper
 
@@ -77,6 +77,7 @@ class NeighbourCheck:
         self.hand_reach = tool_reach(robot, extent)
         self.geometry = None if arm_geometry_unavailable(robot) else arm_geometry(robot)
         self.arm_reach = None if self.geometry is None else self.geometry.reach()
+        self.fk = link_frames(robot).tool
 
     def why(self, q: NDArray[np.float64], q_pre: NDArray[np.float64],
             q_lift: NDArray[np.float64]) -> str:
@@ -85,7 +86,7 @@ class NeighbourCheck:
         if not len(self.obstacles):
             return ""
         Q, dip = _line(q_pre, q, self.hand_reach, self.step)
-        T = self.robot.fk_batch(Q)
+        T = self.fk(Q)
         frames = (T[:, None] @ self.frames[None]).reshape(-1, 4, 4)
         # only whether the margin holds counts: farther pairs are not refined (horizon)
         D, J = self.obstacles.box_clearances(frames, np.tile(self.extents, (len(Q), 1)),

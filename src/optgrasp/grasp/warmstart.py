@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from optgrasp.collision.geometry import link_frames
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
 from optgrasp.ik.cost import CostWeights
@@ -79,6 +80,7 @@ class WarmStarter:
                "orientation_tolerance": settings.orientation_tolerance}
         self.robot, self._tol = robot, tol
         self.batched = has_geometric(robot) and search == "golden"
+        self._fk = link_frames(robot).tool
         if has_geometric(robot):
             self._options = {"search": search, "n_samples": 32, "rescue_levels": 4}
             # the grid's many out-of-limit poses: one rescue level instead of four (the same
@@ -165,7 +167,7 @@ class WarmStarter:
             s0 += size
         Q, score, length = (np.concatenate(a) for a in zip(*parts, strict=True))
         Q = np.clip(Q, self.robot.lower, self.robot.upper)
-        pe, oe = pose_errors_batch(self.robot.fk_batch(Q), poses[idx])
+        pe, oe = pose_errors_batch(self._fk(Q), poses[idx])
         good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
             (oe <= geo.orientation_tolerance)
         for j, i in enumerate(idx):
