@@ -329,6 +329,13 @@ class CostModel:
         cache[n] = (H, g0)
         return H, g0
 
+    def _tiled(self, n: int) -> tuple[NDArray, NDArray]:
+        """``mid`` and ``half_range`` repeated for the three configurations (cached)."""
+        cache = self.__dict__.setdefault("_tiled_cache", {})
+        if n not in cache:
+            cache[n] = (np.tile(self.mid, 3), np.tile(self.half_range, 3))
+        return cache[n]
+
     def model(self, x: NDArray[np.float64], n: int) -> tuple[NDArray, NDArray]:
         """Gradient and a positive semi-definite Hessian model of the smoothed objective."""
         H0, g0 = self._quadratic(n)
@@ -343,8 +350,8 @@ class CostModel:
         # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
         diag[L.q] += self.joint_w / r
         if self.limits > 0:
-            hr = np.tile(self.half_range, 3)
-            u = (x[L.joints] - np.tile(self.mid, 3)) / hr
+            mid, hr = self._tiled(n)
+            u = (x[L.joints] - mid) / hr
             c = self.limits / (3 * n)
             g[L.joints] += c * 4 * u ** 3 / hr
             diag[L.joints] += c * 12 * u ** 2 / hr ** 2
@@ -409,6 +416,9 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
 
 def _to_boundary(x, dx, lower, upper):
     """``x + t dx`` with the largest ``t <= 1`` inside the bounds (then clipped for rounding)."""
+    full = x + dx
+    if np.all(full >= lower) and np.all(full <= upper):
+        return full                 # t = 1: the whole step stays inside
     with np.errstate(divide="ignore", invalid="ignore"):
         t_hi = np.where(dx > 0, (upper - x) / dx, np.inf)
         t_lo = np.where(dx < 0, (lower - x) / dx, np.inf)
