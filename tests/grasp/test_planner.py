@@ -304,6 +304,10 @@ def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_obj
     assert rise == pytest.approx(PlannerSettings().min_lift_height, abs=1e-3)
     assert plan.settings["planner"]["lift_height"] == PlannerSettings().min_lift_height
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    # the attempt at the full lift is timed apart from the variants and the retry's own steps
+    assert set(plan.timings) == {"variants", "full_lift", "warm_start", "search"}
+    assert plan.timings["full_lift"] > 0.0
+    assert sum(plan.timings.values()) <= plan.time_s
     full = plan_grasp(robot, obj, settings=PlannerSettings(min_lift_height=0.10))
     assert not full.success and "unreachable" in full.reasons["top"]
 

@@ -15,6 +15,7 @@ in the robot's base frame, metres, joint values in rad.
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,6 +65,28 @@ def _where(i: int, n: int, ends: tuple[str, str], between: str) -> str:
     return f"on the {between} ({100.0 * i / (n - 1):.0f} % of the way)"
 
 
+_FIXED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _fixed_parts(robot, gripper: Gripper) -> tuple:
+    """What a check of ``robot`` and ``gripper`` needs whatever the obstacles: the hand's
+    boxes (frames, extents), the hand's reach, the arm geometry (or None) and its reach;
+    computed once per robot and gripper (read-only arrays)."""
+    per_robot = _FIXED.setdefault(robot, {})
+    parts = per_robot.get(gripper)
+    if parts is None:
+        frames, extents = hand_boxes(gripper)
+        extent = float(np.max(np.linalg.norm(gripper.hand_points(), axis=1)))
+        hand_reach = tool_reach(robot, extent)
+        geometry = None if arm_geometry_unavailable(robot) else arm_geometry(robot)
+        arm_reach = None if geometry is None else geometry.reach()
+        for a in (frames, extents, hand_reach, arm_reach):
+            if a is not None:
+                a.flags.writeable = False
+        parts = per_robot[gripper] = (frames, extents, hand_reach, geometry, arm_reach)
+    return parts
+
+
 class NeighbourCheck:
     """The grasp's clearance to ``obstacles`` (base frame): hand boxes of ``gripper`` and
     the arm's shapes (when the robot has primitive collision geometry) keep ``margin`` (m)."""
@@ -72,11 +95,8 @@ class NeighbourCheck:
                  step: float) -> None:
         self.robot, self.obstacles = robot, obstacles
         self.margin, self.step = float(margin), float(step)
-        self.frames, self.extents = hand_boxes(gripper)
-        extent = float(np.max(np.linalg.norm(gripper.hand_points(), axis=1)))
-        self.hand_reach = tool_reach(robot, extent)
-        self.geometry = None if arm_geometry_unavailable(robot) else arm_geometry(robot)
-        self.arm_reach = None if self.geometry is None else self.geometry.reach()
+        (self.frames, self.extents, self.hand_reach, self.geometry,
+         self.arm_reach) = _fixed_parts(robot, gripper)
         self.fk = link_frames(robot).tool
 
     def why(self, q: NDArray[np.float64], q_pre: NDArray[np.float64],

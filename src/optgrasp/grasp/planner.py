@@ -28,6 +28,7 @@ y = closing direction); joint values in rad.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import asdict, replace
@@ -66,7 +67,9 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
     arm keep ``settings.obstacle_margin`` from; None takes the scene's other objects
     (:func:`~optgrasp.collision.obstacles.scene_obstacles` without the cloud: no
     unexplained points). Bad input raises :class:`InvalidInput`; an object nothing can
-    grasp gives a plan with ``success=False`` and ``reasons`` per family.
+    grasp gives a plan with ``success=False`` and ``reasons`` per family. The plan's
+    ``timings`` (s): ``variants``, ``warm_start`` and ``search``, and ``full_lift`` (the
+    attempt at ``settings.lift_height``) when it lifts only ``min_lift_height``.
     """
     t0 = time.perf_counter()
     if scene is not None and not hasattr(scene, "plane"):
@@ -103,8 +106,8 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
           t_var: float, limits: GraspLimits) -> GraspPlan:
     """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
     the retry with a lower lift)."""
-    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
-            "arm_table_check": _arm_check_setting(robot),
+    info = {"planner": _as_dict(settings), "weights": _as_dict(weights),
+            "gripper": _as_dict(gripper), "arm_table_check": _arm_check_setting(robot),
             "obstacles": list(limits.neighbours.obstacles.names)}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
@@ -142,9 +145,12 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
     timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "search": t_nlp - t_warm}
     if not found and variants and settings.min_lift_height < settings.lift_height:
         lower = replace(settings, lift_height=settings.min_lift_height)
+        t_retry = time.perf_counter()
         plan = _plan(robot, target, weights, gripper, q_current, lower, t0, variants, rejected,
-                     warm.with_settings(lower), time.perf_counter(), limits)
+                     warm.with_settings(lower), t_retry, limits)
         if plan.success:
+            # the retry's own timings, with the variants and the attempt at the full lift
+            plan.timings.update(variants=t_var - t0, full_lift=t_retry - t_var)
             return plan
     if not found:
         return failed_plan("optimised", reasons, t0, timings, info)
@@ -247,6 +253,21 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
                           float(sum(terms.values())), terms,
                           theta, iterations), ""
+
+
+@functools.lru_cache(maxsize=32)
+def _settings_dict(value) -> dict:
+    return asdict(value)
+
+
+def _copy_dicts(d: dict) -> dict:
+    return {k: _copy_dicts(v) if isinstance(v, dict) else v for k, v in d.items()}
+
+
+def _as_dict(value) -> dict:
+    """``dataclasses.asdict`` of a frozen settings object (computed once per value; each
+    plan gets its own copy)."""
+    return _copy_dicts(_settings_dict(value))
 
 
 def _arm_check_setting(robot) -> str:

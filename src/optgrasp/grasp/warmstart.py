@@ -96,6 +96,7 @@ class WarmStarter:
         self.near = CostWeights(weights.alpha, weights.joint, weights.reference, seed_weight=10.0)
         self.calls = 0
         self._memo: dict[tuple, object] = {}
+        self._grids: dict[cand.Variant, NDArray[np.float64]] = {}
 
     def with_settings(self, settings) -> WarmStarter:
         """A starter for other ``settings`` (same tolerances) sharing this one's solver and
@@ -175,6 +176,14 @@ class WarmStarter:
                 out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - r) @ w))
         return out
 
+    def _grid(self, v: cand.Variant) -> NDArray[np.float64]:
+        """:func:`_grid` of ``v``, computed once per variant (shared with
+        :meth:`with_settings`' starters)."""
+        g = self._grids.get(v)
+        if g is None:
+            g = self._grids[v] = _grid(v)
+        return g
+
     def grasp(self, target: GraspTarget, v: cand.Variant, theta, grid: bool = False):
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
         return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped), grid=grid)
@@ -243,7 +252,7 @@ class WarmStarter:
         mine.sort(key=lambda v: not any(s.variant is v for s in tried))
         out: list[Start] = []
         for v in mine:
-            thetas = list(_grid(v))
+            thetas = self._grid(v)
             for k0 in range(0, len(thetas), GRID_CHUNK):
                 chunk = thetas[k0:k0 + GRID_CHUNK]
                 room = budget - (self.calls - used)
@@ -294,23 +303,23 @@ def _pieces(n: int) -> tuple[int, ...]:
     return _plan_pieces(n)[1]
 
 
-def _grid(v: cand.Variant):
-    """Parameter points of a variant other than the nominal one: those changing fewer
-    parameters from the nominal first (tilt and yaw before height and offset)."""
+def _grid(v: cand.Variant) -> NDArray[np.float64]:
+    """Parameter points (K, 4) of a variant other than the nominal one: those changing fewer
+    parameters from the nominal first (tilt and yaw before height and offset), each point
+    once, in the order of the product of tilts, yaws, heights and offsets otherwise."""
     lo, hi, nom = v.lower, v.upper, v.nominal
     tilts = [a for a in (nom[1], 0.5 * hi[1], 0.5 * lo[1], hi[1], lo[1]) if lo[1] <= a <= hi[1]]
     psis = [nom[0], lo[0], hi[0]]
     heights = [nom[3], hi[3], 0.5 * (lo[3] + hi[3]), lo[3]]
     offsets = [nom[2], lo[2], hi[2]]
-    points = []
-    seen = {tuple(np.round(nom, 9))}
-    for a, p, h, s in itertools.product(tilts, psis, heights, offsets):
-        theta = np.array([p, a, s, h])
-        key = tuple(np.round(theta, 9))
-        if key not in seen:
-            seen.add(key)
-            changed = np.abs(theta - nom) > 1e-9
-            points.append((int(changed[2]) + int(changed[3]), int(changed.sum()), theta))
-    points.sort(key=lambda t: (t[0], t[1]))
-    for *_, theta in points:
-        yield theta
+    a, p, h, s = (np.array(c, float) for c in zip(*itertools.product(tilts, psis, heights,
+                                                                      offsets), strict=True))
+    theta = np.column_stack([p, a, s, h])
+    keys = np.round(theta, 9)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    first.sort()
+    first = first[np.any(keys[first] != np.round(nom, 9), axis=1)]
+    changed = np.abs(theta[first] - nom) > 1e-9
+    order = np.lexsort((np.arange(first.size), changed.sum(axis=1),
+                        changed[:, 2].astype(int) + changed[:, 3].astype(int)))
+    return theta[first[order]]
