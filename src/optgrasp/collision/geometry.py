@@ -151,7 +151,11 @@ class LinkFrames:
 
     def tool(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Tool poses (N, 4, 4) of ``Q`` (N, nq): the chain's forward kinematics."""
-        return self.joints(Q)[:, -1] @ self._tip
+        return self.tool_of(self.joints(Q))
+
+    def tool_of(self, joints: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Tool poses (N, 4, 4) from the joint frames (N, nq, 4, 4) of :meth:`joints`."""
+        return joints[:, -1] @ self._tip
 
 
 _LINK_FRAMES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -233,7 +237,11 @@ class ArmGeometry:
 
     def poses(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Poses of every shape for ``Q`` (N, nq): (N, S, 4, 4) in the base frame."""
-        return self.joint_frames(Q)[:, self._joint_of] @ self._placements
+        return self.poses_of(self.joint_frames(Q))
+
+    def poses_of(self, joints: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`poses` from the joint frames (N, nq, 4, 4) of :meth:`joint_frames`."""
+        return joints[:, self._joint_of] @ self._placements
 
 
 def _shape(go: Any, link: str, joint: int, placement: NDArray[np.float64]) -> Shape:

@@ -86,11 +86,15 @@ class GraspLimits:
         self.table, self.neighbours = table, neighbours
         self.items: tuple[GraspLimit, ...] = (table, neighbours, *others)
 
-    def why(self, q, q_pre, q_lift) -> str:
+    def why(self, q, q_pre, q_lift, joint_frames: NDArray[np.float64] | None = None) -> str:
         """The first broken limit's reason, "" when every one holds (the arm is posed once
-        for all of them)."""
+        for all of them, from ``joint_frames`` (3, nq, 4, 4) of the three configurations,
+        :func:`~optgrasp.collision.geometry.link_frames`' ``joints``, when given)."""
         geom = self.table.geometry
-        poses = None if geom is None else geom.poses(np.array((q, q_pre, q_lift)))
+        poses = None
+        if geom is not None:
+            poses = (geom.poses(np.array((q, q_pre, q_lift))) if joint_frames is None
+                     else geom.poses_of(joint_frames))
         for limit in self.items:
             why = (limit.why(q, q_pre, q_lift, arm_poses=poses)
                    if getattr(limit, "takes_arm_poses", False) else limit.why(q, q_pre, q_lift))

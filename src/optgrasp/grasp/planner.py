@@ -35,9 +35,7 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from optgrasp.collision.geometry import (
-    arm_geometry_unavailable,
-)
+from optgrasp.collision.geometry import arm_geometry_unavailable, link_frames
 from optgrasp.collision.obstacles import as_obstacles, scene_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
@@ -49,7 +47,7 @@ from optgrasp.grasp.results import GraspCandidate, GraspPlan, failed_plan, plan_
 from optgrasp.grasp.settings import GraspWeights, PlannerSettings, check_inputs
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
-from optgrasp.poses import pose_errors
+from optgrasp.poses import pose_errors_batch
 
 
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
@@ -231,22 +229,22 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
-    poses = []
+    kin = link_frames(robot)
+    frames = kin.joints(np.array((q, q_pre, q_lift)))   # posed once: the poses, the limits
+    poses = kin.tool_of(frames)
+    pe, oe = pose_errors_batch(poses, np.array((G, P, L)))
     tight = (settings.position_tolerance, settings.orientation_tolerance)
     loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)
-    for name, qk, Tk, (p_tol, o_tol) in (("grasp", q, G, tight), ("pre-grasp", q_pre, P, loose),
-                                         ("lift", q_lift, L, loose)):
-        F = robot.fk(qk)
-        pe, oe = pose_errors(F, Tk)
-        if pe > p_tol or oe > o_tol:
-            return None, (f"unreachable: the {name} pose is missed by {pe * 1e3:.1f} mm / "
-                          f"{math.degrees(oe):.1f} deg after {iterations} iterations")
-        poses.append(F)
+    for k, (name, (p_tol, o_tol)) in enumerate((("grasp", tight), ("pre-grasp", loose),
+                                                ("lift", loose))):
+        if pe[k] > p_tol or oe[k] > o_tol:
+            return None, (f"unreachable: the {name} pose is missed by {pe[k] * 1e3:.1f} mm / "
+                          f"{math.degrees(oe[k]):.1f} deg after {iterations} iterations")
     change = max(float(np.max(np.abs(q_pre - q))), float(np.max(np.abs(q_lift - q))))
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
-    why = limits.why(q, q_pre, q_lift)
+    why = limits.why(q, q_pre, q_lift, frames)
     if why:
         return None, why
     terms = cost.terms(x, n)
