@@ -34,6 +34,8 @@ from optgrasp.robot import Robot
 SELF_MARGIN = 0.002
 #: spheres along a cylinder's axis in the bound of its distance to a box
 _SPHERES = 4
+#: their centres along the axis, in half lengths (-1..1)
+_SLICES = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,33 +164,41 @@ class SelfCollision:
         return self._bounds(self.poses(self.check_q(Q)))
 
     def _bounds(self, P: NDArray[np.float64], cutoff: float = np.inf) -> NDArray[np.float64]:
-        c, R = P[:, :, :3, 3], P[:, :, :3, :3]
-        a, b = self._a, self._b
-        out = np.linalg.norm(c[:, a] - c[:, b], axis=-1) - self._rsum
+        c = P[:, :, :3, 3]
+        gap = c[:, self._a] - c[:, self._b]
+        out = np.sqrt(np.einsum("nki,nki->nk", gap, gap)) - self._rsum
         # tighter where a shape is a box or a cylinder: the other's centre to that solid;
         # only where the spheres say the pair may be closer than the cutoff
         i, k = np.nonzero(out < cutoff)
-        for near, far in ((a[k], b[k]), (b[k], a[k])):
+        for near, far in ((self._a[k], self._b[k]), (self._b[k], self._a[k])):
             kinds = self._kind[near]
             for code, kind in enumerate(("box", "cylinder")):
                 m = kinds == code
-                if not m.any():
-                    continue
-                im, nm, fm = i[m], near[m], far[m]
-                local = np.einsum("kj,kji->ki", c[im, fm] - c[im, nm], R[im, nm])
-                d = _point_to_solid(local, self._half[nm], kind) - self._radius[fm]
-                cyl = self._kind[fm] == 1
-                if kind == "box" and cyl.any():  # a long cylinder as spheres along its axis
-                    d[cyl] = self._cylinder_to_box(P, im[cyl], nm[cyl], fm[cyl])
-                out[im, k[m]] = np.maximum(out[im, k[m]], d)
+                if m.any():
+                    im, km = i[m], k[m]
+                    out[im, km] = np.maximum(out[im, km],
+                                             self._solid_bound(P, im, near[m], far[m], kind))
         return out
+
+    def _solid_bound(self, P: NDArray[np.float64], im, near, far, kind: str
+                     ) -> NDArray[np.float64]:
+        """Lower bound (m) of the distance of shape ``far`` to the solid ``near`` (a box or
+        a cylinder) in configurations ``im``: the far one's centre to the solid minus its
+        radius (a long cylinder to a box: spheres along its axis)."""
+        c = P[im, far, :3, 3] - P[im, near, :3, 3]
+        local = np.einsum("kj,kji->ki", c, P[im, near, :3, :3])
+        d = _point_to_solid(local, self._half[near], kind) - self._radius[far]
+        cyl = self._kind[far] == 1
+        if kind == "box" and cyl.any():
+            d[cyl] = self._cylinder_to_box(P, im[cyl], near[cyl], far[cyl])
+        return d
 
     def _cylinder_to_box(self, P: NDArray[np.float64], im: NDArray[np.int64],
                          box: NDArray[np.int64], cyl: NDArray[np.int64]) -> NDArray[np.float64]:
         """Lower bound (m) of cylinder-to-box distances: ``_SPHERES`` spheres along each
         cylinder's axis (radius sqrt(r^2 + (h / n)^2) covers a slice of half length h / n)."""
         r, hl = self._half[cyl, 0], self._half[cyl, 1]
-        u = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0  # slice centres, -1..1
+        u = _SLICES
         Tc, Tb = P[im, cyl], P[im, box]
         pts = Tc[:, None, :3, 3] + (hl[:, None] * u)[..., None] * Tc[:, None, :3, 2]
         local = np.einsum("kpj,kji->kpi", pts - Tb[:, None, :3, 3], Tb[:, :3, :3])
@@ -266,10 +276,12 @@ def _point_to_solid(p: NDArray[np.float64], half: NDArray[np.float64],
     with half sizes ``half`` (..., 3), or a cylinder along z (``half`` = radius, half length)."""
     if kind == "box":
         q = np.abs(p) - half
-    else:
-        q = np.stack([np.hypot(p[..., 0], p[..., 1]) - half[..., 0],
-                      np.abs(p[..., 2]) - half[..., 1]], axis=-1)
-    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+        out = np.maximum(q, 0.0)
+        return np.sqrt(np.einsum("...i,...i->...", out, out)) + np.minimum(q.max(axis=-1), 0.0)
+    radial = np.hypot(p[..., 0], p[..., 1]) - half[..., 0]
+    axial = np.abs(p[..., 2]) - half[..., 1]
+    return np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0)) + \
+        np.minimum(np.maximum(radial, axial), 0.0)
 
 
 def _fixed_shapes(robot: Robot, geom: pin.GeometryModel
