@@ -267,22 +267,21 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None
-            ) -> tuple[NDArray, NDArray] | str:
+            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None,
+            turned: float | None = None) -> tuple[NDArray, NDArray] | str:
     """Bounds of theta, or the reason there are none; the palm keeps ``margin`` (m) more
     clearance from the object and the fingers ``floor`` (m, default the gripper's
-    ``finger_clearance``) on each side of it."""
+    ``finger_clearance``) on each side of it. ``turned``: :func:`_turned_width` of
+    ``psi0`` and ``dpsi`` when the caller has it."""
     H = float(target.extents[2])
-    alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
-    pts = _hand_points(gripper)
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
-    reach = gripper.depth_limit(_turned_width(target, psi0, dpsi), floor) - margin
+    if turned is None:
+        turned = _turned_width(target, psi0, dpsi)
+    reach = _depth_limit(gripper, turned, floor) - margin
     Rf = R_FAMILY[family]
-    # lowest hand point relative to the grasp point (object z), per tilt
-    Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
-    low = np.min(pts @ (Rf @ Ry)[:, 2, :].T, axis=0)               # (A,)
+    _, Ry, low, cos_a = _tilted_hand(gripper, family, float(tilt[0]), float(tilt[1]))
     h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
     depth_along = depth_extent(target, psi0)
     if family == "top":
@@ -290,7 +289,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
             0.0, min(depth_along / 2 - gripper.finger_width / 2, gripper.max_lever))
         z, a_s = _approaches(Rf, Ry, psis)
         h_palm = float(np.max((_support_many(target, z) + np.abs(a_s) * s_max - reach)
-                              / np.cos(alphas)[:, None]))
+                              / cos_a[:, None]))
         h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
         if h_lo > h_hi:
             if h_table >= h_palm:
@@ -322,12 +321,25 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     return lower, upper
 
 
-@functools.lru_cache(maxsize=16)
-def _hand_points(gripper: Gripper) -> NDArray[np.float64]:
-    """:meth:`Gripper.hand_points`, computed once per gripper (read-only)."""
-    pts = gripper.hand_points()
-    pts.flags.writeable = False
-    return pts
+@functools.lru_cache(maxsize=64)
+def _tilted_hand(gripper: Gripper, family: str, lo: float, hi: float) -> tuple[NDArray, ...]:
+    """What :func:`_bounds` needs of the tilt range ``lo..hi`` (rad) whatever the object,
+    computed once per gripper, family and range (read-only): the sampled tilts (A,), their
+    rotations Ry (A, 3, 3), the lowest hand point relative to the grasp point along the
+    object's z per tilt (A,) and the tilts' cosines (A,)."""
+    alphas = np.linspace(lo, hi, _TILT_SAMPLES)
+    Ry = _rot_y_stack(alphas)
+    low = np.min(gripper.hand_points() @ (R_FAMILY[family] @ Ry)[:, 2, :].T, axis=0)
+    out = (alphas, Ry, low, np.cos(alphas))
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=256)
+def _depth_limit(gripper: Gripper, width: float, floor: float | None) -> float:
+    """:meth:`Gripper.depth_limit` (m), remembered per gripper, width and floor."""
+    return gripper.depth_limit(width, floor)
 
 
 def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
@@ -337,9 +349,10 @@ def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
     tried = []
+    turned = _turned_width(target, psi0, dpsi)
     for k in _TILT_FRACTIONS:
         b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
-                    floor)
+                    floor, turned)
         if family != "side" and not isinstance(b, str):
             return b                      # a top grasp takes the widest range that has bounds
         tried.append(b)
