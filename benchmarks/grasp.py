@@ -27,7 +27,11 @@ mean thesis cost of passing plans, planning time (median, p95), and the thesis
 cost of ``optimised`` vs ``thesis`` on the scenes both solve.
 
 The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
-objects, same run) is printed under the table. ``--workers N`` plans the scenes
+objects, same run) is printed under the table, with the machine's load average at the
+start and the end of the run. A scene plans its strategies in an order rotated from
+scene to scene (``--order fixed``: always optimised first), so that the one planned
+right after perception, on caches the rendering just filled, is each strategy equally
+often. ``--workers N`` plans the scenes
 on N local processes, ``--ray ADDRESS`` on a Ray cluster; the rows (but the
 measured times) do not depend on either. Times measured while the workers
 share the machine's cores are longer than a serial run's.
@@ -41,6 +45,7 @@ import argparse
 import itertools
 import json
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -155,8 +160,10 @@ class SceneRunner:
     """What every scene of a run shares: the robot, the planner's settings and the options;
     the first scene a process plans compiles (or loads) the NLP outside the timings."""
 
-    def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int):
+    def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int,
+                 order: str = "rotate"):
         self.settings, self.truth, self.oracle, self.seed = settings, truth, oracle, seed
+        self.order = order
         self.robot = self.referee = None
 
     def __getstate__(self) -> dict:
@@ -174,6 +181,17 @@ class SceneRunner:
         return self.robot
 
 
+def strategy_order(i: int, order: str) -> tuple[str, ...]:
+    """The strategies in the order scene ``i`` plans them: ``"fixed"`` always
+    :data:`STRATEGIES`; ``"rotate"`` starts scene i with strategy i mod 3, so that the one
+    planned right after perception (on caches the rendering and perception just filled,
+    and in a process the scheduler has just seen busy) is each strategy equally often."""
+    if order == "fixed":
+        return STRATEGIES
+    k = i % len(STRATEGIES)
+    return STRATEGIES[k:] + STRATEGIES[:k]
+
+
 def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
     """Scene ``i``'s row: perception (seed + i), each strategy's plan and its checks, and
     whether a grasp exists."""
@@ -184,7 +202,7 @@ def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
            "yaw": o.yaw, "perceived": obj is not None}
     T = o.pose(TABLE_Z)
     true_obj = object_shape(T, o.size, o.shape)
-    for s in STRATEGIES:
+    for s in strategy_order(i, runner.order):
         if obj is None:
             row[s] = {"ok": False, "failed": ["perception"], "ok_planner_checks": False,
                       "failed_planner_checks": ["perception"], "cost": None, "time": None}
@@ -219,7 +237,7 @@ def run(args) -> dict:
     if args.only:
         keep = {n.strip() for n in args.only.split(",")}
         scenes = [s for s in scenes if s.name.split("|")[0] in keep]
-    runner = SceneRunner(settings, args.truth, not args.no_oracle, args.seed)
+    runner = SceneRunner(settings, args.truth, not args.no_oracle, args.seed, args.order)
     if args.workers in (None, 1) and args.ray is None:
         runner.ready()                # compile / load the NLP before the clock starts
     t_start = time.perf_counter()
@@ -320,6 +338,14 @@ def print_table(summary: dict, mode: str) -> None:
               f"{_f(v['thesis_cost'], '8.3f')} {v['optimised_not_dearer']:14d}")
 
 
+def _load() -> list[float] | None:
+    """The machine's 1, 5 and 15 minute load averages (None where the OS has none)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run (10 scenes per object)")
@@ -335,6 +361,9 @@ def main() -> None:
                     help="local worker processes (planning times are measured in each)")
     ap.add_argument("--ray", metavar="ADDRESS", default=None,
                     help='run on a Ray cluster ("local" starts one on this machine)')
+    ap.add_argument("--order", choices=("rotate", "fixed"), default="rotate",
+                    help="order of the strategies in a scene: rotated from scene to scene "
+                         "(default) or always optimised, thesis, position_only")
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
     ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()
@@ -344,17 +373,22 @@ def main() -> None:
         return
     if args.quick:
         args.per_object = min(args.per_object, 10)
+    load_start = _load()
     result = run(args)
+    load_end = _load()
     mode = "ground-truth boxes" if args.truth else "perceived boxes (rendered Kinect cloud)"
     summary = summarise(result["rows"])
     print_table(summary, mode)
+    print(f"\nload average (1, 5, 15 min) at the start {load_start}, at the end {load_end}; "
+          f"strategy order: {args.order}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "benchmark": "grasp", "mode": mode, "per_object": args.per_object, "seed": args.seed,
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
-                    "node_cores": __import__("os").cpu_count()},
+                    "node_cores": os.cpu_count()},
         "wall_s": result["wall_s"], "workers": args.workers, "ray": args.ray,
+        "order": args.order, "load_average": {"start": load_start, "end": load_end},
         "summary": summary, "rows": result["rows"],
     }, indent=1, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
     print(f"\nwrote {out}")
