@@ -329,38 +329,41 @@ class CostModel:
         cache[n] = (H, g0)
         return H, g0
 
-    def _tiled(self, n: int) -> tuple[NDArray, NDArray]:
-        """``mid`` and ``half_range`` repeated for the three configurations (cached)."""
-        cache = self.__dict__.setdefault("_tiled_cache", {})
+    def _prepared(self, n: int) -> tuple:
+        """What :meth:`model` uses at every call, built once per model and arm size: the
+        quadratic part ``(H0, g0)``, ``mid`` and ``half_range`` over the three
+        configurations, the limits term's factors and the index of alpha."""
+        cache = self.__dict__.setdefault("_prepared_cache", {})
         if n not in cache:
-            cache[n] = (np.tile(self.mid, 3), np.tile(self.half_range, 3))
+            H0, g0 = self._quadratic(n)
+            mid, hr = np.tile(self.mid, 3), np.tile(self.half_range, 3)
+            c = self.limits / (3 * n)
+            cache[n] = (H0, g0, mid, hr, hr ** 2, c * 4, c * 12, Layout(n).alpha)
         return cache[n]
 
     def model(self, x: NDArray[np.float64], n: int) -> tuple[NDArray, NDArray]:
         """Gradient and a positive semi-definite Hessian model of the smoothed objective."""
-        H0, g0 = self._quadratic(n)
+        H0, g0, mid, hr, hr2, c4, c12, ia = self._prepared(n)
         g = H0 @ x + g0
         H = H0.copy()
-        L = Layout(n)
-        d = x[L.q] - self.joint_ref
-        r = np.sqrt(d * d + self.mu * self.mu)
-        g[L.q] += self.joint_w * d / r
         diag = H.reshape(-1)[:: x.size + 1]       # a view of H's diagonal
+        d = x[:n] - self.joint_ref
+        r = np.sqrt(d * d + self.mu * self.mu)
+        g[:n] += self.joint_w * d / r
         # curvature of the quadratic majoriser of |d| at d (reweighted least squares): the
         # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
-        diag[L.q] += self.joint_w / r
+        diag[:n] += self.joint_w / r
         if self.limits > 0:
-            mid, hr = self._tiled(n)
-            u = (x[L.joints] - mid) / hr
-            c = self.limits / (3 * n)
-            g[L.joints] += c * 4 * u ** 3 / hr
-            diag[L.joints] += c * 12 * u ** 2 / hr ** 2
+            u = (x[:3 * n] - mid) / hr
+            g[:3 * n] += c4 * u ** 3 / hr
+            diag[:3 * n] += c12 * u ** 2 / hr2
         sign = -1.0 if self.upright else 1.0
-        g[L.alpha] += sign * self.gravity * math.sin(2 * x[L.alpha])
-        H[L.alpha, L.alpha] += 2 * self.gravity * max(sign * math.cos(2 * x[L.alpha]), 0.0)
+        a2 = 2 * x[ia]
+        g[ia] += sign * self.gravity * math.sin(a2)
+        diag[ia] += 2 * self.gravity * max(sign * math.cos(a2), 0.0)
         short, dshort, i = self._clearance(x, n)
         g[i] += 2 * self.clearance * short * dshort
-        H[i, i] += 2 * self.clearance * dshort * dshort
+        diag[i] += 2 * self.clearance * dshort * dshort
         return g, H
 
 

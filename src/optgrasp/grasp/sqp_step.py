@@ -181,15 +181,20 @@ class DaqpStep:
         self._sense = np.concatenate([np.zeros(m, np.intc), np.full(k, 5, np.intc)])
         self._box_sense = np.zeros(m, np.intc)
         self._no_rows = np.zeros((0, m))
+        # the bounds of the box (m) and of the equalities (k), filled at every call
+        self._upper, self._lower = np.empty(m + k), np.empty(m + k)
         self.exitflag = 0
         self.elastic_steps = 0
 
     def __call__(self, qp: StepQP) -> NDArray[np.float64]:
         H = qp.H + qp.damping * self._eye
-        lb, ub = qp.lower - qp.x, qp.upper - qp.x
-        b = -qp.e
-        d, _, self.exitflag, _ = daqp.solve(H, qp.g, np.ascontiguousarray(qp.J),
-                                            np.concatenate([ub, b]), np.concatenate([lb, b]),
+        m, bu, bl = self.m, self._upper, self._lower
+        np.subtract(qp.upper, qp.x, out=bu[:m])
+        np.subtract(qp.lower, qp.x, out=bl[:m])
+        np.negative(qp.e, out=bu[m:])
+        bl[m:] = bu[m:]
+        lb, ub = bl[:m], bu[:m]
+        d, _, self.exitflag, _ = daqp.solve(H, qp.g, np.ascontiguousarray(qp.J), bu, bl,
                                             self._sense, primal_tol=self.primal_tol)
         if self.exitflag < 1:
             self.elastic_steps += 1
