@@ -100,6 +100,37 @@ def test_plane_clearance_matches_coal_halfspace(robot, seed, height, nx, ny):
             assert d[i, k] == pytest.approx(ref, abs=1e-6)
 
 
+@settings(max_examples=20, deadline=None)
+@given(SEEDS)
+def test_plane_clearance_of_every_primitive_kind_matches_coal(seed):
+    rng = np.random.default_rng(seed)
+    r, hl, half = rng.uniform(0.005, 0.04), rng.uniform(0.005, 0.08), rng.uniform(0.005, 0.05, 3)
+    shapes = (
+        col.Shape("b", "l", 0, np.eye(4), "box", half, float(np.linalg.norm(half)),
+                  coal.Box(*2 * half)),
+        col.Shape("y", "l", 0, np.eye(4), "cylinder", np.array([r, hl, 0.0]),
+                  float(np.hypot(r, hl)), coal.Cylinder(r, 2 * hl)),
+        col.Shape("c", "l", 0, np.eye(4), "capsule", np.array([r, hl, 0.0]), r + hl,
+                  coal.Capsule(r, 2 * hl)),
+        col.Shape("s", "l", 0, np.eye(4), "sphere", np.array([r, 0.0, 0.0]), r, coal.Sphere(r)),
+    )
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    plane = col.HalfSpace(n, float(rng.uniform(-0.1, 0.1)))
+    P = np.tile(np.eye(4), (3, len(shapes), 1, 1))
+    for i in range(3):
+        for k in range(len(shapes)):
+            A = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            P[i, k, :3, :3] = A * np.sign(np.linalg.det(A))
+            P[i, k, :3, 3] = rng.uniform(-0.2, 0.2, 3)
+    d = col.plane_clearance(shapes, P, plane)
+    hs = coal.Halfspace(n, -plane.offset)
+    for i in range(3):
+        for k, s in enumerate(shapes):
+            ref = _coal_distance(s, P[i, k], hs, coal.Transform3s())
+            assert d[i, k] == pytest.approx(ref, abs=1e-6)
+
+
 @settings(max_examples=10, deadline=None)
 @given(SEEDS, st.floats(0.05, 0.4), st.floats(-0.5, 0.0), st.floats(0.7, 1.1))
 def test_pruned_box_clearance_equals_brute_force(robot, seed, x, y, z):

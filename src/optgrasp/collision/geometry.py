@@ -12,6 +12,7 @@ a negative clearance is a penetration depth.
 
 from __future__ import annotations
 
+import functools
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -268,19 +269,26 @@ def plane_clearance(shapes: tuple[Shape, ...], poses: NDArray[np.float64],
     R, c = poses[..., :3, :3], poses[..., :3, 3]
     height = c @ n + plane.offset
     proj = np.abs(np.einsum("nsij,i->nsj", R, n))  # |n . axis_j| per shape axis
-    out = np.empty(height.shape)
-    for k, s in enumerate(shapes):
-        p = proj[:, k]
-        if s.kind == "box":
-            reach = p @ s.half
-        elif s.kind == "sphere":
-            reach = np.full(p.shape[0], s.half[0])
-        else:
-            r, hl = s.half[0], s.half[1]
-            sin = np.sqrt(np.clip(1.0 - p[:, 2] ** 2, 0.0, 1.0))
-            reach = hl * p[:, 2] + (r * sin if s.kind == "cylinder" else r)
-        out[:, k] = height[:, k] - reach
-    return out
+    box, half, radius, axial, side = _plane_terms(shapes)
+    # a box reaches sum_j |n . axis_j| half_j below its centre; a cylinder hl |n . z| +
+    # r sin(angle), a capsule hl |n . z| + r, a sphere r
+    sin = np.sqrt(np.clip(1.0 - proj[..., 2] ** 2, 0.0, 1.0))
+    round_reach = axial * proj[..., 2] + radius * np.where(side, sin, 1.0)
+    reach = np.where(box, np.einsum("nsj,sj->ns", proj, half), round_reach)
+    return height - reach
+
+
+@functools.lru_cache(maxsize=32)
+def _plane_terms(shapes: tuple[Shape, ...]) -> tuple[NDArray[np.float64], ...]:
+    """Per shape, for :func:`plane_clearance`: whether it is a box, its box half sizes (or
+    zeros), the radius and axial half length of a round shape, and whether the radius
+    acts sideways only (a cylinder; a capsule's or a sphere's acts in every direction)."""
+    box = np.array([s.kind == "box" for s in shapes])
+    half = np.array([s.half if s.kind == "box" else np.zeros(3) for s in shapes]).reshape(-1, 3)
+    radius = np.array([0.0 if s.kind == "box" else s.half[0] for s in shapes])
+    axial = np.array([s.half[1] if s.kind in ("cylinder", "capsule") else 0.0 for s in shapes])
+    side = np.array([s.kind == "cylinder" for s in shapes])
+    return box, half, radius, axial, side
 
 
 def box_point_distance(box: BoxObstacle, points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -365,6 +373,12 @@ def worst_clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArra
     """The shape that comes nearest to its own margin (m, one per shape) over the poses
     (N, S, 4, 4): ``(clearance - margin, clearance, pose index, shape index)``;
     ``(inf, inf, -1, -1)`` if there are no shapes."""
+    if isinstance(obstacle, HalfSpace) and shapes and poses.shape[0]:
+        # a plane's clearances are analytic: every shape at once
+        d = plane_clearance(tuple(shapes), poses, obstacle)
+        slack = d - np.asarray(margins, dtype=float)
+        i, k = np.unravel_index(int(np.argmin(slack)), slack.shape)
+        return float(slack[i, k]), float(d[i, k]), int(i), int(k)
     groups = clearance_by_margin(obstacle, shapes, poses, margins)
     if not groups:
         return float("inf"), float("inf"), -1, -1
