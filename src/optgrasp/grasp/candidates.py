@@ -128,10 +128,9 @@ def local_pose(family: str, theta, flipped: bool = False) -> NDArray[np.float64]
     psi, alpha, s, h = (float(v) for v in theta)
     Rz = rot_z(psi)
     T = np.eye(4)
-    T[:3, :3] = Rz @ R_FAMILY[family] @ rot_y(alpha)
-    if flipped:
-        T[:3, :3] = T[:3, :3] @ FLIP
-    T[:3, 3] = Rz[:, 0] * s + np.array([0.0, 0.0, h])
+    R = Rz @ R_FAMILY[family] @ rot_y(alpha)
+    T[:3, :3] = R @ FLIP if flipped else R
+    T[0, 3], T[1, 3], T[2, 3] = Rz[0, 0] * s, Rz[1, 0] * s, Rz[2, 0] * s + h
     return T
 
 

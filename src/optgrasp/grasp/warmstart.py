@@ -228,8 +228,8 @@ class WarmStarter:
         cheapest first: every variant's grasp pose is solved, and the cheapest are completed
         (pre-grasp and lift) until one is complete (``every``: all of them)."""
         solved: dict[str, list] = {f: [] for f in families}
-        poses = [cand.grasp_pose(target, v.family, v.nominal, v.flipped) for v in variants]
-        for v, res in zip(variants, self.ik_many(poses) if poses else [], strict=True):
+        poses = _nominal_poses(target, variants)
+        for v, res in zip(variants, self.ik_many(poses) if len(poses) else [], strict=True):
             if res.success:
                 solved[v.family].append((res.cost, v, res))
         starts: dict[str, list[Start]] = {f: [] for f in families}
@@ -272,6 +272,19 @@ class WarmStarter:
                     if st.complete:
                         return out
         return out
+
+
+def _nominal_poses(target: GraspTarget, variants: list[cand.Variant]) -> NDArray[np.float64]:
+    """Grasp poses (len(variants), 4, 4; base frame) of the variants' nominal parameters,
+    computed together for the variants of one family and flip."""
+    out = np.empty((len(variants), 4, 4))
+    groups: dict[tuple[str, bool], list[int]] = {}
+    for i, v in enumerate(variants):
+        groups.setdefault((v.family, v.flipped), []).append(i)
+    for (family, flipped), idx in groups.items():
+        thetas = np.array([variants[i].nominal for i in idx])
+        out[idx] = cand.grasp_poses(target, family, thetas, flipped)
+    return out
 
 
 #: time of one more target in a mapped search call, in units of one call's own overhead
