@@ -70,6 +70,28 @@ def test_batched_golden_starts_equal_the_single_solves(robot):
             np.testing.assert_allclose(r.q, ref.q, rtol=0.0, atol=1e-9)
 
 
+def test_a_batch_of_seeded_and_unseeded_poses_equals_the_separate_batches(robot):
+    target, vs = _cereal_box_variants()
+    poses = np.array([cand.grasp_pose(target, v.family, v.nominal, v.flipped) for v in vs])
+    alone = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")
+    q = next(r.q for r in alone.ik_many(poses) if r.success)
+    seeds = np.tile(q, (len(poses), 1))
+    near = alone.ik_many(poses, seeds)
+    mixed = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")
+    seeded = np.arange(len(poses)) % 2 == 0
+    got = mixed.ik_many(poses, seeds, seeded=seeded)
+    for k, r in enumerate(got):
+        ref = near[k] if seeded[k] else alone.ik_many(poses[k:k + 1])[0]
+        assert r.success == ref.success
+        if r.success:
+            np.testing.assert_array_equal(r.q, ref.q)
+            assert r.cost == ref.cost
+    # the unseeded rows are remembered as unseeded solves: asking again solves nothing
+    before = dict(mixed._memo)
+    mixed.ik_many(poses[~seeded])
+    assert mixed._memo == before
+
+
 def test_a_grid_search_counts_the_poses_it_tries_against_its_budget(robot):
     target, vs = _cereal_box_variants()
     warm = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")

@@ -120,61 +120,79 @@ class WarmStarter:
                 T, seed, self.near if seed is not None else self.weights, validate=False)
         return res
 
-    def ik_many(self, poses, seeds=None, grid: bool = False, count: bool = True) -> list:
+    def ik_many(self, poses, seeds=None, grid: bool = False, count: bool = True,
+                seeded=None) -> list:
         """:meth:`ik` of each pose of ``poses`` (N, 4, 4), near the matching row of
-        ``seeds`` (N, nq) when given; the poses not solved yet go in one batch (with the
-        golden search; else one by one). ``count``: add N to ``calls`` (else the caller
-        counts the ones it uses)."""
+        ``seeds`` (N, nq) when given (``seeded`` (N,) bools: only the rows it marks, the
+        others unseeded); the poses not solved yet go in one batch (with the golden search;
+        else one by one). ``count``: add N to ``calls`` (else the caller counts the ones it
+        uses)."""
         poses = np.asarray(poses, float)
         if count:
             self.calls += len(poses)
-        keys = [(T.tobytes(), None if seeds is None else np.asarray(seeds[i], float).tobytes(),
+        use = np.zeros(len(poses), bool) if seeds is None else (
+            np.ones(len(poses), bool) if seeded is None else np.asarray(seeded, bool))
+        keys = [(T.tobytes(), np.asarray(seeds[i], float).tobytes() if use[i] else None,
                  grid) for i, T in enumerate(poses)]
         todo = [i for i, k in enumerate(keys) if k not in self._memo]
         if not self.batched:
+            solver = self.grid_solver if grid else self.solver
             for i in todo:
-                solver = self.grid_solver if grid else self.solver
                 self._memo[keys[i]] = solver.solve(
-                    poses[i], None if seeds is None else seeds[i],
-                    self.near if seeds is not None else self.weights, validate=False)
+                    poses[i], seeds[i] if use[i] else None,
+                    self.near if use[i] else self.weights, validate=False)
         elif todo:
             sub = None if seeds is None else np.asarray(seeds, float)[todo]
-            for i, r in zip(todo, self._golden(poses[todo], sub), strict=True):
+            for i, r in zip(todo, self._golden(poses[todo], sub, use[todo]), strict=True):
                 self._memo[keys[i]] = r
         return [self._memo[k] for k in keys]
 
-    def _golden(self, poses, seeds) -> list[_Solved]:
+    def _golden(self, poses, seeds, seeded) -> list[_Solved]:
         """The compiled golden-section search of ``poses`` (N, 4, 4) in a few mapped calls,
-        only on those whose wrist centre may be in reach. A pose it finds no in-limit
+        only on those whose wrist centre may be in reach; the rows ``seeded`` (N,) marks
+        near their row of ``seeds``, the others unseeded. A pose it finds no in-limit
         configuration for fails: unlike ``solve_ik`` it does not go on to the grid search
         (that found one for 7 of 624 such poses on 70 benchmark scenes, and leaving it out
         changed none of the 700 plans of the grasp benchmark; the planner searches a grid
         of the grasp parameters when no start exists)."""
         geo = self.solver
-        weights = self.near if seeds is not None else self.weights
         n = len(poses)
         out = [_Solved(False, None, math.inf)] * n
         T_dh = geo.to_dh_batch(poses)
         idx = np.flatnonzero(geo.may_reach_batch(T_dh))
         if idx.size == 0:
             return out
-        w, r = geo.search_inputs(weights)
-        sc = np.zeros((7, idx.size)) if seeds is None else seeds[idx].T
-        sw = weights.seed_weight if seeds is not None else 0.0
-        parts, s0 = [], 0
-        for size in _pieces(idx.size):
-            parts.append(geo.search_batch(T_dh[idx[s0:s0 + size]], w, r,
-                                          sc[:, s0:s0 + size], sw))
-            s0 += size
-        Q, score, length = (np.concatenate(a) for a in zip(*parts, strict=True))
+        Q, score, length = np.empty((idx.size, 7)), np.empty(idx.size), np.empty(idx.size)
+        W, R = np.empty((idx.size, 7)), np.empty((idx.size, 7))
+        for near in (False, True):
+            part = np.flatnonzero(seeded[idx] == near)
+            if part.size == 0:
+                continue
+            weights = self.near if near else self.weights
+            w, r = geo.search_inputs(weights)
+            rows = idx[part]
+            sc = seeds[rows].T if near else np.zeros((7, rows.size))
+            Q[part], score[part], length[part] = self._search(
+                T_dh[rows], w, r, sc, weights.seed_weight if near else 0.0)
+            W[part], R[part] = w, r
         Q = np.clip(Q, self.robot.lower, self.robot.upper)
         pe, oe = pose_errors_batch(self._fk(Q), poses[idx])
         good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
             (oe <= geo.orientation_tolerance)
         for j, i in enumerate(idx):
             if good[j]:
-                out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - r) @ w))
+                out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - R[j]) @ W[j]))
         return out
+
+    def _search(self, T_dh, w, r, seeds, sw: float):
+        """The geometric solver's compiled search of ``T_dh`` (K, 4, 4; DH frame 0) in the
+        mapped calls of :func:`_pieces`: ``q`` (K, 7), ``score`` (K,), ``length`` (K,)."""
+        parts, s0 = [], 0
+        for size in _pieces(T_dh.shape[0]):
+            parts.append(self.solver.search_batch(T_dh[s0:s0 + size], w, r,
+                                                  seeds[:, s0:s0 + size], sw))
+            s0 += size
+        return (np.concatenate(a) for a in zip(*parts, strict=True))
 
     def _grid(self, v: cand.Variant) -> NDArray[np.float64]:
         """:func:`_grid` of ``v``, computed once per variant (shared with
@@ -188,11 +206,18 @@ class WarmStarter:
         """Closed-form IK of the grasp pose at ``theta`` (an IKResult)."""
         return self.ik(cand.grasp_pose(target, v.family, theta, v.flipped), grid=grid)
 
-    def _near(self, poses, q) -> list:
-        """IK of each pose near ``q``, None where it fails or needs a posture change."""
+    def _near(self, poses, q, unseeded=()) -> list:
+        """IK of each pose near ``q``, None where it fails or needs a posture change; the
+        poses ``unseeded`` are solved in the same batch, unseeded and uncounted, for a later
+        :meth:`ik_many` to find solved."""
         out = []
         q = np.asarray(q, float)
-        for r in self.ik_many(np.stack(poses), np.broadcast_to(q, (len(poses), q.size))):
+        k = len(poses)
+        both = np.stack(list(poses) + list(unseeded))
+        self.calls += k
+        solved = self.ik_many(both, np.broadcast_to(q, (len(both), q.size)), count=False,
+                              seeded=np.arange(len(both)) < k)
+        for r in solved[:k]:
             ok = r.success and float(np.max(np.abs(r.q - q))) <= self.settings.max_posture_change
             out.append(r.q if ok else None)
         return out
@@ -204,7 +229,9 @@ class WarmStarter:
         s = self.settings
         G = cand.grasp_pose(target, v.family, theta, v.flipped)
         P, L = offset_poses(target, G, s.backoff(v), s.lift_height)
-        out = self._near((P, L), res.q)
+        # the pre-grasp alone, which the fall-back below needs three times in four, is
+        # solved in the same batch
+        out = self._near((P, L), res.q, unseeded=(P,))
         if any(q is None for q in out):
             pre = self.ik_many([P])[0]
             again = self.ik_many([G], [pre.q])[0] if pre.success else None
