@@ -264,8 +264,11 @@ def _copy_dicts(d: dict) -> dict:
 
 def _as_dict(value) -> dict:
     """``dataclasses.asdict`` of a frozen settings object (computed once per value; each
-    plan gets its own copy)."""
-    return _copy_dicts(_settings_dict(value))
+    plan gets its own copy; an unhashable one every time)."""
+    try:
+        return _copy_dicts(_settings_dict(value))
+    except TypeError:
+        return asdict(value)
 
 
 def _arm_check_setting(robot) -> str:
