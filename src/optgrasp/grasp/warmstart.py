@@ -176,9 +176,11 @@ class WarmStarter:
                 T_dh[rows], w, r, sc, weights.seed_weight if near else 0.0)
             W[part], R[part] = w, r
         Q = np.clip(Q, self.robot.lower, self.robot.upper)
-        pe, oe = pose_errors_batch(self._fk(Q), poses[idx])
-        good = (length > 0.0) & (score < INFEASIBLE) & (pe <= geo.position_tolerance) & \
-            (oe <= geo.orientation_tolerance)
+        good = (length > 0.0) & (score < INFEASIBLE)
+        found = np.flatnonzero(good)        # only what the search found is posed and checked
+        if found.size:
+            pe, oe = pose_errors_batch(self._fk(Q[found]), poses[idx[found]])
+            good[found] = (pe <= geo.position_tolerance) & (oe <= geo.orientation_tolerance)
         for j, i in enumerate(idx):
             if good[j]:
                 out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - R[j]) @ W[j]))
