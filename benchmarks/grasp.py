@@ -28,7 +28,9 @@ cost of ``optimised`` vs ``thesis`` on the scenes both solve.
 
 The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
 objects, same run) is printed under the table, with the machine's load average at the
-start and the end of the run. A scene plans its strategies in an order rotated from
+start and the end of the run, and the same ratio of the planning thread's CPU time
+(``time.thread_time``: on a shared machine, what the planner itself costs while other
+processes take turns on the cores). A scene plans its strategies in an order rotated from
 scene to scene (``--order fixed``: always optimised first), so that the one planned
 right after perception, on caches the rendering just filled, is each strategy equally
 often. ``--workers N`` plans the scenes
@@ -205,17 +207,20 @@ def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
     for s in strategy_order(i, runner.order):
         if obj is None:
             row[s] = {"ok": False, "failed": ["perception"], "ok_planner_checks": False,
-                      "failed_planner_checks": ["perception"], "cost": None, "time": None}
+                      "failed_planner_checks": ["perception"], "cost": None, "time": None,
+                      "cpu": None}
             continue
         fn = {"optimised": plan_grasp, "thesis": plan_thesis,
               "position_only": plan_position_only}[s]
+        cpu0 = time.thread_time()
         plan = fn(robot, obj, scene, settings=settings)
+        cpu = time.thread_time() - cpu0
         ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
         failed = (runner.referee.check_configurations(plan.q, plan.q_pregrasp, plan.q_lift,
                                                       true_obj, TABLE_Z)
                   if plan.success else ["planned"])
         row[s] = {"ok": not failed, "failed": failed, "ok_planner_checks": ck.ok,
-                  "failed_planner_checks": list(ck.failed), "time": plan.time_s,
+                  "failed_planner_checks": list(ck.failed), "time": plan.time_s, "cpu": cpu,
                   "cost": plan.thesis_cost if plan.success else None,
                   "family": plan.family, "reasons": plan.reasons}
     exists = any(row[s]["ok_planner_checks"] for s in STRATEGIES)
@@ -281,6 +286,7 @@ def summarise(rows: list[dict]) -> dict:
             entry[s]["time_p95_ms_where_exists"] = (1e3 * float(np.percentile(t_ex, 95))
                                                     if t_ex else None)
         o_ms, t_ms = entry["optimised"], entry["thesis"]
+        entry["cpu_ratio_to_thesis"] = _cpu_ratio(rs)
         entry["time_ratio_to_thesis"] = {
             "median": (o_ms["time_median_ms"] / t_ms["time_median_ms"]
                        if o_ms["time_median_ms"] and t_ms["time_median_ms"] else None),
@@ -296,6 +302,18 @@ def summarise(rows: list[dict]) -> dict:
                                         for r in both),
         }
         out[g] = entry
+    return out
+
+
+def _cpu_ratio(rows: list[dict]) -> dict:
+    """Median and p95 of the planning thread's CPU time, optimised over thesis (rows of a
+    run from before the CPU time was recorded: None)."""
+    out = {}
+    t = {s: [r[s].get("cpu") for r in rows if r[s].get("cpu") is not None] for s in
+         ("optimised", "thesis")}
+    for name, f in (("median", np.median), ("p95", lambda v: np.percentile(v, 95))):
+        ok = all(t.values()) and f(t["thesis"]) > 0
+        out[name] = float(f(t["optimised"]) / f(t["thesis"])) if ok else None
     return out
 
 
@@ -327,6 +345,10 @@ def print_table(summary: dict, mode: str) -> None:
     r = e["time_ratio_to_thesis"]
     print(f"\nplanning time of optimised / thesis on the same objects: median "
           f"{_f(r['median'], '.2f')}x, p95 {_f(r['p95'], '.2f')}x (target <= 2x / <= 5x)")
+    c = e.get("cpu_ratio_to_thesis", {})
+    print(f"\nCPU time of the planning thread, optimised / thesis (less sensitive to other "
+          f"processes on the machine than these wall-clock times): median "
+          f"{_f(c.get('median'), '.2f')}x, p95 {_f(c.get('p95'), '.2f')}x")
     print("\nplanning time on the scenes that have a grasp (ms): " + ", ".join(
         f"{s} median {_f(e[s]['time_median_ms_where_exists'], '.2f')} / p95 "
         f"{_f(e[s]['time_p95_ms_where_exists'], '.2f')}" for s in STRATEGIES))
