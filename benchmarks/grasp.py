@@ -27,7 +27,13 @@ mean thesis cost of passing plans, planning time (median, p95), and the thesis
 cost of ``optimised`` vs ``thesis`` on the scenes both solve.
 
 The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
-objects, same run) is printed under the table. ``--workers N`` plans the scenes
+objects, same run) is printed under the table, with the machine's load average at the
+start and the end of the run, and the same ratio of the planning thread's CPU time
+(``time.thread_time``: on a shared machine, what the planner itself costs while other
+processes take turns on the cores). A scene plans its strategies in an order rotated from
+scene to scene (``--order fixed``: always optimised first), so that the one planned
+right after perception, on caches the rendering just filled, is each strategy equally
+often. ``--workers N`` plans the scenes
 on N local processes, ``--ray ADDRESS`` on a Ray cluster; the rows (but the
 measured times) do not depend on either. Times measured while the workers
 share the machine's cores are longer than a serial run's.
@@ -41,6 +47,7 @@ import argparse
 import itertools
 import json
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -155,8 +162,10 @@ class SceneRunner:
     """What every scene of a run shares: the robot, the planner's settings and the options;
     the first scene a process plans compiles (or loads) the NLP outside the timings."""
 
-    def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int):
+    def __init__(self, settings: PlannerSettings, truth: bool, oracle: bool, seed: int,
+                 order: str = "rotate"):
         self.settings, self.truth, self.oracle, self.seed = settings, truth, oracle, seed
+        self.order = order
         self.robot = self.referee = None
 
     def __getstate__(self) -> dict:
@@ -174,6 +183,17 @@ class SceneRunner:
         return self.robot
 
 
+def strategy_order(i: int, order: str) -> tuple[str, ...]:
+    """The strategies in the order scene ``i`` plans them: ``"fixed"`` always
+    :data:`STRATEGIES`; ``"rotate"`` starts scene i with strategy i mod 3, so that the one
+    planned right after perception (on caches the rendering and perception just filled,
+    and in a process the scheduler has just seen busy) is each strategy equally often."""
+    if order == "fixed":
+        return STRATEGIES
+    k = i % len(STRATEGIES)
+    return STRATEGIES[k:] + STRATEGIES[:k]
+
+
 def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
     """Scene ``i``'s row: perception (seed + i), each strategy's plan and its checks, and
     whether a grasp exists."""
@@ -184,20 +204,23 @@ def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
            "yaw": o.yaw, "perceived": obj is not None}
     T = o.pose(TABLE_Z)
     true_obj = object_shape(T, o.size, o.shape)
-    for s in STRATEGIES:
+    for s in strategy_order(i, runner.order):
         if obj is None:
             row[s] = {"ok": False, "failed": ["perception"], "ok_planner_checks": False,
-                      "failed_planner_checks": ["perception"], "cost": None, "time": None}
+                      "failed_planner_checks": ["perception"], "cost": None, "time": None,
+                      "cpu": None}
             continue
         fn = {"optimised": plan_grasp, "thesis": plan_thesis,
               "position_only": plan_position_only}[s]
+        cpu0 = time.thread_time()
         plan = fn(robot, obj, scene, settings=settings)
+        cpu = time.thread_time() - cpu0
         ck = check_grasp(robot, plan, T, o.size, JUSTINA_GRIPPER, shape=o.shape)
         failed = (runner.referee.check_configurations(plan.q, plan.q_pregrasp, plan.q_lift,
                                                       true_obj, TABLE_Z)
                   if plan.success else ["planned"])
         row[s] = {"ok": not failed, "failed": failed, "ok_planner_checks": ck.ok,
-                  "failed_planner_checks": list(ck.failed), "time": plan.time_s,
+                  "failed_planner_checks": list(ck.failed), "time": plan.time_s, "cpu": cpu,
                   "cost": plan.thesis_cost if plan.success else None,
                   "family": plan.family, "reasons": plan.reasons}
     exists = any(row[s]["ok_planner_checks"] for s in STRATEGIES)
@@ -219,7 +242,7 @@ def run(args) -> dict:
     if args.only:
         keep = {n.strip() for n in args.only.split(",")}
         scenes = [s for s in scenes if s.name.split("|")[0] in keep]
-    runner = SceneRunner(settings, args.truth, not args.no_oracle, args.seed)
+    runner = SceneRunner(settings, args.truth, not args.no_oracle, args.seed, args.order)
     if args.workers in (None, 1) and args.ray is None:
         runner.ready()                # compile / load the NLP before the clock starts
     t_start = time.perf_counter()
@@ -263,6 +286,7 @@ def summarise(rows: list[dict]) -> dict:
             entry[s]["time_p95_ms_where_exists"] = (1e3 * float(np.percentile(t_ex, 95))
                                                     if t_ex else None)
         o_ms, t_ms = entry["optimised"], entry["thesis"]
+        entry["cpu_ratio_to_thesis"] = _cpu_ratio(rs)
         entry["time_ratio_to_thesis"] = {
             "median": (o_ms["time_median_ms"] / t_ms["time_median_ms"]
                        if o_ms["time_median_ms"] and t_ms["time_median_ms"] else None),
@@ -278,6 +302,18 @@ def summarise(rows: list[dict]) -> dict:
                                         for r in both),
         }
         out[g] = entry
+    return out
+
+
+def _cpu_ratio(rows: list[dict]) -> dict:
+    """Median and p95 of the planning thread's CPU time, optimised over thesis (rows of a
+    run from before the CPU time was recorded: None)."""
+    out = {}
+    t = {s: [r[s].get("cpu") for r in rows if r[s].get("cpu") is not None] for s in
+         ("optimised", "thesis")}
+    for name, f in (("median", np.median), ("p95", lambda v: np.percentile(v, 95))):
+        ok = all(t.values()) and f(t["thesis"]) > 0
+        out[name] = float(f(t["optimised"]) / f(t["thesis"])) if ok else None
     return out
 
 
@@ -309,6 +345,10 @@ def print_table(summary: dict, mode: str) -> None:
     r = e["time_ratio_to_thesis"]
     print(f"\nplanning time of optimised / thesis on the same objects: median "
           f"{_f(r['median'], '.2f')}x, p95 {_f(r['p95'], '.2f')}x (target <= 2x / <= 5x)")
+    c = e.get("cpu_ratio_to_thesis", {})
+    print(f"\nCPU time of the planning thread, optimised / thesis (less sensitive to other "
+          f"processes on the machine than these wall-clock times): median "
+          f"{_f(c.get('median'), '.2f')}x, p95 {_f(c.get('p95'), '.2f')}x")
     print("\nplanning time on the scenes that have a grasp (ms): " + ", ".join(
         f"{s} median {_f(e[s]['time_median_ms_where_exists'], '.2f')} / p95 "
         f"{_f(e[s]['time_p95_ms_where_exists'], '.2f')}" for s in STRATEGIES))
@@ -318,6 +358,14 @@ def print_table(summary: dict, mode: str) -> None:
         v = e["vs_thesis"]
         print(f"{g:16s} {v['both_solved']:5d} {_f(v['optimised_cost'], '10.3f')} "
               f"{_f(v['thesis_cost'], '8.3f')} {v['optimised_not_dearer']:14d}")
+
+
+def _load() -> list[float] | None:
+    """The machine's 1, 5 and 15 minute load averages (None where the OS has none)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
 
 
 def main() -> None:
@@ -335,6 +383,9 @@ def main() -> None:
                     help="local worker processes (planning times are measured in each)")
     ap.add_argument("--ray", metavar="ADDRESS", default=None,
                     help='run on a Ray cluster ("local" starts one on this machine)')
+    ap.add_argument("--order", choices=("rotate", "fixed"), default="rotate",
+                    help="order of the strategies in a scene: rotated from scene to scene "
+                         "(default) or always optimised, thesis, position_only")
     ap.add_argument("--out", default="benchmarks/results/grasp.json")
     ap.add_argument("--report", metavar="JSON", help="print the tables of an earlier run")
     args = ap.parse_args()
@@ -344,17 +395,22 @@ def main() -> None:
         return
     if args.quick:
         args.per_object = min(args.per_object, 10)
+    load_start = _load()
     result = run(args)
+    load_end = _load()
     mode = "ground-truth boxes" if args.truth else "perceived boxes (rendered Kinect cloud)"
     summary = summarise(result["rows"])
     print_table(summary, mode)
+    print(f"\nload average (1, 5, 15 min) at the start {load_start}, at the end {load_end}; "
+          f"strategy order: {args.order}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "benchmark": "grasp", "mode": mode, "per_object": args.per_object, "seed": args.seed,
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
-                    "node_cores": __import__("os").cpu_count()},
+                    "node_cores": os.cpu_count()},
         "wall_s": result["wall_s"], "workers": args.workers, "ray": args.ray,
+        "order": args.order, "load_average": {"start": load_start, "end": load_end},
         "summary": summary, "rows": result["rows"],
     }, indent=1, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
     print(f"\nwrote {out}")

@@ -47,6 +47,31 @@ def test_joint_frames_match_pinocchio(robot, seed):
                                        atol=1e-12)
 
 
+@settings(max_examples=15, deadline=None)
+@given(SEEDS)
+def test_link_frames_tool_is_the_chains_forward_kinematics(robot, seed):
+    Q = _random_q(robot, seed, 5)
+    lf = col.link_frames(robot)
+    assert col.link_frames(robot) is lf
+    np.testing.assert_allclose(lf.tool(Q), robot.chain.fk(Q), atol=1e-12)
+    np.testing.assert_allclose(lf.tool(Q[:1])[0], robot.fk(Q[0]), atol=1e-12)
+
+
+def test_link_frames_move_a_prismatic_joint_along_its_axis():
+    from optgrasp.chain import PRISMATIC, REVOLUTE, SerialChain
+
+    P = np.tile(np.eye(4), (3, 1, 1))
+    P[1, :3, 3] = [0.0, 0.0, 0.5]
+    P[2, :3, 3] = [0.2, 0.0, 0.0]
+    chain = SerialChain(P, np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]), (REVOLUTE, PRISMATIC),
+                        ("turn", "slide"))
+    Q = np.array([[np.pi / 2, 0.3], [0.0, -0.1], [1.0, 0.0]])
+    np.testing.assert_allclose(col.LinkFrames(chain).tool(Q), chain.fk(Q), atol=1e-12)
+    # a quarter turn, then 0.5 m up and 0.3 m along the turned x, then the tip's 0.2 m
+    np.testing.assert_allclose(col.LinkFrames(chain).tool(Q[:1])[0, :3, 3], [0.0, 0.5, 0.5],
+                               atol=1e-12)
+
+
 def test_finger_shape_poses_follow_the_finger_frames(robot):
     geom = arm_geometry(robot)
     q = _random_q(robot, 3, 1)[0]
@@ -71,6 +96,37 @@ def test_plane_clearance_matches_coal_halfspace(robot, seed, height, nx, ny):
     hs = coal.Halfspace(n, height)
     for i in range(P.shape[0]):
         for k, s in enumerate(geom.shapes):
+            ref = _coal_distance(s, P[i, k], hs, coal.Transform3s())
+            assert d[i, k] == pytest.approx(ref, abs=1e-6)
+
+
+@settings(max_examples=20, deadline=None)
+@given(SEEDS)
+def test_plane_clearance_of_every_primitive_kind_matches_coal(seed):
+    rng = np.random.default_rng(seed)
+    r, hl, half = rng.uniform(0.005, 0.04), rng.uniform(0.005, 0.08), rng.uniform(0.005, 0.05, 3)
+    shapes = (
+        col.Shape("b", "l", 0, np.eye(4), "box", half, float(np.linalg.norm(half)),
+                  coal.Box(*2 * half)),
+        col.Shape("y", "l", 0, np.eye(4), "cylinder", np.array([r, hl, 0.0]),
+                  float(np.hypot(r, hl)), coal.Cylinder(r, 2 * hl)),
+        col.Shape("c", "l", 0, np.eye(4), "capsule", np.array([r, hl, 0.0]), r + hl,
+                  coal.Capsule(r, 2 * hl)),
+        col.Shape("s", "l", 0, np.eye(4), "sphere", np.array([r, 0.0, 0.0]), r, coal.Sphere(r)),
+    )
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    plane = col.HalfSpace(n, float(rng.uniform(-0.1, 0.1)))
+    P = np.tile(np.eye(4), (3, len(shapes), 1, 1))
+    for i in range(3):
+        for k in range(len(shapes)):
+            A = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            P[i, k, :3, :3] = A * np.sign(np.linalg.det(A))
+            P[i, k, :3, 3] = rng.uniform(-0.2, 0.2, 3)
+    d = col.plane_clearance(shapes, P, plane)
+    hs = coal.Halfspace(n, -plane.offset)
+    for i in range(3):
+        for k, s in enumerate(shapes):
             ref = _coal_distance(s, P[i, k], hs, coal.Transform3s())
             assert d[i, k] == pytest.approx(ref, abs=1e-6)
 

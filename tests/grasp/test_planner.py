@@ -304,6 +304,10 @@ def test_a_tall_box_near_the_top_of_the_workspace_is_lifted_less(robot, make_obj
     assert rise == pytest.approx(PlannerSettings().min_lift_height, abs=1e-3)
     assert plan.settings["planner"]["lift_height"] == PlannerSettings().min_lift_height
     assert check_grasp(robot, plan, obj.frame, size, JUSTINA_GRIPPER).ok
+    # the attempt at the full lift is timed apart from the variants and the retry's own steps
+    assert set(plan.timings) == {"variants", "full_lift", "warm_start", "search"}
+    assert plan.timings["full_lift"] > 0.0
+    assert sum(plan.timings.values()) <= plan.time_s
     full = plan_grasp(robot, obj, settings=PlannerSettings(min_lift_height=0.10))
     assert not full.success and "unreachable" in full.reasons["top"]
 
@@ -317,7 +321,7 @@ def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice
     # a stand-in for the check that finds the chosen posture inside the torso
     chosen = np.asarray(juice_plan.q)
 
-    def inside_when_chosen(robot_, configurations, margin=0.002):
+    def inside_when_chosen(robot_, configurations, margin=0.002, arm_poses=None):
         hit = any(np.allclose(q, chosen, atol=1e-3) for q in configurations)
         return "right_arm_link5 is 6.7 mm into torso_link" if hit else ""
 

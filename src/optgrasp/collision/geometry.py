@@ -12,6 +12,7 @@ a negative clearance is a penetration depth.
 
 from __future__ import annotations
 
+import functools
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -21,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from optgrasp.chain import joint_motion
+from optgrasp.chain import PRISMATIC, SerialChain
 from optgrasp.errors import InvalidInput
 from optgrasp.poses import check_pose
 from optgrasp.robot import Robot
@@ -109,6 +110,66 @@ def as_obstacle(table: Any) -> Obstacle:
     return as_plane(table, "table")
 
 
+class LinkFrames:
+    """Vectorised forward kinematics of a :class:`~optgrasp.chain.SerialChain`, the frame
+    of every joint after its motion, with the per-joint factors computed once.
+
+    Joint ``i`` moves its frame by ``P_i J_i(q) = A_i + f(q) B_i + g(q) C_i`` (``P_i``
+    its fixed placement): for a revolute joint ``f, g = sin q, 1 - cos q`` and
+    ``B_i, C_i = P_i K, P_i K^2`` (Rodrigues, ``K`` the axis' cross-product matrix);
+    for a prismatic one ``f = q`` and ``B_i`` the placement's move along the axis.
+    """
+
+    def __init__(self, chain: SerialChain) -> None:
+        self.chain, n = chain, chain.n
+        self._A = np.asarray(chain.placements[:n], float).copy()
+        self._B, self._C = np.zeros((n, 4, 4)), np.zeros((n, 4, 4))
+        self._revolute = np.array([k != PRISMATIC for k in chain.kinds])
+        for i in range(n):
+            a = chain.axes[i]
+            K = np.zeros((4, 4))
+            if self._revolute[i]:
+                K[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+                self._C[i] = self._A[i] @ K @ K
+            else:
+                K[:3, 3] = a
+            self._B[i] = self._A[i] @ K
+        self._tip = np.asarray(chain.placements[n], float)
+
+    def joints(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Frames of every joint after its motion for ``Q`` (N, nq): (N, nq, 4, 4)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        f = np.where(self._revolute, np.sin(Q), Q)
+        g = np.where(self._revolute, 1.0 - np.cos(Q), 0.0)
+        local = (self._A[None] + f[..., None, None] * self._B[None]
+                 + g[..., None, None] * self._C[None])            # (N, nq, 4, 4)
+        out = np.empty_like(local)
+        T = local[:, 0]
+        out[:, 0] = T
+        for i in range(1, local.shape[1]):
+            T = out[:, i] = T @ local[:, i]
+        return out
+
+    def tool(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Tool poses (N, 4, 4) of ``Q`` (N, nq): the chain's forward kinematics."""
+        return self.tool_of(self.joints(Q))
+
+    def tool_of(self, joints: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Tool poses (N, 4, 4) from the joint frames (N, nq, 4, 4) of :meth:`joints`."""
+        return joints[:, -1] @ self._tip
+
+
+_LINK_FRAMES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def link_frames(robot: Robot) -> LinkFrames:
+    """The (cached) :class:`LinkFrames` of ``robot``'s arm chain."""
+    lf = _LINK_FRAMES.get(robot)
+    if lf is None:
+        lf = _LINK_FRAMES[robot] = LinkFrames(robot.chain)
+    return lf
+
+
 @dataclass(frozen=True, eq=False)
 class Shape:
     """One collision primitive rigidly attached to joint ``joint`` (0-based) of the arm."""
@@ -145,6 +206,9 @@ class ArmGeometry:
         self.shapes: tuple[Shape, ...] = tuple(shapes)
         self.is_finger = np.array([finger_key in s.link for s in shapes])
         self._chain = robot.chain
+        self._frames = link_frames(robot)
+        self._joint_of = np.array([s.joint for s in self.shapes])
+        self._placements = np.stack([s.placement for s in self.shapes])
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -152,16 +216,7 @@ class ArmGeometry:
 
     def joint_frames(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Frames of every joint (after its motion) for ``Q`` (N, nq): (N, nq, 4, 4)."""
-        Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        c = self._chain
-        out = np.empty(Q.shape[:1] + (c.n, 4, 4))
-        T = np.broadcast_to(c.placements[0], Q.shape[:1] + (4, 4))
-        for i in range(c.n):
-            if i > 0:
-                T = T @ c.placements[i]
-            T = T @ joint_motion(c.axes[i], c.kinds[i], Q[:, i])
-            out[:, i] = T
-        return out
+        return self._frames.joints(Q)
 
     def reach(self, shapes: tuple[Shape, ...] | None = None) -> NDArray[np.float64]:
         """Upper bound (m) of the distance from each joint's origin to any point of the
@@ -183,10 +238,11 @@ class ArmGeometry:
 
     def poses(self, Q: ArrayLike) -> NDArray[np.float64]:
         """Poses of every shape for ``Q`` (N, nq): (N, S, 4, 4) in the base frame."""
-        J = self.joint_frames(Q)
-        idx = np.array([s.joint for s in self.shapes])
-        P = np.stack([s.placement for s in self.shapes])
-        return J[:, idx] @ P
+        return self.poses_of(self.joint_frames(Q))
+
+    def poses_of(self, joints: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`poses` from the joint frames (N, nq, 4, 4) of :meth:`joint_frames`."""
+        return joints[:, self._joint_of] @ self._placements
 
 
 def _shape(go: Any, link: str, joint: int, placement: NDArray[np.float64]) -> Shape:
@@ -213,19 +269,26 @@ def plane_clearance(shapes: tuple[Shape, ...], poses: NDArray[np.float64],
     R, c = poses[..., :3, :3], poses[..., :3, 3]
     height = c @ n + plane.offset
     proj = np.abs(np.einsum("nsij,i->nsj", R, n))  # |n . axis_j| per shape axis
-    out = np.empty(height.shape)
-    for k, s in enumerate(shapes):
-        p = proj[:, k]
-        if s.kind == "box":
-            reach = p @ s.half
-        elif s.kind == "sphere":
-            reach = np.full(p.shape[0], s.half[0])
-        else:
-            r, hl = s.half[0], s.half[1]
-            sin = np.sqrt(np.clip(1.0 - p[:, 2] ** 2, 0.0, 1.0))
-            reach = hl * p[:, 2] + (r * sin if s.kind == "cylinder" else r)
-        out[:, k] = height[:, k] - reach
-    return out
+    box, half, radius, axial, side = _plane_terms(shapes)
+    # a box reaches sum_j |n . axis_j| half_j below its centre; a cylinder hl |n . z| +
+    # r sin(angle), a capsule hl |n . z| + r, a sphere r
+    sin = np.sqrt(np.clip(1.0 - proj[..., 2] ** 2, 0.0, 1.0))
+    round_reach = axial * proj[..., 2] + radius * np.where(side, sin, 1.0)
+    reach = np.where(box, np.einsum("nsj,sj->ns", proj, half), round_reach)
+    return height - reach
+
+
+@functools.lru_cache(maxsize=32)
+def _plane_terms(shapes: tuple[Shape, ...]) -> tuple[NDArray[np.float64], ...]:
+    """Per shape, for :func:`plane_clearance`: whether it is a box, its box half sizes (or
+    zeros), the radius and axial half length of a round shape, and whether the radius
+    acts sideways only (a cylinder; a capsule's or a sphere's acts in every direction)."""
+    box = np.array([s.kind == "box" for s in shapes])
+    half = np.array([s.half if s.kind == "box" else np.zeros(3) for s in shapes]).reshape(-1, 3)
+    radius = np.array([0.0 if s.kind == "box" else s.half[0] for s in shapes])
+    axial = np.array([s.half[1] if s.kind in ("cylinder", "capsule") else 0.0 for s in shapes])
+    side = np.array([s.kind == "cylinder" for s in shapes])
+    return box, half, radius, axial, side
 
 
 def box_point_distance(box: BoxObstacle, points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -310,6 +373,12 @@ def worst_clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArra
     """The shape that comes nearest to its own margin (m, one per shape) over the poses
     (N, S, 4, 4): ``(clearance - margin, clearance, pose index, shape index)``;
     ``(inf, inf, -1, -1)`` if there are no shapes."""
+    if isinstance(obstacle, HalfSpace) and shapes and poses.shape[0]:
+        # a plane's clearances are analytic: every shape at once
+        d = plane_clearance(tuple(shapes), poses, obstacle)
+        slack = d - np.asarray(margins, dtype=float)
+        i, k = np.unravel_index(int(np.argmin(slack)), slack.shape)
+        return float(slack[i, k]), float(d[i, k]), int(i), int(k)
     groups = clearance_by_margin(obstacle, shapes, poses, margins)
     if not groups:
         return float("inf"), float("inf"), -1, -1

@@ -34,6 +34,8 @@ from optgrasp.robot import Robot
 SELF_MARGIN = 0.002
 #: spheres along a cylinder's axis in the bound of its distance to a box
 _SPHERES = 4
+#: their centres along the axis, in half lengths (-1..1)
+_SLICES = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,9 +150,11 @@ class SelfCollision:
                                f"{np.flatnonzero(bad)[:5].tolist()}")
         return arr
 
-    def poses(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Poses (n, S, 4, 4) of every shape (the arm's, then the fixed ones), base frame."""
-        moving = self.arm.poses(Q)
+    def poses(self, Q: NDArray[np.float64],
+              arm_poses: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Poses (n, S, 4, 4) of every shape (the arm's, then the fixed ones), base frame;
+        ``arm_poses``: the arm's own, ``self.arm.poses(Q)``, when the caller has them."""
+        moving = self.arm.poses(Q) if arm_poses is None else arm_poses
         fixed = np.broadcast_to(self.fixed_poses, (len(Q),) + self.fixed_poses.shape)
         return np.concatenate([moving, fixed], axis=1)
 
@@ -160,33 +164,41 @@ class SelfCollision:
         return self._bounds(self.poses(self.check_q(Q)))
 
     def _bounds(self, P: NDArray[np.float64], cutoff: float = np.inf) -> NDArray[np.float64]:
-        c, R = P[:, :, :3, 3], P[:, :, :3, :3]
-        a, b = self._a, self._b
-        out = np.linalg.norm(c[:, a] - c[:, b], axis=-1) - self._rsum
+        c = P[:, :, :3, 3]
+        gap = c[:, self._a] - c[:, self._b]
+        out = np.sqrt(np.einsum("nki,nki->nk", gap, gap)) - self._rsum
         # tighter where a shape is a box or a cylinder: the other's centre to that solid;
         # only where the spheres say the pair may be closer than the cutoff
         i, k = np.nonzero(out < cutoff)
-        for near, far in ((a[k], b[k]), (b[k], a[k])):
+        for near, far in ((self._a[k], self._b[k]), (self._b[k], self._a[k])):
             kinds = self._kind[near]
             for code, kind in enumerate(("box", "cylinder")):
                 m = kinds == code
-                if not m.any():
-                    continue
-                im, nm, fm = i[m], near[m], far[m]
-                local = np.einsum("kj,kji->ki", c[im, fm] - c[im, nm], R[im, nm])
-                d = _point_to_solid(local, self._half[nm], kind) - self._radius[fm]
-                cyl = self._kind[fm] == 1
-                if kind == "box" and cyl.any():  # a long cylinder as spheres along its axis
-                    d[cyl] = self._cylinder_to_box(P, im[cyl], nm[cyl], fm[cyl])
-                out[im, k[m]] = np.maximum(out[im, k[m]], d)
+                if m.any():
+                    im, km = i[m], k[m]
+                    out[im, km] = np.maximum(out[im, km],
+                                             self._solid_bound(P, im, near[m], far[m], kind))
         return out
+
+    def _solid_bound(self, P: NDArray[np.float64], im, near, far, kind: str
+                     ) -> NDArray[np.float64]:
+        """Lower bound (m) of the distance of shape ``far`` to the solid ``near`` (a box or
+        a cylinder) in configurations ``im``: the far one's centre to the solid minus its
+        radius (a long cylinder to a box: spheres along its axis)."""
+        c = P[im, far, :3, 3] - P[im, near, :3, 3]
+        local = np.einsum("kj,kji->ki", c, P[im, near, :3, :3])
+        d = _point_to_solid(local, self._half[near], kind) - self._radius[far]
+        cyl = self._kind[far] == 1
+        if kind == "box" and cyl.any():
+            d[cyl] = self._cylinder_to_box(P, im[cyl], near[cyl], far[cyl])
+        return d
 
     def _cylinder_to_box(self, P: NDArray[np.float64], im: NDArray[np.int64],
                          box: NDArray[np.int64], cyl: NDArray[np.int64]) -> NDArray[np.float64]:
         """Lower bound (m) of cylinder-to-box distances: ``_SPHERES`` spheres along each
         cylinder's axis (radius sqrt(r^2 + (h / n)^2) covers a slice of half length h / n)."""
         r, hl = self._half[cyl, 0], self._half[cyl, 1]
-        u = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0  # slice centres, -1..1
+        u = _SLICES
         Tc, Tb = P[im, cyl], P[im, box]
         pts = Tc[:, None, :3, 3] + (hl[:, None] * u)[..., None] * Tc[:, None, :3, 2]
         local = np.einsum("kpj,kji->kpi", pts - Tb[:, None, :3, 3], Tb[:, :3, :3])
@@ -203,15 +215,21 @@ class SelfCollision:
             self.shapes[j].geometry, coal.Transform3s(Tj[:3, :3], Tj[:3, 3]),
             self._req, self._res))
 
-    def distances(self, Q: ArrayLike, cutoff: float = np.inf) -> SelfDistances:
+    def distances(self, Q: ArrayLike, cutoff: float = np.inf,
+                  arm_poses: NDArray[np.float64] | None = None) -> SelfDistances:
         """Smallest distance (m) over the checked pairs for each configuration of ``Q``
         (n, nq), exact where it is below ``cutoff`` (m); where it is not, the value is a
-        lower bound >= ``cutoff`` (cheaper: coal runs only on pairs that may be that close)."""
+        lower bound >= ``cutoff`` (cheaper: coal runs only on pairs that may be that close).
+        ``arm_poses`` (n, len(arm.shapes), 4, 4): ``self.arm.poses(Q)`` when the caller has
+        them (not computed again)."""
         Q = self.check_q(Q)
         n = len(Q)
         if self._a.size == 0:
             return SelfDistances(np.full(n, np.inf), np.full(n, -1), self.pairs)
-        P = self.poses(Q)
+        if arm_poses is not None and np.shape(arm_poses) != (n, len(self.arm.shapes), 4, 4):
+            raise InvalidInput(f"arm_poses must have shape ({n}, {len(self.arm.shapes)}, 4, 4) "
+                               f"for {n} configurations, got {np.shape(arm_poses)}")
+        P = self.poses(Q, arm_poses)
         bound = self._bounds(P, cutoff)
         dist = bound.min(axis=1)
         pair = bound.argmin(axis=1)
@@ -233,10 +251,11 @@ class SelfCollision:
                 best, where = d, int(k)
         return best, where
 
-    def clear(self, Q: ArrayLike, margin: float = 0.0) -> NDArray[np.bool_]:
+    def clear(self, Q: ArrayLike, margin: float = 0.0,
+              arm_poses: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
         """Whether each configuration of ``Q`` keeps every checked pair at least ``margin``
-        (m) apart: (n,) bools."""
-        return self.distances(Q, cutoff=margin).distance >= margin
+        (m) apart: (n,) bools (``arm_poses`` as :meth:`distances` takes them)."""
+        return self.distances(Q, cutoff=margin, arm_poses=arm_poses).distance >= margin
 
     def why(self, q: ArrayLike, margin: float = 0.0) -> str:
         """Why ``q`` (nq,) is not clear by ``margin`` (m), e.g. ``"right_arm_link5 is 4.0 mm
@@ -257,10 +276,12 @@ def _point_to_solid(p: NDArray[np.float64], half: NDArray[np.float64],
     with half sizes ``half`` (..., 3), or a cylinder along z (``half`` = radius, half length)."""
     if kind == "box":
         q = np.abs(p) - half
-    else:
-        q = np.stack([np.hypot(p[..., 0], p[..., 1]) - half[..., 0],
-                      np.abs(p[..., 2]) - half[..., 1]], axis=-1)
-    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+        out = np.maximum(q, 0.0)
+        return np.sqrt(np.einsum("...i,...i->...", out, out)) + np.minimum(q.max(axis=-1), 0.0)
+    radial = np.hypot(p[..., 0], p[..., 1]) - half[..., 0]
+    axial = np.abs(p[..., 2]) - half[..., 1]
+    return np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0)) + \
+        np.minimum(np.maximum(radial, axial), 0.0)
 
 
 def _fixed_shapes(robot: Robot, geom: pin.GeometryModel
@@ -309,13 +330,16 @@ def self_collision_unavailable(robot: Robot) -> str | None:
     return _NO_SELF[robot]
 
 
-def self_contact(robot: Robot, configurations, margin: float = SELF_MARGIN) -> str:
+def self_contact(robot: Robot, configurations, margin: float = SELF_MARGIN,
+                 arm_poses: NDArray[np.float64] | None = None) -> str:
     """Why one of ``configurations`` (k, nq; rad) brings the arm closer than ``margin`` (m)
     to the robot's own links, e.g. "right_arm_link5 is 6.7 mm into torso_link"; "" when
-    none does or the robot has no self-collision check."""
+    none does or the robot has no self-collision check. ``arm_poses``: the poses of
+    :func:`~optgrasp.collision.geometry.arm_geometry`'s shapes at the configurations, when
+    the caller has them."""
     if self_collision_unavailable(robot) is not None:
         return ""
     sc = self_collision(robot)
     Q = np.atleast_2d(np.asarray(configurations, dtype=float))
-    ok = sc.clear(Q, margin)
+    ok = sc.clear(Q, margin, arm_poses)
     return "" if ok.all() else sc.why(Q[int(np.flatnonzero(~ok)[0])], margin)

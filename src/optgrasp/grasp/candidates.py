@@ -29,6 +29,7 @@ held by its very end turns in the fingers under its own weight.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -127,10 +128,9 @@ def local_pose(family: str, theta, flipped: bool = False) -> NDArray[np.float64]
     psi, alpha, s, h = (float(v) for v in theta)
     Rz = rot_z(psi)
     T = np.eye(4)
-    T[:3, :3] = Rz @ R_FAMILY[family] @ rot_y(alpha)
-    if flipped:
-        T[:3, :3] = T[:3, :3] @ FLIP
-    T[:3, 3] = Rz[:, 0] * s + np.array([0.0, 0.0, h])
+    R = Rz @ R_FAMILY[family] @ rot_y(alpha)
+    T[:3, :3] = R @ FLIP if flipped else R
+    T[0, 3], T[1, 3], T[2, 3] = Rz[0, 0] * s, Rz[1, 0] * s, Rz[2, 0] * s + h
     return T
 
 
@@ -233,13 +233,18 @@ def clearance_model(target: GraspTarget, gripper: Gripper, family: str, psi0: fl
     return c0, -sign * per_depth, k
 
 
+#: the yaw samples of the fitting tests as fractions of a half range: -1..1 and 1..0
+_UNIT9 = np.linspace(-1.0, 1.0, 9)
+_DOWN16 = np.linspace(1.0, 0.0, 16)
+
+
 def _turned_width(target: GraspTarget, psi0: float, dpsi: float) -> float:
     """Widest the object gets across the fingers (m) on psi0 +- dpsi: its width plus twice
     the sideways shift of a grasp point slid by up to half its depth (as
     :func:`_fitting_half_range` counts it)."""
     if target.shape == "cylinder":
         return 2.0 * target.radius
-    e = np.linspace(-dpsi, dpsi, 9)
+    e = dpsi * _UNIT9
     L, W = target.extents[:2]
     width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
     return float(np.max(width + depth_extent(target, psi0) * np.abs(np.sin(e))))
@@ -252,8 +257,8 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
     if target.shape == "cylinder":
         return half
     depth = depth_extent(target, psi0)
-    ds = np.linspace(half, 0.0, 16)
-    e = np.stack([np.linspace(-d, d, 9) for d in ds])                 # (16, 9)
+    ds = half * _DOWN16
+    e = ds[:, None] * _UNIT9                                          # (16, 9)
     L, W = target.extents[:2]
     width = L * np.abs(np.sin(psi0 + e)) + W * np.abs(np.cos(psi0 + e))
     fits = np.all(width + depth * np.abs(np.sin(e)) <= usable, axis=1)
@@ -261,22 +266,21 @@ def _fitting_half_range(target: GraspTarget, psi0: float, half: float, usable: f
 
 
 def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
-            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None
-            ) -> tuple[NDArray, NDArray] | str:
+            tilt: tuple[float, float], margin: float = 0.0, floor: float | None = None,
+            turned: float | None = None) -> tuple[NDArray, NDArray] | str:
     """Bounds of theta, or the reason there are none; the palm keeps ``margin`` (m) more
     clearance from the object and the fingers ``floor`` (m, default the gripper's
-    ``finger_clearance``) on each side of it."""
+    ``finger_clearance``) on each side of it. ``turned``: :func:`_turned_width` of
+    ``psi0`` and ``dpsi`` when the caller has it."""
     H = float(target.extents[2])
-    alphas = np.linspace(tilt[0], tilt[1], _TILT_SAMPLES)
     psis = (psi0 - dpsi, psi0, psi0 + dpsi)
-    pts = gripper.hand_points()
     # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
     # how far it may enter them
-    reach = gripper.depth_limit(_turned_width(target, psi0, dpsi), floor) - margin
+    if turned is None:
+        turned = _turned_width(target, psi0, dpsi)
+    reach = _depth_limit(gripper, turned, floor) - margin
     Rf = R_FAMILY[family]
-    # lowest hand point relative to the grasp point (object z), per tilt
-    Ry = _rot_y_stack(alphas)                                      # (A, 3, 3)
-    low = np.min(pts @ (Rf @ Ry)[:, 2, :].T, axis=0)               # (A,)
+    _, Ry, low, cos_a = _tilted_hand(gripper, family, float(tilt[0]), float(tilt[1]))
     h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
     depth_along = depth_extent(target, psi0)
     if family == "top":
@@ -284,7 +288,7 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
             0.0, min(depth_along / 2 - gripper.finger_width / 2, gripper.max_lever))
         z, a_s = _approaches(Rf, Ry, psis)
         h_palm = float(np.max((_support_many(target, z) + np.abs(a_s) * s_max - reach)
-                              / np.cos(alphas)[:, None]))
+                              / cos_a[:, None]))
         h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
         if h_lo > h_hi:
             if h_table >= h_palm:
@@ -316,19 +320,44 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     return lower, upper
 
 
+@functools.lru_cache(maxsize=64)
+def _tilted_hand(gripper: Gripper, family: str, lo: float, hi: float) -> tuple[NDArray, ...]:
+    """What :func:`_bounds` needs of the tilt range ``lo..hi`` (rad) whatever the object,
+    computed once per gripper, family and range (read-only): the sampled tilts (A,), their
+    rotations Ry (A, 3, 3), the lowest hand point relative to the grasp point along the
+    object's z per tilt (A,) and the tilts' cosines (A,)."""
+    alphas = np.linspace(lo, hi, _TILT_SAMPLES)
+    Ry = _rot_y_stack(alphas)
+    low = np.min(gripper.hand_points() @ (R_FAMILY[family] @ Ry)[:, 2, :].T, axis=0)
+    out = (alphas, Ry, low, np.cos(alphas))
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=256)
+def _depth_limit(gripper: Gripper, width: float, floor: float | None) -> float:
+    """:meth:`Gripper.depth_limit` (m), remembered per gripper, width and floor."""
+    return gripper.depth_limit(width, floor)
+
+
 def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dpsi: float,
                  tilt: tuple[float, float], margin: float, floor: float
                  ) -> tuple[NDArray, NDArray] | str:
     """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
-    tried = [_bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
-                     floor) for k in _TILT_FRACTIONS]
+    tried = []
+    turned = _turned_width(target, psi0, dpsi)
+    for k in _TILT_FRACTIONS:
+        b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
+                    floor, turned)
+        if family != "side" and not isinstance(b, str):
+            return b                      # a top grasp takes the widest range that has bounds
+        tried.append(b)
     ok = [b for b in tried if not isinstance(b, str)]
     if not ok:
         return tried[0]
-    if family != "side":
-        return ok[0]
     deepest = min(0.0, max(float(b[1][2]) for b in ok))
     return next(b for b in ok if float(b[1][2]) >= deepest - _DEPTH_SLACK)
 

@@ -28,15 +28,14 @@ y = closing direction); joint values in rad.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import asdict, replace
 
 import numpy as np
 
-from optgrasp.collision.geometry import (
-    arm_geometry_unavailable,
-)
+from optgrasp.collision.geometry import arm_geometry_unavailable, link_frames
 from optgrasp.collision.obstacles import as_obstacles, scene_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
@@ -48,7 +47,7 @@ from optgrasp.grasp.results import GraspCandidate, GraspPlan, failed_plan, plan_
 from optgrasp.grasp.settings import GraspWeights, PlannerSettings, check_inputs
 from optgrasp.grasp.target import GraspTarget, grasp_target
 from optgrasp.grasp.warmstart import Start, WarmStarter, offset_poses
-from optgrasp.poses import pose_errors
+from optgrasp.poses import pose_errors_batch
 
 
 def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
@@ -66,7 +65,9 @@ def plan_grasp(robot, obj, scene=None, weights: GraspWeights | None = None,
     arm keep ``settings.obstacle_margin`` from; None takes the scene's other objects
     (:func:`~optgrasp.collision.obstacles.scene_obstacles` without the cloud: no
     unexplained points). Bad input raises :class:`InvalidInput`; an object nothing can
-    grasp gives a plan with ``success=False`` and ``reasons`` per family.
+    grasp gives a plan with ``success=False`` and ``reasons`` per family. The plan's
+    ``timings`` (s): ``variants``, ``warm_start`` and ``search``, and ``full_lift`` (the
+    attempt at ``settings.lift_height``) when it lifts only ``min_lift_height``.
     """
     t0 = time.perf_counter()
     if scene is not None and not hasattr(scene, "plane"):
@@ -103,8 +104,8 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
           t_var: float, limits: GraspLimits) -> GraspPlan:
     """:func:`plan_for_target` given the object's variants and a warm starter (both kept for
     the retry with a lower lift)."""
-    info = {"planner": asdict(settings), "weights": asdict(weights), "gripper": asdict(gripper),
-            "arm_table_check": _arm_check_setting(robot),
+    info = {"planner": _as_dict(settings), "weights": _as_dict(weights),
+            "gripper": _as_dict(gripper), "arm_table_check": _arm_check_setting(robot),
             "obstacles": list(limits.neighbours.obstacles.names)}
     starts = warm.search(target, variants, settings.families, every=settings.refine_all)
     t_warm = time.perf_counter()
@@ -142,9 +143,12 @@ def _plan(robot, target: GraspTarget, weights: GraspWeights, gripper: Gripper, q
     timings = {"variants": t_var - t0, "warm_start": t_warm - t_var, "search": t_nlp - t_warm}
     if not found and variants and settings.min_lift_height < settings.lift_height:
         lower = replace(settings, lift_height=settings.min_lift_height)
+        t_retry = time.perf_counter()
         plan = _plan(robot, target, weights, gripper, q_current, lower, t0, variants, rejected,
-                     warm.with_settings(lower), time.perf_counter(), limits)
+                     warm.with_settings(lower), t_retry, limits)
         if plan.success:
+            # the retry's own timings, with the variants and the attempt at the full lift
+            plan.timings.update(variants=t_var - t0, full_lift=t_retry - t_var)
             return plan
     if not found:
         return failed_plan("optimised", reasons, t0, timings, info)
@@ -225,28 +229,46 @@ def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
-    poses = []
+    kin = link_frames(robot)
+    frames = kin.joints(np.array((q, q_pre, q_lift)))   # posed once: the poses, the limits
+    poses = kin.tool_of(frames)
+    pe, oe = pose_errors_batch(poses, np.array((G, P, L)))
     tight = (settings.position_tolerance, settings.orientation_tolerance)
     loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)
-    for name, qk, Tk, (p_tol, o_tol) in (("grasp", q, G, tight), ("pre-grasp", q_pre, P, loose),
-                                         ("lift", q_lift, L, loose)):
-        F = robot.fk(qk)
-        pe, oe = pose_errors(F, Tk)
-        if pe > p_tol or oe > o_tol:
-            return None, (f"unreachable: the {name} pose is missed by {pe * 1e3:.1f} mm / "
-                          f"{math.degrees(oe):.1f} deg after {iterations} iterations")
-        poses.append(F)
+    for k, (name, (p_tol, o_tol)) in enumerate((("grasp", tight), ("pre-grasp", loose),
+                                                ("lift", loose))):
+        if pe[k] > p_tol or oe[k] > o_tol:
+            return None, (f"unreachable: the {name} pose is missed by {pe[k] * 1e3:.1f} mm / "
+                          f"{math.degrees(oe[k]):.1f} deg after {iterations} iterations")
     change = max(float(np.max(np.abs(q_pre - q))), float(np.max(np.abs(q_lift - q))))
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
-    why = limits.why(q, q_pre, q_lift)
+    why = limits.why(q, q_pre, q_lift, frames)
     if why:
         return None, why
     terms = cost.terms(x, n)
     return GraspCandidate(v.family, v.label, poses[0], poses[1], poses[2], q, q_pre, q_lift,
                           float(sum(terms.values())), terms,
                           theta, iterations), ""
+
+
+@functools.lru_cache(maxsize=32)
+def _settings_dict(value) -> dict:
+    return asdict(value)
+
+
+def _copy_dicts(d: dict) -> dict:
+    return {k: _copy_dicts(v) if isinstance(v, dict) else v for k, v in d.items()}
+
+
+def _as_dict(value) -> dict:
+    """``dataclasses.asdict`` of a frozen settings object (computed once per value; each
+    plan gets its own copy; an unhashable one every time)."""
+    try:
+        return _copy_dicts(_settings_dict(value))
+    except TypeError:
+        return asdict(value)
 
 
 def _arm_check_setting(robot) -> str:
