@@ -190,30 +190,34 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
         if grid is not None:
             mask = np.zeros(grid.shape, dtype=bool)
             mask[grid] = near
-            xy, region = _main_region(mask, p)
+            xy, surface, region = _main_region(mask, p)
             truncated = bool(region[:2].any() or region[-2:].any() or region[:, :2].any()
                              or region[:, -2:].any())
         else:
-            xy = pts[near, :2].astype(float)
-        if xy.shape[0] < 3:
+            xy = surface = pts[near, :2].astype(float)
+        if surface.shape[0] < 3:
             continue
-        out.append(_candidate(height, xy, prior, _objects_over(height, xy, rest), truncated))
+        out.append(_candidate(height, xy, surface, prior, _objects_over(height, xy, rest),
+                              truncated))
     out.sort(key=lambda c: -c.area)
     return out
 
 
-def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y) of the pixels of ``mask``'s largest 8-connected region and those at least a quarter
-    its size, and the mask of those pixels."""
+    its size, (x, y) of the largest region alone (the one connected surface), and the mask of
+    the kept pixels."""
     lab, n = ndimage.label(ndimage.binary_closing(mask, np.ones((3, 3), bool)) & mask,
                            np.ones((3, 3), int))
     if n == 0:
-        return np.zeros((0, 2)), np.zeros(mask.shape, dtype=bool)
+        empty = np.zeros((0, 2))
+        return empty, empty, np.zeros(mask.shape, dtype=bool)
     sizes = np.bincount(lab.ravel())
     sizes[0] = 0
     keep = sizes >= 0.25 * sizes.max()
     region = keep[lab] & mask
-    return p[region][:, :2].astype(float), region
+    largest = (lab == int(np.argmax(sizes))) & mask
+    return p[region][:, :2].astype(float), p[largest][:, :2].astype(float), region
 
 
 def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float = 0.02,
@@ -230,9 +234,12 @@ def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float 
     return int(np.count_nonzero(inside))
 
 
-def _candidate(height: float, xy: np.ndarray, prior: TablePrior, objects: int,
-               truncated: bool) -> PlaneCandidate:
-    rect = min_area_rectangle(xy[:: max(1, xy.shape[0] // 4000)], trim=0.01)
+def _candidate(height: float, xy: np.ndarray, surface: np.ndarray, prior: TablePrior,
+               objects: int, truncated: bool) -> PlaneCandidate:
+    """The candidate at ``height`` whose main regions are ``xy`` (N, 2); its size is that of
+    ``surface`` (M, 2), the largest connected region: the tops of separate boxes at one height
+    are separate small surfaces, not one table."""
+    rect = min_area_rectangle(surface[:: max(1, surface.shape[0] // 4000)], trim=0.01)
     d = np.hypot(xy[:, 0] - prior.origin[0], xy[:, 1] - prior.origin[1])
     return PlaneCandidate(height, rect.hull_area, rect.length, rect.width,
                           (float(rect.centre[0]), float(rect.centre[1])), float(d.min()),
