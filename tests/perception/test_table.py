@@ -58,6 +58,38 @@ def test_the_top_of_a_large_box_is_not_the_table():
     assert any("stands on the plane" in c.reason for c in seen)
 
 
+def test_tall_boxes_near_the_robot_do_not_make_their_tops_the_table():
+    # two cereal boxes and a paper bag (0.22-0.24 m tall) at the bottom of the image: their
+    # tops, at about 0.99 m, are inside the reachable band, cut by the image border, and their
+    # union spans more than a table's least side; the table is partly hidden behind them
+    objects = [place("cereal box", 0.314, -0.454, 1.18), place("cereal box", 0.315, -0.165, 0.65),
+               place("paper bag", 0.452, -0.518, 0.5), place("juice box", 0.368, -0.322, 1.18),
+               place("book", 0.354, 0.007, -0.41)]
+    scene = make_scene(objects, Table(0.75), camera_pose=head_camera_pose(-0.3, 0.85), rng=0)
+    found = perceive(scene.cloud)
+    assert -found.plane.offset == pytest.approx(0.75, abs=0.005)
+    assert found.plane.normal[2] > np.cos(np.radians(0.5))
+    assert len(found.objects) == 5
+    tops = [c for c in found.plane.settings["planes_seen"] if c.height > 0.9]
+    assert tops and all("too small for a table" in c.reason for c in tops)
+    assert all(c.width < 0.1 for c in tops)  # one box top, not the three together
+
+
+@pytest.mark.parametrize("x, y, height, pan", [(0.35, 0.0, 0.2, 0.0), (0.3, -0.2, 0.25, -0.3)])
+def test_a_bare_box_top_cut_by_the_image_border_is_not_the_table(x, y, height, pan):
+    # a box nearer the arm than the table's visible part, its top large enough for a table's
+    # least area and side but bare, and cut by the image border like the table beneath it
+    crate = SceneObject("crate", "box", (0.3, 0.3, height), x, y, 0.0)
+    objects = [crate, place("juice box", 0.7, 0.1), place("cereal box", 0.8, -0.2, 0.3)]
+    scene = make_scene(objects, Table(0.75), camera_pose=head_camera_pose(pan, 0.85), rng=0)
+    found = perceive(scene.cloud)
+    assert -found.plane.offset == pytest.approx(0.75, abs=0.005)
+    assert len(found.objects) == 3
+    top = [c for c in found.plane.settings["planes_seen"] if c.height > 0.9]
+    assert len(top) == 1 and top[0].truncated and top[0].objects == 0
+    assert "has the evidence of a table" in top[0].reason
+
+
 def test_a_chair_seat_is_too_small(prior):
     # a 0.4 x 0.4 m seat at 0.45 m in front of the robot, all of it in view, and the floor
     seat = Table(0.45, x_range=(0.55, 0.95), y_range=(-0.2, 0.2))

@@ -5,11 +5,14 @@ seats, shelves, the tops of large boxes, the table. The table is the one the
 arm can work on: its height lies in the band of table heights from which the
 tool reaches a grasp point (``min_grasp_height`` to ``max_grasp_height``
 above the top, in a grasping orientation, in front of the robot), derived
-from the robot model by sampling its joint space; it is large enough to be
-a table (visible area and shorter side); it is not the top of something
-standing on another candidate; and part of it is within the arm's
-horizontal reach. Among several, the nearest to the arm (or the highest, or
-the largest, on request).
+from the robot model by sampling its joint space; it is one connected surface
+large enough to be a table (visible area and shorter side of its largest
+connected region in the image: the tops of separate boxes at one height do
+not add up to a table); it is not the top of something standing on another
+candidate; part of it is within the arm's horizontal reach; and it shows
+objects on it or the extent of a bare table, unless no candidate does (a
+plane cut by the image border may pass without either). Among several, the
+nearest to the arm (or the highest, or the largest, on request).
 """
 
 from __future__ import annotations
@@ -278,7 +281,25 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
                     inside_share(c.xy, hull_equations(o.xy), 0.02) >= 0.8:
                 out[i] = _with_reason(c, f"stands on the plane at z = {o.height:.2f} m")
                 break
-    return out
+    return _prefer_evidence(out, prior)
+
+
+def _has_evidence(c: PlaneCandidate, prior: TablePrior) -> bool:
+    """Whether ``c`` shows itself a table: objects on it or the extent of a bare table
+    (a plane passes without either only because the image border cuts it)."""
+    return c.objects >= prior.min_object_points or c.area >= prior.bare_area
+
+
+def _prefer_evidence(out: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCandidate]:
+    """``out`` with the plausible candidates that lack the evidence of a table set aside when
+    another plausible one has it (the top of a box at the image border is bare and small)."""
+    proof = [c for c in out if not c.reason and _has_evidence(c, prior)]
+    if not proof:
+        return out
+    best = min(proof, key=lambda c: c.distance)
+    return [c if c.reason or _has_evidence(c, prior) else _with_reason(
+        c, f"bare and {c.area:.2f} m^2 in view (cut by the image border) while the plane at "
+           f"z = {best.height:.2f} m has the evidence of a table") for c in out]
 
 
 def _with_reason(c: PlaneCandidate, reason: str) -> PlaneCandidate:
