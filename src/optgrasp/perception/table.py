@@ -132,7 +132,8 @@ def _reach_stats(robot, samples: int, cone_deg: float, seed: int) -> tuple:
 @dataclass(frozen=True)
 class PlaneCandidate:
     """A horizontal plane seen in a base-frame cloud: height (m), visible ``area`` (m^2),
-    sides of its bounding rectangle, centre (x, y), the horizontal ``distance`` of its
+    sides of its bounding rectangle and centre (x, y), all of its largest connected region
+    (``xy``: its main regions, subsampled), the horizontal ``distance`` of its
     nearest point from the arm, points of ``objects`` over it, whether the image border
     cuts it (``truncated``), and why it is not the table ("" if it can be)."""
 
@@ -161,7 +162,7 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
     Up-facing pixels (grid normals within ``max_tilt_deg`` of +z, every
     ``step``-th pixel; all points of an unorganized cloud) vote in a height
     histogram of ``bin_size`` bins; each peak of at least ``min_points`` votes
-    is a plane, measured on its main connected region in the image.
+    is a plane, sized by its largest connected region in the image.
     """
     rest = cloud.flat[cloud.valid_indices[:: step * step]]
     if cloud.organized:
