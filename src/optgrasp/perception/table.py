@@ -5,11 +5,14 @@ seats, shelves, the tops of large boxes, the table. The table is the one the
 arm can work on: its height lies in the band of table heights from which the
 tool reaches a grasp point (``min_grasp_height`` to ``max_grasp_height``
 above the top, in a grasping orientation, in front of the robot), derived
-from the robot model by sampling its joint space; it is large enough to be
-a table (visible area and shorter side); it is not the top of something
-standing on another candidate; and part of it is within the arm's
-horizontal reach. Among several, the nearest to the arm (or the highest, or
-the largest, on request).
+from the robot model by sampling its joint space; it is one connected surface
+large enough to be a table (visible area and shorter side of its largest
+connected region in the image: the tops of separate boxes at one height do
+not add up to a table); it is not the top of something standing on another
+candidate; part of it is within the arm's horizontal reach; and it shows
+objects on it or the extent of a bare table, unless no candidate does (a
+plane cut by the image border may pass without either). Among several, the
+nearest to the arm (or the highest, or the largest, on request).
 """
 
 from __future__ import annotations
@@ -129,7 +132,8 @@ def _reach_stats(robot, samples: int, cone_deg: float, seed: int) -> tuple:
 @dataclass(frozen=True)
 class PlaneCandidate:
     """A horizontal plane seen in a base-frame cloud: height (m), visible ``area`` (m^2),
-    sides of its bounding rectangle, centre (x, y), the horizontal ``distance`` of its
+    sides of its bounding rectangle and centre (x, y), all of its largest connected region
+    (``xy``: its main regions, subsampled), the horizontal ``distance`` of its
     nearest point from the arm, points of ``objects`` over it, whether the image border
     cuts it (``truncated``), and why it is not the table ("" if it can be)."""
 
@@ -158,7 +162,7 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
     Up-facing pixels (grid normals within ``max_tilt_deg`` of +z, every
     ``step``-th pixel; all points of an unorganized cloud) vote in a height
     histogram of ``bin_size`` bins; each peak of at least ``min_points`` votes
-    is a plane, measured on its main connected region in the image.
+    is a plane, sized by its largest connected region in the image.
     """
     rest = cloud.flat[cloud.valid_indices[:: step * step]]
     if cloud.organized:
@@ -190,30 +194,34 @@ def horizontal_planes(cloud: PointCloud, prior: TablePrior, *, step: int = 4,
         if grid is not None:
             mask = np.zeros(grid.shape, dtype=bool)
             mask[grid] = near
-            xy, region = _main_region(mask, p)
+            xy, surface, region = _main_region(mask, p)
             truncated = bool(region[:2].any() or region[-2:].any() or region[:, :2].any()
                              or region[:, -2:].any())
         else:
-            xy = pts[near, :2].astype(float)
-        if xy.shape[0] < 3:
+            xy = surface = pts[near, :2].astype(float)
+        if surface.shape[0] < 3:
             continue
-        out.append(_candidate(height, xy, prior, _objects_over(height, xy, rest), truncated))
+        out.append(_candidate(height, xy, surface, prior, _objects_over(height, xy, rest),
+                              truncated))
     out.sort(key=lambda c: -c.area)
     return out
 
 
-def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _main_region(mask: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y) of the pixels of ``mask``'s largest 8-connected region and those at least a quarter
-    its size, and the mask of those pixels."""
+    its size, (x, y) of the largest region alone (the one connected surface), and the mask of
+    the kept pixels."""
     lab, n = ndimage.label(ndimage.binary_closing(mask, np.ones((3, 3), bool)) & mask,
                            np.ones((3, 3), int))
     if n == 0:
-        return np.zeros((0, 2)), np.zeros(mask.shape, dtype=bool)
+        empty = np.zeros((0, 2))
+        return empty, empty, np.zeros(mask.shape, dtype=bool)
     sizes = np.bincount(lab.ravel())
     sizes[0] = 0
     keep = sizes >= 0.25 * sizes.max()
     region = keep[lab] & mask
-    return p[region][:, :2].astype(float), region
+    largest = (lab == int(np.argmax(sizes))) & mask
+    return p[region][:, :2].astype(float), p[largest][:, :2].astype(float), region
 
 
 def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float = 0.02,
@@ -230,9 +238,12 @@ def _objects_over(height: float, xy: np.ndarray, points: np.ndarray, low: float 
     return int(np.count_nonzero(inside))
 
 
-def _candidate(height: float, xy: np.ndarray, prior: TablePrior, objects: int,
-               truncated: bool) -> PlaneCandidate:
-    rect = min_area_rectangle(xy[:: max(1, xy.shape[0] // 4000)], trim=0.01)
+def _candidate(height: float, xy: np.ndarray, surface: np.ndarray, prior: TablePrior,
+               objects: int, truncated: bool) -> PlaneCandidate:
+    """The candidate at ``height`` whose main regions are ``xy`` (N, 2); its size is that of
+    ``surface`` (M, 2), the largest connected region: the tops of separate boxes at one height
+    are separate small surfaces, not one table."""
+    rect = min_area_rectangle(surface[:: max(1, surface.shape[0] // 4000)], trim=0.01)
     d = np.hypot(xy[:, 0] - prior.origin[0], xy[:, 1] - prior.origin[1])
     return PlaneCandidate(height, rect.hull_area, rect.length, rect.width,
                           (float(rect.centre[0]), float(rect.centre[1])), float(d.min()),
@@ -271,7 +282,25 @@ def judge(candidates: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCand
                     inside_share(c.xy, hull_equations(o.xy), 0.02) >= 0.8:
                 out[i] = _with_reason(c, f"stands on the plane at z = {o.height:.2f} m")
                 break
-    return out
+    return _prefer_evidence(out, prior)
+
+
+def _has_evidence(c: PlaneCandidate, prior: TablePrior) -> bool:
+    """Whether ``c`` shows itself a table: objects on it or the extent of a bare table
+    (a plane passes without either only because the image border cuts it)."""
+    return c.objects >= prior.min_object_points or c.area >= prior.bare_area
+
+
+def _prefer_evidence(out: list[PlaneCandidate], prior: TablePrior) -> list[PlaneCandidate]:
+    """``out`` with the plausible candidates that lack the evidence of a table set aside when
+    another plausible one has it (the top of a box at the image border is bare and small)."""
+    proof = [c for c in out if not c.reason and _has_evidence(c, prior)]
+    if not proof:
+        return out
+    best = min(proof, key=lambda c: c.distance)
+    return [c if c.reason or _has_evidence(c, prior) else _with_reason(
+        c, f"bare and {c.area:.2f} m^2 in view (cut by the image border) while the plane at "
+           f"z = {best.height:.2f} m has the evidence of a table") for c in out]
 
 
 def _with_reason(c: PlaneCandidate, reason: str) -> PlaneCandidate:
