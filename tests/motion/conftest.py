@@ -69,6 +69,14 @@ class FakePlane:
 TOL = 1e-6
 
 
+def dense_path(geom, path, step: float = 0.002):
+    """Configurations (N, nq) along each straight line of the polyline ``path``, close
+    enough that no shape of ``geom`` moves more than ``step`` m between two."""
+    for qa, qb in zip(path[:-1], path[1:], strict=True):
+        n = int(np.ceil(np.abs(qb - qa) @ geom.reach() / step)) + 1
+        yield qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
+
+
 def assert_within_limits(robot, traj, dt: float = 0.004) -> None:
     """Sampled positions, velocities, accelerations and jerks within the limits."""
     t, q, qd, qdd = traj.sample_states(dt)

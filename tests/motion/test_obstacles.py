@@ -14,7 +14,7 @@ from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import Waypoint, plan_motion
 
 from ..collision.test_checker import Q_HIGH
-from .conftest import OBJECT_CENTRE, OBJECT_EXTENTS, POSES
+from .conftest import OBJECT_CENTRE, OBJECT_EXTENTS, POSES, dense_path
 
 
 def _box(centre, extents):
@@ -38,12 +38,8 @@ def _true_clearance(robot, path, box, step=0.002):
     (coal), independent of the voxel balls."""
     geom = arm_geometry(robot)
     obstacle = col.as_box(box)
-    worst = np.inf
-    for qa, qb in zip(path[:-1], path[1:], strict=True):
-        n = int(np.ceil(np.abs(qb - qa) @ geom.reach() / step)) + 1
-        Q = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
-        worst = min(worst, col.clearance(obstacle, geom.shapes, geom.poses(Q))[0])
-    return worst
+    return min(col.clearance(obstacle, geom.shapes, geom.poses(Q))[0]
+               for Q in dense_path(geom, path, step))
 
 
 def test_a_far_neighbour_is_recorded_and_passes(robot, pick_plan, scene_q, table_plane,

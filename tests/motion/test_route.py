@@ -16,6 +16,8 @@ from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import plan_motion
 from optgrasp.profile import JUSTINA_READY
 
+from .conftest import dense_path
+
 # A table top 0.75 m up as a box, and a top-down pre-grasp over it whose straight
 # joint-space line from the ready posture sweeps the hand ~65 mm under the top.
 TABLE = (np.array([[1, 0, 0, 0.70], [0, 1, 0, -0.20], [0, 0, 1, 0.73], [0, 0, 0, 1.0]]),
@@ -28,13 +30,8 @@ def _min_clearance(robot, path, obstacle, step=0.002):
     """Densely sampled clearance (m) of every arm shape along the polyline ``path``."""
     geom = arm_geometry(robot)
     obstacle = col.as_obstacle(obstacle)
-    reach = geom.reach()
-    worst = np.inf
-    for qa, qb in zip(path[:-1], path[1:], strict=True):
-        n = int(np.ceil(np.abs(qb - qa) @ reach / step)) + 1
-        Q = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
-        worst = min(worst, col.clearance(obstacle, geom.shapes, geom.poses(Q))[0])
-    return worst
+    return min(col.clearance(obstacle, geom.shapes, geom.poses(Q))[0]
+               for Q in dense_path(geom, path, step))
 
 
 def test_a_clear_straight_line_needs_no_via(robot):
@@ -189,13 +186,9 @@ def _held_clearance(robot, path, held, obstacle, step=0.002):
     """Densely sampled clearance (m) of the held box along the polyline ``path``."""
     geom = arm_geometry(robot)
     obstacle = col.as_obstacle(obstacle)
-    worst = np.inf
-    for qa, qb in zip(path[:-1], path[1:], strict=True):
-        n = int(np.ceil(np.abs(qb - qa) @ geom.reach() / step)) + 1
-        Q = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
-        poses = geom.joint_frames(Q)[:, held.joint] @ held.placement
-        worst = min(worst, col.clearance(obstacle, (held,), poses[:, None])[0])
-    return worst
+    return min(col.clearance(obstacle, (held,),
+                             (geom.joint_frames(Q)[:, held.joint] @ held.placement)[:, None])[0]
+               for Q in dense_path(geom, path, step))
 
 
 def test_a_held_object_that_would_clip_the_table_edge_gets_a_route_around_it(robot):
