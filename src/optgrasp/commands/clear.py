@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from optgrasp.commands.demo import DEMO_HEAD, SIM_LATENCY_S
+from optgrasp.commands.demo import DEMO_HEAD, simulated_arm
 from optgrasp.commands.render import console
 from optgrasp.commands.types import float_in, int_in, output_file
 from optgrasp.hardware.samples import MAX_RATE_HZ
@@ -53,10 +53,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
     place it in the bin, look again, until the table is empty; print the report per object.
     ``--view`` shows the whole sequence in the meshcat viewer (``--html`` writes it)."""
     from optgrasp.clear import clear_table
-    from optgrasp.hardware.arm import ArmDriver
-    from optgrasp.hardware.bus import DynamixelBus
     from optgrasp.hardware.servo_map import load_servo_map
-    from optgrasp.hardware.sim import SimulatedChain
     from optgrasp.robot import load_robot
 
     if args.html:
@@ -69,11 +66,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
     names = ", ".join(n for n, *_ in CLEAR_OBJECTS)
     con.print(f"[bold]optgrasp clear[/]: {names} on a synthetic table; a bin at "
               f"{region.centre}; simulated Dynamixel chain at {args.rate:g} Hz", soft_wrap=True)
-    smap = load_servo_map()
-    with SimulatedChain(smap) as chain, DynamixelBus(chain.port, latency_s=SIM_LATENCY_S) as bus:
-        arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
-                        velocity_limit=robot.velocity_limit)
-        arm.connect()
+    with simulated_arm(robot, load_servo_map()) as (_, arm):
         with con.status("perceive -> pick -> place, until the table is empty"):
             report = clear_table(robot, world, arm, region, on_picked=world.take,
                                  on_put_back=world.put_back,

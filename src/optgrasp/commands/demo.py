@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from optgrasp.commands.render import console, pick_report_tables
@@ -29,14 +30,28 @@ def demo_scene(seed: int = 0, robot=None):
     return make_scene(objects, camera_pose=robot.camera_pose(*DEMO_HEAD), rng=seed)
 
 
+@contextmanager
+def simulated_arm(robot, smap):
+    """The simulated servo chain of ``smap`` on its bus (:data:`SIM_LATENCY_S` reply
+    deadline) and a connected :class:`~optgrasp.hardware.arm.ArmDriver` of ``robot`` on it:
+    yields (chain, arm); the bus and the chain close on exit."""
+    from optgrasp.hardware.arm import ArmDriver
+    from optgrasp.hardware.bus import DynamixelBus
+    from optgrasp.hardware.sim import SimulatedChain
+
+    with SimulatedChain(smap) as chain, DynamixelBus(chain.port, latency_s=SIM_LATENCY_S) as bus:
+        arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
+                        velocity_limit=robot.velocity_limit)
+        arm.connect()
+        yield chain, arm
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job on an embedded default, needing no hardware and no files: a synthetic
     table with three of the thesis' objects, perceive, plan the grasp, plan the trajectory,
     execute it on the simulated servo chain, print the report and write an HTML scene."""
-    from optgrasp.hardware.arm import ArmDriver
-    from optgrasp.hardware.bus import DynamixelBus
     from optgrasp.hardware.servo_map import load_servo_map
-    from optgrasp.hardware.sim import SimulatedChain, goals_outside_limits
+    from optgrasp.hardware.sim import goals_outside_limits
     from optgrasp.pipeline import pick
     from optgrasp.robot import load_robot
 
@@ -51,10 +66,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     con.print(f"[bold]optgrasp demo[/]: {robot.name}'s right arm, a 640x480 synthetic Kinect "
               f"cloud of a table with {names}; simulated Dynamixel chain at {args.rate:g} Hz")
     smap = load_servo_map()
-    with SimulatedChain(smap) as chain, DynamixelBus(chain.port, latency_s=SIM_LATENCY_S) as bus:
-        arm = ArmDriver(bus, smap, robot.lower, robot.upper, robot.joint_names,
-                        velocity_limit=robot.velocity_limit)
-        arm.connect()
+    with simulated_arm(robot, smap) as (chain, arm):
         with con.status("perceive -> plan -> execute on the simulated chain"):
             report = pick(robot, synthetic.cloud, driver=arm, rate_hz=args.rate)
         goals = chain.goal_log
