@@ -45,7 +45,7 @@ from optgrasp.motion.segments import GripperCommand
 from optgrasp.motion.settings import MotionSettings
 from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
 from optgrasp.perception import PointCloud, perceive
-from optgrasp.perception.table import robot_table_prior, table_box
+from optgrasp.perception.table import over_table, robot_table_prior, table_box
 from optgrasp.pipeline import PickState, pick
 from optgrasp.profile import profile_of
 
@@ -192,9 +192,8 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         return ClearReport(ClearState.ARM_FAILED, f"reading the arm's start position: {exc}",
                            (), -1)
 
-    def done(state: ClearState, reason: str, scene=None) -> ClearReport:
-        n = len(on_table(scene, cloud)) if scene is not None else -1
-        return ClearReport(state, reason, tuple(reports), n, scene, len(reports),
+    def done(state: ClearState, reason: str, scene=None, left: int = -1) -> ClearReport:
+        return ClearReport(state, reason, tuple(reports), left, scene, len(reports),
                            time.perf_counter() - t0)
 
     while True:
@@ -209,14 +208,14 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             in_bin.pop()
             failed.append(reports[-1].centre)
         if not on:
-            return done(ClearState.EMPTY, "the table is empty", scene)
+            return done(ClearState.EMPTY, "the table is empty", scene, 0)
         if len(reports) >= max_rounds:
-            return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene)
+            return done(ClearState.ROUNDS, f"{max_rounds} rounds used up", scene, len(on))
         k = pick_order(scene, ref, failed, on)[0]
         obj = scene.objects[k]
         if any(np.linalg.norm(obj.box_centre - f) < SAME_OBJECT for f in failed):
             return done(ClearState.STUCK, f"{len(on)} object(s) left that could not be "
-                        "taken", scene)
+                        "taken", scene, len(on))
         rep = _clear_one(robot, cloud, k, driver, bin_region, (in_bin, fixtures), on_picked,
                          rate_hz, place_settings, motion_settings, options, len(reports) + 1,
                          q_home)
@@ -225,10 +224,10 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             in_bin.append(BoxObstacle(rep.place.rest_pose, np.asarray(obj.extents, float)))
             failed.clear()  # the table changed: what a neighbour blocked may be free now
         elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
-            return done(ClearState.ARM_FAILED, rep.reason, scene)
+            return done(ClearState.ARM_FAILED, rep.reason, scene, len(on))
         elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED) and \
                 not rep.put_back:
-            return done(ClearState.HOLDING, rep.reason, scene)
+            return done(ClearState.HOLDING, rep.reason, scene, len(on))
         else:
             if rep.put_back and on_put_back is not None:
                 on_put_back()
@@ -269,11 +268,8 @@ def on_table(scene, cloud) -> list[int]:
     table (the objects in a bin at its side) is not on it."""
     if not scene.objects:
         return []
-    T, ext = table_box(scene.plane, cloud)
-    c = np.array([o.box_centre for o in scene.objects], float)
-    local = (c - T[:3, 3]) @ T[:3, :3]
-    inside = np.all(np.abs(local[:, :2]) <= 0.5 * ext[:2], axis=1)
-    return [int(i) for i in np.flatnonzero(inside)]
+    centres = np.array([o.box_centre for o in scene.objects], float)
+    return [int(i) for i in np.flatnonzero(over_table(scene.plane, cloud, centres))]
 
 
 def _look(robot, cloud_source, T_base_camera):

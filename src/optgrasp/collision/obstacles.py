@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.collision.geometry import BoxObstacle, Shape, as_box, box_point_distance
 from optgrasp.errors import InvalidInput
-from optgrasp.perception.table import table_box
+from optgrasp.perception.table import over_table
 from optgrasp.poses import check_pose
 
 #: voxel size (m) of an obstacle's balls
@@ -415,7 +415,7 @@ def unexplained_points(cloud: Any, scene: Any, target: Any = None, *,
     flat = np.asarray(cloud.points).reshape(-1, 3)
     height = np.asarray(scene.plane.signed_distance(flat), dtype=float)
     keep = np.isfinite(height) & (height >= min_height) & (height <= max_height)
-    keep[keep] = _over_table(scene.plane, cloud, flat[keep])
+    keep[keep] = over_table(scene.plane, cloud, flat[keep])
     for o in scene.objects:
         keep[np.asarray(o.indices)] = False
     pts = flat[keep].astype(float)
@@ -424,16 +424,6 @@ def unexplained_points(cloud: Any, scene: Any, target: Any = None, *,
                      "target")
         pts = pts[box_point_distance(box, pts) > target_pad]
     return pts
-
-
-def _over_table(plane: Any, cloud: Any, points: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Which ``points`` project into the table top's rectangle (the plane's inliers in
-    ``cloud``); all of them when the plane carries no inliers."""
-    if getattr(plane, "inliers", None) is None or not np.size(plane.inliers) or not len(points):
-        return np.ones(len(points), bool)
-    T, extents = table_box(plane, cloud)
-    local = (points - T[:3, 3]) @ T[:3, :3]
-    return np.all(np.abs(local[:, :2]) <= 0.5 * extents[:2], axis=1)
 
 
 def scene_obstacles(scene: Any, cloud: Any = None, target: Any = None, *,

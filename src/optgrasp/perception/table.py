@@ -354,3 +354,15 @@ def table_box(plane, cloud, thickness: float = TABLE_THICKNESS) -> tuple[NDArray
     on_plane = rect.centre[0] * e1 + rect.centre[1] * e2 - plane.offset * n
     T[:3, 3] = on_plane - 0.5 * thickness * n
     return T, np.array([rect.length, rect.width, thickness])
+
+
+def over_table(plane, cloud, points) -> NDArray[np.bool_]:
+    """Which ``points`` (K, 3; ``cloud``'s frame) project into the table top's rectangle
+    (:func:`table_box` of the plane's inliers in ``cloud``); all of them when the plane
+    carries no inliers."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    if getattr(plane, "inliers", None) is None or not np.size(plane.inliers) or not len(points):
+        return np.ones(len(points), bool)
+    T, extents = table_box(plane, cloud)
+    local = (points - T[:3, 3]) @ T[:3, :3]
+    return np.all(np.abs(local[:, :2]) <= 0.5 * extents[:2], axis=1)
