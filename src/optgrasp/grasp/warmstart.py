@@ -7,14 +7,13 @@ parameters (tilts, yaw, grasp heights, offsets), a bounded number of IK
 calls per family. With ``search="golden"`` (what the planner uses) the closed
 form runs the compiled golden-section search, and poses known together (every
 variant's nominal grasp, a pre-grasp with its lift, a stretch of a variant's
-grid) are solved together in a few mapped calls of the compiled search. A complete
+grid) are solved together in one mapped call of the compiled search. A complete
 start is itself a feasible grasp: the planner keeps it when the NLP does not
 improve on it. Poses are 4x4 in the base frame, joint values in rad.
 """
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -27,7 +26,6 @@ from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_search import INFEASIBLE
-from optgrasp.ik.mapped import chunk_size
 from optgrasp.ik.solve import get_solver, has_geometric
 from optgrasp.poses import pose_errors_batch
 
@@ -148,7 +146,7 @@ class WarmStarter:
         return [self._memo[k] for k in keys]
 
     def _golden(self, poses, seeds, seeded) -> list[_Solved]:
-        """The compiled golden-section search of ``poses`` (N, 4, 4) in a few mapped calls,
+        """The compiled golden-section search of ``poses`` (N, 4, 4) in one mapped call,
         only on those whose wrist centre may be in reach; the rows ``seeded`` (N,) marks
         near their row of ``seeds``, the others unseeded. A pose it finds no in-limit
         configuration for fails: unlike ``solve_ik`` it does not go on to the grid search
@@ -187,14 +185,9 @@ class WarmStarter:
         return out
 
     def _search(self, T_dh, w, r, seeds, sw: float):
-        """The geometric solver's compiled search of ``T_dh`` (K, 4, 4; DH frame 0) in the
-        mapped calls of :func:`_pieces`: ``q`` (K, 7), ``score`` (K,), ``length`` (K,)."""
-        parts, s0 = [], 0
-        for size in _pieces(T_dh.shape[0]):
-            parts.append(self.solver.search_batch(T_dh[s0:s0 + size], w, r,
-                                                  seeds[:, s0:s0 + size], sw))
-            s0 += size
-        return (np.concatenate(a) for a in zip(*parts, strict=True))
+        """The geometric solver's compiled search of ``T_dh`` (K, 4, 4; DH frame 0):
+        ``q`` (K, 7), ``score`` (K,), ``length`` (K,)."""
+        return self.solver.search_batch(T_dh, w, r, seeds, sw)
 
     def _grid(self, v: cand.Variant) -> NDArray[np.float64]:
         """:func:`_grid` of ``v``, computed once per variant (shared with
@@ -314,35 +307,6 @@ def _nominal_poses(target: GraspTarget, variants: list[cand.Variant]) -> NDArray
         thetas = np.array([variants[i].nominal for i in idx])
         out[idx] = cand.grasp_poses(target, family, thetas, flipped)
     return out
-
-
-#: time of one more target in a mapped search call, in units of one call's own overhead
-_EVAL_PER_CALL = 3.0
-
-
-@functools.cache
-def _plan_pieces(n: int) -> tuple[float, tuple[int, ...]]:
-    """(cost, sizes) of the cheapest split of ``n`` targets into mapped calls: the batch
-    pads a call up to a power of 4 (:func:`~optgrasp.ik.mapped.chunk_size`), so 18 targets
-    go as 16 + 1 + 1 rather than as one call of 64."""
-    if n == 0:
-        return 0.0, ()
-    best = (1.0 + _EVAL_PER_CALL * chunk_size(n), (n,))
-    if n > 64:
-        return best
-    c = 1
-    while c < n:
-        rest = _plan_pieces(n - c)
-        cost = 1.0 + _EVAL_PER_CALL * c + rest[0]
-        if cost < best[0]:
-            best = (cost, (c, *rest[1]))
-        c *= 4
-    return best
-
-
-def _pieces(n: int) -> tuple[int, ...]:
-    """Sizes of the mapped calls for ``n`` targets (see :func:`_plan_pieces`)."""
-    return _plan_pieces(n)[1]
 
 
 def _grid(v: cand.Variant) -> NDArray[np.float64]:

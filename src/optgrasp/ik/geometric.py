@@ -42,7 +42,7 @@ from optgrasp.ik.justina_branches import L2 as _L2
 from optgrasp.ik.justina_branches import L3 as _L3
 from optgrasp.ik.justina_branches import A as _A
 from optgrasp.ik.justina_branches import all_branches_np, scored_branches_function
-from optgrasp.ik.mapped import MappedCall, chunk_size
+from optgrasp.ik.mapped import CHUNK, MappedCall
 from optgrasp.ik.result import (
     ORIENTATION_TOLERANCE,
     POSITION_TOLERANCE,
@@ -251,28 +251,27 @@ class GeometricIK(SolverBase):
     def search_batch(self, T_dh, w, r, seeds, sw: float, threads: int = 1):
         """The compiled search (``search="golden"`` only) on targets ``T_dh`` ``(N, 4, 4)``
         in DH frame 0, with seeds ``(7, N)``: ``q (N, 7)``, ``score (N,)``, ``length (N,)``
-        as :func:`~optgrasp.ik.justina_search.search_function` defines them."""
+        as :func:`~optgrasp.ik.justina_search.search_function` defines them. Mapped calls
+        of at most :data:`~optgrasp.ik.mapped.CHUNK` targets, each of exactly the targets
+        it has (no padding: a call costs little more than its targets)."""
         if self.search != "golden":
             raise InvalidInput("search_batch needs the golden search")
         n = T_dh.shape[0]
-        c = chunk_size(n)
         th = threads if self.settings["compiled"] else 1
-        call = self._maps.get((c, th))
-        if call is None:
-            call = self._maps[c, th] = MappedCall(self._search_fn, c, th)
-        ins = call.inputs
-        for i, a in ((1, self._lo), (2, self._hi), (3, w), (4, r)):
-            ins[i][:] = a
-        ins[6][:], ins[7][:] = sw, C4_MIN
         Q, score, length = np.empty((n, 7)), np.empty(n), np.empty(n)
-        for s in range(0, n, c):
-            e = min(n, s + c)
-            ins[0][: e - s] = np.swapaxes(T_dh[s:e, :3, :4], 1, 2).reshape(e - s, 12)
-            ins[0][e - s:] = ins[0][e - s - 1]
-            ins[5][: e - s] = seeds[:, s:e].T
-            ins[5][e - s:] = ins[5][e - s - 1]
+        for s in range(0, n, CHUNK):
+            e = min(n, s + CHUNK)
+            call = self._maps.get((e - s, th))
+            if call is None:
+                call = self._maps[e - s, th] = MappedCall(self._search_fn, e - s, th)
+            ins = call.inputs
+            for i, a in ((1, self._lo), (2, self._hi), (3, w), (4, r)):
+                ins[i][:] = a
+            ins[6][:], ins[7][:] = sw, C4_MIN
+            ins[0][:] = np.swapaxes(T_dh[s:e, :3, :4], 1, 2).reshape(e - s, 12)
+            ins[5][:] = seeds[:, s:e].T
             q, sc, ln, _ = call()
-            Q[s:e], score[s:e], length[s:e] = q[: e - s], sc[: e - s, 0], ln[: e - s, 0]
+            Q[s:e], score[s:e], length[s:e] = q, sc[:, 0], ln[:, 0]
         return Q, score, length
 
     def is_reachable(self, target: NDArray[np.float64]) -> bool:
