@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
-from optgrasp.grasp import nlp
+from optgrasp.grasp import nlp, objective
 from optgrasp.grasp.target import box_target
 
 
@@ -59,7 +59,7 @@ def test_compiled_and_virtual_machine_agree(robot, vm, target):
 def _cost(robot, q_current=None, upright=False):
     n = robot.nq
     lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
-    return nlp.CostModel(np.full(n, 0.5), np.zeros(n), q_current, 0.3, 0.4, 0.2, 0.1, 0.2,
+    return objective.CostModel(np.full(n, 0.5), np.zeros(n), q_current, 0.3, 0.4, 0.2, 0.1, 0.2,
                          0.5 * (lo + hi), 0.5 * (hi - lo), 0.05, 0.06, upright=upright)
 
 

@@ -20,9 +20,9 @@ DAQP by default), shortened to a trust region.
 
 from __future__ import annotations
 
-import math
 import weakref
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -33,14 +33,15 @@ from optgrasp.grasp.sqp_step import StepQP, make_step
 from optgrasp.ik.compiled import compiled
 from optgrasp.ik.symbolic import fk_sx
 
+if TYPE_CHECKING:
+    from optgrasp.grasp.objective import CostModel
+
 #: Scale of the length parameters s and h inside x (m per unit).
 LENGTH_SCALE = 0.1
 N_THETA = 4
 #: x's units per SI unit of theta = (psi, alpha, s, h): rad, rad, dm, dm.
 THETA_SCALE = np.array([1.0, 1.0, 1.0 / LENGTH_SCALE, 1.0 / LENGTH_SCALE])
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-#: Free clearance per side (in clearance floors) below which the clearance term counts.
-CLEARANCE_COMFORT = 2.0
 
 
 @dataclass(frozen=True)
@@ -232,139 +233,6 @@ def pack_params(object_frame: NDArray, R_family: NDArray, R_post: NDArray, backo
     p[P.post_rotation] = np.asarray(R_post).ravel(order="F")
     p[P.backoff], p[P.lift] = backoff, lift
     return p
-
-
-@dataclass(frozen=True)
-class CostModel:
-    """Weights and references of the grasp objective (see :mod:`optgrasp.grasp.planner`).
-
-    ``joint_w``/``joint_ref``: the thesis' per-joint weights (alpha included)
-    and reference posture; ``q_current`` (or None) with ``travel``; the rest
-    are plain weights; ``s_norm``/``h_norm`` (m) normalise the centring term.
-    The gravity term is ``sin^2(alpha)``, or ``cos^2(alpha)`` when ``upright`` (a top
-    grasp of a tall object, whose approach is then along gravity). The clearance term
-    is ``clearance * (max(0, comfort - c) / floor)^2`` for the free clearance per side
-    ``c = c0 + slope * theta[k]`` (m; ``clear_model = (c0, slope, k)`` of
-    :func:`optgrasp.grasp.candidates.clearance_model`), ``floor`` = ``clear_floor`` and
-    ``comfort`` = :data:`CLEARANCE_COMFORT` floors: zero while the fingers leave the
-    object room, growing as a deeper grasp takes it toward the floor (which the bounds
-    keep).
-    """
-
-    joint_w: NDArray[np.float64]
-    joint_ref: NDArray[np.float64]
-    q_current: NDArray[np.float64] | None
-    travel: float
-    approach: float
-    limits: float
-    centring: float
-    gravity: float
-    mid: NDArray[np.float64]
-    half_range: NDArray[np.float64]
-    s_norm: float
-    h_norm: float
-    mu: float = 1e-2
-    upright: bool = False
-    clearance: float = 0.0
-    clear_model: tuple[float, float, int] = (math.inf, 0.0, 3)
-    clear_floor: float = 1.0
-
-    def _clearance(self, x: NDArray[np.float64], n: int) -> tuple[float, float, int]:
-        """(shortfall below comfort / floor, its derivative by x[i], i)."""
-        c0, slope, k = self.clear_model
-        i = Layout(n).theta.start + k
-        if not math.isfinite(c0) or self.clearance == 0.0:
-            return 0.0, 0.0, i
-        c = c0 + slope * LENGTH_SCALE * float(x[i])
-        short = max(0.0, CLEARANCE_COMFORT * self.clear_floor - c) / self.clear_floor
-        return short, (-slope * LENGTH_SCALE / self.clear_floor if short > 0 else 0.0), i
-
-    def terms(self, x: NDArray[np.float64], n: int) -> dict[str, float]:
-        """Each weighted term of the objective at ``x`` (smooth |.| replaced by the exact one)."""
-        L = Layout(n)
-        q, qp, ql = x[L.q], x[L.q_pre], x[L.q_lift]
-        u = (x[L.joints].reshape(3, n) - self.mid) / self.half_range
-        out = {
-            "joint": float(np.abs(q - self.joint_ref) @ self.joint_w),
-            "travel": 0.0 if self.q_current is None else
-            self.travel * float(np.sum((q - self.q_current) ** 2)),
-            "approach": self.approach * float(np.sum((qp - q) ** 2) + np.sum((ql - q) ** 2)),
-            "limits": self.limits * float(np.sum(u ** 4)) / (3 * n),
-            "centring": self.centring * float((LENGTH_SCALE * x[L.s] / self.s_norm) ** 2
-                                              + (LENGTH_SCALE * x[L.h] / self.h_norm) ** 2),
-            "gravity": self.gravity * (math.cos(float(x[L.alpha])) ** 2 if self.upright
-                                       else math.sin(float(x[L.alpha])) ** 2),
-            "clearance": self.clearance * self._clearance(x, n)[0] ** 2,
-        }
-        return out
-
-    def _quadratic(self, n: int) -> tuple[NDArray, NDArray]:
-        """``(H0, g0)`` of the objective's terms that are quadratic in x (travel, approach,
-        centring): their gradient is ``H0 x + g0``, their Hessian ``H0``; built once per
-        model and arm size."""
-        # a cache in the instance's dict, not a field: the model stays frozen and compares
-        # by its fields
-        cache = self.__dict__.setdefault("_quadratic_cache", {})
-        if n in cache:
-            return cache[n]
-        L = Layout(n)
-        m = L.size
-        H, g0 = np.zeros((m, m)), np.zeros(m)
-        idx = np.arange(L.q.start, L.q.stop)
-        if self.q_current is not None and self.travel > 0:
-            H[idx, idx] += 2 * self.travel
-            g0[L.q] -= 2 * self.travel * np.asarray(self.q_current, float)
-        if self.approach > 0:
-            a = self.approach
-            for sl in (L.q_pre, L.q_lift):
-                j = np.arange(sl.start, sl.stop)
-                H[j, j] += 2 * a
-                H[idx, idx] += 2 * a
-                H[idx, j] -= 2 * a
-                H[j, idx] -= 2 * a
-        ks, kh = LENGTH_SCALE / self.s_norm, LENGTH_SCALE / self.h_norm
-        H[L.s, L.s] += 2 * self.centring * ks * ks
-        H[L.h, L.h] += 2 * self.centring * kh * kh
-        H.flags.writeable = g0.flags.writeable = False
-        cache[n] = (H, g0)
-        return H, g0
-
-    def _prepared(self, n: int) -> tuple:
-        """What :meth:`model` uses at every call, built once per model and arm size: the
-        quadratic part ``(H0, g0)``, ``mid`` and ``half_range`` over the three
-        configurations, the limits term's factors and the index of alpha."""
-        cache = self.__dict__.setdefault("_prepared_cache", {})
-        if n not in cache:
-            H0, g0 = self._quadratic(n)
-            mid, hr = np.tile(self.mid, 3), np.tile(self.half_range, 3)
-            c = self.limits / (3 * n)
-            cache[n] = (H0, g0, mid, hr, hr ** 2, c * 4, c * 12, Layout(n).alpha)
-        return cache[n]
-
-    def model(self, x: NDArray[np.float64], n: int) -> tuple[NDArray, NDArray]:
-        """Gradient and a positive semi-definite Hessian model of the smoothed objective."""
-        H0, g0, mid, hr, hr2, c4, c12, ia = self._prepared(n)
-        g = H0 @ x + g0
-        H = H0.copy()
-        diag = H.reshape(-1)[:: x.size + 1]       # a view of H's diagonal
-        d = x[:n] - self.joint_ref
-        r = np.sqrt(d * d + self.mu * self.mu)
-        g[:n] += self.joint_w * d / r
-        # curvature of the quadratic majoriser of |d| at d (reweighted least squares): the
-        # true curvature mu^2 / r^3 vanishes away from zero and would give huge steps
-        diag[:n] += self.joint_w / r
-        if self.limits > 0:
-            u = (x[:3 * n] - mid) / hr
-            g[:3 * n] += c4 * u ** 3 / hr
-            diag[:3 * n] += c12 * u ** 2 / hr2
-        sign = -1.0 if self.upright else 1.0
-        a2 = 2 * x[ia]
-        g[ia] += sign * self.gravity * math.sin(a2)
-        diag[ia] += 2 * self.gravity * max(sign * math.cos(a2), 0.0)
-        short, dshort, i = self._clearance(x, n)
-        g[i] += 2 * self.clearance * short * dshort
-        diag[i] += 2 * self.clearance * dshort * dshort
-        return g, H
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from optgrasp.collision.geometry import arm_geometry_unavailable, link_frames
 from optgrasp.collision.obstacles import as_obstacles, scene_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
-from optgrasp.grasp import nlp
+from optgrasp.grasp import nlp, objective
 from optgrasp.grasp.gripper import Gripper
 from optgrasp.grasp.limits import GraspLimits, SelfLimit, TableLimit
 from optgrasp.grasp.neighbours import NeighbourCheck
@@ -188,7 +188,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     lower, upper = lay.pack_bounds(lo_q, v.lower), lay.pack_bounds(hi_q, v.upper)
     x0 = lay.pack(st.q, st.q_pre, st.q_lift, st.theta)
     depth = cand.depth_extent(target, v.psi0)
-    cost = nlp.CostModel(
+    cost = objective.CostModel(
         joint_w=weights.joint.joint_weights(n), joint_ref=weights.joint.reference_posture(n),
         q_current=q_current, travel=weights.travel, approach=weights.approach,
         limits=weights.limits, centring=weights.centring, gravity=weights.gravity,
@@ -221,7 +221,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     return c, why
 
 
-def _candidate(robot, target, v, x, cost: nlp.CostModel, settings, n, iterations,
+def _candidate(robot, target, v, x, cost: objective.CostModel, settings, n, iterations,
                limits: GraspLimits):
     """The grasp at ``x`` if every pose is met within tolerance, the posture holds and
     every one of ``limits`` holds (the table, the other objects, the robot's own body)."""
