@@ -286,12 +286,13 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
 
 
 def _to_boundary(x, dx, lower, upper):
-    """``x + t dx`` with the largest ``t <= 1`` inside the bounds (then clipped for rounding)."""
+    """``x + t dx`` with the largest ``t <= 1`` inside the bounds (then clipped for rounding);
+    ``x`` is inside them."""
     full = x + dx
-    if np.all(full >= lower) and np.all(full <= upper):
+    out = (full > upper) | (full < lower)
+    if not out.any():
         return full                 # t = 1: the whole step stays inside
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_hi = np.where(dx > 0, (upper - x) / dx, np.inf)
-        t_lo = np.where(dx < 0, (lower - x) / dx, np.inf)
-    t = min(1.0, float(np.min(t_hi)), float(np.min(t_lo)))
-    return np.clip(x + max(t, 0.0) * dx, lower, upper)
+    # only the components the whole step takes out of the box stop it before t = 1
+    bound = np.where(dx[out] > 0, upper[out], lower[out])
+    t = min(1.0, float(np.min((bound - x[out]) / dx[out])))
+    return np.minimum(np.maximum(x + max(t, 0.0) * dx, lower), upper)

@@ -205,7 +205,7 @@ class DaqpStep:
             if flag < 1:    # never seen (the box QP is strictly convex, d = 0 feasible):
                 return np.zeros(self.m)     # no step, which ends the SQP
         # DAQP meets the box to its tolerance only (see ProxStep)
-        return np.clip(d, lb, ub)
+        return np.minimum(np.maximum(d, lb), ub)
 
 
 #: The inner-QP solvers by name: ``factory(m, k)`` for m variables and k equalities.
