@@ -8,6 +8,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.ik.cost import CostWeights, thesis_cost
 from optgrasp.ik.geometric import GeometricIK, reach_intervals
 from optgrasp.ik.justina_branches import all_branches_np, wrist_centre
+from optgrasp.ik.justina_search import INFEASIBLE
 from optgrasp.ik.result import IKStatus
 
 LO, HI = np.asarray(dh.JUSTINA_ARM.lower), np.asarray(dh.JUSTINA_ARM.upper)
@@ -230,3 +231,21 @@ def test_golden_solves_do_not_carry_a_seed_pull_over(golden, justina):
     assert plain.success and pulled.success
     assert np.linalg.norm(pulled.q - seed) <= np.linalg.norm(plain.q - seed) + 1e-9
     np.testing.assert_array_equal(again.q, plain.q)
+
+
+def test_search_batch_takes_a_seed_weight_per_target_and_gives_the_cost(golden, justina):
+    rng = np.random.default_rng(11)
+    q = rng.uniform(justina.lower, justina.upper, (300, 7))     # more than one mapped call
+    T_dh = golden.to_dh_batch(justina.fk_batch(q))
+    seeds = (q + rng.normal(0.0, 0.2, q.shape)).T
+    w, r = golden.search_inputs(CostWeights())
+    sw = np.where(np.arange(300) % 3 == 0, 0.0, 10.0)
+    Q, score, length, cost = golden.search_batch(T_dh, w, r, seeds, sw, with_cost=True)
+    for value in (0.0, 10.0):
+        rows = np.flatnonzero(sw == value)
+        ref = golden.search_batch(T_dh[rows], w, r, seeds[:, rows], value)
+        for got, want in zip((Q[rows], score[rows], length[rows]), ref, strict=True):
+            np.testing.assert_array_equal(got, want)
+    found = (length > 0.0) & (score < INFEASIBLE)
+    assert found.sum() > 250
+    np.testing.assert_allclose(cost[found], np.abs(Q[found] - r) @ w, rtol=0.0, atol=1e-12)

@@ -21,13 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.collision.geometry import link_frames
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.target import GraspTarget
 from optgrasp.ik.cost import CostWeights
 from optgrasp.ik.justina_search import INFEASIBLE
 from optgrasp.ik.solve import get_solver, has_geometric
-from optgrasp.poses import pose_errors_batch
 
 #: grid poses solved together in one batch (the search stops at the first complete start,
 #: so a batch solves at most this many poses the sequential order would not have reached)
@@ -78,7 +76,6 @@ class WarmStarter:
                "orientation_tolerance": settings.orientation_tolerance}
         self.robot, self._tol = robot, tol
         self.batched = has_geometric(robot) and search == "golden"
-        self._fk = link_frames(robot).tool
         if has_geometric(robot):
             self._options = {"search": search, "n_samples": 32, "rescue_levels": 4}
             # the grid's many out-of-limit poses: one rescue level instead of four (the same
@@ -86,6 +83,7 @@ class WarmStarter:
             self._grid_options = {**self._options, "rescue_levels": 1}
             self.solver = get_solver(robot, "geometric", **self._options, **tol)
             self.grid_solver = get_solver(robot, "geometric", **self._grid_options, **tol)
+            self._search_weights = self.solver.search_inputs(weights)
         else:
             self.solver = get_solver(robot, "nlp", restarts=4, compile=settings.compile, **tol)
             self.grid_solver = self.solver
@@ -152,42 +150,33 @@ class WarmStarter:
         configuration for fails: unlike ``solve_ik`` it does not go on to the grid search
         (that found one for 7 of 624 such poses on 70 benchmark scenes, and leaving it out
         changed none of the 700 plans of the grasp benchmark; the planner searches a grid
-        of the grasp parameters when no start exists)."""
-        geo = self.solver
+        of the grasp parameters when no start exists). The search's configurations are
+        exact (on 1,877 of them from 210 benchmark objects, the URDF's FK put the tool at
+        most 5e-16 m and 8e-14 rad from the pose), so they are not posed again here: the
+        planner checks every candidate's poses by FK."""
         n = len(poses)
         out = [_Solved(False, None, math.inf)] * n
-        T_dh = geo.to_dh_batch(poses)
-        idx = np.flatnonzero(geo.may_reach_batch(T_dh))
+        T_dh = self.solver.to_dh_batch(poses)
+        idx = np.flatnonzero(self.solver.may_reach_batch(T_dh))
         if idx.size == 0:
             return out
-        Q, score, length = np.empty((idx.size, 7)), np.empty(idx.size), np.empty(idx.size)
-        W, R = np.empty((idx.size, 7)), np.empty((idx.size, 7))
-        for near in (False, True):
-            part = np.flatnonzero(seeded[idx] == near)
-            if part.size == 0:
-                continue
-            weights = self.near if near else self.weights
-            w, r = geo.search_inputs(weights)
-            rows = idx[part]
-            sc = seeds[rows].T if near else np.zeros((7, rows.size))
-            Q[part], score[part], length[part] = self._search(
-                T_dh[rows], w, r, sc, weights.seed_weight if near else 0.0)
-            W[part], R[part] = w, r
-        Q = np.clip(Q, self.robot.lower, self.robot.upper)
+        near = np.asarray(seeded, bool)[idx]
+        sc = np.zeros((7, idx.size))
+        if near.any():
+            sc[:, near] = np.asarray(seeds, float)[idx[near]].T
+        Q, score, length, cost = self._search(T_dh[idx], sc,
+                                              np.where(near, self.near.seed_weight, 0.0))
         good = (length > 0.0) & (score < INFEASIBLE)
-        found = np.flatnonzero(good)        # only what the search found is posed and checked
-        if found.size:
-            pe, oe = pose_errors_batch(self._fk(Q[found]), poses[idx[found]])
-            good[found] = (pe <= geo.position_tolerance) & (oe <= geo.orientation_tolerance)
-        for j, i in enumerate(idx):
-            if good[j]:
-                out[i] = _Solved(True, Q[j], float(np.abs(Q[j] - R[j]) @ W[j]))
+        for j in np.flatnonzero(good).tolist():
+            out[idx[j]] = _Solved(True, Q[j], float(cost[j]))
         return out
 
-    def _search(self, T_dh, w, r, seeds, sw: float):
-        """The geometric solver's compiled search of ``T_dh`` (K, 4, 4; DH frame 0):
-        ``q`` (K, 7), ``score`` (K,), ``length`` (K,)."""
-        return self.solver.search_batch(T_dh, w, r, seeds, sw)
+    def _search(self, T_dh, seeds, sw):
+        """The geometric solver's compiled search of ``T_dh`` (K, 4, 4; DH frame 0) with the
+        starter's joint weights, near ``seeds`` (7, K) with the seed weights ``sw`` (K,):
+        ``q`` (K, 7) in the limits, ``score``, ``length`` and the thesis ``cost`` (K,)."""
+        w, r = self._search_weights
+        return self.solver.search_batch(T_dh, w, r, seeds, sw, with_cost=True)
 
     def _grid(self, v: cand.Variant) -> NDArray[np.float64]:
         """:func:`_grid` of ``v``, computed once per variant (shared with

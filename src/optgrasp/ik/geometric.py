@@ -248,17 +248,20 @@ class GeometricIK(SolverBase):
         reach = 2.0 * _A * np.hypot(W[:, 0], W[:, 1]) + 1e-9
         return (w2 - reach <= _D2_MAX) & (w2 + reach >= _D2_MIN)
 
-    def search_batch(self, T_dh, w, r, seeds, sw: float, threads: int = 1):
+    def search_batch(self, T_dh, w, r, seeds, sw, threads: int = 1, with_cost: bool = False):
         """The compiled search (``search="golden"`` only) on targets ``T_dh`` ``(N, 4, 4)``
-        in DH frame 0, with seeds ``(7, N)``: ``q (N, 7)``, ``score (N,)``, ``length (N,)``
-        as :func:`~optgrasp.ik.justina_search.search_function` defines them. Mapped calls
-        of at most :data:`~optgrasp.ik.mapped.CHUNK` targets, each of exactly the targets
-        it has (no padding: a call costs little more than its targets)."""
+        in DH frame 0, with seeds ``(7, N)`` and the seed weight ``sw`` (one, or ``(N,)``:
+        one per target): ``q (N, 7)``, ``score (N,)``, ``length (N,)`` as
+        :func:`~optgrasp.ik.justina_search.search_function` defines them (``with_cost``:
+        and its thesis ``cost (N,)``). Mapped calls of at most
+        :data:`~optgrasp.ik.mapped.CHUNK` targets, each of exactly the targets it has (no
+        padding: a call costs little more than its targets)."""
         if self.search != "golden":
             raise InvalidInput("search_batch needs the golden search")
         n = T_dh.shape[0]
         th = threads if self.settings["compiled"] else 1
-        Q, score, length = np.empty((n, 7)), np.empty(n), np.empty(n)
+        sw = np.broadcast_to(np.asarray(sw, float).reshape(-1, 1), (n, 1))
+        Q, score, length, cost = np.empty((n, 7)), np.empty(n), np.empty(n), np.empty(n)
         for s in range(0, n, CHUNK):
             e = min(n, s + CHUNK)
             call = self._maps.get((e - s, th))
@@ -267,12 +270,11 @@ class GeometricIK(SolverBase):
             ins = call.inputs
             for i, a in ((1, self._lo), (2, self._hi), (3, w), (4, r)):
                 ins[i][:] = a
-            ins[6][:], ins[7][:] = sw, C4_MIN
             ins[0][:] = np.swapaxes(T_dh[s:e, :3, :4], 1, 2).reshape(e - s, 12)
-            ins[5][:] = seeds[:, s:e].T
-            q, sc, ln, _ = call()
-            Q[s:e], score[s:e], length[s:e] = q, sc[:, 0], ln[:, 0]
-        return Q, score, length
+            ins[5][:], ins[6][:], ins[7][:] = seeds[:, s:e].T, sw[s:e], C4_MIN
+            q, sc, ln, c = call()
+            Q[s:e], score[s:e], length[s:e], cost[s:e] = q, sc[:, 0], ln[:, 0], c[:, 0]
+        return (Q, score, length, cost) if with_cost else (Q, score, length)
 
     def is_reachable(self, target: NDArray[np.float64]) -> bool:
         """Exact test that the wrist centre of ``target`` (base frame) is within reach of an
