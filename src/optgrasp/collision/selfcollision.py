@@ -168,16 +168,21 @@ class SelfCollision:
         gap = c[:, self._a] - c[:, self._b]
         out = np.sqrt(np.einsum("nki,nki->nk", gap, gap)) - self._rsum
         # tighter where a shape is a box or a cylinder: the other's centre to that solid;
-        # only where the spheres say the pair may be closer than the cutoff
+        # only where the spheres say the pair may be closer than the cutoff. Of a pair's two
+        # shapes the solid is the larger one (the other's bounding sphere is the smaller
+        # allowance), or the only box or cylinder of the two
         i, k = np.nonzero(out < cutoff)
-        for near, far in ((self._a[k], self._b[k]), (self._b[k], self._a[k])):
-            kinds = self._kind[near]
-            for code, kind in enumerate(("box", "cylinder")):
-                m = kinds == code
-                if m.any():
-                    im, km = i[m], k[m]
-                    out[im, km] = np.maximum(out[im, km],
-                                             self._solid_bound(P, im, near[m], far[m], kind))
+        a, b = self._a[k], self._b[k]
+        solid_a, solid_b = self._kind[a] <= 1, self._kind[b] <= 1
+        a_near = solid_a & ((self._radius[a] >= self._radius[b]) | ~solid_b)
+        near, far = np.where(a_near, a, b), np.where(a_near, b, a)
+        kinds = np.where(solid_a | solid_b, self._kind[near], 2)
+        for code, kind in enumerate(("box", "cylinder")):
+            m = kinds == code
+            if m.any():
+                im, km = i[m], k[m]
+                out[im, km] = np.maximum(out[im, km],
+                                         self._solid_bound(P, im, near[m], far[m], kind))
         return out
 
     def _solid_bound(self, P: NDArray[np.float64], im, near, far, kind: str
