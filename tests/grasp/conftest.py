@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from optgrasp.grasp import objective
 from optgrasp.robot import load_robot
 
 TABLE_Z = 0.75
@@ -46,3 +47,18 @@ def make_object():
 @pytest.fixture(scope="session")
 def make_box_pose():
     return box_pose
+
+
+@pytest.fixture(scope="session")
+def cost_model(robot):
+    """A grasp objective for ``robot`` with every term weighted:
+    ``cost_model(q_current=None, upright=False)``."""
+
+    def make(q_current=None, upright=False):
+        n = robot.nq
+        lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+        return objective.CostModel(np.full(n, 0.5), np.zeros(n), q_current, 0.3, 0.4, 0.2,
+                                   0.1, 0.2, 0.5 * (lo + hi), 0.5 * (hi - lo), 0.05, 0.06,
+                                   upright=upright)
+
+    return make

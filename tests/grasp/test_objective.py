@@ -93,3 +93,23 @@ def test_the_clearance_term_counts_only_below_its_comfort(cm):
         assert bool(abs(g[i] - g0[i]) > 1e-3) is counts
         assert bool(H[i, i] > H0[i, i] + 1e-3) is counts
         np.testing.assert_array_equal(np.delete(g, i), np.delete(g0, i))
+
+
+@pytest.mark.parametrize("upright", [False, True])
+def test_cost_gradient_matches_finite_differences(robot, cost_model, upright):
+    rng = np.random.default_rng(4)
+    n = robot.nq
+    cm = cost_model(q_current=rng.uniform(robot.lower, robot.upper), upright=upright)
+    x = np.concatenate([rng.uniform(robot.lower, robot.upper) for _ in range(3)]
+                       + [[0.2, 0.3, 0.4, -0.2]])
+    x[:n] += np.sign(x[:n]) * 0.2           # keep |q| away from the smoothing region
+
+    def total(x):
+        return sum(cm.terms(x, n).values())
+
+    g, H = cm.model(x, n)
+    h = 1e-6
+    fd = np.array([(total(x + h * e) - total(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+    # the smooth |q| differs from |q| by mu^2 / (2 |q|) in slope at most
+    np.testing.assert_allclose(g, fd, atol=5e-3)
+    assert np.all(np.linalg.eigvalsh(H) >= -1e-9)

@@ -413,18 +413,22 @@ def variants(target: GraspTarget, gripper: Gripper, families=FAMILIES,
     # bounds relative to psi0 repeat with a box's pi flip and with every cylinder sector
     period = 2 * math.pi / cylinder_sectors if target.shape == "cylinder" else math.pi
     memo: dict[tuple, tuple | str] = {}
+    # what does not depend on the family: (label, psi0, width, yaw half range or why not)
+    fits = []
+    for label, psi0, half in _symmetries(target, yaw_tolerance, int(cylinder_sectors)):
+        width = _width(target, psi0)
+        # turning may widen the object by a tenth of the room it leaves at the fingertips:
+        # the rest lets it go deeper, where the fingers narrow
+        fits.append((label, psi0, width, _too_wide(width, gripper, floor) if width > usable
+                     else _fitting_half_range(target, psi0, half,
+                                              width + _TURN_SHARE * (usable - width))))
     for family in families:
         tilt = (-max_tilt, max_tilt) if family == "top" else (0.0, max_tilt)
-        for label, psi0, half in _symmetries(target, yaw_tolerance, int(cylinder_sectors)):
+        for label, psi0, width, dpsi in fits:
             name = f"{family}@{label}"
-            width = _width(target, psi0)
-            if width > usable:
-                rejected.append(Rejection(family, name, _too_wide(width, gripper, floor)))
+            if isinstance(dpsi, str):
+                rejected.append(Rejection(family, name, dpsi))
                 continue
-            # turning may widen the object by a tenth of the room it leaves at the
-            # fingertips: the rest lets it go deeper, where the fingers narrow
-            dpsi = _fitting_half_range(target, psi0, half,
-                                       width + _TURN_SHARE * (usable - width))
             key = (family, round(math.remainder(psi0, period), 9), dpsi)
             if key not in memo:
                 memo[key] = _tilt_bounds(target, gripper, family, psi0, dpsi, tilt,

@@ -6,7 +6,7 @@ and clearance terms) have their gradient and the diagonal of their Hessian model
 by one CasADi function, generated as C and cached on disk like the residual
 (:mod:`optgrasp.ik.compiled`); the weights and references enter as parameters, so the
 function is built once per arm size. Joint values in rad, lengths in m (``x`` in the
-units of :class:`~optgrasp.grasp.nlp.Layout`).
+units of :class:`~optgrasp.grasp.layout.Layout`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from optgrasp.grasp.nlp import LENGTH_SCALE, N_THETA, Layout
+from optgrasp.grasp.layout import LENGTH_SCALE, N_THETA, Layout
 from optgrasp.ik.compiled import compiled
 
 #: Free clearance per side (in clearance floors) below which the clearance term counts.

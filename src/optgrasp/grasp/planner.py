@@ -41,6 +41,7 @@ from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp import nlp, objective
 from optgrasp.grasp.gripper import Gripper
+from optgrasp.grasp.layout import LENGTH_SCALE, Layout
 from optgrasp.grasp.limits import GraspLimits, SelfLimit, TableLimit
 from optgrasp.grasp.neighbours import NeighbourCheck
 from optgrasp.grasp.results import GraspCandidate, GraspPlan, failed_plan, plan_of
@@ -183,7 +184,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
     """The NLP from the start ``st``; a complete start is kept when the NLP result fails
     or costs more."""
     v = st.variant
-    lay = nlp.Layout(n)
+    lay = Layout(n)
     lo_q, hi_q = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     lower, upper = lay.pack_bounds(lo_q, v.lower), lay.pack_bounds(hi_q, v.upper)
     x0 = lay.pack(st.q, st.q_pre, st.q_lift, st.theta)
@@ -206,7 +207,7 @@ def _refine(robot, fn, target, st: Start, weights: GraspWeights, q_current,
         if c is not None or not why.startswith("collides with the table"):
             break
         lower = lower.copy()
-        lower[k] = min(upper[k], sol.x[k] + _RAISE_STEP / nlp.LENGTH_SCALE)
+        lower[k] = min(upper[k], sol.x[k] + _RAISE_STEP / LENGTH_SCALE)
         if lower[k] <= sol.x[k]:
             break
         sol = nlp.solve(fn, p, np.clip(sol.x, lower, upper), lower, upper, cost, n,
@@ -225,7 +226,7 @@ def _candidate(robot, target, v, x, cost: objective.CostModel, settings, n, iter
                limits: GraspLimits):
     """The grasp at ``x`` if every pose is met within tolerance, the posture holds and
     every one of ``limits`` holds (the table, the other objects, the robot's own body)."""
-    d = nlp.Layout(n).unpack(x)
+    d = Layout(n).unpack(x)
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
