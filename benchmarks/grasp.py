@@ -30,13 +30,16 @@ The planning-time ratio of ``optimised`` to ``thesis`` (median and p95, same
 objects, same run) is printed under the table, with the machine's load average at the
 start and the end of the run, and the same ratio of the planning thread's CPU time
 (``time.thread_time``: on a shared machine, what the planner itself costs while other
-processes take turns on the cores). A scene plans its strategies in an order rotated from
-scene to scene (``--order fixed``: always optimised first), so that the one planned
-right after perception, on caches the rendering just filled, is each strategy equally
-often. ``--workers N`` plans the scenes
-on N local processes, ``--ray ADDRESS`` on a Ray cluster; the rows (but the
-measured times) do not depend on either. Times measured while the workers
-share the machine's cores are longer than a serial run's.
+processes take turns on the cores). ``thesis`` runs the closed-form IK with the sampled
+search over the elbow angle of the thesis' robot, which takes most of its time; each
+scene also times it on the compiled (golden) search that ``solve_ik`` runs, after the
+three strategies, and the ratio to that is printed too. A scene plans its strategies in
+an order rotated from scene to scene (``--order fixed``: always optimised first), so that
+the one planned right after perception, on caches the rendering just filled, is each
+strategy equally often. ``--workers N`` plans the scenes on N local processes,
+``--ray ADDRESS`` on a Ray cluster; the rows (but the measured times) do not depend on
+either. Times measured while the workers share the machine's cores are longer than a
+serial run's.
 
     PYTHONPATH=src python benchmarks/grasp.py [--quick] [--truth] [--workers N] [--out PATH]
 """
@@ -223,6 +226,11 @@ def scene_row(runner: SceneRunner, item: tuple[int, SceneObject]) -> dict:
                   "failed_planner_checks": list(ck.failed), "time": plan.time_s, "cpu": cpu,
                   "cost": plan.thesis_cost if plan.success else None,
                   "family": plan.family, "reasons": plan.reasons}
+    if obj is not None:     # timing only: the thesis strategy on the compiled IK search
+        cpu0 = time.thread_time()
+        plan = plan_thesis(robot, obj, scene, settings=settings, ik_search="golden")
+        row["thesis_golden"] = {"time": plan.time_s, "cpu": time.thread_time() - cpu0,
+                                "success": plan.success}
     exists = any(row[s]["ok_planner_checks"] for s in STRATEGIES)
     if not exists and runner.oracle:
         exists = planner_space_search(robot, o, settings)
@@ -287,6 +295,7 @@ def summarise(rows: list[dict]) -> dict:
                                                     if t_ex else None)
         o_ms, t_ms = entry["optimised"], entry["thesis"]
         entry["cpu_ratio_to_thesis"] = _cpu_ratio(rs)
+        entry["ratio_to_thesis_golden_ik"] = _golden_ratio(rs)
         entry["time_ratio_to_thesis"] = {
             "median": (o_ms["time_median_ms"] / t_ms["time_median_ms"]
                        if o_ms["time_median_ms"] and t_ms["time_median_ms"] else None),
@@ -314,6 +323,22 @@ def _cpu_ratio(rows: list[dict]) -> dict:
     for name, f in (("median", np.median), ("p95", lambda v: np.percentile(v, 95))):
         ok = all(t.values()) and f(t["thesis"]) > 0
         out[name] = float(f(t["optimised"]) / f(t["thesis"])) if ok else None
+    return out
+
+
+def _golden_ratio(rows: list[dict]) -> dict | None:
+    """Median and p95 of optimised's wall and CPU time over the thesis strategy's with the
+    compiled (golden) IK search, on the scenes timed both ways (None for earlier runs)."""
+    rs = [r for r in rows if "thesis_golden" in r and r["optimised"]["time"] is not None]
+    if not rs:
+        return None
+    out = {"success": sum(r["thesis_golden"]["success"] for r in rs) / len(rs)}
+    for key in ("time", "cpu"):
+        a = np.array([r["optimised"][key] for r in rs], float)
+        b = np.array([r["thesis_golden"][key] for r in rs], float)
+        out[key] = {"median": float(np.median(a) / np.median(b)),
+                    "p95": float(np.percentile(a, 95) / np.percentile(b, 95)),
+                    "thesis_golden_median_ms": 1e3 * float(np.median(b))}
     return out
 
 
@@ -349,6 +374,13 @@ def print_table(summary: dict, mode: str) -> None:
     print(f"\nCPU time of the planning thread, optimised / thesis (less sensitive to other "
           f"processes on the machine than these wall-clock times): median "
           f"{_f(c.get('median'), '.2f')}x, p95 {_f(c.get('p95'), '.2f')}x")
+    g = e.get("ratio_to_thesis_golden_ik")
+    if g:
+        print(f"\nthe same against the thesis strategy on the compiled (golden) IK search "
+              f"(median {g['time']['thesis_golden_median_ms']:.2f} ms, plans "
+              f"{100 * g['success']:.1f} % of the scenes): wall median "
+              f"{g['time']['median']:.2f}x / p95 {g['time']['p95']:.2f}x, CPU median "
+              f"{g['cpu']['median']:.2f}x / p95 {g['cpu']['p95']:.2f}x")
     print("\nplanning time on the scenes that have a grasp (ms): " + ", ".join(
         f"{s} median {_f(e[s]['time_median_ms_where_exists'], '.2f')} / p95 "
         f"{_f(e[s]['time_p95_ms_where_exists'], '.2f')}" for s in STRATEGIES))

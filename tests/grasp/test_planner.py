@@ -173,6 +173,17 @@ def test_thesis_plan_takes_the_half_turn_of_the_hand_when_only_it_is_reachable(r
     np.testing.assert_allclose(unturned.grasp_pose[:3, :3], R2, atol=1e-4)
 
 
+@pytest.mark.parametrize("yaw", [0.0, 1.047])
+def test_thesis_plan_with_the_golden_search_takes_the_same_hand(robot, make_object, yaw):
+    book = make_object(CATALOGUE["book"].size, 0.36, -0.22, yaw)
+    grid, golden = plan_thesis(robot, book), plan_thesis(robot, book, ik_search="golden")
+    assert grid.success and golden.success
+    np.testing.assert_allclose(golden.grasp_pose, grid.grasp_pose, atol=1e-4)
+    assert golden.thesis_cost <= grid.thesis_cost + 1e-3
+    with pytest.raises(InvalidInput, match=r"ik_search must be 'grid' or 'golden', got 'fast'"):
+        plan_thesis(robot, book, ik_search="fast")
+
+
 def test_bad_input_is_named(robot, make_object):
     obj = make_object(JUICE)
     with pytest.raises(InvalidInput, match=r"unknown grasp family 'pinch'"):

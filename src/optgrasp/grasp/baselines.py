@@ -62,12 +62,12 @@ def thesis_hand(obj_axes, normal=(0.0, 0.0, 1.0)) -> tuple[NDArray[np.float64], 
 
 
 def _fixed_plan(robot, target: GraspTarget, R, family, strategy, gripper, settings, t0,
-                weights: CostWeights):
+                weights: CostWeights, ik_search: str = "grid"):
     G = np.eye(4)
     G[:3, :3] = R
     G[:3, 3] = target.centroid
     P, L = offset_poses(target, G, settings.pregrasp_distance, settings.lift_height)
-    warm = WarmStarter(robot, settings, weights)
+    warm = WarmStarter(robot, settings, weights, search=ik_search)
     res = warm.ik(G)
     info = {"planner": asdict(settings), "gripper": asdict(gripper)}
     if not res.success:
@@ -101,14 +101,19 @@ def plan_position_only(robot, obj, scene=None, gripper: Gripper | None = None, *
 
 def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
                 settings: PlannerSettings | None = None, camera_pose=None,
-                weights: CostWeights | None = None, q_current=None) -> GraspPlan:
+                weights: CostWeights | None = None, q_current=None,
+                ik_search: str = "grid") -> GraspPlan:
     """The thesis' strategy: Algorithm 4 angles of the object's PCA axes
     (:func:`thesis_hand`) with the tool point (0.165 m beyond the wrist centre) at the
     object's centroid, and the closed-form IK (any arm: NLP). When the grasp, pre-grasp or
     lift of that hand is out of reach, its half turn about the approach
     (:data:`HALF_TURN`) is tried (the thesis' IK turns the wrist by pi to stay within the
-    limits). ``q_current`` is accepted, as :func:`plan_grasp` takes it, and not used."""
+    limits). ``q_current`` is accepted, as :func:`plan_grasp` takes it, and not used.
+    ``ik_search``: the closed-form IK's search over the elbow angle, ``"grid"`` (sampled,
+    as on the thesis' robot) or ``"golden"`` (the compiled search ``solve_ik`` runs)."""
     t0 = time.perf_counter()
+    if ik_search not in ("grid", "golden"):
+        raise InvalidInput(f"ik_search must be 'grid' or 'golden', got {ik_search!r}")
     gripper, _, settings, _ = check_inputs(robot, gripper, None, settings, None)
     target = grasp_target(obj, scene, camera_pose)
     axes = np.asarray(getattr(obj, "axes", None), dtype=float)
@@ -118,9 +123,9 @@ def plan_thesis(robot, obj, scene=None, gripper: Gripper | None = None, *,
         axes = axes @ np.asarray(camera_pose, float)[:3, :3].T
     R, family = thesis_hand(axes, target.table_normal)
     plan = _fixed_plan(robot, target, R, family, "thesis", gripper, settings, t0,
-                       weights or CostWeights())
+                       weights or CostWeights(), ik_search)
     if plan.success:
         return plan
     turned = _fixed_plan(robot, target, R @ HALF_TURN, family, "thesis", gripper, settings, t0,
-                         weights or CostWeights())
+                         weights or CostWeights(), ik_search)
     return turned if turned.success else replace(plan, time_s=time.perf_counter() - t0)
