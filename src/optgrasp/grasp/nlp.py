@@ -181,8 +181,9 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
     zero_H, zero_g = np.zeros((m, m)), np.zeros(m)
     for _ in range(6):
         e, J = fn(x, p)
-        if float(np.max(np.abs(e))) < tol:
-            break
+        res = float(np.max(np.abs(e)))
+        if res < tol:
+            return SqpResult(x, res, it, True)
         dx = step(StepQP(zero_H, zero_g, J, e, x, lower, upper, 1.0))
         x = _to_boundary(x, dx, lower, upper)
     e, _ = fn(x, p)

@@ -177,7 +177,7 @@ class DaqpStep:
 
     def __init__(self, m: int, k: int, primal_tol: float = 1e-9) -> None:
         self.m, self.k, self.primal_tol = m, k, float(primal_tol)
-        self._eye = np.eye(m)
+        self._damped: dict[float, NDArray[np.float64]] = {}   # damping -> damping * I
         self._sense = np.concatenate([np.zeros(m, np.intc), np.full(k, 5, np.intc)])
         self._box_sense = np.zeros(m, np.intc)
         self._no_rows = np.zeros((0, m))
@@ -187,7 +187,10 @@ class DaqpStep:
         self.elastic_steps = 0
 
     def __call__(self, qp: StepQP) -> NDArray[np.float64]:
-        H = qp.H + qp.damping * self._eye
+        eye = self._damped.get(qp.damping)
+        if eye is None:
+            eye = self._damped[qp.damping] = qp.damping * np.eye(self.m)
+        H = qp.H + eye
         m, bu, bl = self.m, self._upper, self._lower
         np.subtract(qp.upper, qp.x, out=bu[:m])
         np.subtract(qp.lower, qp.x, out=bl[:m])
