@@ -8,6 +8,8 @@ import pytest
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.synthetic import (
     CATALOGUE,
+    CUP_BOTTOM,
+    CUP_WALL,
     DepthNoise,
     SceneObject,
     Table,
@@ -52,6 +54,25 @@ def test_noiseless_cylinder_surface():
     top = np.abs(pts[:, 2] - 0.87) < 1e-5
     assert top.sum() > 100 and (r[top] <= 0.04 + 1e-5).all()
     np.testing.assert_allclose(r[~top], 0.04, atol=1e-4)
+
+
+def test_noiseless_cup_is_open_with_walls_and_a_floor():
+    cup = SceneObject("c", "cup", (0.16, 0.16, 0.09), 0.62, 0.0)
+    scene = make_scene([cup], noise=None)
+    pts = scene.cloud.points[scene.labels == object_label(0)].astype(float)
+    r = np.hypot(pts[:, 0] - 0.62, pts[:, 1])
+    z = pts[:, 2] - 0.75
+    rim = np.abs(z - 0.09) < 1e-5
+    floor = np.abs(z - CUP_BOTTOM) < 1e-5
+    walls = ~rim & ~floor
+    assert rim.sum() > 20 and (r[rim] >= 0.08 - CUP_WALL - 1e-5).all()
+    # the camera sees into it: its inner floor and the inner side of the far wall
+    assert floor.sum() > 500 and (r[floor] <= 0.08 - CUP_WALL + 1e-5).all()
+    inner = walls & (np.abs(r - (0.08 - CUP_WALL)) < 1e-4)
+    outer = walls & (np.abs(r - 0.08) < 1e-4)
+    assert inner.sum() > 500 and outer.sum() > 500 and (inner | outer)[walls].all()
+    assert (pts[inner, 0] > 0.62).mean() > 0.9  # the inner wall seen is the far one
+    assert (pts[outer, 0] < 0.62).mean() > 0.9
 
 
 def test_noise_grows_with_depth_and_is_quantised():
@@ -104,7 +125,10 @@ def test_catalogue_has_the_seven_thesis_objects():
     "call, match",
     [
         (lambda: place("teapot", 0, 0), "unknown catalogue object 'teapot'"),
-        (lambda: SceneObject("x", "sphere", (1, 1, 1), 0, 0), "'box' or 'cylinder', got 'sphere'"),
+        (lambda: SceneObject("x", "sphere", (1, 1, 1), 0, 0),
+         "'box', 'cylinder' or 'cup', got 'sphere'"),
+        (lambda: SceneObject("x", "cup", (0.1, 0.12, 0.1), 0, 0), "a cup needs length == width"),
+        (lambda: SceneObject("x", "cup", (0.006, 0.006, 0.1), 0, 0), "diameter over 0.008 m"),
         (lambda: SceneObject("x", "box", (1, -1, 1), 0, 0), "three positive lengths"),
         (lambda: SceneObject("x", "cylinder", (0.1, 0.2, 1), 0, 0), "length == width"),
         (lambda: make_scene([], camera_pose=np.eye(3)), "camera_pose must be a 4x4"),

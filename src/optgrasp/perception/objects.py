@@ -20,6 +20,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.containers import container_roots
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
@@ -208,6 +209,7 @@ def segment_objects(
                                            grid_options or {})
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
     if cells is None and len(pieces) > 1:
+        pieces = _join_containers(pieces, cloud, s, margin, k)
         pieces = _join_nested(pieces, s)
     interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
@@ -418,10 +420,29 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     return [g for g in np.split(idx[order], bounds) if g.size]
 
 
+def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
+                     k: int) -> list[tuple]:
+    """Join the surfaces round the open inside of a container (:func:`container_roots`), on
+    the work grid (every ``k``-th pixel)."""
+    H, W = cloud.shape
+    labels = np.zeros((-(-H // k), -(-W // k)), dtype=np.int64)
+    for j, (g, _, _, _) in enumerate(pieces):
+        labels[g // W // k, g % W // k] = j + 1
+    sw = s.reshape(H, W)[::k, ::k]
+    with np.errstate(invalid="ignore"):
+        low = np.abs(sw) <= margin
+    tops = percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
+    return _merge_roots(pieces, container_roots(labels, low, tops))
+
+
 def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
     """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
     layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
-    root = nested_pieces(layout)
+    return _merge_roots(pieces, nested_pieces(layout))
+
+
+def _merge_roots(pieces: list[tuple], root: list[int]) -> list[tuple]:
+    """One piece per root: the pieces with that root concatenated (label of the first)."""
     out = []
     for r in sorted(set(root)):
         members = [pieces[k] for k in range(len(pieces)) if root[k] == r]

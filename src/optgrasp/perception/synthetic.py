@@ -80,9 +80,16 @@ CATALOGUE: dict[str, ObjectModel] = {
 }
 
 
+#: wall and bottom thickness (m) of a "cup" scene object (an open upright cylinder: a cup, a
+#: bowl, a pot)
+CUP_WALL = 0.004
+CUP_BOTTOM = 0.008
+
+
 @dataclass(frozen=True)
 class SceneObject:
-    """A box or an upright cylinder standing at (x, y) with yaw (rad) about z, base frame.
+    """A box, an upright cylinder or a cup (a cylinder open at the top, walls
+    :data:`CUP_WALL` thick) standing at (x, y) with yaw (rad) about z, base frame.
 
     ``z`` is the height of its bottom face; None puts it on the table top.
     """
@@ -96,13 +103,17 @@ class SceneObject:
     z: float | None = None
 
     def __post_init__(self) -> None:
-        if self.shape not in ("box", "cylinder"):
-            raise InvalidInput(f"object shape must be 'box' or 'cylinder', got {self.shape!r}")
+        if self.shape not in ("box", "cylinder", "cup"):
+            raise InvalidInput(
+                f"object shape must be 'box', 'cylinder' or 'cup', got {self.shape!r}")
         size = tuple(float(v) for v in self.size)
         if len(size) != 3 or not all(np.isfinite(v) and v > 0 for v in size):
             raise InvalidInput(f"object size must be three positive lengths, got {self.size!r}")
-        if self.shape == "cylinder" and abs(size[0] - size[1]) > 1e-9:
-            raise InvalidInput(f"a cylinder needs length == width (diameter), got {size!r}")
+        if self.shape != "box" and abs(size[0] - size[1]) > 1e-9:
+            raise InvalidInput(f"a {self.shape} needs length == width (diameter), got {size!r}")
+        if self.shape == "cup" and (size[0] <= 2 * CUP_WALL or size[2] <= CUP_BOTTOM):
+            raise InvalidInput(f"a cup needs a diameter over {2 * CUP_WALL} m and a height over "
+                               f"{CUP_BOTTOM} m (its walls and bottom), got {size!r}")
         object.__setattr__(self, "size", size)
 
     def pose(self, table_height: float) -> np.ndarray:
@@ -187,6 +198,44 @@ def _hit_cylinder(o: np.ndarray, D: np.ndarray, pose: np.ndarray, size: np.ndarr
         tc = (zc - ol[2]) / dz
         xy2 = (ol[0] + tc * Dl[:, 0]) ** 2 + (ol[1] + tc * Dl[:, 1]) ** 2
         t = np.where((tc > 0) & (xy2 <= r * r) & (tc < t), tc, t)
+    return t
+
+
+def _cylinder_roots(ol: np.ndarray, Dl: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ray parameters where the rays ``ol + t Dl`` (object frame) cross the infinite upright
+    cylinder of radius ``r`` (near, far; NaN where they miss it)."""
+    a = Dl[:, 0] ** 2 + Dl[:, 1] ** 2
+    b = 2 * (ol[0] * Dl[:, 0] + ol[1] * Dl[:, 1])
+    cc = ol[0] ** 2 + ol[1] ** 2 - r * r
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(b * b - 4 * a * cc)
+        return (-b - root) / (2 * a), (-b + root) / (2 * a)
+
+
+def _hit_cup(o: np.ndarray, D: np.ndarray, pose: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Nearest hit of each ray on an open cup: outer wall, rim, inner wall seen from inside,
+    inner floor."""
+    R, c = pose[:3, :3], pose[:3, 3]
+    ol = R.T @ (o - c)
+    Dl = D @ R
+    ro, hz = size[0] / 2, size[2] / 2
+    ri, floor = ro - CUP_WALL, -hz + CUP_BOTTOM
+    dz = np.where(np.abs(Dl[:, 2]) < 1e-12, 1e-12, Dl[:, 2])
+    t = np.full(D.shape[0], np.inf)
+
+    def take(tc: np.ndarray, ok: np.ndarray) -> None:
+        np.copyto(t, tc, where=ok & (tc > 0) & (tc < t))
+
+    with np.errstate(invalid="ignore"):
+        near, _ = _cylinder_roots(ol, Dl, ro)
+        take(near, np.abs(ol[2] + near * Dl[:, 2]) <= hz)  # outer wall
+        _, far = _cylinder_roots(ol, Dl, ri)
+        zf = ol[2] + far * Dl[:, 2]
+        take(far, (zf >= floor) & (zf <= hz))  # inner wall, from inside
+        for zc, lo, hi in ((hz, ri, ro), (floor, 0.0, ri)):  # rim, inner floor
+            tc = (zc - ol[2]) / dz
+            rr = np.hypot(ol[0] + tc * Dl[:, 0], ol[1] + tc * Dl[:, 1])
+            take(tc, (rr >= lo) & (rr <= hi))
     return t
 
 
@@ -287,7 +336,7 @@ def make_scene(
     merge(_hit_horizontal(o, D, table.height, table.x_range, table.y_range), LABEL_TABLE)
     poses = tuple(obj.pose(table.height) for obj in objects)
     for k, (obj, pose) in enumerate(zip(objects, poses, strict=True)):
-        hit = _hit_box if obj.shape == "box" else _hit_cylinder
+        hit = {"box": _hit_box, "cylinder": _hit_cylinder, "cup": _hit_cup}[obj.shape]
         merge(hit(o, D, pose, np.asarray(obj.size)), object_label(k))
     z = t.reshape(H, W)
     if noise is not None:

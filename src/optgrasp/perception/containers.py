@@ -1,0 +1,74 @@
+"""Containers: the surfaces of a bowl, a pot or a cup seen round its open inside.
+
+From above, the camera sees into an open container: its inner floor (lower
+than the candidates above the table, or the table height itself) appears in
+the image as a hole in the object pixels, ringed by the container's front
+outer wall and its inner back wall. The image-grid segmentation cuts that
+ring in two at the front rim (a depth jump: the rim hides part of the inside)
+and the footprint grid sees only a thin circle. Convex objects cannot make
+such a hole: the union of two convex silhouettes has none, so an enclosed
+hole whose pixels are seen (valid, low) is looked through, into one object.
+The surfaces round it whose tops agree (the rim is at one height) and those
+inside it are one object.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def container_roots(labels: np.ndarray, low: np.ndarray, tops: np.ndarray, *,
+                    bridge: int = 2, min_seen: float = 0.5, min_contact: float = 0.1,
+                    rim_tol: float = 0.02, inside: float = 0.8) -> list[int]:
+    """For each piece, the piece it is joined to as one container (itself if none).
+
+    ``labels`` (h, w) holds piece index + 1 on the image work grid (0: not an
+    object pixel), ``low`` (h, w) the pixels seen below the object pixels (at
+    or under the candidate margin), ``tops`` each piece's top height (m). A
+    hole is a 4-connected region of non-object pixels enclosed by object pixels,
+    of at least ``min_hole`` pixels, ``min_seen`` of them ``low``. Its walls are the
+    pieces holding at least ``min_contact`` of the object pixels within two pixels
+    round it (and the hole's islands); when there are two or more and their tops are within
+    ``rim_tol`` (m), they are joined with the pieces that have ``inside`` of their
+    pixels in the hole's islands.
+    """
+    n = tops.size
+    parent = list(range(n))
+    mask = labels > 0
+    # a wall broken by a gap of a few pixels (lost at the rim's depth edges) still encloses
+    closed = ndimage.binary_closing(mask, _EIGHT, iterations=bridge) | mask
+    holes, n_holes = ndimage.label(ndimage.binary_fill_holes(closed) & ~closed)
+    if n_holes == 0:
+        return parent
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    for h, box in enumerate(ndimage.find_objects(holes), start=1):
+        pad = 2 * bridge + 2
+        box = tuple(slice(max(sl.start - pad, 0), sl.stop + pad) for sl in box)
+        hole = holes[box] == h
+        if low[box][hole].mean() < min_seen or not ndimage.binary_erosion(
+                hole, _EIGHT, iterations=bridge + 1).any():
+            continue
+        lab = labels[box]
+        region = ndimage.binary_fill_holes(hole)  # the hole with its islands
+        ring = ndimage.binary_dilation(region, _EIGHT, iterations=bridge + 1) & ~region & (lab > 0)
+        contact = np.bincount(lab[ring], minlength=n + 1)[1:]
+        walls = np.flatnonzero(contact >= min_contact * max(ring.sum(), 1))
+        if walls.size < 2 or np.ptp(tops[walls]) > rim_tol:
+            continue
+        within = np.bincount(lab[region & (lab > 0)], minlength=n + 1)[1:]
+        inner = np.flatnonzero(within >= inside * np.maximum(sizes[1:], 1))
+        members = np.union1d(walls, inner)
+        root = _find(parent, int(members[0]))
+        for m in members[1:]:
+            parent[_find(parent, int(m))] = root
+    return [_find(parent, i) for i in range(n)]
+
+
+def _find(parent: list[int], i: int) -> int:
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
