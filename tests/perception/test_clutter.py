@@ -98,3 +98,20 @@ def test_an_object_standing_between_two_others_does_not_join_them():
 def test_the_pieces_either_side_of_an_object_lying_across_them_are_joined():
     # the middle one rests on them (its lowest points at their top): one object under it
     assert len(_fragments_case(0.0, 0.16, 0.165)) == 2
+
+
+def test_the_lower_box_top_showing_round_an_upper_one_is_the_lower_ones():
+    # the upper box covers most of the lower one's top; the strip of that top left in view is
+    # at the upper box's bottom height, and must not widen the upper box's footprint
+    base = SceneObject("base", "box", (0.148, 0.101, 0.09), 0.62, 0.05, 0.38)
+    top = SceneObject("top", "box", (0.099, 0.061, 0.044), 0.62, 0.05, 0.77, z=0.75 + 0.09)
+    scene = make_scene([base, top], rng=417)
+    objects = perceive(scene.cloud).objects
+    assert len(objects) == 2
+    low, high = sorted(objects, key=lambda o: o.bottom)
+    assert objects[high.supported_by] is low
+    assert high.bottom == pytest.approx(0.09, abs=0.006)
+    np.testing.assert_allclose(np.sort(high.extents[:2]), [0.061, 0.099], atol=0.012)
+    assert np.linalg.norm(high.box_centre - scene.poses[1][:3, 3]) < 0.015
+    below = (scene.labels == object_label(0)).reshape(-1)
+    assert below[high.indices].mean() < 0.02

@@ -632,5 +632,36 @@ def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = 
         raise InvalidInput(f"unknown object method {method!r} (use 'clusters' or 'thesis')")
     if method == "thesis":
         return [make_object(cloud, g, plane) for g in groups]
+    relations = stacking(cloud, plane, groups, signed)
+    if any(k is not None for _, k in relations):
+        groups = _below_support(cloud, plane, groups, signed, relations)
+        relations = stacking(cloud, plane, groups, signed)
     return [make_object(cloud, g, plane, bottom=b, supported_by=k)
-            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed), strict=True)]
+            for g, (b, k) in zip(groups, relations, strict=True)]
+
+
+def _below_support(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
+                   signed: np.ndarray | None, relations: list[tuple[float, int | None]],
+                   ) -> list[np.ndarray]:
+    """The groups with the points of an object standing on another that lie no higher than
+    its bottom (the top of the one below) plus :data:`HEIGHT_FLOOR` (the depth noise of a
+    top) given to the one below, largest first.
+
+    Where the faces of a stack are flush, or the top of the lower object shows round the
+    upper one, the footprint grid cannot tell the lower object's points from the upper
+    one's; but nothing of an object is below its support, and what is at the support's
+    height is the support's top face (the upper object's faces only touch it).
+    """
+    groups = list(groups)
+    for a in sorted(range(len(groups)), key=lambda i: -relations[i][0]):
+        bottom, b = relations[a]
+        if b is None:
+            continue
+        g = groups[a]
+        h = plane.signed_distance(cloud.flat[g]) if signed is None else signed[g]
+        low = h < bottom + HEIGHT_FLOOR
+        if low.any() and np.count_nonzero(~low) >= 3:
+            groups[b] = np.sort(np.concatenate([groups[b], g[low]]))
+            groups[a] = g[~low]
+    groups.sort(key=lambda g: -g.size)
+    return groups
