@@ -37,22 +37,30 @@ def container_roots(labels: np.ndarray, low: np.ndarray, tops: np.ndarray, *,
     """
     n = tops.size
     parent = list(range(n))
+    rows, cols = np.flatnonzero((labels > 0).any(axis=1)), np.flatnonzero((labels > 0).any(axis=0))
+    if rows.size == 0:
+        return parent
+    pad = 2 * bridge + 3  # the work is confined to the object pixels' bounding box and this
+    win = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1),
+           slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+    labels, low = labels[win], low[win]
     mask = labels > 0
     # a wall broken by a gap of a few pixels (lost at the rim's depth edges) still encloses
     closed = ndimage.binary_closing(mask, _EIGHT, iterations=bridge) | mask
-    holes, n_holes = ndimage.label(ndimage.binary_fill_holes(closed) & ~closed)
-    if n_holes == 0:
+    holes = _enclosed(~closed)
+    if not holes.any():
         return parent
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
     for h, box in enumerate(ndimage.find_objects(holes), start=1):
-        pad = 2 * bridge + 2
+        if box is None:
+            continue
         box = tuple(slice(max(sl.start - pad, 0), sl.stop + pad) for sl in box)
         hole = holes[box] == h
         if low[box][hole].mean() < min_seen or not ndimage.binary_erosion(
                 hole, _EIGHT, iterations=bridge + 1).any():
             continue
         lab = labels[box]
-        region = ndimage.binary_fill_holes(hole)  # the hole with its islands
+        region = hole | (_enclosed(~hole) > 0)  # the hole with its islands
         ring = ndimage.binary_dilation(region, _EIGHT, iterations=bridge + 1) & ~region & (lab > 0)
         contact = np.bincount(lab[ring], minlength=n + 1)[1:]
         walls = np.flatnonzero(contact >= min_contact * max(ring.sum(), 1))
@@ -65,6 +73,22 @@ def container_roots(labels: np.ndarray, low: np.ndarray, tops: np.ndarray, *,
         for m in members[1:]:
             parent[_find(parent, int(m))] = root
     return [_find(parent, i) for i in range(n)]
+
+
+def _enclosed(free: np.ndarray) -> np.ndarray:
+    """Labels (1, 2, ...) of the 4-connected regions of ``free`` that do not touch the
+    border of the array, 0 elsewhere."""
+    lab, n = ndimage.label(free)
+    if n == 0:
+        return lab
+    edge = np.zeros(n + 1, dtype=bool)
+    for side in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
+        edge[side] = True
+    keep = ~edge
+    keep[0] = False
+    new = np.zeros(n + 1, dtype=np.int64)
+    new[keep] = np.arange(1, int(keep.sum()) + 1)
+    return new[lab]
 
 
 def _find(parent: list[int], i: int) -> int:
