@@ -115,3 +115,19 @@ def test_the_lower_box_top_showing_round_an_upper_one_is_the_lower_ones():
     assert np.linalg.norm(high.box_centre - scene.poses[1][:3, 3]) < 0.015
     below = (scene.labels == object_label(0)).reshape(-1)
     assert below[high.indices].mean() < 0.02
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_face_seen_under_a_box_lying_across_another_is_not_the_upper_boxs(seed):
+    # a box lying across a narrow upright one (on a flat base) overhangs it toward the camera:
+    # the upright box's front face, below and under the overhang, is not the upper box's
+    base = SceneObject("base", "box", (0.26, 0.18, 0.06), 0.62, 0.0)
+    upright = SceneObject("upright", "box", (0.06, 0.16, 0.15), 0.66, 0.0, z=0.81)
+    across = SceneObject("across", "box", (0.20, 0.12, 0.05), 0.64, 0.0, 0.1, z=0.96)
+    scene = make_scene([base, upright, across], rng=seed)
+    objects = perceive(scene.cloud).objects
+    top = scene.labels == object_label(2)
+    found = max(objects, key=lambda o: (o.mask(top.shape) & top).sum())
+    mask = found.mask(top.shape)
+    assert (mask & top).sum() / (mask | top).sum() > 0.95
+    assert (mask & (scene.labels == object_label(1))).sum() < 0.05 * mask.sum()

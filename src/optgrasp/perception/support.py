@@ -93,20 +93,25 @@ def percentiles(values: list[np.ndarray], q: float) -> np.ndarray:
 
 
 def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
-                  rest_gap: float = 0.02) -> list[int]:
+                  rest_gap: float = 0.02, below_gap: float = 0.01) -> list[int]:
     """For each segment, the segment it is a piece of (itself if none).
 
     Segment ``a`` is a piece of a larger segment ``b`` when at least
     ``min_over`` of its footprint lies over ``b``'s (grown by ``margin``) and
     it reaches more than ``rest_gap`` below ``b``'s top: it does not rest on
-    ``b``, it is another surface of the same object.
+    ``b``, it is another surface of the same object; unless it lies below ``b``
+    (its top not ``below_gap`` above ``b``'s lowest points): then ``b`` stands on it
+    and overhangs it (a box lying across a smaller one hides the smaller one's top, and
+    the face seen below it is the smaller box's).
     """
     n = len(layout.uv)
     parent = list(range(n))
     order = np.argsort(-layout.sizes, kind="stable")
     for ia, a in enumerate(order):
         for b in order[:ia]:
-            if layout.low[a] < layout.top[b] - rest_gap and layout.over(a, b, margin) >= min_over:
+            if layout.low[a] < layout.top[b] - rest_gap \
+                    and layout.top[a] > layout.low[b] + below_gap \
+                    and layout.over(a, b, margin) >= min_over:
                 parent[a] = _root(parent, b)
                 break
     return [_root(parent, k) for k in range(n)]
