@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from optgrasp.perception import perceive
-from optgrasp.perception.containers import container_roots
+from optgrasp.perception.containers import circle_fit, container_roots, one_cylinder
 from optgrasp.perception.synthetic import SceneObject, make_scene, object_label
 
 
@@ -67,3 +67,47 @@ def test_a_pot_and_a_bowl_are_one_object_each(seed):
         assert (best.mask(gt.shape) & gt).sum() > 0.5 * gt.sum()
         np.testing.assert_allclose(np.sort(best.extents[:2]), np.sort(obj.size[:2]), atol=0.012)
         assert best.height == pytest.approx(obj.size[2], abs=0.008)
+
+
+def _arc(c, r, a0, a1, n=200, noise=0.0015, seed=0):
+    a = np.linspace(a0, a1, n)
+    rng = np.random.default_rng(seed)
+    rr = r + noise * rng.standard_normal(n)
+    return np.stack([c[0] + rr * np.cos(a), c[1] + rr * np.sin(a)], axis=1)
+
+
+def test_circle_fit_recovers_a_noisy_arc():
+    c, r, rms = circle_fit(_arc((0.6, 0.1), 0.035, 0.3, 2.5))
+    np.testing.assert_allclose(c, [0.6, 0.1], atol=0.003)
+    assert r == pytest.approx(0.035, abs=0.003) and rms < 0.002
+
+
+def test_the_front_outside_and_the_back_inside_of_a_cup_are_one_cylinder():
+    front = _arc((0.6, 0.0), 0.040, np.pi / 2, 3 * np.pi / 2)  # outer wall, toward the camera
+    back = _arc((0.6, 0.0), 0.036, -np.pi / 2 + 0.3, np.pi / 2 - 0.3, seed=1)  # inner wall
+    assert one_cylinder(front, back)
+
+
+def test_two_cans_side_by_side_or_two_box_faces_are_not_one_cylinder():
+    a = _arc((0.6, 0.0), 0.035, np.pi / 2, 3 * np.pi / 2)
+    b = _arc((0.6, 0.07), 0.035, np.pi / 2, 3 * np.pi / 2, seed=1)
+    assert not one_cylinder(a, b)
+    t = np.linspace(0, 0.08, 100)[:, None]
+    face1 = np.array([0.6, 0.0]) + t * [0.0, 1.0]
+    face2 = np.array([0.6, 0.0]) + t * [1.0, 0.0]  # a box's corner: two faces at 90 deg
+    assert not one_cylinder(face1, face2)
+    # one arc alone (a third of a can) does not go round far enough to say
+    assert not one_cylinder(_arc((0.6, 0.0), 0.035, 0.0, 1.0), _arc((0.6, 0.0), 0.035, 1.0, 2.0))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_deep_cup_whose_floor_is_hidden_is_one_object(seed):
+    cup = SceneObject("cup", "cup", (0.08, 0.08, 0.10), 0.60, -0.15)
+    scene = make_scene([cup, SceneObject("box", "box", (0.10, 0.06, 0.12), 0.62, 0.05)],
+                       rng=seed)
+    found = perceive(scene.cloud).objects
+    assert len(found) == 2
+    gt = scene.labels == object_label(0)
+    best = max(found, key=lambda o: (o.mask(gt.shape) & gt).sum())
+    assert (best.mask(gt.shape) & gt).sum() / (best.mask(gt.shape) | gt).sum() > 0.85
+    assert best.shape == "cylinder" and best.radius == pytest.approx(0.04, abs=0.005)

@@ -96,3 +96,46 @@ def _find(parent: list[int], i: int) -> int:
         parent[i] = parent[parent[i]]
         i = parent[i]
     return i
+
+
+def image_neighbours(labels: np.ndarray, reach: int = 2) -> set[tuple[int, int]]:
+    """Pairs (a, b), a < b, of pieces (``labels`` = index + 1 on the work grid, 0 none) whose
+    pixels come within ``reach`` pixels of each other along a row or a column."""
+    pairs = []
+    for d in range(1, reach + 1):
+        for a, b in ((labels[d:], labels[:-d]), (labels[:, d:], labels[:, :-d])):
+            x = (a != b) & (a > 0) & (b > 0)
+            pairs.append(np.stack([np.minimum(a[x], b[x]), np.maximum(a[x], b[x])], axis=1))
+    both = np.unique(np.concatenate(pairs), axis=0) - 1
+    return set(map(tuple, both.tolist()))
+
+
+def circle_fit(uv: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Least-squares circle (algebraic fit) through 2-D points: centre, radius and RMS of the
+    points' distances from it (m)."""
+    x, y = uv[:, 0] - uv[:, 0].mean(), uv[:, 1] - uv[:, 1].mean()
+    A = np.stack([x, y, np.ones_like(x)], axis=1)
+    sol, *_ = np.linalg.lstsq(A, x * x + y * y, rcond=None)
+    c = sol[:2] / 2
+    r = float(np.sqrt(max(sol[2] + c @ c, 0.0)))
+    rms = float(np.sqrt(np.mean((np.hypot(x - c[0], y - c[1]) - r) ** 2)))
+    return c + uv.mean(axis=0), r, rms
+
+
+def one_cylinder(uv_a: np.ndarray, uv_b: np.ndarray, *, max_radius: float = 0.15,
+                 max_rms: float = 0.004, min_span: float = np.pi) -> bool:
+    """Whether two footprints (plane coordinates, m) lie on one circle: one least-squares
+    circle of radius at most ``max_radius`` fits their union within ``max_rms``, and
+    together they go round at least ``min_span`` (rad) of it (the front of a cup's outer
+    wall and the back of its inner wall seen over the rim; two objects side by side lie
+    on no one circle)."""
+    q = np.concatenate([uv_a[:: max(1, uv_a.shape[0] // 200)],
+                        uv_b[:: max(1, uv_b.shape[0] // 200)]])
+    if q.shape[0] < 10 or np.ptp(q, axis=0).max() > 2 * max_radius:
+        return False
+    c, r, rms = circle_fit(q)
+    if not (0 < r <= max_radius and rms <= max_rms):
+        return False
+    ang = np.sort(np.arctan2(q[:, 1] - c[1], q[:, 0] - c[0]))
+    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))
+    return bool(2 * np.pi - gaps.max() >= min_span)

@@ -20,7 +20,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
-from optgrasp.perception.containers import container_roots
+from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
@@ -35,6 +35,8 @@ MIN_WIDTH = 0.015
 #: the least share of an object's image pixels that are inside it (all four neighbours in it):
 #: a streak of mixed pixels along an occluding edge, one or two pixels wide, has none
 MIN_INTERIOR = 0.2
+#: how far apart (m) the tops of two surfaces of one container may be (its rim)
+RIM_TOL = 0.02
 
 
 @dataclass(frozen=True, eq=False)
@@ -421,9 +423,11 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
 
 
 def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
-                     k: int) -> list[tuple]:
+                     k: int, min_points_piece: int = 40) -> list[tuple]:
     """Join the surfaces round the open inside of a container (:func:`container_roots`), on
-    the work grid (every ``k``-th pixel)."""
+    the work grid (every ``k``-th pixel), and the neighbours in the image with one top whose
+    footprints lie on one circle (:func:`one_cylinder`; both of at least ``min_points_piece``
+    full-resolution points)."""
     H, W = cloud.shape
     labels = np.zeros((-(-H // k), -(-W // k)), dtype=np.int64)
     for j, (g, _, _, _) in enumerate(pieces):
@@ -432,7 +436,15 @@ def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, marg
     with np.errstate(invalid="ignore"):
         low = np.abs(sw) <= margin
     tops = percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
-    return _merge_roots(pieces, container_roots(labels, low, tops))
+    root = container_roots(labels, low, tops)
+    sizes = np.array([g.size for g, _, _, _ in pieces])
+    for a, b in sorted(image_neighbours(labels)):
+        if root[a] != root[b] and min(sizes[a], sizes[b]) * k * k >= min_points_piece \
+                and abs(tops[a] - tops[b]) <= RIM_TOL \
+                and one_cylinder(pieces[a][1], pieces[b][1]):
+            ra, rb = root[a], root[b]
+            root = [ra if r == rb else r for r in root]
+    return _merge_roots(pieces, root)
 
 
 def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
