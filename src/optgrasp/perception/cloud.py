@@ -128,7 +128,10 @@ class PointCloud:
     @cached_property
     def valid(self) -> np.ndarray:
         """Boolean mask, shaped like the grid, of points with finite coordinates."""
-        return ~np.isnan(self.points).any(axis=-1)
+        p = self.points
+        # one NaN test of the coordinates' sum (NaN if any is; inf is rejected on creation)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return ~np.isnan(p[..., 0] + p[..., 1] + p[..., 2])
 
     @cached_property
     def valid_indices(self) -> np.ndarray:
