@@ -101,6 +101,10 @@ def _find(parent: list[int], i: int) -> int:
 def image_neighbours(labels: np.ndarray, reach: int = 2) -> set[tuple[int, int]]:
     """Pairs (a, b), a < b, of pieces (``labels`` = index + 1 on the work grid, 0 none) whose
     pixels come within ``reach`` pixels of each other along a row or a column."""
+    rows, cols = np.flatnonzero((labels > 0).any(axis=1)), np.flatnonzero((labels > 0).any(axis=0))
+    if rows.size == 0:
+        return set()
+    labels = labels[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
     pairs = []
     for d in range(1, reach + 1):
         for a, b in ((labels[d:], labels[:-d]), (labels[:, d:], labels[:, :-d])):

@@ -213,6 +213,7 @@ def segment_objects(
     if cells is None and len(pieces) > 1:
         pieces = _join_containers(pieces, cloud, s, margin, k)
         pieces = _join_nested(pieces, s)
+        pieces = _join_cylinders(pieces, cloud, s, k)
     interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
@@ -422,24 +423,41 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     return [g for g in np.split(idx[order], bounds) if g.size]
 
 
-def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
-                     k: int, min_points_piece: int = 40) -> list[tuple]:
-    """Join the surfaces round the open inside of a container (:func:`container_roots`), on
-    the work grid (every ``k``-th pixel), and the neighbours in the image with one top whose
-    footprints lie on one circle (:func:`one_cylinder`; both of at least ``min_points_piece``
-    full-resolution points)."""
-    H, W = cloud.shape
+def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.ndarray:
+    """Piece index + 1 of each pixel of the work grid (every ``k``-th pixel; 0 for none)."""
+    H, W = shape
     labels = np.zeros((-(-H // k), -(-W // k)), dtype=np.int64)
-    for j, (g, _, _, _) in enumerate(pieces):
-        labels[g // W // k, g % W // k] = j + 1
-    sw = s.reshape(H, W)[::k, ::k]
+    flat = np.concatenate([g for g, _, _, _ in pieces])
+    sizes = np.array([g.size for g, _, _, _ in pieces])
+    labels[flat // W // k, flat % W // k] = np.repeat(np.arange(1, len(pieces) + 1), sizes)
+    return labels
+
+
+def _piece_tops(pieces: list[tuple], s: np.ndarray) -> np.ndarray:
+    return percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
+
+
+def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
+                     k: int) -> list[tuple]:
+    """Join the surfaces round the open inside of a container (:func:`container_roots`), on
+    the work grid (every ``k``-th pixel)."""
+    sw = s.reshape(cloud.shape)[::k, ::k]
     with np.errstate(invalid="ignore"):
         low = np.abs(sw) <= margin
-    tops = percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
-    root = container_roots(labels, low, tops)
-    sizes = np.array([g.size for g, _, _, _ in pieces])
-    for a, b in sorted(image_neighbours(labels)):
-        if root[a] != root[b] and min(sizes[a], sizes[b]) * k * k >= min_points_piece \
+    root = container_roots(_piece_labels(pieces, cloud.shape, k), low, _piece_tops(pieces, s))
+    return _merge_roots(pieces, root)
+
+
+def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: int,
+                    min_points_piece: int = 40) -> list[tuple]:
+    """Join the neighbours in the image (work grid, every ``k``-th pixel) whose tops are within
+    :data:`RIM_TOL` and whose footprints lie on one circle (:func:`one_cylinder`), both of at
+    least ``min_points_piece`` full-resolution points: the outside and the inside of a cup."""
+    tops = _piece_tops(pieces, s)
+    sizes = np.array([g.size for g, _, _, _ in pieces]) * k * k
+    root = list(range(len(pieces)))
+    for a, b in sorted(image_neighbours(_piece_labels(pieces, cloud.shape, k))):
+        if root[a] != root[b] and min(sizes[a], sizes[b]) >= min_points_piece \
                 and abs(tops[a] - tops[b]) <= RIM_TOL \
                 and one_cylinder(pieces[a][1], pieces[b][1]):
             ra, rb = root[a], root[b]
