@@ -5,7 +5,10 @@ plane; an object is kept when most of its points project inside the convex
 hull of the table inliers (a polygonal prism). They are clustered on an occupancy grid of the
 table plane (Euclidean clustering at the grid's resolution); a cluster whose footprint
 has a narrow neck (two objects touching at a corner or an edge) is split
-where an erosion of the footprint separates it into substantial parts.
+where an erosion of the footprint separates it into substantial parts. On an
+organized cloud the clusters are cut further into the image grid's surfaces and
+the surfaces of one object joined again (containers, nested pieces, cups); an
+object standing on another gives it the points at or below its support's top.
 """
 
 from __future__ import annotations
@@ -185,8 +188,12 @@ def segment_objects(
     (depth jumps, concave creases, colour edges; ``grid_options`` go to
     :func:`~optgrasp.perception.grid.grid_segments`), computed on every
     ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
-    and a piece lying over a larger one and reaching below its top is joined to
-    it (:func:`~optgrasp.perception.support.nested_pieces`). ``"footprint"``
+    and pieces of one object are joined: those round a container's seen inside
+    (:func:`~optgrasp.perception.containers.container_roots`), a piece lying over a
+    larger one and reaching below its top but not wholly below it
+    (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one
+    top on one circle, the outside and inside of a cup
+    (:func:`~optgrasp.perception.containers.one_cylinder`). ``"footprint"``
     keeps the footprint clusters alone.
     """
     _check_segmentation(cloud, plane, margin, max_height, cell, segmentation, stride)
