@@ -480,9 +480,12 @@ def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
 
 def _merge_roots(pieces: list[tuple], root: list[int]) -> list[tuple]:
     """One piece per root: the pieces with that root concatenated (label of the first)."""
+    by_root: dict[int, list[int]] = {}
+    for k, r in enumerate(root):
+        by_root.setdefault(r, []).append(k)
     out = []
-    for r in sorted(set(root)):
-        members = [pieces[k] for k in range(len(pieces)) if root[k] == r]
+    for r in sorted(by_root):
+        members = [pieces[k] for k in by_root[r]]
         if len(members) == 1:
             out.append(members[0])
             continue
