@@ -110,7 +110,9 @@ def test_the_lower_box_top_showing_round_an_upper_one_is_the_lower_ones():
     assert len(objects) == 2
     low, high = sorted(objects, key=lambda o: o.bottom)
     assert objects[high.supported_by] is low
+    assert low.height == pytest.approx(0.09, abs=0.006)
     assert high.bottom == pytest.approx(0.09, abs=0.006)
+    assert high.height == pytest.approx(0.044, abs=0.006)
     np.testing.assert_allclose(np.sort(high.extents[:2]), [0.061, 0.099], atol=0.012)
     assert np.linalg.norm(high.box_centre - scene.poses[1][:3, 3]) < 0.015
     below = (scene.labels == object_label(0)).reshape(-1)
