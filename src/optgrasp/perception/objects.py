@@ -5,7 +5,10 @@ plane; an object is kept when most of its points project inside the convex
 hull of the table inliers (a polygonal prism). They are clustered on an occupancy grid of the
 table plane (Euclidean clustering at the grid's resolution); a cluster whose footprint
 has a narrow neck (two objects touching at a corner or an edge) is split
-where an erosion of the footprint separates it into substantial parts.
+where an erosion of the footprint separates it into substantial parts. On an
+organized cloud the clusters are cut further into the image grid's surfaces and
+the surfaces of one object joined again (containers, nested pieces, cups); an
+object standing on another gives it the points at or below its support's top.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
@@ -34,6 +38,8 @@ MIN_WIDTH = 0.015
 #: the least share of an object's image pixels that are inside it (all four neighbours in it):
 #: a streak of mixed pixels along an occluding edge, one or two pixels wide, has none
 MIN_INTERIOR = 0.2
+#: how far apart (m) the tops of two surfaces of one container may be (its rim)
+RIM_TOL = 0.02
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,8 +188,12 @@ def segment_objects(
     (depth jumps, concave creases, colour edges; ``grid_options`` go to
     :func:`~optgrasp.perception.grid.grid_segments`), computed on every
     ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
-    and a piece lying over a larger one and reaching below its top is joined to
-    it (:func:`~optgrasp.perception.support.nested_pieces`). ``"footprint"``
+    and pieces of one object are joined: those round a container's seen inside
+    (:func:`~optgrasp.perception.containers.container_roots`), a piece lying over a
+    larger one and reaching below its top but not wholly below it
+    (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one
+    top on one circle, the outside and inside of a cup
+    (:func:`~optgrasp.perception.containers.one_cylinder`). ``"footprint"``
     keeps the footprint clusters alone.
     """
     _check_segmentation(cloud, plane, margin, max_height, cell, segmentation, stride)
@@ -208,7 +218,9 @@ def segment_objects(
                                            grid_options or {})
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
     if cells is None and len(pieces) > 1:
+        pieces = _join_containers(pieces, cloud, s, margin, k)
         pieces = _join_nested(pieces, s)
+        pieces = _join_cylinders(pieces, cloud, s, k)
     interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
@@ -418,13 +430,62 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     return [g for g in np.split(idx[order], bounds) if g.size]
 
 
+def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.ndarray:
+    """Piece index + 1 of each pixel of the work grid (every ``k``-th pixel; 0 for none)."""
+    H, W = shape
+    labels = np.zeros((-(-H // k), -(-W // k)), dtype=np.int64)
+    flat = np.concatenate([g for g, _, _, _ in pieces])
+    sizes = np.array([g.size for g, _, _, _ in pieces])
+    labels[flat // W // k, flat % W // k] = np.repeat(np.arange(1, len(pieces) + 1), sizes)
+    return labels
+
+
+def _piece_tops(pieces: list[tuple], s: np.ndarray) -> np.ndarray:
+    return percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
+
+
+def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
+                     k: int) -> list[tuple]:
+    """Join the surfaces round the open inside of a container (:func:`container_roots`), on
+    the work grid (every ``k``-th pixel)."""
+    sw = s.reshape(cloud.shape)[::k, ::k]
+    with np.errstate(invalid="ignore"):
+        low = np.abs(sw) <= margin
+    root = container_roots(_piece_labels(pieces, cloud.shape, k), low, _piece_tops(pieces, s))
+    return _merge_roots(pieces, root)
+
+
+def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: int,
+                    min_points_piece: int = 40) -> list[tuple]:
+    """Join the neighbours in the image (work grid, every ``k``-th pixel) whose tops are within
+    :data:`RIM_TOL` and whose footprints lie on one circle (:func:`one_cylinder`), both of at
+    least ``min_points_piece`` full-resolution points: the outside and the inside of a cup."""
+    tops = _piece_tops(pieces, s)
+    sizes = np.array([g.size for g, _, _, _ in pieces]) * k * k
+    root = list(range(len(pieces)))
+    for a, b in sorted(image_neighbours(_piece_labels(pieces, cloud.shape, k))):
+        if root[a] != root[b] and min(sizes[a], sizes[b]) >= min_points_piece \
+                and abs(tops[a] - tops[b]) <= RIM_TOL \
+                and one_cylinder(pieces[a][1], pieces[b][1]):
+            ra, rb = root[a], root[b]
+            root = [ra if r == rb else r for r in root]
+    return _merge_roots(pieces, root)
+
+
 def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
     """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
     layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
-    root = nested_pieces(layout)
+    return _merge_roots(pieces, nested_pieces(layout))
+
+
+def _merge_roots(pieces: list[tuple], root: list[int]) -> list[tuple]:
+    """One piece per root: the pieces with that root concatenated (label of the first)."""
+    by_root: dict[int, list[int]] = {}
+    for k, r in enumerate(root):
+        by_root.setdefault(r, []).append(k)
     out = []
-    for r in sorted(set(root)):
-        members = [pieces[k] for k in range(len(pieces)) if root[k] == r]
+    for r in sorted(by_root):
+        members = [pieces[k] for k in by_root[r]]
         if len(members) == 1:
             out.append(members[0])
             continue
@@ -611,5 +672,36 @@ def detect_objects(cloud: PointCloud, plane: Plane, signed: np.ndarray | None = 
         raise InvalidInput(f"unknown object method {method!r} (use 'clusters' or 'thesis')")
     if method == "thesis":
         return [make_object(cloud, g, plane) for g in groups]
+    relations = stacking(cloud, plane, groups, signed)
+    if any(k is not None for _, k in relations):
+        groups = _below_support(cloud, plane, groups, signed, relations)
+        relations = stacking(cloud, plane, groups, signed)
     return [make_object(cloud, g, plane, bottom=b, supported_by=k)
-            for g, (b, k) in zip(groups, stacking(cloud, plane, groups, signed), strict=True)]
+            for g, (b, k) in zip(groups, relations, strict=True)]
+
+
+def _below_support(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
+                   signed: np.ndarray | None, relations: list[tuple[float, int | None]],
+                   ) -> list[np.ndarray]:
+    """The groups with the points of an object standing on another that lie no higher than
+    its bottom (the top of the one below) plus :data:`HEIGHT_FLOOR` (the depth noise of a
+    top) given to the one below, largest first.
+
+    Where the faces of a stack are flush, or the top of the lower object shows round the
+    upper one, the footprint grid cannot tell the lower object's points from the upper
+    one's; but nothing of an object is below its support, and what is at the support's
+    height is the support's top face (the upper object's faces only touch it).
+    """
+    groups = list(groups)
+    for a in sorted(range(len(groups)), key=lambda i: -relations[i][0]):
+        bottom, b = relations[a]
+        if b is None:
+            continue
+        g = groups[a]
+        h = plane.signed_distance(cloud.flat[g]) if signed is None else signed[g]
+        low = h < bottom + HEIGHT_FLOOR
+        if low.any() and np.count_nonzero(~low) >= 3:
+            groups[b] = np.sort(np.concatenate([groups[b], g[low]]))
+            groups[a] = g[~low]
+    groups.sort(key=lambda g: -g.size)
+    return groups
