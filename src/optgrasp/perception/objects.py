@@ -188,12 +188,7 @@ def segment_objects(
     (depth jumps, concave creases, colour edges; ``grid_options`` go to
     :func:`~optgrasp.perception.grid.grid_segments`), computed on every
     ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
-    and pieces of one object are joined: those round a container's seen inside
-    (:func:`~optgrasp.perception.containers.container_roots`), a piece lying over a
-    larger one and reaching below its top but not wholly below it
-    (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one
-    top on one circle, the outside and inside of a cup
-    (:func:`~optgrasp.perception.containers.one_cylinder`). ``"footprint"``
+    and the pieces of one object joined (:func:`_join_pieces`). ``"footprint"``
     keeps the footprint clusters alone.
     """
     _check_segmentation(cloud, plane, margin, max_height, cell, segmentation, stride)
@@ -218,15 +213,25 @@ def segment_objects(
                                            grid_options or {})
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
     if cells is None and len(pieces) > 1:
-        pieces = _join_containers(pieces, cloud, s, margin, k)
-        pieces = _join_nested(pieces, s)
-        pieces = _join_cylinders(pieces, cloud, s, k)
+        pieces = _join_pieces(pieces, cloud, s, margin, k)
     interior = _image_interior(cloud, cand, point_label, k)
     keep = [(g, u) for g, u, lab, ins in pieces
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
                           min_inside, margin)
             and (interior is None or interior[g].mean() >= MIN_INTERIOR)]
     return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
+
+
+def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
+    """The image-grid pieces of one object joined: those round a container's seen inside
+    (:func:`~optgrasp.perception.containers.container_roots`), a piece lying over a larger
+    one and reaching below its top but not wholly below it
+    (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one top
+    on one circle, the outside and inside of a cup
+    (:func:`~optgrasp.perception.containers.one_cylinder`)."""
+    pieces = _join_containers(pieces, cloud, s, margin, k)
+    pieces = _join_nested(pieces, s)
+    return _join_cylinders(pieces, cloud, s, k)
 
 
 def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
