@@ -73,7 +73,8 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
     bin). The ways there (:func:`_ways_there`): straight, raised and across, through the
     ready posture, or along a route searched with the object in the hand; the ways home:
     straight, back through ``q_start``, or along a searched route
-    (:func:`~optgrasp.motion.route.find_route`). The first pair that is clear of the table,
+    (:func:`~optgrasp.motion.route.find_route`, searched only when a pair needs it: after the
+    first way there failed with the other two). The first pair that is clear of the table,
     the obstacles and the bin's walls (:func:`walls_hit`), else the first tried."""
 
     settings = MotionSettings() if settings is None else settings
@@ -91,13 +92,19 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
         q_out = place.q_preplace  # checked by plan_place
     steps.append(Waypoint(q_out, "lift_out", near=True, object_shapes=OBJECT_NONE))
     # the ways home: through the ready posture, back over the table first, or searched
+    # (only once the two before it failed with the first way there: a search costs seconds)
     ready = [] if q_ready is None else [_wp(q_ready, "ready")]
-    backs = [[*ready, _wp(q_home, "home")], [_wp(q_start, "back"), *ready, _wp(q_home, "home")]]
-    searched = find_route(robot, steps[-1].q, q_home, table=table, obstacles=obstacles,
-                          target=place.region.bounds(), motion=settings)
-    if searched.success:
-        backs.append([_wp(q, f"home{i + 1}") for i, q in enumerate(searched.vias)]
-                     + [_wp(q_home, "home")])
+    fixed = [[*ready, _wp(q_home, "home")], [_wp(q_start, "back"), *ready, _wp(q_home, "home")]]
+    searched = _Once(lambda: find_route(robot, steps[-1].q, q_home, table=table,
+                                        obstacles=obstacles, target=place.region.bounds(),
+                                        motion=settings))
+
+    def backs():
+        yield from fixed
+        if searched().success:
+            yield [_wp(q, f"home{i + 1}") for i, q in enumerate(searched().vias)] + \
+                [_wp(q_home, "home")]
+
     first, walls, why = None, place.region.walls(), []
     for k, (there, back) in enumerate(_ways(robot, q_start, place, table, settings, target,
                                              obstacles, q_ready, backs)):
@@ -110,9 +117,21 @@ def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
             traj = replace(traj, status="object_collision", message=hit)
         first = first or traj
         why.append(f"route {k + 1}: {traj.message}")
-    if not searched.success:
-        why.append(f"no searched way home: {searched.message}")
+    if searched.done and not searched().success:
+        why.append(f"no searched way home: {searched().message}")
     return replace(first, message="; ".join(why))
+
+
+class _Once:
+    """``fn()`` called on the first call only, its result kept; ``done`` once it ran."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.done, self.value = fn, False, None
+
+    def __call__(self):
+        if not self.done:
+            self.value, self.done = self.fn(), True
+        return self.value
 
 
 def _wp(q, name: str, carry: bool = False) -> Waypoint:
@@ -142,10 +161,10 @@ def _ways_there(robot, q_start, place, q_ready) -> list[list[Waypoint]]:
 
 
 def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, backs):
-    """Every (way there, way home) pair, then, only when asked for (the others failed), a
-    searched way there (the arm and the object in the hand clear of the table, the
-    obstacles and the arm itself) with each way home."""
-    yield from ((t, b) for t in _ways_there(robot, q_start, place, q_ready) for b in backs)
+    """Every (way there, way home) pair (``backs()`` yields the ways home), then, only when
+    asked for (the others failed), a searched way there (the arm and the object in the hand
+    clear of the table, the obstacles and the arm itself) with each way home."""
+    yield from ((t, b) for t in _ways_there(robot, q_start, place, q_ready) for b in backs())
     held = None
     if not arm_geometry_unavailable(robot):
         held = attached_box(arm_geometry(robot), target, q_start)
@@ -157,7 +176,7 @@ def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, ba
                     held=held, motion=settings)
     if to.success and len(to.vias):
         there = [_wp(q, f"carry_via{i + 1}", carry=True) for i, q in enumerate(to.vias)]
-        yield from ((there, b) for b in backs)
+        yield from ((there, b) for b in backs())
 
 
 def _vias_between(robot, q_a, q_b, n: int) -> list:
