@@ -101,10 +101,13 @@ def test_the_gripper_reads_back_in_the_servo_maps_frame(arm):
     after = arm.read_gripper()
     np.testing.assert_allclose(SIM.data.qpos[SIM.finger_qpos], finger_angle(0.0), atol=0.02)
     np.testing.assert_allclose(list(after.angle.values()), G.closed_rad, atol=0.03)
+    # the measured gap: closed on nothing, the fingertips meet
+    assert before.width == pytest.approx(0.10, abs=1e-6) and after.width < 0.003
     opened = arm.open_gripper()
     assert opened.goal_ticks == _goal_ticks(G.open_rad)
     arm.wait(0.5)
     np.testing.assert_allclose(list(arm.read_gripper().angle.values()), G.open_rad, atol=0.03)
+    assert arm.read_gripper().width == pytest.approx(0.10, abs=0.003)
 
 
 @pytest.fixture()
@@ -137,6 +140,7 @@ def test_fingers_blocked_by_an_object_stop_at_its_width(arm, weightless):
     after = arm.read_gripper()
     at_faces = arm._to_map(finger_angle(SIM.object_size[0]))  # 6.5 cm diameter
     assert after.ok
+    assert after.width == pytest.approx(SIM.object_size[0], abs=0.004)  # measured across it
     for sid in FINGER_IDS:
         assert after.angle[sid] == pytest.approx(at_faces, abs=0.03)
         assert before.angle[sid] - after.angle[sid] > 4 * FINGER_TRAVEL
@@ -186,7 +190,7 @@ def test_a_dead_finger_does_not_answer(arm):
     with pytest.raises(GripperError, match=rf"gripper: ID {dead} \(gripper\) no_reply") as err:
         arm.close_gripper()
     state = err.value.state
-    assert not state.ok and set(state.angle) == {alive}
+    assert not state.ok and set(state.angle) == {alive} and state.width is None
     assert [s.health for s in state.servos] == [ServoHealth.NO_REPLY, ServoHealth.OK]
     arm.wait(0.5)
     assert arm.read_gripper().angle[alive] == pytest.approx(G.closed_rad, abs=0.03)

@@ -10,7 +10,14 @@ mujoco = pytest.importorskip("mujoco")
 from optgrasp.errors import InvalidInput  # noqa: E402
 from optgrasp.perception.synthetic import CATALOGUE  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
-from optgrasp.sim.scene import PHYSICAL, build_scene, finger_angle, place_object, reset  # noqa: E402
+from optgrasp.sim.scene import (  # noqa: E402
+    PHYSICAL,
+    build_scene,
+    finger_angle,
+    finger_width,
+    place_object,
+    reset,
+)
 
 ROBOT = load_robot()
 SIM = build_scene(ROBOT, "juice box")
@@ -103,3 +110,11 @@ def test_bad_inputs_name_the_value():
         place_object(SIM, 0.4, 0.0, float("nan"))
     with pytest.raises(InvalidInput, match="gripper width 0.5 m"):
         finger_angle(0.5)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(0.0, 0.10), st.floats(0.0, 0.10))
+def test_the_measured_gap_is_the_inverse_of_the_finger_angle(w1, w2):
+    # each finger holds its half of its gap; the fingers' gap is the sum of the halves
+    gap = finger_width((finger_angle(w1), finger_angle(w2)))
+    assert gap == pytest.approx(0.5 * (w1 + w2), abs=1e-9)

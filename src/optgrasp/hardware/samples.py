@@ -207,12 +207,16 @@ class StopReport:
 @dataclass(frozen=True)
 class GripperState:
     """Finger servos as read back, keyed by servo ID: angle (rad, the map's finger frame),
-    goal position (ticks), torque on; and the health of each."""
+    goal position (ticks), torque on; and the health of each. ``width`` is the gap (m)
+    between the fingertips' inner faces when the driver measures it (the MuJoCo arm, from its
+    finger joints), None when it does not: the servo chain knows its fingers' angles, and
+    turns them into a width only through the servo map's ASSUMED open and closed angles."""
 
     angle: dict[int, float]
     goal_ticks: dict[int, int]
     torque_on: dict[int, bool]
     servos: tuple[ServoStatus, ...]
+    width: float | None = None
 
     @property
     def ok(self) -> bool:

@@ -42,7 +42,7 @@ from optgrasp.hardware.samples import (
 )
 from optgrasp.hardware.servo_map import FingerServo, ServoMap, load_servo_map
 from optgrasp.hardware.servos import rad_to_ticks
-from optgrasp.sim.scene import FINGER_JOINTS, SimScene, finger_angle
+from optgrasp.sim.scene import FINGER_JOINTS, SimScene, finger_angle, finger_width
 
 #: widest gap (m) between the fingertips' inner faces the scene's fingers are commanded to
 MAX_WIDTH = 0.10
@@ -351,7 +351,8 @@ class SimArm:
         """The finger servos as :meth:`ArmDriver.read_gripper
         <optgrasp.hardware.arm.ArmDriver.read_gripper>` reads them back: angle (rad, map
         frame, from the MuJoCo finger joints), goal (ticks), torque on, health; a dead
-        finger answers nothing."""
+        finger answers nothing. ``width``: the gap between the fingertips (m) as the finger
+        joints stand (:func:`~optgrasp.sim.scene.finger_width`), None with a dead finger."""
         angle, goal, torque, servos = {}, {}, {}, []
         qpos = self.sim.data.qpos[self.sim.finger_qpos]
         for f, a in zip(self._fingers_of_map, qpos, strict=True):
@@ -361,7 +362,8 @@ class SimArm:
                 angle[f.id] = self._to_map(float(a))
                 goal[f.id] = self._ticks(f, self._goal[f.id])
                 torque[f.id] = self.torque_enabled
-        return GripperState(angle, goal, torque, tuple(servos))
+        width = finger_width(qpos) if len(angle) == len(self._fingers_of_map) else None
+        return GripperState(angle, goal, torque, tuple(servos), width)
 
     def _fingers(self, width: float) -> GripperState:
         """Set each finger's goal to the angle of ``width`` (m) as its faults allow; the

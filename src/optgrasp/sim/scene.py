@@ -141,6 +141,14 @@ def finger_angle(width: float, pivot: float = 0.045, length: float = 0.09,
     return math.asin(s)
 
 
+def finger_width(angles, pivot: float = 0.045, length: float = 0.09,
+                 thickness: float = 0.012) -> float:
+    """The gap (m) between the fingertips' inner faces of fingers at joint ``angles`` (rad,
+    positive closes; one per finger), the inverse of :func:`finger_angle`: each fingertip
+    stands ``pivot - thickness / 2 - length * sin(angle)`` m off the tool axis."""
+    return float(sum(pivot - 0.5 * thickness - length * math.sin(float(a)) for a in angles))
+
+
 def _urdf_spec(robot) -> mujoco.MjSpec:
     text = robot.urdf.read_text()
     tag = "<robot name="
