@@ -450,3 +450,76 @@ def test_a_fixture_is_kept_clear_by_the_grasp_and_the_motion(robot, table_scene)
         pick(robot, table_scene.cloud, fixtures={})
     with pytest.raises(InvalidInput, match=r"fixtures\[0\] extents must be three sizes > 0"):
         pick(robot, table_scene.cloud, fixtures=((board, (0.2, 0.0, 0.1)),))
+
+
+class _Measuring(RecordingDriver):
+    """A recording driver whose fingers report a measured gap: ``gaps[0]`` after the close,
+    ``gaps[1]`` once the arm moved on after it (the lift)."""
+
+    gaps = (0.06, 0.06)
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.closed = self.lifted = False
+
+    def close_gripper(self):
+        self.closed = True
+        return super().close_gripper()
+
+    def execute_samples(self, *args, **kwargs):
+        self.lifted = self.closed
+        return super().execute_samples(*args, **kwargs)
+
+    def read_gripper(self):
+        from dataclasses import replace
+
+        gap = 0.10 if not self.closed else self.gaps[1 if self.lifted else 0]
+        return replace(super().read_gripper(), width=gap)
+
+
+def test_a_measured_gap_as_wide_as_the_grasp_holds_the_object(robot, table_scene):
+    from optgrasp.pipeline import planned_grip_width
+
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, _Measuring))
+    assert rep.state is PickState.DONE, rep.reason
+    assert rep.gripper.width == pytest.approx(0.06)
+    assert 0.05 < planned_grip_width(rep) < 0.10  # the juice box or the milk drink across
+
+
+def test_fingers_that_close_on_nothing_do_not_hold_it_and_the_lift_does_not_run(
+        robot, table_scene):
+    class Empty(_Measuring):
+        gaps = (0.001, 0.001)
+
+    drv = _recording(robot, Empty)
+    rep = pick(robot, table_scene.cloud, driver=drv)
+    assert rep.state is PickState.NOT_HELD and not rep.success
+    assert rep.stages[-1].stage is PickState.CLOSE_GRIPPER
+    assert rep.reason.startswith("gripper: at the close the fingers are 1 mm apart, the grasp "
+                                 "closes across ")
+    assert rep.reason.endswith(" mm of the object: they hold nothing")
+    assert _calls(drv)[-1] == ("stop", StopAction.HOLD)
+    assert rep.arm_state is not None  # the arm still answers: where it is, is kept
+
+
+def test_an_object_that_slips_out_during_the_lift_is_not_held(robot, table_scene):
+    class Slips(_Measuring):
+        gaps = (0.06, 0.0)
+
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, Slips))
+    assert rep.state is PickState.NOT_HELD
+    assert rep.stages[-1].stage is PickState.VERIFY
+    assert rep.reason.startswith("gripper: after the lift the fingers are 0 mm apart")
+
+
+def test_a_gap_well_under_the_planned_width_holds_nothing_either(robot, table_scene):
+    from optgrasp.pipeline import HOLD_FRACTION, planned_grip_width
+
+    done = pick(robot, table_scene.cloud, driver=_recording(robot, _Measuring))
+    narrow = 0.9 * HOLD_FRACTION * planned_grip_width(done)
+
+    class Narrow(_Measuring):
+        gaps = (narrow, narrow)
+
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, Narrow))
+    assert rep.state is PickState.NOT_HELD and "at the close" in rep.reason

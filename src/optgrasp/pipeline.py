@@ -2,7 +2,9 @@
 
 perceive -> select object -> plan grasp -> plan motion -> execute -> close
 gripper -> lift -> verify. Each stage is one call of the public API; each way a
-stage can fail is a named final state with its reason. Bad input raises
+stage can fail is a named final state with its reason. On a driver that measures the
+fingers' gap (:attr:`~optgrasp.hardware.samples.GripperState.width`) the close and the
+verify also check that the fingers hold something as wide as the planned grasp. Bad input raises
 :class:`~optgrasp.errors.InvalidInput` before anything moves; everything that
 can happen to valid input ends in a :class:`PickReport`.
 """
@@ -63,6 +65,7 @@ class PickState(StrEnum):
     GRIPPER_FAILED = "gripper_failed"
     TRACKING_FAILED = "tracking_failed"
     VERIFY_FAILED = "verify_failed"
+    NOT_HELD = "not_held"  # the measured finger gap says the fingers hold nothing
 
 
 #: the failure state each stage ends in
@@ -150,6 +153,11 @@ class _Fail(Exception):
 
 #: least finger travel (rad) toward the closed angle that counts as a closing gripper
 FINGER_TRAVEL = 0.05
+#: a measured finger gap (m) this small holds nothing: the fingertips (nearly) met
+EMPTY_GAP = 0.005
+#: a measured gap under this fraction of the planned one (the object's box across the
+#: fingers) does not hold the object either: the fingers closed past where its faces were
+HOLD_FRACTION = 0.4
 
 
 class _Run:
@@ -480,7 +488,23 @@ class _Execution:
         if why:
             self.halt()
             raise _Fail(f"gripper: {why}", after, PickState.GRIPPER_FAILED)
+        self.check_held("at the close")
         return after
+
+    def check_held(self, when: str) -> None:
+        """_Fail NOT_HELD when the fingers' measured gap (last read back) is under
+        :data:`EMPTY_GAP` or :data:`HOLD_FRACTION` of the planned one; nothing without a
+        measured gap."""
+        gap = getattr(self.out.gripper, "width", None)
+        if gap is None:
+            return
+        planned = planned_grip_width(self.out)
+        if gap > max(EMPTY_GAP, HOLD_FRACTION * planned):
+            return
+        self.halt()
+        raise _Fail(f"gripper: {when} the fingers are {gap * 1e3:.0f} mm apart, the grasp "
+                    f"closes across {planned * 1e3:.0f} mm of the object: they hold nothing",
+                    self.out.gripper, PickState.NOT_HELD)
 
     def verify(self):
         q_goal = self.out.trajectory.segments[-1].q_to
@@ -493,7 +517,22 @@ class _Execution:
             j = int(np.argmax(err))
             raise _Fail(f"arm at {state.q[j]:.3f} rad on {self.robot.joint_names[j]}, "
                         f"{err[j]:.3f} rad from the planned {q_goal[j]:.3f}", state)
+        if getattr(self.out.gripper, "width", None) is not None:
+            try:  # the object may have slipped out on the way up
+                self.out.gripper = self.driver.read_gripper()
+            except BusError as exc:
+                raise self.gripper_failed("after the lift: ", exc) from None
+            self.check_held("after the lift")
         return state
+
+
+def planned_grip_width(record) -> float:
+    """Width (m) of the picked object's box along the closing direction (tool y) of the grasp
+    the trajectory goes to (``record``: a pick's record or report)."""
+    grasp = (record.plan, *record.plan.alternatives)[record.grasp_index]
+    obj = record.scene.objects[record.object_index]
+    R = (np.linalg.inv(np.asarray(grasp.grasp_pose, float)) @ np.asarray(obj.frame, float))
+    return float(np.abs(R[1, :3]) @ np.asarray(obj.extents, float))
 
 
 def _stop_of(rep):
