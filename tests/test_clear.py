@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,7 @@ from optgrasp.clear import (  # noqa: E402
     pick_order,
 )
 from optgrasp.errors import InvalidInput  # noqa: E402
-from optgrasp.motion.settings import MotionSettings
+from optgrasp.motion.settings import MotionSettings  # noqa: E402
 from optgrasp.perception import perceive  # noqa: E402
 from optgrasp.perception.synthetic import SceneObject, make_scene, place  # noqa: E402
 from optgrasp.robot import load_robot  # noqa: E402
@@ -30,7 +32,9 @@ HEAD = ROBOT.camera_pose(-0.3, 0.85)
 
 
 class RecordingArm(SimArm):
-    """The MuJoCo arm, recording every gripper width it is told to open to."""
+    """The MuJoCo arm, recording every gripper width it is told to open to. The objects it
+    picks are in a synthetic world, not between its fingers: it does not report the fingers'
+    gap (they close on nothing), as the servo chain does not."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -38,7 +42,13 @@ class RecordingArm(SimArm):
 
     def open_gripper(self, width=None):
         self.opened.append(width)
-        return super().open_gripper(width)
+        return dataclasses.replace(super().open_gripper(width), width=None)
+
+    def close_gripper(self):
+        return dataclasses.replace(super().close_gripper(), width=None)
+
+    def read_gripper(self):
+        return dataclasses.replace(super().read_gripper(), width=None)
 
 
 def mujoco_arm():
@@ -150,14 +160,209 @@ def test_what_stands_beside_the_table_is_not_on_it():
     assert on_table(SimpleNamespace(plane=scene.plane, objects=[]), syn.cloud) == []
 
 
-def test_an_object_still_on_the_table_after_its_carry_was_missed_not_placed():
+def test_an_object_still_standing_after_the_lift_is_missed_and_not_carried():
     # the world keeps the object where it was: the grasp held nothing
     world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
-    report = clear_table(ROBOT, world, mujoco_arm(), JUSTINA_BIN)
-    assert [o.outcome for o in report.objects] == [ClearOutcome.MISSED]
-    assert "still on the table where it was picked" in report.objects[0].reason
+    arm = mujoco_arm()
+    q0 = arm.read_state().q
+    report = clear_table(ROBOT, world, arm, JUSTINA_BIN)
+    (rep,) = report.objects
+    assert rep.outcome is ClearOutcome.MISSED and rep.place is None
+    assert rep.reason.startswith("not held after the lift: the look where it stood: occupied")
+    assert rep.reason.endswith("; the arm went home")
+    assert rep.evidence[0].startswith("the look where it stood: occupied (")
+    assert rep.carry.segments[-1].name == "home"  # straight home, nothing carried
+    np.testing.assert_allclose(arm.read_state().q, q0, atol=0.05)
     assert report.placed == 0 and not report.success
     assert report.state is ClearState.STUCK and report.remaining == 1
+
+
+class Script:
+    """A cloud source that plays ``clouds`` in turn, then repeats the last."""
+
+    def __init__(self, *clouds) -> None:
+        self.clouds, self.calls = list(clouds), 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.clouds[min(self.calls, len(self.clouds)) - 1]
+
+
+def _cloud(objects, rng=0):
+    return make_scene(objects, camera_pose=HEAD, rng=rng).cloud
+
+
+def test_an_object_found_again_where_it_stood_in_the_next_round_was_missed():
+    # the look after the lift does not see it (hidden); the next round sees it 3.5 cm along
+    # its long side from where it was picked: its box centre moved more than SAME_OBJECT
+    box = place("juice box", 0.40, -0.30, 0.0)
+    moved = place("juice box", 0.435, -0.30, 0.0)
+    source = Script(_cloud([box]), _cloud([]), _cloud([moved], rng=2))
+    report = clear_table(ROBOT, source, mujoco_arm(), JUSTINA_BIN)
+    first = report.objects[0]
+    assert first.outcome is ClearOutcome.MISSED and not first.held_until_release
+    assert first.reason == ("the object is still on the table where it was picked: the grasp "
+                            "did not hold it")
+    assert first.evidence[0].startswith("the look where it stood: vacant")
+    assert report.placed == 0 and report.state is ClearState.STUCK
+
+
+def test_an_object_the_fingers_close_on_nothing_is_missed_and_the_clearing_goes_on():
+    # the MuJoCo arm measures its fingers' gap: the object is only in the synthetic world,
+    # so they close on nothing
+    from optgrasp.pipeline import PickState
+
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
+                            bin_region=JUSTINA_BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    arm = SimArm(clutter.sim)
+    q0 = arm.read_state().q
+    report = clear_table(ROBOT, world, arm, JUSTINA_BIN, on_picked=world.take)
+    (rep,) = report.objects
+    assert rep.pick.state is PickState.NOT_HELD and rep.outcome is ClearOutcome.MISSED
+    assert rep.reason.startswith("pick not_held: gripper: at the close the fingers are 0 mm "
+                                 "apart, the grasp closes across ")
+    assert rep.reason.endswith(": they hold nothing; the arm went home")
+    names = [seg.name for seg in rep.carry.segments]
+    assert names[0] == "reopen" and names[1] == "back_grasp" and names[-1] == "home"
+    np.testing.assert_allclose(arm.read_state().q, q0, atol=0.05)
+    assert world.objects and report.state is ClearState.STUCK
+
+
+class Slipping(SimArm):
+    """A MuJoCo arm whose fingers read ``gap`` m apart after the close until ``reads`` more
+    readings, then 0 (the object slipped out); no gap before the first close."""
+
+    gap, reads = 0.06, 3
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.left = None
+
+    def close_gripper(self):
+        self.left = self.reads
+        return dataclasses.replace(super().close_gripper(), width=self.gap)
+
+    def read_gripper(self):
+        state = super().read_gripper()
+        if self.left is None:
+            return dataclasses.replace(state, width=None)
+        self.left -= 1
+        return dataclasses.replace(state, width=self.gap if self.left >= 0 else 0.0)
+
+
+def _arm(cls):
+    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
+                            bin_region=JUSTINA_BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    return cls(clutter.sim)
+
+
+def test_an_object_lost_on_the_way_to_the_bin_is_dropped_not_placed():
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    report = clear_table(ROBOT, world, _arm(Slipping), JUSTINA_BIN, on_picked=world.take)
+    rep = report.objects[0]
+    assert rep.outcome is ClearOutcome.DROPPED and not rep.placed
+    assert rep.reason.startswith("dropped on the way: after segment ")
+    assert "the fingers are 0 mm apart, the grasp closes across" in rep.reason
+    assert any(e.startswith("after the lift the fingers are 60 mm apart") for e in rep.evidence)
+    assert report.placed == 0
+
+
+def test_an_object_held_until_the_release_is_placed_with_that_evidence():
+    class Holding(Slipping):
+        reads = 10**6
+
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    report = clear_table(ROBOT, world, _arm(Holding), JUSTINA_BIN, on_picked=world.take)
+    (rep,) = report.objects
+    assert rep.placed and rep.held_until_release and report.success
+    assert rep.reason == "placed in bin: held until the release (the fingers 60 mm apart " \
+                         "before it)"
+    # the synthetic world draws no bin: the look into it cannot tell
+    assert rep.evidence[-1].startswith("the look into bin around the spot: unknown")
+
+
+class BlockedOnce(RecordingArm):
+    """The fingers do not close on the first ``blocked`` closes (a fingertip on the object's
+    top: they take the goal and stay), then work again once reopened."""
+
+    blocked = 1
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.closes = 0
+
+    def close_gripper(self):
+        self.closes += 1
+        if self.closes <= self.blocked:
+            for f in self.servo_map.gripper.servos:
+                self.inject(f.id, "stall")
+        return super().close_gripper()
+
+    def open_gripper(self, width=None):
+        self.clear_faults()
+        return super().open_gripper(width)
+
+
+def _blocked_arm(cls):
+    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
+                            bin_region=JUSTINA_BIN)
+    reset(clutter.sim, Q_REST)
+    clutter.place_all()
+    return cls(clutter.sim)
+
+
+def test_fingers_blocked_at_the_close_fail_that_pick_only_and_the_clearing_goes_on():
+    world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
+                           HEAD)
+    report = clear_table(ROBOT, world, _blocked_arm(BlockedOnce), JUSTINA_BIN,
+                         on_picked=world.take)
+    first = report.objects[0]
+    assert first.outcome is ClearOutcome.PICK_FAILED
+    assert first.reason.startswith("pick gripper_failed: gripper: the fingers did not close: ")
+    assert first.reason.endswith("; the arm answers and the fingers opened again: they were "
+                                 "blocked, the arm withdrew")
+    assert first.carry.segments[0].name == "reopen" and first.carry.segments[-1].name == "home"
+    assert report.success and report.placed == 2, [o.reason for o in report.objects]
+
+
+def test_fingers_blocked_on_two_objects_in_a_row_end_the_clearing():
+    class BlockedTwice(BlockedOnce):
+        blocked = 2
+
+    world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
+                           HEAD)
+    report = clear_table(ROBOT, world, _blocked_arm(BlockedTwice), JUSTINA_BIN,
+                         on_picked=world.take)
+    assert [o.outcome for o in report.objects] == [ClearOutcome.PICK_FAILED] * 2
+    assert report.state is ClearState.ARM_FAILED
+    assert report.reason == ("the fingers were blocked at the close on two objects in a row: "
+                             "the gripper may be at fault")
+
+
+def test_fingers_that_do_not_reopen_after_a_blocked_close_are_a_gripper_fault():
+    class HalfWay(RecordingArm):
+        """The fingers stall half closed, and stay stalled."""
+
+        def close_gripper(self):
+            super().close_gripper()
+            self.wait(0.15)
+            for f in self.servo_map.gripper.servos:
+                self.inject(f.id, "stall")
+            return self.read_gripper()
+
+    world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
+    report = clear_table(ROBOT, world, _blocked_arm(HalfWay), JUSTINA_BIN,
+                         on_picked=world.take)
+    (rep,) = report.objects
+    assert rep.outcome is ClearOutcome.EXECUTION_FAILED
+    assert "; after the withdrawal ID " in rep.reason
+    assert rep.reason.endswith(": the gripper is at fault")
+    assert report.state is ClearState.ARM_FAILED
 
 
 def test_an_object_the_bin_cannot_take_is_put_back_where_it_was_picked():

@@ -28,7 +28,7 @@ from optgrasp.motion.pick_motion import raised_configuration
 from optgrasp.motion.route import find_route
 from optgrasp.motion.segments import GripperCommand
 from optgrasp.motion.settings import MotionSettings
-from optgrasp.motion.trajectory import OBJECT_NONE, Waypoint, plan_motion
+from optgrasp.motion.trajectory import OBJECT_ARM, OBJECT_NONE, Waypoint, plan_motion
 
 
 class ArmFault(Exception):
@@ -44,22 +44,75 @@ def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacle
     ``table`` and ``obstacles`` (base frame). Its ``success`` False says why it cannot be
     taken."""
     settings = MotionSettings() if settings is None else settings
-    segs = [seg for seg in pick_traj.segments if not seg.is_hold]
-    q_of = {seg.name: seg.q_to for seg in segs}
+    q_of = {seg.name: seg.q_to for seg in pick_traj.segments if not seg.is_hold}
     width = min(JUSTINA_GRIPPER.max_opening, held.grip_width + 0.02)
     steps = [_wp(q_of["lift"], "put_back", carry=True),
              Waypoint(q_of["grasp"], "put_down", near=True, object_shapes=OBJECT_NONE),
-             Waypoint(q_of["grasp"], "let_go", hold=settings.gripper_time,
-                      gripper=GripperCommand("open", float(width)), object_shapes=OBJECT_NONE)]
-    # then every segment of the way in, from the grasp back to where the pick started
-    way_in = segs[:next(i for i, seg in enumerate(segs) if seg.name == "grasp") + 1]
-    steps += [Waypoint(seg.q_from, f"back_{seg.name}", near=seg.near,
-                       object_shapes=OBJECT_NONE) for seg in reversed(way_in)]
-    steps.append(_wp(q_start if q_home is None else q_home, "home"))
+             *_let_go_and_back(pick_traj, q_of["grasp"], width, settings, "let_go"),
+             _wp(q_start if q_home is None else q_home, "home")]
     target = BoxObstacle(robot.fk(np.asarray(q_start, float)) @ held.T_tool_object,
                          np.asarray(held.extents))
     return plan_motion(robot, q_start, steps, table=table, target=target,
                        obstacles=obstacles, settings=settings)
+
+
+def _let_go_and_back(pick_traj, q_grasp, width: float, settings, name: str) -> list[Waypoint]:
+    """At ``q_grasp`` the gripper opens to ``width`` (m), then every segment of the pick's
+    way in, from the grasp back to where the pick started."""
+    segs = [seg for seg in pick_traj.segments if not seg.is_hold]
+    steps = [Waypoint(q_grasp, name, hold=settings.gripper_time,
+                      gripper=GripperCommand("open", float(width)), object_shapes=OBJECT_NONE)]
+    way_in = segs[:next(i for i, seg in enumerate(segs) if seg.name == "grasp") + 1]
+    return steps + [Waypoint(seg.q_from, f"back_{seg.name}", near=seg.near,
+                             object_shapes=OBJECT_NONE) for seg in reversed(way_in)]
+
+
+def withdraw_motion(robot, q_start, pick_traj, table, obstacles=None, settings=None,
+                    q_home=None):
+    """The way out of a grasp that holds nothing: at ``q_start`` (rad, the arm where the
+    pick's close left it) the gripper opens to the pick's approach width, then the pick's
+    way in is walked backwards to where it started, and on to ``q_home`` (default
+    ``q_start``); checked against ``table`` and ``obstacles`` (base frame)."""
+    settings = MotionSettings() if settings is None else settings
+    q_start = np.asarray(q_start, float)
+    steps = [*_let_go_and_back(pick_traj, q_start, settings.open_width, settings, "reopen"),
+             _wp(q_start if q_home is None else q_home, "home")]
+    return plan_motion(robot, q_start, steps, table=table, obstacles=obstacles,
+                       settings=settings)
+
+
+def return_motion(robot, q_start, q_home, table, obstacles=None, target=None, q_ready=None,
+                  settings=None):
+    """The way from ``q_start`` (rad; the hand empty, lifted off the table) to ``q_home``:
+    straight, through ``q_ready`` (rad, optional), or along a searched route; every arm
+    shape but the fingers keeps clear of ``target`` (the object that was not held, base
+    frame), all of ``table`` and ``obstacles``. The first that passes its checks, else the
+    last tried with every reason in its message."""
+    settings = MotionSettings() if settings is None else settings
+    q_start, q_home = np.asarray(q_start, float), np.asarray(q_home, float)
+
+    def arm(q, name):
+        return Waypoint(q, name, object_shapes=OBJECT_ARM)
+
+    ways = [[arm(q_home, "home")]]
+    if q_ready is not None:
+        ways.append([arm(q_ready, "ready"), arm(q_home, "home")])
+    why, traj = [], None
+    for k in range(len(ways) + 1):
+        if k == len(ways):  # searched last, only when the others failed
+            found = find_route(robot, q_start, q_home, table=table, obstacles=obstacles,
+                               motion=settings)
+            if not found.success:
+                why.append(f"no searched route: {found.message}")
+                break
+            ways.append([arm(q, f"home{i + 1}") for i, q in enumerate(found.vias)]
+                        + [arm(q_home, "home")])
+        traj = plan_motion(robot, q_start, ways[k], table=table, target=target,
+                           obstacles=obstacles, settings=settings)
+        if traj.success:
+            return traj
+        why.append(f"way {k + 1}: {traj.message}")
+    return replace(traj, message="; ".join(why))
 
 
 def carry_motion(robot, q_start, place: PlacePlan, held: HeldObject, table,
@@ -223,13 +276,17 @@ def walls_hit(robot, traj, walls, margin: float) -> str:
     return ""
 
 
-def execute_segments(driver, robot, traj, rate_hz: float) -> None:
+def execute_segments(driver, robot, traj, rate_hz: float, watch: bool = False) -> tuple:
     """Stream ``traj``'s segments to ``driver``: each gripper command first (an open to its
-    width), a hold as a wait; ArmFault when the arm or the gripper fails (the arm held)."""
+    width), a hold as a wait; ArmFault when the arm or the gripper fails (the arm held).
+    With ``watch``, the fingers are read back after every moving segment before the first
+    open (those that carry the object): returns (segment name, GripperState) pairs."""
+    readings, opened = [], False
     try:
         for seg in traj.segments:
             if seg.gripper is not None:
                 if seg.gripper.action == "open":
+                    opened = True
                     driver.open_gripper(width=seg.gripper.width)
                 else:
                     driver.close_gripper()
@@ -245,9 +302,12 @@ def execute_segments(driver, robot, traj, rate_hz: float) -> None:
                                          rate_hz=rate_hz)
             if not rep.ok:
                 raise ArmFault(f"{seg.name}: {rep.status}: {rep.error}")
+            if watch and not opened:
+                readings.append((seg.name, driver.read_gripper()))
     except (BusError, InvalidInput) as exc:
         try:
             driver.stop(torque_off=False)
         except BusError:
             pass
         raise ArmFault(f"{getattr(seg, 'name', 'start')}: {exc}") from None
+    return tuple(readings)

@@ -56,7 +56,10 @@ class ClutterSpec:
 
 @dataclass(frozen=True)
 class ClearTrialResult:
-    """One strategy on one scene (see the module docstring); ``state``/``reason`` of the
+    """One strategy on one scene (see the module docstring); ``placed``: the objects the clear
+    report says it placed, ``cleared`` those in the bin at the end (MuJoCo); ``false_placed``
+    the rounds reported placed in which nothing arrived in the bin, ``unreported`` those in
+    which something arrived but the report says otherwise; ``state``/``reason`` of the
     clear report; ``wall_s`` wall-clock time, ``sim_s`` simulated time."""
 
     scene: int
@@ -73,6 +76,8 @@ class ClearTrialResult:
     wall_s: float
     sim_s: float
     rounds_detail: tuple[dict, ...] = field(default=(), repr=False)
+    false_placed: int = 0
+    unreported: int = 0
 
 
 #: least gap (m) between the footprints of two objects that do not touch on purpose
@@ -178,16 +183,20 @@ def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float =
     arm = WatchedArm(clutter, open_width=motion.open_width, close_width=motion.close_width)
     arm.wait(settle_s)
     snapshots: list[np.ndarray] = []
+    looks = [0]
 
     def look():
-        snapshots.append(clutter.poses())
-        arm.round = len(snapshots)  # the contacts from here on belong to this round
-        cap = camera.capture(rng=spec.seed + len(snapshots))
+        looks[0] += 1
+        cap = camera.capture(rng=spec.seed + looks[0])
         return cap.cloud.transform(cap.T_base_camera)
+
+    def on_round(k: int) -> None:
+        snapshots.append(clutter.poses())
+        arm.round = k  # the contacts from here on belong to this round
 
     w0, s0 = time.perf_counter(), clutter.sim.data.time
     report = clear_table(robot, look, arm, BIN, rate_hz=rate_hz, max_rounds=max_rounds,
-                         pick_options=options)
+                         pick_options=options, on_round=on_round)
     snapshots.append(clutter.poses())
     rounds = [_grade_round(snapshots[r], snapshots[r + 1], arm.touched.get(r + 1, set()),
                            clutter, o) for r, o in enumerate(report.objects)]
@@ -199,14 +208,17 @@ def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float =
                             sum(r["disturbed"] > 0 for r in rounds),
                             sum(r["contacts"] > 0 for r in rounds), off, report.state.value,
                             report.reason[:300], time.perf_counter() - w0,
-                            float(clutter.sim.data.time - s0), tuple(rounds))
+                            float(clutter.sim.data.time - s0), tuple(rounds),
+                            sum(r["placed"] and not r["arrived"] for r in rounds),
+                            sum(r["arrived"] and not r["placed"] for r in rounds))
 
 
 def _grade_round(before, after, touched: set[int], clutter, obj) -> dict:
     """What one round did, from the body poses before and after it and the arm's contacts:
     the target (the body that moved most, when the arm moved), the other bodies moved more
-    than MOVED or tilted more than TOPPLED, and the bodies other than the target the arm
-    touched (0: the table, the floor or the bin)."""
+    than MOVED or tilted more than TOPPLED, the bodies other than the target the arm
+    touched (0: the table, the floor or the bin), whether the report says placed and how
+    many objects arrived in the bin, and the report's evidence."""
     shift = np.linalg.norm(after[:, :3, 3] - before[:, :3, 3], axis=1)
     cos = np.clip(np.einsum("ni,ni->n", before[:, :3, 2], after[:, :3, 2]), -1.0, 1.0)
     tilt = np.arccos(cos)
@@ -216,9 +228,12 @@ def _grade_round(before, after, touched: set[int], clutter, obj) -> dict:
     others = [k for k in np.flatnonzero(moved) if k != target]
     target_body = None if target is None else int(clutter.bodies[target])
     contacts = sorted(b for b in touched if b != target_body)
+    arrived = clutter.in_bin(after) & ~clutter.in_bin(before)
     return {"outcome": obj.outcome.value, "target": target, "disturbed": len(others),
             "moved": [int(k) for k in others], "contacts": len(contacts),
-            "touched": contacts, "reason": obj.reason[:200]}
+            "touched": contacts, "reason": obj.reason[:200],
+            "placed": obj.placed, "arrived": int(arrived.sum()),
+            "evidence": list(obj.evidence)}
 
 
 class ClearRunner:

@@ -103,11 +103,12 @@ class ClutterScene:
             d.qvel[self.dofs[k]:self.dofs[k] + 6] = 0.0
         mujoco.mj_forward(self.sim.model, d)
 
-    def in_bin(self) -> NDArray[np.bool_]:
-        """Which objects lie inside the bin now (centre within its rectangle, below its rim)."""
+    def in_bin(self, poses: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
+        """Which objects lie inside the bin (centre within its rectangle, below its rim), now
+        or at ``poses`` (N, 4, 4, as :meth:`poses` returns them)."""
         if self.bin is None:
             return np.zeros(len(self.objects), bool)
-        P = self.poses()[:, :3, 3]
+        P = (self.poses() if poses is None else np.asarray(poses, float))[:, :3, 3]
         local = (P - np.asarray(self.bin.centre)) @ self.bin.frame[:3, :3]
         half = 0.5 * np.asarray(self.bin.size)
         return (np.all(np.abs(local[:, :2]) <= half, axis=1)
