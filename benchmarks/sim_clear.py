@@ -4,10 +4,13 @@ to the neighbours, and the thesis' strategy, on the same scenes.
 Each scene holds 3-6 catalogue objects within the arm's reach, the first two touching end to
 end; every third a stack, every other one seen with more of the floor in view; the head's
 simulated Kinect sees it anew after every round. Graded from MuJoCo, outside the planner:
-objects that end in the bin, picks that move a neighbour > 2 cm or topple it, rounds in
-which the arm touches anything but the object it takes, objects knocked off the table,
-wall-clock and simulated time. Prints the per-scene and total table and a paired t-test
-across scenes of the cleared fractions; writes benchmarks/results/sim_clear.json.
+objects that end in the bin, against what the clear report says it placed (per round: a
+round reported placed in which nothing arrived in the bin, or one in which something arrived
+that the report does not say placed), picks that move a neighbour > 2 cm or topple it,
+rounds in which the arm touches anything but the object it takes, objects knocked off the
+table, wall-clock and simulated time, and the rounds that placed nothing by cause. Prints the
+per-scene and total table and a paired t-test across scenes of the cleared fractions; writes
+benchmarks/results/sim_clear.json.
 
 The "clutter" column is the default pick: the grasp and the motion keep clear of the other
 objects and of the points no object explains; "blind" sees only the table and the target
@@ -37,7 +40,19 @@ from optgrasp.sim.clear_trial import (
 from optgrasp.sim.experiment import paired_test
 
 RESULTS = Path(__file__).resolve().parent / "results"
-COUNTS = ("cleared", "objects", "disturbing_picks", "contact_rounds", "off_table", "rounds")
+COUNTS = ("cleared", "placed", "false_placed", "unreported", "objects", "disturbing_picks",
+          "contact_rounds", "off_table", "rounds")
+#: a round's loss cause: the first of these found in its outcome and reason
+CAUSES = (("dropped", "dropped on the way"), ("missed", "not held"),
+          ("place occupied", "no free spot in the bin"),
+          ("no in-limit arm configuration", "no in-limit configuration"),
+          ("blocked by object", "grasp blocked by a neighbour"),
+          ("pose is missed", "grasp/pre-grasp/lift pose missed"),
+          ("trajectory_invalid", "no collision-free pick motion"),
+          ("gripper_failed", "fingers blocked"), ("too wide", "too wide"),
+          ("place unreachable", "no reachable place"), ("place collision", "no clear place"),
+          ("carry_failed", "no carry motion"), ("execution_failed", "arm failed"),
+          ("IK", "IK failed"))
 
 
 def _pct(a, q: float) -> float:
@@ -48,6 +63,22 @@ def _pct(a, q: float) -> float:
 def _row(label: str, rs) -> str:
     return (f"{label:<15}" + "".join(f" {sum(getattr(r, c) for r in rs):>8d}" for c in COUNTS)
             + f" {_pct([r.wall_s for r in rs], 50):>8.1f} {_pct([r.wall_s for r in rs], 95):>8.1f}")
+
+
+def cause(rd: dict) -> str:
+    """The loss cause of a round that did not place its object (:data:`CAUSES`)."""
+    text = f"{rd['outcome']} {rd['reason']}"
+    return next((label for key, label in CAUSES if key in text), rd["outcome"])
+
+
+def causes(rs) -> dict[str, int]:
+    """Rounds per loss cause, most first."""
+    out: dict[str, int] = {}
+    for r in rs:
+        for rd in r.rounds_detail:
+            if rd["outcome"] != "placed":
+                out[cause(rd)] = out.get(cause(rd), 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
 def print_tables(results, strategies, specs) -> dict:
@@ -62,7 +93,11 @@ def print_tables(results, strategies, specs) -> dict:
             tags = "+".join(t for t, on in (("stack", spec.stack), ("floor", spec.floor)) if on)
             print(_row(f"{spec.index:>3} {tags}", one))
         print(_row("total", rs))
+        lost = causes(rs)
+        print("rounds that placed nothing, by cause: "
+              + "; ".join(f"{k} {v}" for k, v in lost.items()))
         totals[s] = {c: int(sum(getattr(r, c) for r in rs)) for c in COUNTS}
+        totals[s]["causes"] = lost
         totals[s] |= {"wall_median_s": _pct([r.wall_s for r in rs], 50),
                       "wall_p95_s": _pct([r.wall_s for r in rs], 95),
                       "sim_median_s": _pct([r.sim_s for r in rs], 50),
@@ -93,9 +128,11 @@ def main() -> None:
     print(f"\nClearing {len(specs)} MuJoCo tables ({sum(len(s.objects) for s in specs)} objects; "
           f"{sum(s.stack for s in specs)} with a stack, {sum(s.floor for s in specs)} with the "
           f"floor in view) into a bin; {wall:.0f} s wall clock on {args.workers or 1} "
-          "process(es). Graded in MuJoCo: cleared = in the bin at the end; disturbing = picks "
-          "that moved a neighbour > 2 cm or toppled it; contact = rounds in which the arm "
-          "touched anything but its target.")
+          "process(es). Graded in MuJoCo: cleared = in the bin at the end; placed = what the "
+          "clear report says it placed, false_pl = rounds reported placed in which nothing "
+          "arrived in the bin, unreport = rounds in which something arrived that the report "
+          "does not say placed; disturbing = picks that moved a neighbour > 2 cm or toppled "
+          "it; contact = rounds in which the arm touched anything but its target.")
     totals = print_tables(results, runnable, specs)
     table = cleared_table(results)
     tests = []

@@ -30,6 +30,13 @@ def test_the_small_clutter_trial_runs_and_writes_its_table(tmp_path):
         assert 0 <= r["cleared"] <= r["objects"] and r["rounds"] >= 1
         assert 0 <= r["disturbing_picks"] <= r["rounds"]
         assert len(r["rounds_detail"]) == r["rounds"]
+        # the report's placements beside MuJoCo's, round by round
+        rounds = r["rounds_detail"]
+        assert r["placed"] == sum(rd["placed"] for rd in rounds)
+        assert r["false_placed"] == sum(rd["placed"] and not rd["arrived"] for rd in rounds)
+        assert r["unreported"] == sum(rd["arrived"] > 0 and not rd["placed"] for rd in rounds)
     for s in data["strategies"]:
         assert f"\n{s}:\n" in run.stdout and "total" in run.stdout
+        assert {"placed", "false_placed", "unreported", "causes"} <= set(data["totals"][s])
+    assert run.stdout.count("rounds that placed nothing, by cause: ") == 3
     assert "Paired t-test across scenes" in run.stdout

@@ -51,8 +51,11 @@ def test_an_object_in_the_bin_is_counted_there():
     a = c.qpos[0]
     d.qpos[a:a + 3] = (JUSTINA_BIN.centre[0], JUSTINA_BIN.centre[1], 0.60 + 0.046)
     mujoco.mj_forward(c.sim.model, d)
+    before = c.start_poses()
     WatchedArm(c).wait(0.5)
     assert c.in_bin().tolist() == [True]
+    # at given poses: where it stood at the start, it was not
+    assert c.in_bin(before).tolist() == [False] and c.in_bin(c.poses()).tolist() == [True]
 
 
 def test_the_watched_arm_records_what_it_touches():
