@@ -42,17 +42,17 @@ from optgrasp.sim.experiment import paired_test
 RESULTS = Path(__file__).resolve().parent / "results"
 COUNTS = ("cleared", "placed", "false_placed", "unreported", "objects", "disturbing_picks",
           "contact_rounds", "off_table", "rounds")
-#: a round's loss cause: the first of these found in its outcome and reason
-CAUSES = (("dropped", "dropped on the way"), ("missed", "not held"),
-          ("place occupied", "no free spot in the bin"),
+#: a round's loss cause: by its outcome, else the first of CAUSES found in its reason
+OUTCOME_CAUSES = {"dropped": "dropped on the way", "missed": "not held",
+                  "execution_failed": "arm failed"}
+CAUSES = (("place occupied", "no free spot in the bin"),
           ("no in-limit arm configuration", "no in-limit configuration"),
           ("blocked by object", "grasp blocked by a neighbour"),
           ("pose is missed", "grasp/pre-grasp/lift pose missed"),
           ("trajectory_invalid", "no collision-free pick motion"),
           ("gripper_failed", "fingers blocked"), ("too wide", "too wide"),
           ("place unreachable", "no reachable place"), ("place collision", "no clear place"),
-          ("carry_failed", "no carry motion"), ("execution_failed", "arm failed"),
-          ("IK", "IK failed"))
+          ("carry", "no carry motion"), ("IK", "IK failed"))
 
 
 def _pct(a, q: float) -> float:
@@ -66,9 +66,11 @@ def _row(label: str, rs) -> str:
 
 
 def cause(rd: dict) -> str:
-    """The loss cause of a round that did not place its object (:data:`CAUSES`)."""
-    text = f"{rd['outcome']} {rd['reason']}"
-    return next((label for key, label in CAUSES if key in text), rd["outcome"])
+    """The loss cause of a round that did not place its object (:data:`OUTCOME_CAUSES`,
+    :data:`CAUSES`)."""
+    if rd["outcome"] in OUTCOME_CAUSES:
+        return OUTCOME_CAUSES[rd["outcome"]]
+    return next((label for key, label in CAUSES if key in rd["reason"]), rd["outcome"])
 
 
 def causes(rs) -> dict[str, int]:

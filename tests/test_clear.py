@@ -390,3 +390,31 @@ def test_an_object_the_bin_cannot_take_is_put_back_where_it_was_picked():
     assert [o.name for o in world.objects] == ["milk drink"]
     assert report.state is ClearState.STUCK and report.remaining == 1
     np.testing.assert_allclose(arm.read_state().q, q0, atol=0.05)
+
+
+def test_an_arm_fault_after_the_release_keeps_the_object_placed_and_ends_the_clearing():
+    from optgrasp.errors import BusError
+
+    class FailsAfterRelease(RecordingArm):
+        """The bus fails on the first move after an open narrower than the approach's."""
+
+        released = False
+
+        def open_gripper(self, width=None):
+            self.released |= width is not None and width < 0.099
+            return super().open_gripper(width)
+
+        def execute_samples(self, *args, **kwargs):
+            if self.released:
+                raise BusError("servo 3 does not answer")
+            return super().execute_samples(*args, **kwargs)
+
+    world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
+                           HEAD)
+    report = clear_table(ROBOT, world, _blocked_arm(FailsAfterRelease), JUSTINA_BIN,
+                         on_picked=world.take)
+    (rep,) = report.objects
+    assert rep.placed and rep.fault == "withdraw: servo 3 does not answer"
+    assert rep.reason == "placed in bin; then the arm failed: withdraw: servo 3 does not answer"
+    assert report.state is ClearState.ARM_FAILED and report.reason == rep.fault
+    assert report.placed == 1 and report.remaining == 1

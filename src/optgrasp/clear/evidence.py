@@ -32,6 +32,10 @@ QUORUM, MAJORITY = 0.4, 2
 RAISED = 0.01
 #: what stands higher than this (m) above a bin's rim is not in it
 ABOVE_RIM = 0.04
+#: least fraction of an object's middle face whose cells must rise to show it arrived (in
+#: the MuJoCo trial objects that arrived raised 27 to 132 cells, a fall onto the bin's
+#: rim 8)
+ARRIVAL = 0.3
 
 
 class Seen(StrEnum):
@@ -102,7 +106,9 @@ def footprint_look(cloud, plane, obj) -> Look:
 def bin_look(before, after, region, extents, spot=None) -> Look:
     """Whether something of ``extents`` (m) arrived in the bin ``region`` between the clouds
     ``before`` and ``after`` (base frame): OCCUPIED when the lowest point rose by
-    :data:`RAISED` in cells covering at least :data:`QUORUM` of the object's smallest face,
+    :data:`RAISED` in cells covering at least :data:`ARRIVAL` of the object's middle face
+    (its shortest by its longest extent: fallen on its side or on end, it covers at least
+    about that much),
     VACANT when the bin's floor is seen in both looks (:data:`QUORUM` of its cells) and no
     cell rose, else UNKNOWN. With ``spot`` (x, y, z; m) only the cells within the object's
     longest extent of it count (what the release may have moved elsewhere in the bin does
@@ -121,7 +127,7 @@ def bin_look(before, after, region, extents, spot=None) -> Look:
     diff = np.where(both, lows[1] - np.where(both, lows[0], 0.0), 0.0)
     raised = int(np.sum(both & (diff >= RAISED)))
     e = np.sort(np.asarray(extents, float))
-    face = max(int(e[0] * e[1] / CELL**2 * QUORUM), 2)
+    face = max(int(e[0] * e[2] / CELL**2 * ARRIVAL), 2)
     if raised >= face:
         return Look(Seen.OCCUPIED, raised, int(both.sum()) - raised, cells)
     if raised == 0 and both.sum() >= QUORUM * cells:

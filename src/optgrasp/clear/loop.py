@@ -92,7 +92,8 @@ class ObjectReport:
     ``put_back``: an object that could not be put down in the bin was set down again where
     it was picked; ``evidence``: what the robot saw of the object after the pick (the
     fingers' measured gap, looks at where it stood and into the bin), in order;
-    ``held_until_release``: the measured gap showed it in the hand until the release."""
+    ``held_until_release``: the measured gap showed it in the hand until the release;
+    ``fault``: the arm or the gripper failed after the release (the clearing stops)."""
 
     round: int
     centre: np.ndarray
@@ -107,6 +108,7 @@ class ObjectReport:
     frame: np.ndarray | None = field(default=None, repr=False)
     evidence: tuple[str, ...] = ()
     held_until_release: bool = False
+    fault: str = ""
 
     @property
     def placed(self) -> bool:
@@ -216,14 +218,7 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         if scene is None:
             return done(ClearState.NO_TABLE, cloud)
         on = on_table(scene, cloud)
-        last = reports[-1] if reports else None
-        if last is not None and last.placed and not last.held_until_release and \
-                _still_there(last, scene, on):
-            reports[-1] = replace(reports[-1], outcome=ClearOutcome.MISSED, reason=(
-                "the object is still on the table where it was picked: the grasp did not "
-                "hold it"))
-            in_bin.pop()
-            failed.append(reports[-1].centre)
+        _recheck_last(reports, in_bin, failed, scene, on)
         if not on:
             return done(ClearState.EMPTY, "the table is empty", scene, 0)
         if len(reports) >= max_rounds:
@@ -241,18 +236,42 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
         if rep.placed:
             in_bin.append(BoxObstacle(rep.place.rest_pose, np.asarray(obj.extents, float)))
             failed.clear()  # the table changed: what a neighbour blocked may be free now
-        elif rep.outcome is ClearOutcome.EXECUTION_FAILED:
-            return done(ClearState.ARM_FAILED, rep.reason, scene, len(on))
-        elif blocked >= 2:
-            return done(ClearState.ARM_FAILED, "the fingers were blocked at the close on two "
-                        "objects in a row: the gripper may be at fault", scene, len(on))
-        elif rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED) and \
-                not rep.put_back:
-            return done(ClearState.HOLDING, rep.reason, scene, len(on))
-        else:
+        stop = _stop_after(rep, blocked)
+        if stop is not None:
+            return done(*stop, scene, len(on) - rep.placed)
+        if not rep.placed:
             if rep.put_back and on_put_back is not None:
                 on_put_back()
             failed.append(np.asarray(obj.box_centre, float))
+
+
+def _recheck_last(reports: list, in_bin: list, failed: list, scene, on) -> None:
+    """The last report, placed without the fingers showing it held until the release, made
+    MISSED when ``scene`` shows it still where it was picked (:func:`_still_there`)."""
+    last = reports[-1] if reports else None
+    if last is not None and last.placed and not last.held_until_release and \
+            _still_there(last, scene, on):
+        reports[-1] = replace(last, outcome=ClearOutcome.MISSED, reason=(
+            "the object is still on the table where it was picked: the grasp did not hold it"))
+        in_bin.pop()
+        failed.append(last.centre)
+
+
+def _stop_after(rep: ObjectReport, blocked: int) -> tuple[ClearState, str] | None:
+    """Why the clearing ends after ``rep`` (``blocked``: picks in a row whose fingers were
+    blocked), or None."""
+    if rep.fault:
+        return ClearState.ARM_FAILED, rep.fault
+    if rep.placed:
+        return None
+    if rep.outcome is ClearOutcome.EXECUTION_FAILED:
+        return ClearState.ARM_FAILED, rep.reason
+    if blocked >= 2:
+        return ClearState.ARM_FAILED, ("the fingers were blocked at the close on two objects "
+                                       "in a row: the gripper may be at fault")
+    if rep.outcome in (ClearOutcome.NO_PLACE, ClearOutcome.CARRY_FAILED) and not rep.put_back:
+        return ClearState.HOLDING, rep.reason
+    return None
 
 
 def _clear_options(driver, bin_region, max_rounds, pick_options) -> tuple[dict, tuple]:
@@ -357,7 +376,7 @@ def _blocked(rep: ObjectReport) -> bool:
 #: the reason of an object the fingers held until they let it go
 _HELD = "held until the release"
 #: the carry's segments that end above the place's spot, or at it
-_OVER_THE_SPOT = ("carry", "place")
+_OVER_THE_SPOT = ("across", "carry", "place")
 #: pick states after which the arm is still fine and another object may be tried
 _PLANNING_FAILURES = (PickState.NO_OBJECT, PickState.UNREACHABLE, PickState.TRAJECTORY_INVALID)
 
@@ -478,15 +497,20 @@ class _Rounds:
         if not traj.success:
             return give_up(ClearOutcome.CARRY_FAILED, f"carry {traj.status}: "
                            f"{traj.message}", traj), None
+        fault = ""
         try:
             readings = execute_segments(self.driver, self.robot, traj, self.rate_hz,
                                         watch=getattr(r.gripper, "width", None) is not None)
         except ArmFault as exc:
-            return report(ClearOutcome.EXECUTION_FAILED, str(exc), place, traj,
-                          evidence), None
+            if not exc.released:
+                return report(ClearOutcome.EXECUTION_FAILED, str(exc), place, traj,
+                              evidence), None
+            readings, fault = exc.readings, str(exc)  # it was let go before the fault
         outcome, why, seen, cloud = self.after_release(r, obj, readings, place)
-        return report(outcome, why, place, traj, (*evidence, *seen),
-                      held_until_release=bool(seen) and seen[0].startswith(_HELD)), cloud
+        return report(outcome, why + (f"; then the arm failed: {fault}" if fault else ""),
+                      place, traj, (*evidence, *seen), fault=fault,
+                      held_until_release=bool(seen) and seen[0].startswith(_HELD)), \
+            None if fault else cloud
 
     def held_after_lift(self, r, obj) -> tuple[list[str], bool | None]:
         """What shows whether the lifted object is in the hand: the fingers' measured gap
@@ -518,6 +542,10 @@ class _Rounds:
         region = self.region.name
         if lost is None and widths:
             why = f"{_HELD} (the fingers {widths[-1][1] * 1e3:.0f} mm apart before it)"
+            if look is not None and look.seen is Seen.VACANT:  # it turned in the fingers?
+                return ClearOutcome.DROPPED, (f"released, but the look into {region} shows "
+                                              "nothing new around the spot: it fell beside "
+                                              "it"), [why, *seen], cloud
             return ClearOutcome.PLACED, f"placed in {region}: {why}", [why, *seen], cloud
         if lost is not None:
             where = (f"after segment {lost[0]!r} the fingers are {lost[1] * 1e3:.0f} mm apart, "

@@ -32,7 +32,12 @@ from optgrasp.motion.trajectory import OBJECT_ARM, OBJECT_NONE, Waypoint, plan_m
 
 
 class ArmFault(Exception):
-    """The arm or the gripper failed while carrying or releasing."""
+    """The arm or the gripper failed while carrying or releasing; ``released``: after the
+    first open of the gripper (the release), ``readings`` the fingers read back before."""
+
+    def __init__(self, message: str, released: bool = False, readings: tuple = ()) -> None:
+        super().__init__(message)
+        self.released, self.readings = released, readings
 
 
 def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacles=None,
@@ -301,7 +306,8 @@ def execute_segments(driver, robot, traj, rate_hz: float, watch: bool = False) -
             rep = driver.execute_samples(t, np.clip(q, robot.lower, robot.upper), qd,
                                          rate_hz=rate_hz)
             if not rep.ok:
-                raise ArmFault(f"{seg.name}: {rep.status}: {rep.error}")
+                raise ArmFault(f"{seg.name}: {rep.status}: {rep.error}", opened,
+                               tuple(readings))
             if watch and not opened:
                 readings.append((seg.name, driver.read_gripper()))
     except (BusError, InvalidInput) as exc:
@@ -309,5 +315,6 @@ def execute_segments(driver, robot, traj, rate_hz: float, watch: bool = False) -
             driver.stop(torque_off=False)
         except BusError:
             pass
-        raise ArmFault(f"{getattr(seg, 'name', 'start')}: {exc}") from None
+        raise ArmFault(f"{getattr(seg, 'name', 'start')}: {exc}", opened,
+                       tuple(readings)) from None
     return tuple(readings)
