@@ -523,3 +523,24 @@ def test_a_gap_well_under_the_planned_width_holds_nothing_either(robot, table_sc
 
     rep = pick(robot, table_scene.cloud, driver=_recording(robot, Narrow))
     assert rep.state is PickState.NOT_HELD and "at the close" in rep.reason
+
+
+def test_a_finger_pushed_past_the_closed_angle_counts_as_closed(robot, table_scene):
+    g = load_servo_map().gripper
+
+    class PastClosed(RecordingDriver):
+        """One finger ends 0.08 rad past the closed angle, where it already was."""
+
+        def close_gripper(self):
+            sid = g.servos[1].id
+            self.finger[sid] = self.finger_goal[sid] = g.closed_rad - 0.08
+            return super().close_gripper()
+
+        def wait(self, seconds):
+            super().wait(seconds)
+            if self.finger_goal[g.servos[1].id] == g.closed_rad:
+                self.finger[g.servos[1].id] = g.closed_rad - 0.08
+
+    rep = pick(robot, table_scene.cloud, driver=_recording(robot, PastClosed))
+    assert rep.state is PickState.DONE, rep.reason
+    assert rep.gripper.angle[g.servos[1].id] == pytest.approx(g.closed_rad - 0.08)

@@ -499,7 +499,7 @@ class _Execution:
         if gap is None:
             return
         planned = planned_grip_width(self.out)
-        if gap > max(EMPTY_GAP, HOLD_FRACTION * planned):
+        if holds_object(gap, planned):
             return
         self.halt()
         raise _Fail(f"gripper: {when} the fingers are {gap * 1e3:.0f} mm apart, the grasp "
@@ -524,6 +524,12 @@ class _Execution:
                 raise self.gripper_failed("after the lift: ", exc) from None
             self.check_held("after the lift")
         return state
+
+
+def holds_object(gap: float, planned: float) -> bool:
+    """Whether fingers measured ``gap`` (m) apart hold an object the grasp closes across
+    ``planned`` m of: wider than :data:`EMPTY_GAP` and :data:`HOLD_FRACTION` of it."""
+    return gap > max(EMPTY_GAP, HOLD_FRACTION * planned)
 
 
 def planned_grip_width(record) -> float:
@@ -554,12 +560,14 @@ def _measured(driver):
 
 def _fingers_not_closing(driver, before, after) -> str:
     """Why the fingers read back after the close did not close ('' when they did): each
-    must have moved FINGER_TRAVEL toward the closed angle or reached it."""
+    must have moved FINGER_TRAVEL toward the closed angle, or reached it (or passed it: an
+    object between the fingers can push one past it)."""
     if before is None or after is None:
         return "the driver did not read the fingers back"
-    closed = driver.servo_map.gripper.closed_rad
+    g = driver.servo_map.gripper
+    closed, side = g.closed_rad, math.copysign(1.0, g.open_rad - g.closed_rad)
     stuck = [sid for sid, a in after.angle.items()
-             if abs(a - closed) > FINGER_TRAVEL
+             if (a - closed) * side > FINGER_TRAVEL
              and abs(before.angle.get(sid, a) - closed) - abs(a - closed) < FINGER_TRAVEL]
     if not after.ok or stuck:
         bad = [f"ID {s.id} {s.health.value}" for s in after.servos

@@ -437,7 +437,7 @@ class _Rounds:
                            evidence=tuple(evidence), time_s=time.perf_counter() - t0, **more)
 
         if not r.success:
-            return self.failed_pick(r, report), None
+            return self.failed_pick(r, report, in_bin), None
         grasp = (r.plan, *r.plan.alternatives)[r.grasp_index]
         if self.on_picked is not None:
             self.on_picked(np.array(grasp.grasp_pose))
@@ -451,11 +451,18 @@ class _Rounds:
         table = table_box(r.scene.plane, r.cloud)
         obstacles = _carry_obstacles(r, obj, in_bin, self.fixtures, self.options)
         if verdict is False:
-            back = return_motion(self.robot, self.q_now(), self.q_home, table, obstacles,
-                                 as_box(obj), self.q_ready, self.motion)
+            back = return_motion(self.robot, self.q_now(), self.q_home, table,
+                                 self.with_bin(obstacles), as_box(obj), self.q_ready,
+                                 self.motion)
             return self.go_back(report, f"not held after the lift: {evidence[-1]}", back,
                                 evidence), None
         return self.place_held(r, k, obj, held, in_bin, (table, obstacles), report, evidence)
+
+    def with_bin(self, obstacles: Obstacles) -> Obstacles:
+        """``obstacles`` and the bin's walls (the ways home without an object are not
+        checked by :func:`~optgrasp.clear.motions.walls_hit`)."""
+        return Obstacles([*obstacles.items, *(box_obstacle(w, name=f"the bin's wall {i + 1}")
+                                              for i, w in enumerate(self.region.walls()))])
 
     def q_now(self):
         """Where the arm is now (rad; a joint at its limit can read a hair beyond it)."""
@@ -560,17 +567,18 @@ class _Rounds:
                                           "new around the spot"), seen, cloud
         return ClearOutcome.PLACED, f"placed in {region}", seen, cloud
 
-    def failed_pick(self, r, report) -> ObjectReport:
+    def failed_pick(self, r, report, in_bin) -> ObjectReport:
         """The report of a pick that failed; after one that held nothing, or whose fingers
-        were blocked at the close while the arm answers, the arm goes home first."""
+        were blocked at the close while the arm answers, the arm goes home first, clear of
+        the table, its objects, ``in_bin`` (boxes) and the bin's walls."""
         why = f"pick {r.state.value}: {r.reason}"
         if r.state in _PLANNING_FAILURES:
             return report(ClearOutcome.PICK_FAILED, why)
         at_close = r.stages[-1].stage is PickState.CLOSE_GRIPPER
         if r.state is PickState.NOT_HELD or (r.state is PickState.GRIPPER_FAILED and at_close
                                              and self.arm_fine(r)):
-            obstacles = _carry_obstacles(r, r.scene.objects[r.object_index], (),
-                                         self.fixtures, self.options)
+            obstacles = self.with_bin(_carry_obstacles(r, r.scene.objects[r.object_index],
+                                                       in_bin, self.fixtures, self.options))
             table = table_box(r.scene.plane, r.cloud)
             try:
                 q = self.q_now()
