@@ -57,12 +57,11 @@ def test_held_until_the_release_is_placed_and_the_look_is_taken_around_the_spot(
     assert bin_seen.calls == [("the pick's cloud", "the look's cloud", "bin", True)]
 
 
-def test_held_until_the_release_but_nothing_arrived_fell_beside_the_bin(bin_seen):
+def test_held_until_the_release_is_placed_whatever_the_look_around_the_spot_shows(bin_seen):
     bin_seen.look = Look(Seen.VACANT, 0, 300, 400)
-    outcome, why, _, _ = _outcome([("place", _gap(0.062))])
-    assert outcome is ClearOutcome.DROPPED
-    assert why == ("released, but the look into bin shows nothing new around the spot: it fell "
-                   "beside it")
+    outcome, why, seen, _ = _outcome([("place", _gap(0.062))])
+    assert outcome is ClearOutcome.PLACED and why.startswith("placed in bin: held until")
+    assert seen[1].startswith("the look into bin around the spot: vacant")
 
 
 def test_lost_on_the_way_is_dropped(bin_seen):

@@ -549,10 +549,9 @@ class _Rounds:
         region = self.region.name
         if lost is None and widths:
             why = f"{_HELD} (the fingers {widths[-1][1] * 1e3:.0f} mm apart before it)"
-            if look is not None and look.seen is Seen.VACANT:  # it turned in the fingers?
-                return ClearOutcome.DROPPED, (f"released, but the look into {region} shows "
-                                              "nothing new around the spot: it fell beside "
-                                              "it"), [why, *seen], cloud
+            # the fingers decide: in the MuJoCo trial the look into the bin around the spot
+            # saw nothing new after 4 releases of objects held until then, and all 4 had
+            # landed in the bin
             return ClearOutcome.PLACED, f"placed in {region}: {why}", [why, *seen], cloud
         if lost is not None:
             where = (f"after segment {lost[0]!r} the fingers are {lost[1] * 1e3:.0f} mm apart, "
