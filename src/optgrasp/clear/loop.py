@@ -198,12 +198,9 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
     reports: list[ObjectReport] = []
     failed: list[np.ndarray] = []
     in_bin: list[BoxObstacle] = []
-    try:  # every pick starts where the first one does
-        q_home = np.clip(robot.check_q(driver.read_state().q, "the arm's start position"),
-                         robot.lower, robot.upper)
-    except BusError as exc:
-        return ClearReport(ClearState.ARM_FAILED, f"reading the arm's start position: {exc}",
-                           (), -1)
+    q_home, why = _start_position(robot, driver)   # every pick starts where the first does
+    if q_home is None:
+        return ClearReport(ClearState.ARM_FAILED, why, (), -1)
     rounds = _Rounds(robot, lambda: _new_cloud(cloud_source, T_base_camera), driver,
                      bin_region, fixtures, on_picked, rate_hz, place_settings, motion_settings,
                      options, q_home)
@@ -243,6 +240,15 @@ def clear_table(robot, cloud_source: Callable[[], Any], driver, bin_region: Plac
             if rep.put_back and on_put_back is not None:
                 on_put_back()
             failed.append(np.asarray(obj.box_centre, float))
+
+
+def _start_position(robot, driver) -> tuple[np.ndarray | None, str]:
+    """Where the arm stands (rad, within its limits), or None and why it could not be read."""
+    try:
+        return np.clip(robot.check_q(driver.read_state().q, "the arm's start position"),
+                       robot.lower, robot.upper), ""
+    except BusError as exc:
+        return None, f"reading the arm's start position: {exc}"
 
 
 def _recheck_last(reports: list, in_bin: list, failed: list, scene, on) -> None:

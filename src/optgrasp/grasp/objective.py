@@ -11,6 +11,7 @@ units of :class:`~optgrasp.grasp.layout.Layout`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -91,34 +92,12 @@ class CostModel:
 
     def _quadratic(self, n: int) -> tuple[NDArray, NDArray]:
         """``(H0, g0)`` of the objective's terms that are quadratic in x (travel, approach,
-        centring): their gradient is ``H0 x + g0``, their Hessian ``H0``; built once per
-        model and arm size."""
-        # a cache in the instance's dict, not a field: the model stays frozen and compares
-        # by its fields
-        cache = self.__dict__.setdefault("_quadratic_cache", {})
-        if n in cache:
-            return cache[n]
-        L = Layout(n)
-        m = L.size
-        H, g0 = np.zeros((m, m)), np.zeros(m)
-        idx = np.arange(L.q.start, L.q.stop)
-        if self.q_current is not None and self.travel > 0:
-            H[idx, idx] += 2 * self.travel
-            g0[L.q] -= 2 * self.travel * np.asarray(self.q_current, float)
-        if self.approach > 0:
-            a = self.approach
-            for sl in (L.q_pre, L.q_lift):
-                j = np.arange(sl.start, sl.stop)
-                H[j, j] += 2 * a
-                H[idx, idx] += 2 * a
-                H[idx, j] -= 2 * a
-                H[j, idx] -= 2 * a
-        ks, kh = LENGTH_SCALE / self.s_norm, LENGTH_SCALE / self.h_norm
-        H[L.s, L.s] += 2 * self.centring * ks * ks
-        H[L.h, L.h] += 2 * self.centring * kh * kh
-        H.flags.writeable = g0.flags.writeable = False
-        cache[n] = (H, g0)
-        return H, g0
+        centring): their gradient is ``H0 x + g0``, their Hessian ``H0``; read-only arrays
+        shared by the models with the same weights (the planner makes one per start)."""
+        q_now = None if self.q_current is None or self.travel <= 0 else \
+            tuple(float(v) for v in np.asarray(self.q_current, float))
+        return _quadratic_part(n, float(self.travel), q_now, float(self.approach),
+                               float(self.centring), float(self.s_norm), float(self.h_norm))
 
     def _prepared(self, n: int) -> tuple:
         """What :meth:`model` uses at every call, built once per model and arm size: the
@@ -154,6 +133,32 @@ class CostModel:
         H = H0.copy()
         H.reshape(-1)[:: x.size + 1] += h_extra      # H's diagonal
         return g, H
+
+
+@functools.lru_cache(maxsize=256)
+def _quadratic_part(n: int, travel: float, q_current: tuple[float, ...] | None,
+                    approach: float, centring: float, s_norm: float,
+                    h_norm: float) -> tuple[NDArray, NDArray]:
+    """:meth:`CostModel._quadratic` of these weights (``q_current`` None: no travel term)."""
+    L = Layout(n)
+    m = L.size
+    H, g0 = np.zeros((m, m)), np.zeros(m)
+    idx = np.arange(L.q.start, L.q.stop)
+    if q_current is not None:
+        H[idx, idx] += 2 * travel
+        g0[L.q] -= 2 * travel * np.asarray(q_current, float)
+    if approach > 0:
+        for sl in (L.q_pre, L.q_lift):
+            j = np.arange(sl.start, sl.stop)
+            H[j, j] += 2 * approach
+            H[idx, idx] += 2 * approach
+            H[idx, j] -= 2 * approach
+            H[j, idx] -= 2 * approach
+    ks, kh = LENGTH_SCALE / s_norm, LENGTH_SCALE / h_norm
+    H[L.s, L.s] += 2 * centring * ks * ks
+    H[L.h, L.h] += 2 * centring * kh * kh
+    H.flags.writeable = g0.flags.writeable = False
+    return H, g0
 
 
 def _model_parts(n: int) -> tuple[int, ...]:
