@@ -308,18 +308,10 @@ class BlockedOnce(RecordingArm):
         return super().open_gripper(width)
 
 
-def _blocked_arm(cls):
-    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
-                            bin_region=JUSTINA_BIN)
-    reset(clutter.sim, Q_REST)
-    clutter.place_all()
-    return cls(clutter.sim)
-
-
 def test_fingers_blocked_at_the_close_fail_that_pick_only_and_the_clearing_goes_on():
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _blocked_arm(BlockedOnce), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, _arm(BlockedOnce), JUSTINA_BIN,
                          on_picked=world.take)
     first = report.objects[0]
     assert first.outcome is ClearOutcome.PICK_FAILED
@@ -336,7 +328,7 @@ def test_fingers_blocked_on_two_objects_in_a_row_end_the_clearing():
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _blocked_arm(BlockedTwice), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, _arm(BlockedTwice), JUSTINA_BIN,
                          on_picked=world.take)
     assert [o.outcome for o in report.objects] == [ClearOutcome.PICK_FAILED] * 2
     assert report.state is ClearState.ARM_FAILED
@@ -356,7 +348,7 @@ def test_fingers_that_do_not_reopen_after_a_blocked_close_are_a_gripper_fault():
             return self.read_gripper()
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
-    report = clear_table(ROBOT, world, _blocked_arm(HalfWay), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, _arm(HalfWay), JUSTINA_BIN,
                          on_picked=world.take)
     (rep,) = report.objects
     assert rep.outcome is ClearOutcome.EXECUTION_FAILED
@@ -411,7 +403,7 @@ def test_an_arm_fault_after_the_release_keeps_the_object_placed_and_ends_the_cle
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _blocked_arm(FailsAfterRelease), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, _arm(FailsAfterRelease), JUSTINA_BIN,
                          on_picked=world.take)
     (rep,) = report.objects
     assert rep.placed and rep.fault == "withdraw: servo 3 does not answer"

@@ -35,17 +35,24 @@ def test_a_row_of_touching_boxes_a_centimetre_apart_in_height_is_one_object_each
         assert found.height == pytest.approx(obj.size[2], abs=0.01)
 
 
-def test_a_thin_book_on_a_box_stands_on_it_with_its_own_height():
-    base = SceneObject("box", "box", (0.20, 0.14, 0.08), 0.62, 0.0, 0.2)
-    book = SceneObject("book", "box", (0.12, 0.08, 0.022), 0.62, 0.0, 0.5, z=0.75 + 0.08)
-    scene = make_scene([base, book], rng=22)
+def _stack(base: SceneObject, top: SceneObject, rng: int, tol: float):
+    """The scene of ``top`` on ``base`` and its two perceived objects, lower first, checked
+    to be two with the right support and heights (within ``tol`` m)."""
+    scene = make_scene([base, top], rng=rng)
     objects = perceive(scene.cloud).objects
     assert len(objects) == 2
     low, high = sorted(objects, key=lambda o: o.bottom)
     assert low.supported_by is None and objects[high.supported_by] is low
-    assert low.height == pytest.approx(0.08, abs=0.008)
-    assert high.bottom == pytest.approx(0.08, abs=0.008)
-    assert high.height == pytest.approx(0.022, abs=0.008)
+    assert low.height == pytest.approx(base.size[2], abs=tol)
+    assert high.bottom == pytest.approx(base.size[2], abs=tol)
+    assert high.height == pytest.approx(top.size[2], abs=tol)
+    return scene, low, high
+
+
+def test_a_thin_book_on_a_box_stands_on_it_with_its_own_height():
+    base = SceneObject("box", "box", (0.20, 0.14, 0.08), 0.62, 0.0, 0.2)
+    book = SceneObject("book", "box", (0.12, 0.08, 0.022), 0.62, 0.0, 0.5, z=0.75 + 0.08)
+    _stack(base, book, 22, 0.008)
 
 
 def _map(heights: np.ndarray, rng: np.random.Generator, noise: float = 0.001):
@@ -105,14 +112,7 @@ def test_the_lower_box_top_showing_round_an_upper_one_is_the_lower_ones():
     # at the upper box's bottom height, and must not widen the upper box's footprint
     base = SceneObject("base", "box", (0.148, 0.101, 0.09), 0.62, 0.05, 0.38)
     top = SceneObject("top", "box", (0.099, 0.061, 0.044), 0.62, 0.05, 0.77, z=0.75 + 0.09)
-    scene = make_scene([base, top], rng=417)
-    objects = perceive(scene.cloud).objects
-    assert len(objects) == 2
-    low, high = sorted(objects, key=lambda o: o.bottom)
-    assert objects[high.supported_by] is low
-    assert low.height == pytest.approx(0.09, abs=0.006)
-    assert high.bottom == pytest.approx(0.09, abs=0.006)
-    assert high.height == pytest.approx(0.044, abs=0.006)
+    scene, low, high = _stack(base, top, 417, 0.006)
     np.testing.assert_allclose(np.sort(high.extents[:2]), [0.061, 0.099], atol=0.012)
     assert np.linalg.norm(high.box_centre - scene.poses[1][:3, 3]) < 0.015
     below = (scene.labels == object_label(0)).reshape(-1)
