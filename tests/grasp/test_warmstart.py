@@ -101,24 +101,3 @@ def test_a_grid_search_counts_the_poses_it_tries_against_its_budget(robot):
         # a found start may finish its pre-grasp and lift past the budget
         assert warm.calls <= budget + (6 if out else 0)
         assert all(st.variant.family == "top" for st in out)
-
-
-def test_the_first_completions_solved_together_give_the_same_starts(robot, monkeypatch):
-    T = np.eye(4)
-    T[:3, 3] = (0.36, -0.22, 0.81)
-    target = box_target(T, (0.06, 0.06, 0.12), "box", 0.75)     # both families reach it
-    vs = cand.variants(target, JUSTINA_GRIPPER, object_margin=0.01)[0]
-    families = ("top", "side")
-    together = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")
-    got = together.search(target, vs, families)
-    monkeypatch.setattr(WarmStarter, "_prefetch", lambda self, target, firsts: None)
-    alone = WarmStarter(robot, PlannerSettings(), CostWeights(), search="golden")
-    want = alone.search(target, vs, families)
-    assert together.calls == alone.calls
-    assert all(got[f] for f in families)
-    for f in families:
-        assert len(got[f]) == len(want[f])
-        for a, b in zip(got[f], want[f], strict=True):
-            assert a.variant is b.variant and a.complete == b.complete
-            for qa, qb in ((a.q, b.q), (a.q_pre, b.q_pre), (a.q_lift, b.q_lift)):
-                np.testing.assert_array_equal(qa, qb)

@@ -227,23 +227,6 @@ class WarmStarter:
         return Start(v, np.asarray(theta, float), res.q, out[0] if out[0] is not None else res.q,
                      out[1] if out[1] is not None else res.q, res.cost, complete)
 
-    def _prefetch(self, target: GraspTarget, firsts) -> None:
-        """Solve in one batch what :meth:`complete` asks first of each ``(cost, variant,
-        result)`` in ``firsts`` (every family's cheapest reachable variant, which is always
-        completed): the pre-grasp and lift near its grasp configuration and the pre-grasp
-        alone. Uncounted: :meth:`complete` counts them when it takes them."""
-        if len(firsts) < 2:
-            return
-        s = self.settings
-        poses, seeds, seeded = [], [], []
-        for _, v, res in firsts:
-            G = cand.grasp_pose(target, v.family, v.nominal, v.flipped)
-            P, L = offset_poses(target, G, s.backoff(v), s.lift_height)
-            poses += [P, L, P]
-            seeds += [res.q] * 3
-            seeded += [True, True, False]
-        self.ik_many(np.array(poses), np.array(seeds), count=False, seeded=seeded)
-
     def triple(self, target: GraspTarget, v: cand.Variant, theta,
                grid: bool = False) -> Start | None:
         """The start at ``theta``; None when the grasp pose itself has no IK solution."""
@@ -260,11 +243,9 @@ class WarmStarter:
         for v, res in zip(variants, self.ik_many(poses) if len(poses) else [], strict=True):
             if res.success:
                 solved[v.family].append((res.cost, v, res))
-        ranked = {f: sorted(solved[f], key=lambda t: t[0]) for f in families}
-        self._prefetch(target, [r[0] for r in ranked.values() if r])
         starts: dict[str, list[Start]] = {f: [] for f in families}
         for family in families:
-            for _, v, res in ranked[family]:
+            for _, v, res in sorted(solved[family], key=lambda t: t[0]):
                 st = self.complete(target, v, v.nominal, res)
                 starts[family].append(st)
                 if st.complete and not every:
