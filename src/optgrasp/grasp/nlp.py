@@ -154,8 +154,9 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
           cost, n: int, max_iter: int = 30, trust: float = 0.5,
           damping: float = 1e-3, tol: float = 2e-6, step_tol: float = 2e-3,
           give_up: tuple[int, float] = (12, 0.02), qp: str = "daqp") -> SqpResult:
-    """SQP from ``x0`` (see the module docstring); ``qp`` names the inner-QP solver
-    (:data:`optgrasp.grasp.sqp_step.STEPS`).
+    """SQP from ``x0`` (see the module docstring) on the objective ``cost`` (a
+    :class:`~optgrasp.grasp.objective.CostModel`: its ``model(x, n)`` gives the gradient and
+    Hessian model); ``qp`` names the inner-QP solver (:data:`optgrasp.grasp.sqp_step.STEPS`).
 
     Stops when a step is below ``step_tol``, or when the pose residual is still above
     ``give_up[1]`` (m or rad) after ``give_up[0]`` iterations; then a few pure
