@@ -51,13 +51,14 @@ class RecordingArm(SimArm):
         return dataclasses.replace(super().read_gripper(), width=None)
 
 
-def mujoco_arm():
-    """A MuJoCo arm (its one object far out of reach, out of the synthetic cloud)."""
+def mujoco_arm(cls=None):
+    """A MuJoCo arm, a ``RecordingArm`` or the subclass ``cls`` of it (its one object far out
+    of reach, out of the synthetic cloud)."""
     clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
                             bin_region=JUSTINA_BIN)
     reset(clutter.sim, Q_REST)
     clutter.place_all()
-    return RecordingArm(clutter.sim)
+    return (cls or RecordingArm)(clutter.sim)
 
 
 def test_the_default_table_is_cleared_and_each_release_opens_to_its_width():
@@ -253,17 +254,9 @@ class Slipping(SimArm):
         return dataclasses.replace(state, width=self.gap if self.left >= 0 else 0.0)
 
 
-def _arm(cls):
-    clutter = build_clutter(ROBOT, [ClutterObject("milk drink", 1.05, 0.5)],
-                            bin_region=JUSTINA_BIN)
-    reset(clutter.sim, Q_REST)
-    clutter.place_all()
-    return cls(clutter.sim)
-
-
 def test_an_object_lost_on_the_way_to_the_bin_is_dropped_not_placed():
     world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
-    report = clear_table(ROBOT, world, _arm(Slipping), JUSTINA_BIN, on_picked=world.take)
+    report = clear_table(ROBOT, world, mujoco_arm(Slipping), JUSTINA_BIN, on_picked=world.take)
     rep = report.objects[0]
     assert rep.outcome is ClearOutcome.DROPPED and not rep.placed
     assert rep.reason.startswith("dropped on the way: after segment ")
@@ -277,7 +270,7 @@ def test_an_object_held_until_the_release_is_placed_with_that_evidence():
         reads = 10**6
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
-    report = clear_table(ROBOT, world, _arm(Holding), JUSTINA_BIN, on_picked=world.take)
+    report = clear_table(ROBOT, world, mujoco_arm(Holding), JUSTINA_BIN, on_picked=world.take)
     (rep,) = report.objects
     assert rep.placed and rep.held_until_release and report.success
     assert rep.reason == "placed in bin: held until the release (the fingers 60 mm apart " \
@@ -311,7 +304,7 @@ class BlockedOnce(RecordingArm):
 def test_fingers_blocked_at_the_close_fail_that_pick_only_and_the_clearing_goes_on():
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _arm(BlockedOnce), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, mujoco_arm(BlockedOnce), JUSTINA_BIN,
                          on_picked=world.take)
     first = report.objects[0]
     assert first.outcome is ClearOutcome.PICK_FAILED
@@ -328,7 +321,7 @@ def test_fingers_blocked_on_two_objects_in_a_row_end_the_clearing():
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _arm(BlockedTwice), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, mujoco_arm(BlockedTwice), JUSTINA_BIN,
                          on_picked=world.take)
     assert [o.outcome for o in report.objects] == [ClearOutcome.PICK_FAILED] * 2
     assert report.state is ClearState.ARM_FAILED
@@ -348,7 +341,7 @@ def test_fingers_that_do_not_reopen_after_a_blocked_close_are_a_gripper_fault():
             return self.read_gripper()
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30)], HEAD)
-    report = clear_table(ROBOT, world, _arm(HalfWay), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, mujoco_arm(HalfWay), JUSTINA_BIN,
                          on_picked=world.take)
     (rep,) = report.objects
     assert rep.outcome is ClearOutcome.EXECUTION_FAILED
@@ -403,7 +396,7 @@ def test_an_arm_fault_after_the_release_keeps_the_object_placed_and_ends_the_cle
 
     world = SyntheticTable([place("milk drink", 0.40, -0.30), place("juice box", 0.38, -0.10)],
                            HEAD)
-    report = clear_table(ROBOT, world, _arm(FailsAfterRelease), JUSTINA_BIN,
+    report = clear_table(ROBOT, world, mujoco_arm(FailsAfterRelease), JUSTINA_BIN,
                          on_picked=world.take)
     (rep,) = report.objects
     assert rep.placed and rep.fault == "withdraw: servo 3 does not answer"
