@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from optgrasp.collision.geometry import as_box
 from optgrasp.collision.obstacles import Obstacles, box_obstacle, scene_obstacles
 from optgrasp.errors import BusError, InvalidInput, NoTableFound
+from optgrasp.grasp.place import HeldObject
 from optgrasp.grasp.planner import plan_grasp
 from optgrasp.hardware.arm import GripperError
 from optgrasp.hardware.driver import Driver
@@ -537,8 +538,7 @@ def planned_grip_width(record) -> float:
     the trajectory goes to (``record``: a pick's record or report)."""
     grasp = (record.plan, *record.plan.alternatives)[record.grasp_index]
     obj = record.scene.objects[record.object_index]
-    R = (np.linalg.inv(np.asarray(grasp.grasp_pose, float)) @ np.asarray(obj.frame, float))
-    return float(np.abs(R[1, :3]) @ np.asarray(obj.extents, float))
+    return HeldObject.from_grasp(grasp.grasp_pose, obj).grip_width
 
 
 def _stop_of(rep):

@@ -20,6 +20,7 @@ from optgrasp.clear.motions import (
     execute_segments,
     put_back_motion,
     return_motion,
+    with_walls,
     withdraw_motion,
 )
 from optgrasp.collision.geometry import BoxObstacle, as_box
@@ -467,8 +468,7 @@ class _Rounds:
     def with_bin(self, obstacles: Obstacles) -> Obstacles:
         """``obstacles`` and the bin's walls (the ways home without an object are not
         checked by :func:`~optgrasp.clear.motions.walls_hit`)."""
-        return Obstacles([*obstacles.items, *(box_obstacle(w, name=f"the bin's wall {i + 1}")
-                                              for i, w in enumerate(self.region.walls()))])
+        return with_walls(obstacles, self.region)
 
     def q_now(self):
         """Where the arm is now (rad; a joint at its limit can read a hair beyond it)."""

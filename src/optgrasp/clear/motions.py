@@ -22,7 +22,7 @@ from optgrasp.collision.obstacles import Obstacles, box_obstacle
 from optgrasp.collision.selfcollision import self_contact
 from optgrasp.errors import BusError, InvalidInput
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
-from optgrasp.grasp.place import HeldObject, PlacePlan
+from optgrasp.grasp.place import HeldObject, PlacePlan, PlaceSettings
 from optgrasp.ik.solve import solve_ik
 from optgrasp.motion.pick_motion import raised_configuration
 from optgrasp.motion.route import find_route
@@ -50,7 +50,7 @@ def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacle
     taken."""
     settings = MotionSettings() if settings is None else settings
     q_of = {seg.name: seg.q_to for seg in pick_traj.segments if not seg.is_hold}
-    width = min(JUSTINA_GRIPPER.max_opening, held.grip_width + 0.02)
+    width = held.release_width(JUSTINA_GRIPPER, PlaceSettings().release_gap)
     steps = [_wp(q_of["lift"], "put_back", carry=True),
              Waypoint(q_of["grasp"], "put_down", near=True, object_shapes=OBJECT_NONE),
              *_let_go_and_back(pick_traj, q_of["grasp"], width, settings, "let_go"),
@@ -227,22 +227,25 @@ def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, ba
     if not arm_geometry_unavailable(robot):
         held = attached_box(arm_geometry(robot), target, q_start)
     # the arm kept off the whole bin as walls_hit wants it, the object off its walls
-    walls = [box_obstacle(w, name=f"the bin's wall {i + 1}")
-             for i, w in enumerate(place.region.walls())]
     to = find_route(robot, q_start, place.q_preplace, table=table,
-                    target=place.region.bounds(), obstacles=Obstacles([*obstacles.items, *walls]),
+                    target=place.region.bounds(), obstacles=with_walls(obstacles, place.region),
                     held=held, motion=settings)
     if to.success and len(to.vias):
         there = [_wp(q, f"carry_via{i + 1}", carry=True) for i, q in enumerate(to.vias)]
         yield from ((there, b) for b in backs())
 
 
+def with_walls(obstacles: Obstacles, region) -> Obstacles:
+    """``obstacles`` and the walls of ``region`` (a PlaceRegion; a bin's, none for a table
+    region), named "the bin's wall 1", ..."""
+    return Obstacles([*obstacles.items, *(box_obstacle(w, name=f"the bin's wall {i + 1}")
+                                          for i, w in enumerate(region.walls()))])
+
+
 def _vias_between(robot, q_a, q_b, n: int) -> list:
     """``n`` configurations whose tool poses lie evenly between those of ``q_a`` and ``q_b``
     (positions on the line, orientations slerped; base frame), each solved near the last;
     [] when one has no solution."""
-
-
     A, B = robot.fk(q_a), robot.fk(q_b)
     slerp = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))
     out, seed = [], np.asarray(q_a, float)

@@ -155,6 +155,11 @@ class HeldObject:
         R = np.asarray(self.T_tool_object, float)[:3, :3]
         return float(np.abs(R[1]) @ np.asarray(self.extents, float))
 
+    def release_width(self, gripper: Gripper, gap: float) -> float:
+        """The opening (m) that lets it go: ``gap`` wider than :attr:`grip_width`, at most
+        the gripper's whole opening."""
+        return min(gripper.max_opening, self.grip_width + gap)
+
 
 @dataclass(frozen=True)
 class PlaceSettings:
@@ -430,7 +435,7 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
     T_obj_tool = np.linalg.inv(held.T_tool_object)
     found, why = _best_place(robot, held, spots, T_obj_tool, boxes, q_current, weights,
                              settings, region)
-    width = min(gripper.max_opening, held.grip_width + settings.release_gap)
+    width = held.release_width(gripper, settings.release_gap)
     if isinstance(found, PlaceStatus):
         return PlacePlan(found, why, region, candidates=len(spots),
                          time_s=time.perf_counter() - t0)
