@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from optgrasp.perception.fragments import find_root
+
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
@@ -69,10 +71,10 @@ def container_roots(labels: np.ndarray, low: np.ndarray, tops: np.ndarray, *,
         within = np.bincount(lab[region & (lab > 0)], minlength=n + 1)[1:]
         inner = np.flatnonzero(within >= inside * np.maximum(sizes[1:], 1))
         members = np.union1d(walls, inner)
-        root = _find(parent, int(members[0]))
+        root = find_root(parent, int(members[0]))
         for m in members[1:]:
-            parent[_find(parent, int(m))] = root
-    return [_find(parent, i) for i in range(n)]
+            parent[find_root(parent, int(m))] = root
+    return [find_root(parent, i) for i in range(n)]
 
 
 def _enclosed(free: np.ndarray) -> np.ndarray:
@@ -89,13 +91,6 @@ def _enclosed(free: np.ndarray) -> np.ndarray:
     new = np.zeros(n + 1, dtype=np.int64)
     new[keep] = np.arange(1, int(keep.sum()) + 1)
     return new[lab]
-
-
-def _find(parent: list[int], i: int) -> int:
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
 
 
 def image_neighbours(labels: np.ndarray, reach: int = 2) -> set[tuple[int, int]]:

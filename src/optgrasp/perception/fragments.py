@@ -16,7 +16,8 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from optgrasp.perception.orientation import min_area_rectangle
 
 
-def _find(parent: list[int], i: int) -> int:
+def find_root(parent: list[int], i: int) -> int:
+    """The root of ``i`` in the union-find forest ``parent`` (paths halved on the way)."""
     while parent[i] != i:
         parent[i] = parent[parent[i]]
         i = parent[i]
@@ -85,10 +86,10 @@ def merge_fragments(
             hidden = _hidden_fraction(groups[i], groups[j], i, j, W, owner, object_pixels,
                                       table_pixels)
             if hidden >= min_hidden_fraction:
-                parent[_find(parent, j)] = _find(parent, i)
+                parent[find_root(parent, j)] = find_root(parent, i)
     roots: dict[int, list[np.ndarray]] = {}
     for k in range(n):
-        roots.setdefault(_find(parent, k), []).append(groups[k])
+        roots.setdefault(find_root(parent, k), []).append(groups[k])
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged

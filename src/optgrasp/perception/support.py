@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from optgrasp.perception.fragments import find_root
+
 _MAX_HULL_POINTS = 1500
 
 
@@ -112,15 +114,11 @@ def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8
             if layout.low[a] < layout.top[b] - rest_gap \
                     and layout.top[a] > layout.low[b] + below_gap \
                     and layout.over(a, b, margin) >= min_over:
-                parent[a] = _root(parent, b)
+                parent[a] = find_root(parent, b)
                 break
-    return [_root(parent, k) for k in range(n)]
+    return [find_root(parent, k) for k in range(n)]
 
 
-def _root(parent: list[int], i: int) -> int:
-    while parent[i] != i:
-        i = parent[i]
-    return i
 
 
 def supports(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
