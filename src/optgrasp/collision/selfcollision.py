@@ -7,8 +7,8 @@ locks its joints: zero, within the limits, unless ``load_robot(locked=...)``
 says otherwise. Link pairs listed in the robot's SRDF (``<urdf stem>.srdf``,
 ``<disable_collisions>``: adjacent links and pairs that cannot meet within the
 joint limits) are never tested; without an SRDF only adjacent links are skipped.
-A pair's distance comes from coal, evaluated only where a cheap bound (centre
-distance minus both bounding radii) says it could matter. Base frame, metres;
+A pair's distance comes from coal, evaluated only where a cheap lower bound
+(:mod:`optgrasp.collision.selfbounds`, generated C) says it could matter. Base frame, metres;
 a negative distance is a penetration depth.
 """
 
@@ -25,6 +25,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from optgrasp.collision.geometry import ArmGeometry, Shape, _shape, arm_geometry
+from optgrasp.collision.selfbounds import PairBounds, bound_function
 from optgrasp.errors import InvalidInput, ModelError
 from optgrasp.robot import Robot
 
@@ -32,10 +33,6 @@ from optgrasp.robot import Robot
 #: above coal's tolerance and below the 4.7 mm of the zero (rest) posture's hand to the torso;
 #: not measured on the robot
 SELF_MARGIN = 0.002
-#: spheres along a cylinder's axis in the bound of its distance to a box
-_SPHERES = 4
-#: their centres along the axis, in half lengths (-1..1)
-_SLICES = (2.0 * np.arange(_SPHERES) + 1.0) / _SPHERES - 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,11 +119,9 @@ class SelfCollision:
                 pa.append(i)
                 pb.append(j)
         self._a, self._b = np.array(pa, dtype=int), np.array(pb, dtype=int)
-        self._radius = np.array([s.radius for s in self.shapes])
-        self._half = np.array([s.half for s in self.shapes])
-        self._rsum = self._radius[self._a] + self._radius[self._b]
-        # 0 box, 1 cylinder, 2 other (bounded by its sphere only)
-        self._kind = np.array([{"box": 0, "cylinder": 1}.get(s.kind, 2) for s in self.shapes])
+        self._pair_bounds = PairBounds(bound_function(
+            [s.kind for s in self.shapes], [s.radius for s in self.shapes],
+            [s.half for s in self.shapes], pa, pb, self.fixed_poses, na), na)
         self.pairs: tuple[tuple[str, str], ...] = tuple(
             (self.shapes[i].link, self.shapes[j].link) for i, j in zip(pa, pb, strict=True))
         self._req = coal.DistanceRequest()
@@ -159,56 +154,9 @@ class SelfCollision:
         return np.concatenate([moving, fixed], axis=1)
 
     def bounds(self, Q: ArrayLike) -> NDArray[np.float64]:
-        """Lower bounds (m) of every checked pair's distance, (n, pairs): centre distance
-        minus both bounding radii."""
-        return self._bounds(self.poses(self.check_q(Q)))
-
-    def _bounds(self, P: NDArray[np.float64], cutoff: float = np.inf) -> NDArray[np.float64]:
-        c = P[:, :, :3, 3]
-        gap = c[:, self._a] - c[:, self._b]
-        out = np.sqrt(np.einsum("nki,nki->nk", gap, gap)) - self._rsum
-        # tighter where a shape is a box or a cylinder: the other's centre to that solid;
-        # only where the spheres say the pair may be closer than the cutoff. Of a pair's two
-        # shapes the solid is the larger one (the other's bounding sphere is the smaller
-        # allowance), or the only box or cylinder of the two
-        i, k = np.nonzero(out < cutoff)
-        a, b = self._a[k], self._b[k]
-        solid_a, solid_b = self._kind[a] <= 1, self._kind[b] <= 1
-        a_near = solid_a & ((self._radius[a] >= self._radius[b]) | ~solid_b)
-        near, far = np.where(a_near, a, b), np.where(a_near, b, a)
-        kinds = np.where(solid_a | solid_b, self._kind[near], 2)
-        for code, kind in enumerate(("box", "cylinder")):
-            m = kinds == code
-            if m.any():
-                im, km = i[m], k[m]
-                out[im, km] = np.maximum(out[im, km],
-                                         self._solid_bound(P, im, near[m], far[m], kind))
-        return out
-
-    def _solid_bound(self, P: NDArray[np.float64], im, near, far, kind: str
-                     ) -> NDArray[np.float64]:
-        """Lower bound (m) of the distance of shape ``far`` to the solid ``near`` (a box or
-        a cylinder) in configurations ``im``: the far one's centre to the solid minus its
-        radius (a long cylinder to a box: spheres along its axis)."""
-        c = P[im, far, :3, 3] - P[im, near, :3, 3]
-        local = np.einsum("kj,kji->ki", c, P[im, near, :3, :3])
-        d = _point_to_solid(local, self._half[near], kind) - self._radius[far]
-        cyl = self._kind[far] == 1
-        if kind == "box" and cyl.any():
-            d[cyl] = self._cylinder_to_box(P, im[cyl], near[cyl], far[cyl])
-        return d
-
-    def _cylinder_to_box(self, P: NDArray[np.float64], im: NDArray[np.int64],
-                         box: NDArray[np.int64], cyl: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Lower bound (m) of cylinder-to-box distances: ``_SPHERES`` spheres along each
-        cylinder's axis (radius sqrt(r^2 + (h / n)^2) covers a slice of half length h / n)."""
-        r, hl = self._half[cyl, 0], self._half[cyl, 1]
-        u = _SLICES
-        Tc, Tb = P[im, cyl], P[im, box]
-        pts = Tc[:, None, :3, 3] + (hl[:, None] * u)[..., None] * Tc[:, None, :3, 2]
-        local = np.einsum("kpj,kji->kpi", pts - Tb[:, None, :3, 3], Tb[:, :3, :3])
-        d = _point_to_solid(local, self._half[box][:, None], "box")
-        return d.min(axis=1) - np.sqrt(r ** 2 + (hl / _SPHERES) ** 2)
+        """Lower bounds (m) of every checked pair's distance, (n, pairs)
+        (:mod:`optgrasp.collision.selfbounds`)."""
+        return self._pair_bounds(self.arm.poses(self.check_q(Q)))
 
     def pair_distance(self, P: NDArray[np.float64], k: int) -> float:
         """Exact signed distance (m) of pair ``k`` for one configuration's poses (S, 4, 4)."""
@@ -234,12 +182,15 @@ class SelfCollision:
         if arm_poses is not None and np.shape(arm_poses) != (n, len(self.arm.shapes), 4, 4):
             raise InvalidInput(f"arm_poses must have shape ({n}, {len(self.arm.shapes)}, 4, 4) "
                                f"for {n} configurations, got {np.shape(arm_poses)}")
-        P = self.poses(Q, arm_poses)
-        bound = self._bounds(P, cutoff)
+        arm_poses = self.arm.poses(Q) if arm_poses is None else arm_poses
+        bound = self._pair_bounds(arm_poses)
         dist = bound.min(axis=1)
         pair = bound.argmin(axis=1)
-        for i in np.flatnonzero(dist < cutoff):
-            dist[i], pair[i] = self._exact_min(P[i], bound[i], cutoff)
+        close = np.flatnonzero(dist < cutoff)
+        if close.size:
+            P = self.poses(Q[close], arm_poses[close])
+            for k, i in enumerate(close):
+                dist[i], pair[i] = self._exact_min(P[k], bound[i], cutoff)
         return SelfDistances(dist, pair, self.pairs)
 
     def _exact_min(self, P: NDArray[np.float64], bound: NDArray[np.float64],
@@ -273,20 +224,6 @@ class SelfCollision:
         if d < 0.0:
             return f"{a} is {-d * 1e3:.1f} mm into {b}"
         return f"{a} is {d * 1e3:.1f} mm from {b} (margin {margin * 1e3:.1f} mm)"
-
-
-def _point_to_solid(p: NDArray[np.float64], half: NDArray[np.float64],
-                    kind: str) -> NDArray[np.float64]:
-    """Signed distance (m) of points ``p`` (..., 3) in a solid's frame to the solid: a box
-    with half sizes ``half`` (..., 3), or a cylinder along z (``half`` = radius, half length)."""
-    if kind == "box":
-        q = np.abs(p) - half
-        out = np.maximum(q, 0.0)
-        return np.sqrt(np.einsum("...i,...i->...", out, out)) + np.minimum(q.max(axis=-1), 0.0)
-    radial = np.hypot(p[..., 0], p[..., 1]) - half[..., 0]
-    axial = np.abs(p[..., 2]) - half[..., 1]
-    return np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0)) + \
-        np.minimum(np.maximum(radial, axial), 0.0)
 
 
 def _fixed_shapes(robot: Robot, geom: pin.GeometryModel
