@@ -158,40 +158,12 @@ def grasp_poses(target: GraspTarget, family: str, thetas, flipped: bool = False
     return target.frame @ T
 
 
-def _support(target: GraspTarget, d: NDArray[np.float64]) -> float:
-    """Largest extent (m) of the object from its centre along the object-frame direction ``d``."""
-    half = target.extents / 2
-    if target.shape == "cylinder":
-        return target.radius * math.hypot(d[0], d[1]) + half[2] * abs(d[2])
-    return float(half @ np.abs(d))
-
-
 def _rot_y_stack(alphas: NDArray[np.float64]) -> NDArray[np.float64]:
     """:func:`rot_y` of every angle (rad): (A, 3, 3)."""
     c, s = np.cos(alphas), np.sin(alphas)
     R = np.zeros((alphas.size, 3, 3))
     R[:, 0, 0], R[:, 0, 2], R[:, 1, 1], R[:, 2, 0], R[:, 2, 2] = c, s, 1.0, -s, c
     return R
-
-
-def _approaches(Rf: NDArray, Ry: NDArray, psis) -> tuple[NDArray, NDArray]:
-    """Approach directions z (A, P, 3; object frame) of the family rotation ``Rf`` tilted
-    by each of ``Ry`` (A, 3, 3) and turned by each yaw of ``psis``, and their components
-    along each yaw's in-plane axis (A, P)."""
-    c, s = np.cos(psis), np.sin(psis)
-    Rz = np.zeros((len(psis), 3, 3))
-    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
-    z0 = (Rf @ Ry)[:, :, 2]                                       # (A, 3)
-    z = np.einsum("pij,aj->api", Rz, z0)
-    return z, np.einsum("api,pi->ap", z, Rz[:, :, 0])
-
-
-def _support_many(target: GraspTarget, d: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:func:`_support` along each direction of ``d`` (..., 3)."""
-    half = target.extents / 2
-    if target.shape == "cylinder":
-        return target.radius * np.hypot(d[..., 0], d[..., 1]) + half[2] * np.abs(d[..., 2])
-    return np.abs(d) @ half
 
 
 def _width(target: GraspTarget, phi: float) -> float:
@@ -272,52 +244,89 @@ def _bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float, dps
     clearance from the object and the fingers ``floor`` (m, default the gripper's
     ``finger_clearance``) on each side of it. ``turned``: :func:`_turned_width` of
     ``psi0`` and ``dpsi`` when the caller has it."""
-    H = float(target.extents[2])
-    psis = (psi0 - dpsi, psi0, psi0 + dpsi)
-    # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
-    # how far it may enter them
+    return _bounds_many(target, gripper, family, psi0, dpsi, ((float(tilt[0]), float(tilt[1])),),
+                        margin, floor, turned)[0]
+
+
+def _bounds_many(target: GraspTarget, gripper: Gripper, family: str, psi0: float,
+                 dpsi: float, tilts: tuple[tuple[float, float], ...], margin: float = 0.0,
+                 floor: float | None = None, turned: float | None = None
+                 ) -> list[tuple[NDArray, NDArray] | str]:
+    """:func:`_bounds` for each tilt range of ``tilts``, in one pass over their samples."""
     if turned is None:
         turned = _turned_width(target, psi0, dpsi)
+    # the fingers narrow toward their pivots: the object's width at the nominal yaw sets
+    # how far it may enter them
     reach = _depth_limit(gripper, turned, floor) - margin
-    Rf = R_FAMILY[family]
-    _, Ry, low, cos_a = _tilted_hand(gripper, family, float(tilt[0]), float(tilt[1]))
-    h_table = float(np.max(gripper.table_clearance - target.centre_height - low))
+    z0, low, cos_a = _tilt_fan(gripper, family, tilts)
+    h_table = np.max(gripper.table_clearance - target.centre_height - low, axis=1)
+    support = _fan_support(target, z0, (psi0 - dpsi, psi0, psi0 + dpsi))       # (F, A, 3)
+    # an approach's component along its yaw's in-plane axis is the same for every yaw
+    a_s = z0[..., 0]
     depth_along = depth_extent(target, psi0)
     if family == "top":
         s_max = 0.0 if target.shape == "cylinder" else max(
             0.0, min(depth_along / 2 - gripper.finger_width / 2, gripper.max_lever))
-        z, a_s = _approaches(Rf, Ry, psis)
-        h_palm = float(np.max((_support_many(target, z) + np.abs(a_s) * s_max - reach)
-                              / cos_a[:, None]))
-        h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
-        if h_lo > h_hi:
-            if h_table >= h_palm:
-                need = gripper.table_clearance + gripper.tip_offset + gripper.min_contact
-                return (f"too flat for a top grasp: {H * 1e3:.1f} mm high, the fingertips need "
-                        f"{need * 1e3:.1f} mm to clear the table")
-            return "the palm would hit the object in a top grasp"
-        s_lo, s_hi = -s_max, s_max
-    else:
-        h_lo, h_hi = h_table, H / 2 - gripper.finger_width / 2
-        if h_lo > h_hi:
-            return (f"too low for a side grasp: {H * 1e3:.1f} mm high, the hand would hit "
-                    "the table")
-        s_lo = -depth_along / 2 + gripper.min_contact
-        s_hi = depth_along / 2 - gripper.min_contact
-        z, a_s = _approaches(Rf, Ry, psis)
-        s_hi = min(s_hi, float(np.min((reach - _support_many(target, z) - z[..., 2] * h_lo)
-                                      / a_s)))
-        if s_lo > s_hi:
-            return (f"too deep along the approach: {depth_along * 1e3:.0f} mm, the palm would "
-                    "hit the object")
-        if s_hi < -gripper.max_lever:
-            return (f"held too far from its centre: the palm stops the fingers "
-                    f"{-s_hi * 1e3:.0f} mm from it along the approach (max_lever "
-                    f"{gripper.max_lever * 1e3:.0f} mm)")
-        s_lo, s_hi = max(s_lo, -gripper.max_lever), min(s_hi, gripper.max_lever)
-    lower = np.array([psi0 - dpsi, tilt[0], s_lo, h_lo])
-    upper = np.array([psi0 + dpsi, tilt[1], s_hi, h_hi])
-    return lower, upper
+        palm = np.max((support + (np.abs(a_s) * s_max - reach)[..., None])
+                      / cos_a[..., None], axis=(1, 2))
+        return [_top_bounds(target, gripper, psi0, dpsi, t, float(ht), float(hp), s_max)
+                for t, ht, hp in zip(tilts, h_table, palm, strict=True)]
+    edge = np.min((reach - support - (z0[..., 2] * h_table[:, None])[..., None])
+                  / a_s[..., None], axis=(1, 2))
+    return [_side_bounds(target, gripper, psi0, dpsi, t, float(ht), float(e), depth_along)
+            for t, ht, e in zip(tilts, h_table, edge, strict=True)]
+
+
+def _top_bounds(target: GraspTarget, gripper: Gripper, psi0: float, dpsi: float,
+                tilt: tuple[float, float], h_table: float, h_palm: float, s_max: float
+                ) -> tuple[NDArray, NDArray] | str:
+    """A top grasp's bounds from the lowest grasp heights the table and the palm allow."""
+    H = float(target.extents[2])
+    h_lo, h_hi = max(h_table, h_palm), H / 2 - gripper.min_contact
+    if h_lo > h_hi:
+        if h_table >= h_palm:
+            need = gripper.table_clearance + gripper.tip_offset + gripper.min_contact
+            return (f"too flat for a top grasp: {H * 1e3:.1f} mm high, the fingertips need "
+                    f"{need * 1e3:.1f} mm to clear the table")
+        return "the palm would hit the object in a top grasp"
+    return (np.array([psi0 - dpsi, tilt[0], -s_max, h_lo]),
+            np.array([psi0 + dpsi, tilt[1], s_max, h_hi]))
+
+
+def _side_bounds(target: GraspTarget, gripper: Gripper, psi0: float, dpsi: float,
+                 tilt: tuple[float, float], h_table: float, s_edge: float, depth_along: float
+                 ) -> tuple[NDArray, NDArray] | str:
+    """A side grasp's bounds from the lowest height the table allows and the deepest grasp
+    point ``s_edge`` (m) the palm allows."""
+    H = float(target.extents[2])
+    h_lo, h_hi = h_table, H / 2 - gripper.finger_width / 2
+    if h_lo > h_hi:
+        return f"too low for a side grasp: {H * 1e3:.1f} mm high, the hand would hit the table"
+    s_lo = -depth_along / 2 + gripper.min_contact
+    s_hi = min(depth_along / 2 - gripper.min_contact, s_edge)
+    if s_lo > s_hi:
+        return (f"too deep along the approach: {depth_along * 1e3:.0f} mm, the palm would "
+                "hit the object")
+    if s_hi < -gripper.max_lever:
+        return (f"held too far from its centre: the palm stops the fingers "
+                f"{-s_hi * 1e3:.0f} mm from it along the approach (max_lever "
+                f"{gripper.max_lever * 1e3:.0f} mm)")
+    s_lo, s_hi = max(s_lo, -gripper.max_lever), min(s_hi, gripper.max_lever)
+    return (np.array([psi0 - dpsi, tilt[0], s_lo, h_lo]),
+            np.array([psi0 + dpsi, tilt[1], s_hi, h_hi]))
+
+
+def _fan_support(target: GraspTarget, z0: NDArray[np.float64], psis) -> NDArray[np.float64]:
+    """Largest extent (m) of the object from its centre along each approach ``z0`` (..., 3;
+    object frame at yaw 0) turned by each yaw of ``psis``: (..., len(psis))."""
+    half = target.extents / 2
+    tail = np.abs(z0[..., 2:3]) * half[2]
+    if target.shape == "cylinder":
+        return np.broadcast_to(target.radius * np.hypot(z0[..., 0:1], z0[..., 1:2]) + tail,
+                               z0.shape[:-1] + (len(psis),))
+    c, s = np.cos(psis), np.sin(psis)
+    x, y = z0[..., 0:1], z0[..., 1:2]
+    return np.abs(c * x - s * y) * half[0] + np.abs(s * x + c * y) * half[1] + tail
 
 
 @functools.lru_cache(maxsize=64)
@@ -335,6 +344,20 @@ def _tilted_hand(gripper: Gripper, family: str, lo: float, hi: float) -> tuple[N
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _tilt_fan(gripper: Gripper, family: str, tilts: tuple[tuple[float, float], ...]
+              ) -> tuple[NDArray, ...]:
+    """:func:`_tilted_hand` of every tilt range of ``tilts`` (F of them), stacked
+    (read-only): the approach directions of the tilted family rotation (F, A, 3; object
+    frame at yaw 0), the lowest hand points (F, A) and the tilts' cosines (F, A)."""
+    hands = [_tilted_hand(gripper, family, lo, hi) for lo, hi in tilts]
+    out = (np.stack([(R_FAMILY[family] @ h[1])[:, :, 2] for h in hands]),
+           np.stack([h[2] for h in hands]), np.stack([h[3] for h in hands]))
+    for arr in out:
+        arr.flags.writeable = False
+    return out
+
+
 @functools.lru_cache(maxsize=256)
 def _depth_limit(gripper: Gripper, width: float, floor: float | None) -> float:
     """:meth:`Gripper.depth_limit` (m), remembered per gripper, width and floor."""
@@ -347,14 +370,11 @@ def _tilt_bounds(target: GraspTarget, gripper: Gripper, family: str, psi0: float
     """Bounds over the widest fraction of ``tilt`` that has bounds and, for a side grasp,
     lets the grasp point go within :data:`_DEPTH_SLACK` of the deepest any fraction allows
     (or reach the object's centre); without any bounds, the reason for the whole range."""
-    tried = []
-    turned = _turned_width(target, psi0, dpsi)
-    for k in _TILT_FRACTIONS:
-        b = _bounds(target, gripper, family, psi0, dpsi, (k * tilt[0], k * tilt[1]), margin,
-                    floor, turned)
-        if family != "side" and not isinstance(b, str):
-            return b                      # a top grasp takes the widest range that has bounds
-        tried.append(b)
+    tried = _bounds_many(target, gripper, family, psi0, dpsi,
+                         tuple((k * tilt[0], k * tilt[1]) for k in _TILT_FRACTIONS), margin,
+                         floor)
+    if family != "side":                  # a top grasp takes the widest range that has bounds
+        return next((b for b in tried if not isinstance(b, str)), tried[0])
     ok = [b for b in tried if not isinstance(b, str)]
     if not ok:
         return tried[0]
