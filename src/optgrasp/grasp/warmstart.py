@@ -65,6 +65,9 @@ class _Solved:
     cost: float
 
 
+_FAILED = _Solved(False, None, math.inf)
+
+
 class WarmStarter:
     """Closed-form IK (Justina) or a few NLP IK starts (other arms) for grasp triples.
 
@@ -155,20 +158,20 @@ class WarmStarter:
         most 5e-16 m and 8e-14 rad from the pose), so they are not posed again here: the
         planner checks every candidate's poses by FK."""
         n = len(poses)
-        out = [_Solved(False, None, math.inf)] * n
+        out = [_FAILED] * n
         T_dh = self.solver.to_dh_batch(poses)
         idx = np.flatnonzero(self.solver.may_reach_batch(T_dh))
         if idx.size == 0:
             return out
+        if idx.size < n:
+            T_dh = T_dh[idx]
         near = np.asarray(seeded, bool)[idx]
-        sc = np.zeros((7, idx.size))
-        if near.any():
-            sc[:, near] = np.asarray(seeds, float)[idx[near]].T
-        Q, score, length, cost = self._search(T_dh[idx], sc,
-                                              np.where(near, self.near.seed_weight, 0.0))
+        # an unseeded row's seed is not read (its seed weight is zero)
+        sc = np.zeros((7, idx.size)) if seeds is None else np.asarray(seeds, float)[idx].T
+        Q, score, length, cost = self._search(T_dh, sc, near * self.near.seed_weight)
         good = (length > 0.0) & (score < INFEASIBLE)
-        for j in np.flatnonzero(good).tolist():
-            out[idx[j]] = _Solved(True, Q[j], float(cost[j]))
+        for j, c in zip(np.flatnonzero(good).tolist(), cost[good].tolist(), strict=True):
+            out[idx[j]] = _Solved(True, Q[j], c)
         return out
 
     def _search(self, T_dh, seeds, sw):

@@ -244,7 +244,7 @@ class GeometricIK(SolverBase):
     def may_reach_batch(self, T_dh: NDArray[np.float64]) -> NDArray[np.bool_]:
         """``(N,)``: the cheap necessary reach test of :meth:`solve` on targets in DH frame 0."""
         W = T_dh[:, :3, 3] - _L3 * T_dh[:, :3, 2]
-        w2 = np.einsum("ij,ij->i", W, W) + _A * _A
+        w2 = (W * W).sum(axis=1) + _A * _A
         reach = 2.0 * _A * np.hypot(W[:, 0], W[:, 1]) + 1e-9
         return (w2 - reach <= _D2_MAX) & (w2 + reach >= _D2_MIN)
 
@@ -260,21 +260,29 @@ class GeometricIK(SolverBase):
             raise InvalidInput("search_batch needs the golden search")
         n = T_dh.shape[0]
         th = threads if self.settings["compiled"] else 1
-        sw = np.broadcast_to(np.asarray(sw, float).reshape(-1, 1), (n, 1))
+        sw = np.asarray(sw, float)
         Q, score, length, cost = np.empty((n, 7)), np.empty(n), np.empty(n), np.empty(n)
         for s in range(0, n, CHUNK):
             e = min(n, s + CHUNK)
-            call = self._maps.get((e - s, th))
-            if call is None:
-                call = self._maps[e - s, th] = MappedCall(self._search_fn, e - s, th)
+            call = self._search_call(e - s, th, w, r)
             ins = call.inputs
-            for i, a in ((1, self._lo), (2, self._hi), (3, w), (4, r)):
-                ins[i][:] = a
             ins[0][:] = np.swapaxes(T_dh[s:e, :3, :4], 1, 2).reshape(e - s, 12)
-            ins[5][:], ins[6][:], ins[7][:] = seeds[:, s:e].T, sw[s:e], C4_MIN
+            ins[5][:] = seeds[:, s:e].T
+            ins[6][:, 0] = sw if sw.ndim == 0 else sw[s:e]
             q, sc, ln, c = call()
             Q[s:e], score[s:e], length[s:e], cost[s:e] = q, sc[:, 0], ln[:, 0], c[:, 0]
         return (Q, score, length, cost) if with_cost else (Q, score, length)
+
+    def _search_call(self, n: int, threads: int, w, r) -> MappedCall:
+        """The mapped search of ``n`` targets, its limits and elbow bound written once and
+        the weights ``w``, ``r`` (7,) now; the caller fills the targets, the seeds and the
+        seed weights."""
+        call = self._maps.get((n, threads))
+        if call is None:
+            call = self._maps[n, threads] = MappedCall(self._search_fn, n, threads)
+            call.inputs[1][:], call.inputs[2][:], call.inputs[7][:] = self._lo, self._hi, C4_MIN
+        call.inputs[3][:], call.inputs[4][:] = w, r
+        return call
 
     def is_reachable(self, target: NDArray[np.float64]) -> bool:
         """Exact test that the wrist centre of ``target`` (base frame) is within reach of an
