@@ -332,11 +332,12 @@ def test_grasps_that_put_the_arm_into_the_robot_itself_are_rejected(robot, juice
     # a stand-in for the check that finds the chosen posture inside the torso
     chosen = np.asarray(juice_plan.q)
 
-    def inside_when_chosen(robot_, configurations, margin=0.002, arm_poses=None):
-        hit = any(np.allclose(q, chosen, atol=1e-3) for q in configurations)
-        return "right_arm_link5 is 6.7 mm into torso_link" if hit else ""
+    def inside_when_chosen(self, q, q_pre, q_lift, evaluation=None):
+        hit = any(np.allclose(c, chosen, atol=1e-3) for c in (q, q_pre, q_lift))
+        return ("the arm would touch the robot itself: right_arm_link5 is 6.7 mm into "
+                "torso_link") if hit else ""
 
-    monkeypatch.setattr(limits_module, "self_contact", inside_when_chosen)
+    monkeypatch.setattr(limits_module.SelfLimit, "why", inside_when_chosen)
     other = plan_grasp(robot, make_object(JUICE, 0.36, -0.22, 0.6))
     assert not np.allclose(other.q, chosen, atol=1e-3)
     assert any("the arm would touch the robot itself: right_arm_link5 is 6.7 mm into torso"

@@ -69,6 +69,14 @@ def bound_function(kind: Sequence[str], radius, half, pairs_a, pairs_b,
     shapes first, then the fixed ones at poses ``fixed`` (F, 4, 4))."""
     X = ca.SX.sym("P", 16 * n_arm)
     poses = [_pose(X, fixed, n_arm, s) for s in range(len(kind))]
+    out = bound_expressions(poses, kind, radius, half, pairs_a, pairs_b)
+    return ca.Function("self_bounds", [X], [out])
+
+
+def bound_expressions(poses, kind: Sequence[str], radius, half, pairs_a, pairs_b) -> ca.SX:
+    """The pairs' bounds (pairs,) as expressions of the shapes' ``poses``: one
+    ``(R (3 x 3), t (3,))`` per shape, symbolic or constant (arguments as
+    :func:`bound_function` takes them)."""
     out = []
     for a, b in zip(pairs_a, pairs_b, strict=True):
         gap = poses[a][1] - poses[b][1]
@@ -77,7 +85,7 @@ def bound_function(kind: Sequence[str], radius, half, pairs_a, pairs_b,
         if sb is not None:
             bound = ca.fmax(bound, _solid_bound(poses, kind, radius, half, *sb))
         out.append(bound)
-    return ca.Function("self_bounds", [X], [ca.vertcat(*out)])
+    return ca.vertcat(*out)
 
 
 def _solid_bound(poses, kind, radius, half, near: int, far: int) -> ca.SX:

@@ -128,6 +128,11 @@ class SelfCollision:
         self._req.enable_signed_distance = True
         self._res = coal.DistanceResult()
 
+    @property
+    def pair_indices(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Indices into :attr:`shapes` of each checked pair's two shapes (arm shape first)."""
+        return self._a, self._b
+
     def check_q(self, Q: ArrayLike, name: str = "Q") -> NDArray[np.float64]:
         """``Q`` as a finite (n, nq) float array; a single (nq,) configuration becomes (1, nq)."""
         try:

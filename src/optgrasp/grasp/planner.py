@@ -35,7 +35,7 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from optgrasp.collision.geometry import arm_geometry_unavailable, link_frames
+from optgrasp.collision.geometry import arm_geometry_unavailable
 from optgrasp.collision.obstacles import as_obstacles, scene_obstacles
 from optgrasp.errors import InvalidInput
 from optgrasp.grasp import candidates as cand
@@ -230,9 +230,8 @@ def _candidate(robot, target, v, x, cost: objective.CostModel, settings, n, iter
     q, q_pre, q_lift, theta = d.q, d.q_pre, d.q_lift, d.theta
     G = cand.grasp_pose(target, v.family, theta, v.flipped)
     P, L = offset_poses(target, G, settings.backoff(v), settings.lift_height)
-    kin = link_frames(robot)
-    frames = kin.joints(np.array((q, q_pre, q_lift)))   # posed once: the poses, the limits
-    poses = kin.tool_of(frames)
+    ev = limits.evaluate(q, q_pre, q_lift)      # posed once: the poses, the limits
+    poses = ev.tool
     pe, oe = pose_errors_batch(poses, np.array((G, P, L)))
     tight = (settings.position_tolerance, settings.orientation_tolerance)
     loose = (settings.offset_position_tolerance, settings.offset_orientation_tolerance)
@@ -245,7 +244,7 @@ def _candidate(robot, target, v, x, cost: objective.CostModel, settings, n, iter
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")
-    why = limits.why(q, q_pre, q_lift, frames)
+    why = limits.why(q, q_pre, q_lift, ev)
     if why:
         return None, why
     terms = cost.terms(x, n)
