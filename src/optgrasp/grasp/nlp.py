@@ -171,24 +171,24 @@ def solve(fn: Residual, p: NDArray, x0: NDArray, lower: NDArray, upper: NDArray,
         e, J = fn(x, p)
         g, H = cost.model(x, n)
         dx = step(StepQP(H, g, J, e, x, lower, upper, damping))
-        size = float(np.max(np.abs(dx)))
+        size = float(np.abs(dx).max())
         if size > trust:
             dx *= trust / size
         x = _to_boundary(x, dx, lower, upper)
-        if size < step_tol or (it >= give_up[0] and float(np.max(np.abs(e))) > give_up[1]):
+        if size < step_tol or (it >= give_up[0] and float(np.abs(e).max()) > give_up[1]):
             break
     # polish the constraints alone: minimum-norm Gauss-Newton steps, min |d|^2 s.t. J d = -e
     # (with g = 0 the scale of H = I does not change the step)
     zero_H, zero_g = np.zeros((m, m)), np.zeros(m)
     for _ in range(6):
         e, J = fn(x, p)
-        res = float(np.max(np.abs(e)))
+        res = float(np.abs(e).max())
         if res < tol:
             return SqpResult(x, res, it, True)
         dx = step(StepQP(zero_H, zero_g, J, e, x, lower, upper, 1.0))
         x = _to_boundary(x, dx, lower, upper)
     e, _ = fn(x, p)
-    res = float(np.max(np.abs(e)))
+    res = float(np.abs(e).max())
     return SqpResult(x, res, it, res < tol)
 
 

@@ -240,7 +240,7 @@ def _candidate(robot, target, v, x, cost: objective.CostModel, settings, n, iter
         if pe[k] > p_tol or oe[k] > o_tol:
             return None, (f"unreachable: the {name} pose is missed by {pe[k] * 1e3:.1f} mm / "
                           f"{math.degrees(oe[k]):.1f} deg after {iterations} iterations")
-    change = max(float(np.max(np.abs(q_pre - q))), float(np.max(np.abs(q_lift - q))))
+    change = max(float(np.abs(q_pre - q).max()), float(np.abs(q_lift - q).max()))
     if change > settings.max_posture_change:
         return None, (f"pre-grasp or lift needs a different arm posture: a joint moves "
                       f"{change:.2f} rad > {settings.max_posture_change:.2f} rad")

@@ -205,7 +205,7 @@ class WarmStarter:
         solved = self.ik_many(both, np.broadcast_to(q, (len(both), q.size)), count=False,
                               seeded=np.arange(len(both)) < k)
         for r in solved[:k]:
-            ok = r.success and float(np.max(np.abs(r.q - q))) <= self.settings.max_posture_change
+            ok = r.success and float(np.abs(r.q - q).max()) <= self.settings.max_posture_change
             out.append(r.q if ok else None)
         return out
 
