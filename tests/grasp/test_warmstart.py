@@ -1,13 +1,16 @@
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from optgrasp.grasp import candidates as cand
 from optgrasp.grasp.gripper import JUSTINA_GRIPPER
 from optgrasp.grasp.settings import PlannerSettings
 from optgrasp.grasp.target import box_target
-from optgrasp.grasp.warmstart import WarmStarter, offset_poses
+from optgrasp.grasp.warmstart import WarmStarter, _grid, offset_poses
 from optgrasp.ik.cost import CostWeights
 
 
@@ -101,3 +104,32 @@ def test_a_grid_search_counts_the_poses_it_tries_against_its_budget(robot):
         # a found start may finish its pre-grasp and lift past the budget
         assert warm.calls <= budget + (6 if out else 0)
         assert all(st.variant.family == "top" for st in out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-0.4, 0.4), min_size=4, max_size=4),
+       st.lists(st.floats(0.0, 0.4), min_size=4, max_size=4),
+       st.lists(st.sampled_from([0.0, 0.5, 1.0]), min_size=4, max_size=4))
+def test_the_grid_holds_each_other_point_once_fewest_changes_first(low, span, where):
+    lower = np.array(low)
+    upper = lower + np.array(span)
+    nominal = lower + np.array(where) * (upper - lower)
+    v = SimpleNamespace(lower=lower, upper=upper, nominal=nominal)
+    grid = _grid(v)
+    keys = {tuple(np.round(t, 9)) for t in grid}
+    assert len(keys) == len(grid)                       # every point once
+    assert tuple(np.round(nominal, 9)) not in keys      # the nominal is not repeated
+    assert np.all(grid >= lower - 1e-12) and np.all(grid <= upper + 1e-12)
+    # yaw and tilt move before height and offset, and fewer changes before more
+    changed = np.abs(grid - nominal) > 1e-9
+    rank = list(zip(changed[:, 2].astype(int) + changed[:, 3].astype(int),
+                    changed.sum(axis=1), strict=True))
+    assert rank == sorted(rank)
+    # the full product of each parameter's values: tilts 0, +-half, +-full within bounds
+    values = [{round(x, 9) for x in (nominal[0], lower[0], upper[0])},
+              {round(x, 9) for x in (nominal[1], 0.5 * upper[1], 0.5 * lower[1], upper[1],
+                                     lower[1]) if lower[1] <= x <= upper[1]},
+              {round(x, 9) for x in (nominal[2], lower[2], upper[2])},
+              {round(x, 9) for x in (nominal[3], upper[3], 0.5 * (lower[3] + upper[3]),
+                                     lower[3])}]
+    assert len(grid) + 1 == math.prod(len(s) for s in values)

@@ -14,7 +14,6 @@ improve on it. Poses are 4x4 in the base frame, joint values in rad.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -310,14 +309,25 @@ def _grid(v: cand.Variant) -> NDArray[np.float64]:
     psis = [nom[0], lo[0], hi[0]]
     heights = [nom[3], hi[3], 0.5 * (lo[3] + hi[3]), lo[3]]
     offsets = [nom[2], lo[2], hi[2]]
-    a, p, h, s = (np.array(c, float) for c in zip(*itertools.product(tilts, psis, heights,
-                                                                      offsets), strict=True))
+    # each row once: the product of each parameter's distinct values (to 1e-9), in the order
+    # of the product of tilts, yaws, heights and offsets
+    a, p, h, s = (g.ravel() for g in np.meshgrid(*(_distinct(c) for c in (tilts, psis, heights,
+                                                                            offsets)),
+                                                  indexing="ij"))
     theta = np.column_stack([p, a, s, h])
-    keys = np.round(theta, 9)
-    _, first = np.unique(keys, axis=0, return_index=True)
-    first.sort()
-    first = first[np.any(keys[first] != np.round(nom, 9), axis=1)]
-    changed = np.abs(theta[first] - nom) > 1e-9
-    order = np.lexsort((np.arange(first.size), changed.sum(axis=1),
+    theta = theta[np.any(np.round(theta, 9) != np.round(nom, 9), axis=1)]
+    changed = np.abs(theta - nom) > 1e-9
+    order = np.lexsort((np.arange(len(theta)), changed.sum(axis=1),
                         changed[:, 2].astype(int) + changed[:, 3].astype(int)))
-    return theta[first[order]]
+    return theta[order]
+
+
+def _distinct(values) -> NDArray[np.float64]:
+    """``values`` without the repeats (equal to 1e-9, the first kept), in order."""
+    out, seen = [], set()
+    for x in values:
+        key = round(float(x), 9)
+        if key not in seen:
+            seen.add(key)
+            out.append(float(x))
+    return np.array(out)
