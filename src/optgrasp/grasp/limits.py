@@ -84,7 +84,7 @@ class TableLimit:
         if self.geometry is None:
             return ""
         geom = self.geometry
-        if evaluation is None:
+        if evaluation is None or evaluation.robot is not self.robot:
             evaluation = Evaluation(self.robot, np.array((q, q_pre, q_lift)))
         post = evaluation.posture
         if post is not None and evaluation.plane is self.plane:
