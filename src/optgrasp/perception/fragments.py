@@ -11,8 +11,9 @@ objects rather than to the table. Needs an organized cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import QhullError, cKDTree
 
+from optgrasp.perception.hull import convex_hull
 from optgrasp.perception.orientation import min_area_rectangle
 
 
@@ -147,7 +148,7 @@ def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, own
     idx = np.concatenate([a[:: max(1, a.size // 1500)], b[:: max(1, b.size // 1500)]])
     rc = np.stack([idx // W, idx % W], axis=1).astype(float)
     try:
-        eq = ConvexHull(rc).equations
+        eq = convex_hull(rc).equations
     except QhullError:
         return 0.0
     r0, c0 = rc.min(axis=0).astype(int)

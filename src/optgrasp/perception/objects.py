@@ -19,13 +19,15 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.columns import col_min, col_ptp, in_box
 from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import grid_segments
+from optgrasp.perception.hull import convex_hull
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
 from optgrasp.perception.support import Layout, nested_pieces, percentiles, supports
@@ -134,10 +136,9 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
     pts = flat[idx]
     uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     try:
-        hull = ConvexHull(uv)
+        corners = convex_hull(uv).vertices
     except QhullError:
         return None
-    corners = uv[hull.vertices]
     return corners, corners.min(axis=0), corners.max(axis=0)
 
 
@@ -287,8 +288,8 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
     if hull is None:
         return cand, uv, None, None
     corners, lo_box, hi_box = hull
-    in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
-    cand, uv = cand[in_box], uv[in_box]
+    near = in_box(uv, lo_box - hull_reach, hi_box + hull_reach)
+    cand, uv = cand[near], uv[near]
     inside = inside_convex(uv, corners, hull_margin)
     return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
 
@@ -316,7 +317,7 @@ def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_lengt
     ``min_width`` (a strip of mixed pixels along an edge) and over the visible table, or
     standing on it just beyond the visible part."""
     if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
-            or np.ptp(u, axis=0).max() > max_length or _width(u) < min_width:
+            or col_ptp(u).max() > max_length or _width(u) < min_width:
         return False
     return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
 
@@ -360,7 +361,7 @@ def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np
         pf = cloud.flat[full]
         uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
         if box is not None:
-            near = np.all((uv_full >= box[0]) & (uv_full <= box[1]), axis=1)
+            near = in_box(uv_full, box[0], box[1])
             full, uv_full = full[near], uv_full[near]
         point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
                                                min_part_cells, query=uv)
@@ -505,11 +506,12 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
                       query: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Labels of the points ``query`` (default ``uv``) from the occupancy grid of the table plane
     filled with the points ``uv`` at heights ``h``, and cells per label."""
-    lo = uv.min(axis=0) - 2 * cell
-    ij = ((uv - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 3)
-    hmap = np.full(shape, -np.inf)
-    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), h)
+    lo = col_min(uv) - 2 * cell
+    ii, jj = _cells(uv, lo, cell)
+    shape = (int(ii.max()) + 3, int(jj.max()) + 3)
+    hmap = np.full(shape[0] * shape[1], -np.inf)
+    np.maximum.at(hmap, ii * shape[1] + jj, np.asarray(h, dtype=float))  # one dtype: fast path
+    hmap = hmap.reshape(shape)
     seen = np.isfinite(hmap)
     occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
@@ -517,8 +519,16 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     if neck_cells > 0 and n_comp > 0:
         labels = _split_necks(seen, labels, n_comp, neck_cells, min_part_cells)
     if query is not None:
-        ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
-    return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
+        ii, jj = _cells(query, lo, cell)
+        ii, jj = np.clip(ii, 0, shape[0] - 1), np.clip(jj, 0, shape[1] - 1)
+    return labels[ii, jj], np.bincount(labels.ravel())
+
+
+def _cells(uv: np.ndarray, lo: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the ``cell``-sized square holding each point ``uv`` (N, 2), the grid
+    starting at ``lo``."""
+    return (((uv[:, 0] - lo[0]) / cell).astype(np.int64),
+            ((uv[:, 1] - lo[1]) / cell).astype(np.int64))
 
 
 def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> np.ndarray:
@@ -607,10 +617,10 @@ def _solidity(mask: np.ndarray) -> float:
     """Cells of a blob over the area of its convex hull (1 for a filled convex shape)."""
     rc = np.argwhere(mask).astype(float)
     try:
-        hull = ConvexHull(rc)
+        hull = convex_hull(rc)
     except QhullError:
         return 0.0
-    return rc.shape[0] / (hull.volume + hull.area / 2 + 1.0)
+    return rc.shape[0] / (hull.area + hull.perimeter / 2 + 1.0)
 
 
 def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, min_cells: int,

@@ -10,9 +10,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
 from optgrasp.errors import InvalidInput
+from optgrasp.perception.columns import col_mean
+from optgrasp.perception.hull import convex_hull
 
 
 def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,9 +60,9 @@ def min_area_rectangle(uv: np.ndarray, trim: float = 0.005,
     hp = uv if hull_points is None or uv.shape[0] <= hull_points else \
         uv[:: -(-uv.shape[0] // hull_points)]
     try:
-        hull = ConvexHull(hp)
-        poly = hp[hull.vertices]
-        hull_area = float(hull.volume)
+        hull = convex_hull(hp)
+        poly = hull.vertices
+        hull_area = hull.area
     except QhullError:  # collinear points: a degenerate rectangle along their direction
         poly = hp
         hull_area = 0.0
@@ -115,11 +117,20 @@ def pca_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns ``axes`` (3, 3) whose rows are unit eigenvectors scaled by the
     standard deviation along them, major first, and the eigenvalues (m^2).
     """
-    p = np.asarray(points, dtype=float)
+    p = np.asarray(points)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 3:
         raise InvalidInput(f"pca_axes needs (n >= 3, 3) points, got shape {p.shape}")
-    q = p - p.mean(axis=0)
-    cov = q.T @ q / p.shape[0]
+    return _principal(p, col_mean(p))
+
+
+def _principal(p: np.ndarray, mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pca_axes` of the points ``p`` (n, 3) with their ``mean``; the covariance in
+    float64, column by column."""
+    q = [p[:, j] - mean[j] for j in range(3)]
+    cov = np.empty((3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            cov[i, j] = cov[j, i] = float((q[i] * q[j]).sum()) / p.shape[0]
     w, v = np.linalg.eigh(cov)
     order = np.argsort(w)[::-1]
     w = np.clip(w[order], 0.0, None)
@@ -225,13 +236,13 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     box starts: the top of the object it stands on, 0 on the table; the
     height is then the object's own, from ``bottom`` to its top.
     """
-    p = np.asarray(points, dtype=float)
+    p = np.asarray(points)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 3:
         raise InvalidInput(f"describe needs (n >= 3, 3) points, got shape {p.shape}")
     n = np.asarray(normal, dtype=float)
     e1, e2 = plane_basis(n)
     # the box comes from an even subsample of big objects: quantiles need no more points
-    q = p[:: -(-p.shape[0] // max_points)] if p.shape[0] > max_points else p
+    q = (p[:: -(-p.shape[0] // max_points)] if p.shape[0] > max_points else p).astype(float)
     h = q @ n + offset
     uv = np.stack([q @ e1, q @ e2], axis=1)
     rect = min_area_rectangle(uv, hull_points=2000)
@@ -244,7 +255,8 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     frame[:3, 1] = np.cross(n, x_axis)
     frame[:3, 2] = n
     frame[:3, 3] = box_centre
-    axes, eig = pca_axes(p)
+    centroid = col_mean(p)
+    axes, eig = _principal(p, centroid)
     fill = rect.hull_area / rect.area if rect.area > 0 else 1.0
     is_cyl = fill < cylinder_fill and rect.width > cylinder_aspect * rect.length
     half = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [rect.length / 2, rect.width / 2]
@@ -252,7 +264,7 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
                                 [-math.sin(rect.angle), math.cos(rect.angle)]]) + rect.centre
     footprint = origin + corners2[:, :1] * e1 + corners2[:, 1:] * e2
     return Features(
-        centroid=p.mean(axis=0),
+        centroid=centroid,
         box_centre=box_centre,
         height=height,
         extents=np.array([rect.length, rect.width, height]),

@@ -113,13 +113,13 @@ def _normals_from_triples(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n, d
 
 
-def _refine(points: np.ndarray, up: np.ndarray, rng: np.random.Generator,
+def _refine(points: np.ndarray, idx: np.ndarray, up: np.ndarray, rng: np.random.Generator,
             max_points: int) -> tuple[np.ndarray, float]:
-    """Least-squares (SVD) plane through the inlier ``points`` (M, 3), on at most ``max_points``
-    of them."""
-    if points.shape[0] > max_points:
-        points = points[rng.integers(0, points.shape[0], max_points)]
-    pts = points.astype(np.float64)
+    """Least-squares (SVD) plane through the inliers ``points[idx]`` ((M, 3) points, indices
+    into them), on at most ``max_points`` of them."""
+    if idx.size > max_points:
+        idx = idx[rng.integers(0, idx.size, max_points)]
+    pts = points[idx].astype(np.float64)
     c = pts.mean(axis=0)
     q = pts - c
     _, vecs = np.linalg.eigh(q.T @ q)  # = the smallest right singular vector of the SVD
@@ -351,50 +351,62 @@ def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, r
     """The best of ``top`` re-scored on evenly spread valid points, refitted by least squares
     on its main inlier regions: (normal, offset, the main regions' pixels or None)."""
     best = None
+    # the subgrid of every second pixel serves the refit, and the re-scoring when it is as dense
+    half = np.ascontiguousarray(cloud.points[::2, ::2]) if _refit_on_half(cloud) else None
     # the best few are re-scored on a larger subset (evenly spread points), then the winner on all
-    check = _spread(cloud, valid_idx, rescore_points)
+    check = _spread(cloud, valid_idx, rescore_points, half)
     for _, n, d in top:
         count = int(np.count_nonzero(np.abs(_distances(check, n, d)) < threshold))
         if best is None or count > best[0]:
             best = (count, n, d)
     _, n, d = best
-    fit, allowed = _support(cloud, n, d, threshold)
-    n, d = _refine(fit, up, rng, refine_points)
+    points, fit, allowed = _support(cloud, n, d, threshold, half)
+    n, d = _refine(points, fit, up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
     return n, d, allowed
 
 
-def _spread(cloud: PointCloud, valid_idx: np.ndarray, count: int) -> np.ndarray:
+def _refit_on_half(cloud: PointCloud) -> bool:
+    return cloud.organized and min(cloud.shape) >= 16
+
+
+def _spread(cloud: PointCloud, valid_idx: np.ndarray, count: int,
+            half: np.ndarray | None = None) -> np.ndarray:
     """About ``count`` points (M, 3) evenly spread over the cloud: a regular subgrid of an
-    organized cloud (invalid points, NaN, count as no inlier), every k-th valid point else."""
+    organized cloud (invalid points, NaN, count as no inlier), every k-th valid point else.
+    ``half`` is the organized cloud's subgrid of every second pixel, if at hand."""
     if cloud.organized:
         k = max(1, int(math.sqrt(cloud.size / max(count, 1))))
+        if k == 2 and half is not None:
+            return half.reshape(-1, 3)
         return np.ascontiguousarray(cloud.points[::k, ::k]).reshape(-1, 3)
     return cloud.flat[valid_idx[:: max(1, valid_idx.size // count)]]
 
 
-def _support(cloud: PointCloud, n: np.ndarray, d: float,
-             threshold: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """The inliers in the plane's main image regions (:func:`main_regions`) to refit it on
-    (M, 3), and the pixels (image shape) of those regions (None: all of them).
+def _support(cloud: PointCloud, n: np.ndarray, d: float, threshold: float,
+             half: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The inliers in the plane's main image regions (:func:`main_regions`) to refit it on:
+    points (M, 3) and the indices of those inliers among them, and the pixels (image shape)
+    of those regions (None: all of them).
 
     On an organized cloud the inliers are found on every second row and column
-    only (its 4x coarser cells for the regions are 8x coarser on the full grid).
+    only (``half``; its 4x coarser cells for the regions are 8x coarser on the full grid).
     """
-    if not cloud.organized or min(cloud.shape) < 16:
+    if half is None:
         near = np.abs(_distances(cloud.flat, n, d)) < threshold
         allowed = region_mask(near, cloud.shape)
-        return cloud.flat[near if allowed is None else near & allowed.reshape(-1)], allowed
+        fit = near if allowed is None else near & allowed.reshape(-1)
+        return cloud.flat, np.flatnonzero(fit), allowed
     H, W = cloud.shape
-    sub = np.ascontiguousarray(cloud.points[::2, ::2])
-    near = (np.abs(_distances(sub.reshape(-1, 3), n, d)) < threshold).reshape(sub.shape[:2])
-    allowed = region_mask(near.reshape(-1), sub.shape[:2])
-    fit = sub[near if allowed is None else near & allowed]
+    sub = half.reshape(-1, 3)
+    near = (np.abs(_distances(sub, n, d)) < threshold).reshape(half.shape[:2])
+    allowed = region_mask(near.reshape(-1), half.shape[:2])
+    fit = np.flatnonzero(near if allowed is None else near & allowed)
     if allowed is not None:
         allowed = np.repeat(np.repeat(allowed, 2, axis=0), 2, axis=1)[:H, :W]
-    return fit, allowed
+    return sub, fit, allowed
 
 
 def thesis_ransac(

@@ -13,9 +13,11 @@ support relation, and its box starts there.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
+from optgrasp.perception.columns import col_max, col_min
 from optgrasp.perception.fragments import find_root
+from optgrasp.perception.hull import convex_hull
 
 _MAX_HULL_POINTS = 1500
 
@@ -26,7 +28,7 @@ def hull_equations(uv: np.ndarray) -> np.ndarray | None:
     if q.shape[0] < 3:
         return None
     try:
-        return ConvexHull(q).equations
+        return convex_hull(q).equations
     except QhullError:
         return None
 
@@ -52,7 +54,7 @@ class Layout:
         self.low, self.top = percentiles(thin, 2.0), percentiles(thin, 98.0)
         self._hulls: dict[int, np.ndarray | None] = {}
         self.sizes = np.array([u.shape[0] for u in uv])
-        self.boxes = np.array([np.concatenate([u.min(axis=0), u.max(axis=0)]) if u.size
+        self.boxes = np.array([np.concatenate([col_min(u), col_max(u)]) if u.size
                                else [np.inf, np.inf, -np.inf, -np.inf] for u in uv])
 
     def hull(self, b: int) -> np.ndarray | None:

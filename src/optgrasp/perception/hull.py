@@ -1,0 +1,60 @@
+"""2-D convex hulls of many points: Qhull on the points that can be vertices.
+
+Before Qhull sees them, the points strictly inside the polygon of the extreme
+points along eight directions (x, y and the two diagonals, both ways) are set
+aside (the Akl-Toussaint heuristic): none of them can be a vertex of the
+hull, and the hull's bounding box, which Qhull scales by, is unchanged. On a
+dense footprint that leaves a small fraction of the points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+#: the eight directions, in counter-clockwise order of the extreme points they give
+_DIRECTIONS = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0],
+                        [-1.0, 0.0], [-1.0, -1.0], [0.0, -1.0], [1.0, -1.0]])
+
+
+@dataclass(frozen=True)
+class Hull2:
+    """A 2-D convex hull: ``vertices`` (V, 2) counter-clockwise, ``equations`` (V, 3) of the
+    edges' outward half-planes (``a x + b y + c <= 0`` inside), ``area`` and ``perimeter`` in
+    the points' units."""
+
+    vertices: np.ndarray
+    equations: np.ndarray
+    area: float
+    perimeter: float
+
+
+def candidates(points: np.ndarray) -> np.ndarray:
+    """The points (M, 2) of ``points`` (N, 2) that may be vertices of their convex hull: all
+    but those strictly inside the polygon of the extreme points along eight directions."""
+    p = np.asarray(points, dtype=float)
+    if p.shape[0] < 16:
+        return p
+    x, y = p[:, 0], p[:, 1]
+    corners = p[[int(np.argmax(dx * x + dy * y)) for dx, dy in _DIRECTIONS]]
+    edges = np.roll(corners, -1, axis=0) - corners
+    length = np.hypot(edges[:, 0], edges[:, 1])
+    span = max(float(np.ptp(x)), float(np.ptp(y)))
+    keep = length > 1e-9 * span
+    if np.count_nonzero(keep) < 3:
+        return p
+    inside = np.ones(p.shape[0], dtype=bool)
+    for (cx, cy), (ex, ey), le in zip(corners[keep], edges[keep], length[keep], strict=True):
+        # left of every edge of the counter-clockwise polygon, by more than rounding
+        inside &= ex * (y - cy) - ey * (x - cx) > 1e-9 * span * le
+    return p[~inside]
+
+
+def convex_hull(points: np.ndarray) -> Hull2:
+    """The convex hull of 2-D ``points`` (N, 2); raises QhullError when they span no area."""
+    q = candidates(points)
+    hull = ConvexHull(q)
+    return Hull2(vertices=q[hull.vertices], equations=hull.equations, area=float(hull.volume),
+                 perimeter=float(hull.area))
