@@ -132,7 +132,10 @@ def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray, threshold: float
     """Pixels where the colour changes sharply (Sobel magnitude of the mean RGB above
     ``threshold``, 0-255 scale) and the surface turns by more than ``min_turn_deg``
     across them: print on one face of a box is not an edge, a crease with a colour change is."""
-    g = colors.sum(axis=-1, dtype=np.float32) / np.float32(3.0)
+    g = colors[..., 0].astype(np.float32)  # the three channels' sum is exact in float32
+    g += colors[..., 1]
+    g += colors[..., 2]
+    g /= np.float32(3.0)
     mag = np.hypot(ndimage.sobel(g, axis=0), ndimage.sobel(g, axis=1)) / 8.0
     turn = np.zeros(g.shape, dtype=bool)
     cos_t = np.float32(np.cos(np.radians(min_turn_deg)))
@@ -164,10 +167,34 @@ def grid_segments(
     to segment (those above the table). Work is on every ``step``-th pixel.
     """
     H, W = mask.shape
-    m = mask[::step, ::step]
+    work, n = work_segments(points, mask[::step, ::step], colors, step=step, smooth=smooth,
+                            reach=reach, concave_deg=concave_deg, jump_factor=jump_factor,
+                            jump_floor=jump_floor, colour_threshold=colour_threshold,
+                            colour_turn_deg=colour_turn_deg)
+    full = np.repeat(np.repeat(work, step, axis=0), step, axis=1)[:H, :W]
+    return np.where(mask, full, 0).astype(np.int32), n
+
+
+def work_segments(
+    points: np.ndarray,
+    m: np.ndarray,
+    colors: np.ndarray | None = None,
+    *,
+    step: int = 2,
+    smooth: int = 5,
+    reach: int = 2,
+    concave_deg: float = 20.0,
+    jump_factor: float = 4.0,
+    jump_floor: float = 0.01,
+    colour_threshold: float = 40.0,
+    colour_turn_deg: float = 10.0,
+) -> tuple[np.ndarray, int]:
+    """:func:`grid_segments` on the work grid: ``m`` is the mask of the pixels to segment on
+    every ``step``-th row and column of the (H, W) grid ``points``; the labels are on that
+    work grid too (0 outside ``m``)."""
     rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
     if rows.size == 0:
-        return np.zeros((H, W), dtype=np.int32), 0
+        return np.zeros(m.shape, dtype=np.int32), 0
     pad = smooth + reach + 2  # the work is confined to the mask's bounding box and this border
     r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, m.shape[0])
     c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, m.shape[1])
@@ -179,8 +206,7 @@ def grid_segments(
                                 colour_threshold, colour_turn_deg)
     work = np.zeros(m.shape, dtype=np.int32)
     work[r0:r1, c0:c1] = labels
-    full = np.repeat(np.repeat(work, step, axis=0), step, axis=1)[:H, :W]
-    return np.where(mask, full, 0).astype(np.int32), n
+    return work, n
 
 
 def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smooth: int,

@@ -14,9 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-#: the eight directions, in counter-clockwise order of the extreme points they give
-_DIRECTIONS = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0],
-                        [-1.0, 0.0], [-1.0, -1.0], [0.0, -1.0], [1.0, -1.0]])
+#: below this many points Qhull is as quick as the filter
+_MIN_FILTERED = 200
 
 
 @dataclass(frozen=True)
@@ -35,10 +34,13 @@ def candidates(points: np.ndarray) -> np.ndarray:
     """The points (M, 2) of ``points`` (N, 2) that may be vertices of their convex hull: all
     but those strictly inside the polygon of the extreme points along eight directions."""
     p = np.asarray(points, dtype=float)
-    if p.shape[0] < 16:
+    if p.shape[0] < _MIN_FILTERED:
         return p
     x, y = p[:, 0], p[:, 1]
-    corners = p[[int(np.argmax(dx * x + dy * y)) for dx, dy in _DIRECTIONS]]
+    s, d = x + y, x - y
+    # counter-clockwise: +x, +x+y, +y, -x+y, -x, -x-y, -y, +x-y
+    corners = p[[int(np.argmax(x)), int(np.argmax(s)), int(np.argmax(y)), int(np.argmin(d)),
+                 int(np.argmin(x)), int(np.argmin(s)), int(np.argmin(y)), int(np.argmax(d))]]
     edges = np.roll(corners, -1, axis=0) - corners
     length = np.hypot(edges[:, 0], edges[:, 1])
     span = max(float(np.ptp(x)), float(np.ptp(y)))
@@ -46,7 +48,8 @@ def candidates(points: np.ndarray) -> np.ndarray:
     if np.count_nonzero(keep) < 3:
         return p
     inside = np.ones(p.shape[0], dtype=bool)
-    for (cx, cy), (ex, ey), le in zip(corners[keep], edges[keep], length[keep], strict=True):
+    for (cx, cy), (ex, ey), le in zip(corners[keep].tolist(), edges[keep].tolist(),
+                                      length[keep].tolist(), strict=True):
         # left of every edge of the counter-clockwise polygon, by more than rounding
         inside &= ex * (y - cy) - ey * (x - cx) > 1e-9 * span * le
     return p[~inside]

@@ -26,7 +26,7 @@ from optgrasp.perception.cloud import PointCloud
 from optgrasp.perception.columns import col_min, col_ptp, in_box
 from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
-from optgrasp.perception.grid import grid_segments
+from optgrasp.perception.grid import work_segments
 from optgrasp.perception.hull import convex_hull
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
@@ -230,9 +230,12 @@ def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
     (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one top
     on one circle, the outside and inside of a cup
     (:func:`~optgrasp.perception.containers.one_cylinder`)."""
-    pieces = _join_containers(pieces, cloud, s, margin, k)
-    pieces = _join_nested(pieces, s)
-    return _join_cylinders(pieces, cloud, s, k)
+    n = len(pieces)
+    labels = _piece_labels(pieces, cloud.shape, k)
+    pieces = _join_containers(pieces, labels, cloud, s, margin, k)
+    pieces, tops = _join_nested(pieces, s)
+    # a join leaves fewer pieces; the work-grid labels of unchanged pieces serve again
+    return _join_cylinders(pieces, cloud, k, labels if len(pieces) == n else None, tops)
 
 
 def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
@@ -446,30 +449,34 @@ def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.nda
     return labels
 
 
-def _piece_tops(pieces: list[tuple], s: np.ndarray) -> np.ndarray:
-    return percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
+def _thin_heights(pieces: list[tuple], s: np.ndarray) -> list[np.ndarray]:
+    """The heights of at most about 2000 evenly spread points of each piece (percentiles need
+    no more)."""
+    return [s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces]
 
 
-def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
-                     k: int) -> list[tuple]:
+def _join_containers(pieces: list[tuple], labels: np.ndarray, cloud: PointCloud, s: np.ndarray,
+                     margin: float, k: int) -> list[tuple]:
     """Join the surfaces round the open inside of a container (:func:`container_roots`), on
-    the work grid (every ``k``-th pixel)."""
+    the work grid (every ``k``-th pixel; ``labels`` from :func:`_piece_labels`)."""
     sw = s.reshape(cloud.shape)[::k, ::k]
     with np.errstate(invalid="ignore"):
         low = np.abs(sw) <= margin
-    root = container_roots(_piece_labels(pieces, cloud.shape, k), low, _piece_tops(pieces, s))
+    root = container_roots(labels, low, percentiles(_thin_heights(pieces, s), 98.0))
     return _merge_roots(pieces, root)
 
 
-def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: int,
-                    min_points_piece: int = 40) -> list[tuple]:
-    """Join the neighbours in the image (work grid, every ``k``-th pixel) whose tops are within
+def _join_cylinders(pieces: list[tuple], cloud: PointCloud, k: int, labels: np.ndarray | None,
+                    tops: np.ndarray, min_points_piece: int = 40) -> list[tuple]:
+    """Join the neighbours in the image (work grid, every ``k``-th pixel; ``labels`` from
+    :func:`_piece_labels`, or None to make them) whose ``tops`` (m) are within
     :data:`RIM_TOL` and whose footprints lie on one circle (:func:`one_cylinder`), both of at
     least ``min_points_piece`` full-resolution points: the outside and the inside of a cup."""
-    tops = _piece_tops(pieces, s)
+    if labels is None:
+        labels = _piece_labels(pieces, cloud.shape, k)
     sizes = np.array([g.size for g, _, _, _ in pieces]) * k * k
     root = list(range(len(pieces)))
-    for a, b in sorted(image_neighbours(_piece_labels(pieces, cloud.shape, k))):
+    for a, b in sorted(image_neighbours(labels)):
         if root[a] != root[b] and min(sizes[a], sizes[b]) >= min_points_piece \
                 and abs(tops[a] - tops[b]) <= RIM_TOL \
                 and one_cylinder(pieces[a][1], pieces[b][1]):
@@ -478,10 +485,14 @@ def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: in
     return _merge_roots(pieces, root)
 
 
-def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
-    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
-    layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
-    return _merge_roots(pieces, nested_pieces(layout))
+def _join_nested(pieces: list[tuple], s: np.ndarray) -> tuple[list[tuple], np.ndarray]:
+    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`);
+    the pieces and their tops (98th percentile heights, m)."""
+    layout = Layout([u for _, u, _, _ in pieces], _thin_heights(pieces, s))
+    joined = _merge_roots(pieces, nested_pieces(layout))
+    if len(joined) == len(pieces):
+        return joined, layout.top
+    return joined, percentiles(_thin_heights(joined, s), 98.0)
 
 
 def _merge_roots(pieces: list[tuple], root: list[int]) -> list[tuple]:
@@ -534,11 +545,12 @@ def _cells(uv: np.ndarray, lo: np.ndarray, cell: float) -> tuple[np.ndarray, np.
 def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> np.ndarray:
     """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)
     on every ``k``-th pixel."""
-    mask = np.zeros(cloud.size, dtype=bool)
-    mask[cand] = True
-    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k,
-                              **options)
-    return labels.reshape(-1)[cand].astype(np.int64)
+    H, W = cloud.shape
+    r, c = cand // W // k, cand % W // k
+    mask = np.zeros((-(-H // k), -(-W // k)), dtype=bool)
+    mask[r, c] = True
+    labels, _ = work_segments(cloud.points, mask, cloud.colors, step=k, **options)
+    return labels[r, c].astype(np.int64)
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))

@@ -56,6 +56,7 @@ class Layout:
         self.sizes = np.array([u.shape[0] for u in uv])
         self.boxes = np.array([np.concatenate([col_min(u), col_max(u)]) if u.size
                                else [np.inf, np.inf, -np.inf, -np.inf] for u in uv])
+        self._box_list = self.boxes.tolist()  # Python floats: the pairwise tests are scalar
 
     def hull(self, b: int) -> np.ndarray | None:
         """Half-plane equations of segment ``b``'s footprint hull (:func:`hull_equations`)."""
@@ -69,8 +70,9 @@ class Layout:
 
     def over(self, a: int, b: int, margin: float) -> float:
         """Share of segment ``a``'s footprint over segment ``b``'s."""
-        ba, bb = self.boxes[a], self.boxes[b]
-        if np.any(ba[:2] > bb[2:] + margin) or np.any(ba[2:] < bb[:2] - margin):
+        ba, bb = self._box_list[a], self._box_list[b]
+        if ba[0] > bb[2] + margin or ba[1] > bb[3] + margin or ba[2] < bb[0] - margin \
+                or ba[3] < bb[1] - margin:
             return 0.0  # the bounding boxes do not even meet
         return inside_share(self.uv[a], self.hull(b), margin)
 
