@@ -22,21 +22,27 @@ import numpy as np
 from scipy import ndimage
 
 
-def _box_mean(points: np.ndarray, valid: np.ndarray, size: int) -> np.ndarray:
-    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid (H, W, 3), from
-    one integral image of the points and the valid count."""
+def _box_means(points: np.ndarray, valid: np.ndarray, size: int) -> list[np.ndarray]:
+    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid, one (H, W)
+    float32 plane per coordinate, from one integral image of the points and the valid count
+    (channels first: each cumulative sum runs along contiguous rows)."""
     h, w = valid.shape
     r = size // 2
-    f = np.zeros((h + 2 * r, w + 2 * r, 4))
-    f[r:r + h, r:r + w, :3] = np.where(valid[..., None], points, 0.0)
-    f[r:r + h, r:r + w, 3] = valid
-    S = np.zeros((h + 2 * r + 1, w + 2 * r + 1, 4))
-    np.cumsum(f, axis=0, out=f)
-    np.cumsum(f, axis=1, out=S[1:, 1:])
-    win = S[size:size + h, size:size + w] - S[:h, size:size + w] - S[size:size + h, :w] + S[:h, :w]
+    f = np.zeros((4, h + 2 * r, w + 2 * r))
+    for c in range(3):
+        f[c, r:r + h, r:r + w] = np.where(valid, points[..., c], 0.0)
+    f[3, r:r + h, r:r + w] = valid
+    S = np.zeros((4, h + 2 * r + 1, w + 2 * r + 1))
+    np.cumsum(f, axis=1, out=f)
+    np.cumsum(f, axis=2, out=S[:, 1:, 1:])
+    win = (S[:, size:size + h, size:size + w] - S[:, :h, size:size + w]
+           - S[:, size:size + h, :w] + S[:, :h, :w])
+    out = []
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = (win[..., :3] / win[..., 3:]).astype(np.float32)
-    out[~valid] = np.nan
+        for c in range(3):
+            m = (win[c] / win[3]).astype(np.float32)
+            m[~valid] = np.nan
+            out.append(m)
     return out
 
 
@@ -49,12 +55,18 @@ def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5,
     direction form a right-handed frame, so ``-(du x dv)`` faces the camera in
     any frame the cloud is expressed in.
     """
-    ps = _box_mean(points, valid, smooth)
-    du = np.full_like(ps, np.nan)
-    dv = np.full_like(ps, np.nan)
-    du[:, reach:-reach] = ps[:, 2 * reach:] - ps[:, : -2 * reach]
-    dv[reach:-reach] = ps[2 * reach:] - ps[: -2 * reach]
-    n = -np.cross(du, dv)
+    du, dv = [], []
+    for ps in _box_means(points, valid, smooth):
+        a = np.full_like(ps, np.nan)
+        b = np.full_like(ps, np.nan)
+        a[:, reach:-reach] = ps[:, 2 * reach:] - ps[:, : -2 * reach]
+        b[reach:-reach] = ps[2 * reach:] - ps[: -2 * reach]
+        du.append(a)
+        dv.append(b)
+    n = np.empty(points.shape[:2] + (3,), dtype=np.float32)
+    for c in range(3):  # -(du x dv), component by component
+        i, j = (c + 1) % 3, (c + 2) % 3
+        n[..., c] = du[j] * dv[i] - du[i] * dv[j]
     with np.errstate(invalid="ignore", divide="ignore"):
         n /= np.sqrt(np.einsum("ijk,ijk->ij", n, n))[..., None]
     return n

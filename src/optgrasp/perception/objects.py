@@ -250,7 +250,7 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
                                  plane.inliers.reshape(-1), lows=lows,
                                  middles=percentiles(thin, 50.0))
     if k > 1:
-        groups = _full_resolution(groups, above, cloud.points, k)
+        groups = _full_resolution(groups, np.flatnonzero(above), cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
 
@@ -390,7 +390,8 @@ def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarra
 
 def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.ndarray,
                      k: int, max_gap: float = 0.03) -> list[np.ndarray]:
-    """Each group's full-resolution candidates.
+    """Each group's full-resolution candidates (``above``: the flat indices of all of them,
+    increasing; the groups' own are on every ``k``-th row and column).
 
     A pixel whose 3 x 3 work cells around its own hold one group joins it;
     where they hold several, it joins the group of the nearest (in 3-D)
@@ -398,12 +399,11 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     boundary between two objects each pixel goes to its own surface.
     """
     H, W = points.shape[:2]
-    cells = np.zeros(H * W, dtype=np.int32)
-    for j, g in enumerate(groups):
-        cells[g] = j + 1
-    work = cells.reshape(H, W)[::k, ::k]
+    work = np.zeros((-(-H // k), -(-W // k)), dtype=np.int32)
+    for j, g in enumerate(groups):  # the groups are on the work grid
+        work[g // W // k, g % W // k] = j + 1
     rows, cols = np.flatnonzero(work.any(axis=1)), np.flatnonzero(work.any(axis=0))
-    idx = np.flatnonzero(above)
+    idx = above
     if rows.size == 0:
         return []
     # the work is confined to the groups' bounding box on the work grid, one cell around
@@ -415,8 +415,9 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     ri, ci = (idx // W) // k - r0 + 1, (idx % W) // k - c0 + 1
     near = (ri >= 0) & (ri < lab.shape[0]) & (ci >= 0) & (ci < lab.shape[1])
     idx, ri, ci = idx[near], ri[near], ci[near]
-    owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
-    mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
+    top = hi[ri, ci]
+    owner = np.where(top == lo[ri, ci], top, 0)  # one object around: no choice
+    mixed = np.flatnonzero((top > 0) & (owner == 0))
     if mixed.size:
         p = points.reshape(-1, 3)[idx[mixed]]
         rm, cm = ri[mixed], ci[mixed]
@@ -432,11 +433,8 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
                 better = (lj > 0) & (d2 < best)
                 best[better], pick[better] = d2[better], lj[better]
         owner[mixed] = pick
-    keep = owner > 0
-    idx, owner = idx[keep], owner[keep]
-    order = np.argsort(owner, kind="stable")
-    bounds = np.flatnonzero(np.diff(owner[order])) + 1
-    return [g for g in np.split(idx[order], bounds) if g.size]
+    out = [idx[owner == j] for j in range(1, len(groups) + 1)]
+    return [g for g in out if g.size]
 
 
 def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.ndarray:
@@ -563,35 +561,50 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
     or by ``floor`` or more and ``factor`` times the steps just before and after them in the
     same direction (a step between two flat tops, not a slope)."""
     rows, cols = occ.shape
-    node = np.full(occ.shape, -1, dtype=np.int64)
-    n_nodes = int(np.count_nonzero(occ))
-    node[occ] = np.arange(n_nodes)
     # the step test runs on the median-filtered map, and needs the step in the raw map too (the
     # filter moves a tall object's edge cells to the lower neighbour's height)
-    smooth = _median_heights(occ, hmap) if np.isfinite(floor) else hmap
-    hp = np.pad(np.where(occ, smooth, np.nan), 3, constant_values=np.nan)
-    hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
-    src, dst = [], []
+    stepped = np.isfinite(floor)
+    if stepped:
+        hp = np.pad(np.where(occ, _median_heights(occ, hmap), np.nan), 3, constant_values=np.nan)
+        hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
+    links = []
     # 4-connected when steps are tested (a diagonal link would cross a one-cell cut line)
-    for di, dj in _OFFSETS if not np.isfinite(floor) else _OFFSETS[:2]:
+    for di, dj in _OFFSETS[:2] if stepped else _OFFSETS:
         a = (slice(0, rows - di), slice(max(0, -dj), cols - max(0, dj)))
         b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
         with np.errstate(invalid="ignore"):
             cut = np.abs(hmap[a] - hmap[b]) >= step
-            if np.isfinite(floor):  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
+            if stepped:  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
                 shape = (rows - di, cols - dj)
                 cut |= (_height_step(hp, shape, di, dj, floor, factor)
                         & _height_step(hr, shape, di, dj, floor / 2, 0.0))
-            ok = occ[a] & occ[b] & ~cut
-        src.append(node[a][ok])
-        dst.append(node[b][ok])
-    src_all, dst_all = np.concatenate(src), np.concatenate(dst)
-    graph = coo_matrix((np.ones(src_all.size, dtype=np.int8), (src_all, dst_all)),
-                       shape=(n_nodes, n_nodes))
+        links.append((a, b, occ[a] & occ[b] & ~cut))
+    if stepped:
+        return _label_links(occ, links[0][2], links[1][2])
+    node = np.full(occ.shape, -1, dtype=np.int64)
+    n_nodes = int(np.count_nonzero(occ))
+    node[occ] = np.arange(n_nodes)
+    src = np.concatenate([node[a][ok] for a, _, ok in links])
+    dst = np.concatenate([node[b][ok] for _, b, ok in links])
+    graph = coo_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n_nodes, n_nodes))
     n_comp, comp = connected_components(graph, directed=False)
     labels = np.zeros(occ.shape, dtype=np.int64)
     labels[occ] = comp + 1
     return labels, int(n_comp)
+
+
+def _label_links(occ: np.ndarray, across: np.ndarray, down: np.ndarray) -> tuple[np.ndarray, int]:
+    """Components (labels from 1 in raster order of their first cell, and their count) of the
+    cells ``occ`` (R, C) joined by the links to the next cell in the row (``across``, (R, C-1))
+    and in the column (``down``, (R-1, C)): one 4-connected labelling of the grid with a pixel
+    between every two cells, set where they are linked."""
+    rows, cols = occ.shape
+    big = np.zeros((2 * rows - 1, 2 * cols - 1), dtype=bool)
+    big[::2, ::2] = occ
+    big[::2, 1::2] = across
+    big[1::2, ::2] = down
+    lab, n = ndimage.label(big)
+    return lab[::2, ::2].astype(np.int64), int(n)
 
 
 def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
@@ -606,8 +619,10 @@ def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
         r, c = 3 + k * di, 3 + k * dj
         return hp[r:r + shape[0], c:c + shape[1]]
 
-    def slope(x: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(np.abs(x), nan=0.0)
+    def slope(x: np.ndarray) -> np.ndarray:  # |x| with NaN as 0 and inf as the largest float
+        a = np.abs(x)
+        a[np.isnan(a)] = 0.0
+        return np.minimum(a, np.finfo(a.dtype).max, out=a)
 
     near = np.fmax(slope(h(0) - h(-1)), slope(h(2) - h(1)))
     d1 = np.abs(h(1) - h(0))
