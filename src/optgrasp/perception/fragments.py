@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import QhullError, cKDTree
 
-from optgrasp.perception.hull import convex_hull
+from optgrasp.perception.columns import col_max, col_min
+from optgrasp.perception.hull import convex_hull, hull_pixels
 from optgrasp.perception.orientation import min_area_rectangle
 
 
@@ -151,11 +152,10 @@ def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, own
         eq = convex_hull(rc).equations
     except QhullError:
         return 0.0
-    r0, c0 = rc.min(axis=0).astype(int)
-    r1, c1 = rc.max(axis=0).astype(int)
+    r0, c0 = col_min(rc).astype(int)
+    r1, c1 = col_max(rc).astype(int)
     rr, cc = np.mgrid[r0:r1 + 1:2, c0:c1 + 1:2]
-    inside = (rr[..., None] * eq[:, 0] + cc[..., None] * eq[:, 1] + eq[:, 2] <= 0.5).all(axis=-1)
-    flat = (rr * W + cc)[inside]
+    flat = (rr * W + cc)[hull_pixels(eq, rr[:, 0], cc[0], 0.5)]
     own = owner[flat]
     gap = flat[(own != ia) & (own != ib)]
     other = int(np.count_nonzero(object_pixels[gap]))

@@ -61,3 +61,32 @@ def convex_hull(points: np.ndarray) -> Hull2:
     hull = ConvexHull(q)
     return Hull2(vertices=q[hull.vertices], equations=hull.equations, area=float(hull.volume),
                  perimeter=float(hull.area))
+
+
+def hull_pixels(eq: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                margin: float) -> np.ndarray:
+    """Which pixels of the lattice ``rows`` x ``cols`` (image coordinates) lie in the hull of
+    half-plane equations ``eq`` (F, 3; ``a r + b c + e <= 0`` inside) grown by ``margin``:
+    (len(rows), len(cols)) booleans, exactly ``a r + b c + e <= margin`` for every edge.
+
+    Row by row, each edge bounds the columns from one side; the few pixels within rounding of
+    the tightest bounds are tested against the edges directly.
+    """
+    a, b, e = eq[:, 0], eq[:, 1], eq[:, 2]
+    r = rows.astype(float)[:, None]
+    rhs = margin - e - r * a  # (R, F): the edge holds where c * b <= rhs
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = rhs / b
+    hi = np.where(b > 0, bound, np.inf).min(axis=1)
+    lo = np.where(b < 0, bound, -np.inf).max(axis=1)
+    # an edge along the rows (b = 0) holds for the whole row or none of it
+    row_ok = np.all((b != 0) | (r * a + e <= margin), axis=1)
+    c = cols.astype(float)[None, :]
+    inside = row_ok[:, None] & (c >= lo[:, None]) & (c <= hi[:, None])
+    tol = 1e-6 * (1.0 + np.abs(c))
+    unsure = row_ok[:, None] & ((np.abs(c - lo[:, None]) <= tol) | (np.abs(c - hi[:, None]) <= tol))
+    if unsure.any():
+        ri, ci = np.nonzero(unsure)
+        rv, cv = r[ri, 0], c[0, ci]
+        inside[ri, ci] = np.all(rv[:, None] * a + cv[:, None] * b + e <= margin, axis=1)
+    return inside

@@ -18,6 +18,7 @@ from scipy import ndimage
 
 from optgrasp.errors import InvalidInput, NoTableFound
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.columns import col_mean
 from optgrasp.perception.table import (
     TablePrior,
     choose_table,
@@ -113,14 +114,14 @@ def _normals_from_triples(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n, d
 
 
-def _refine(points: np.ndarray, idx: np.ndarray, up: np.ndarray, rng: np.random.Generator,
+def _refine(points: _Gather, up: np.ndarray, rng: np.random.Generator,
             max_points: int) -> tuple[np.ndarray, float]:
-    """Least-squares (SVD) plane through the inliers ``points[idx]`` ((M, 3) points, indices
-    into them), on at most ``max_points`` of them."""
-    if idx.size > max_points:
-        idx = idx[rng.integers(0, idx.size, max_points)]
-    pts = points[idx].astype(np.float64)
-    c = pts.mean(axis=0)
+    """Least-squares (SVD) plane through the inlier ``points``, on at most ``max_points`` of
+    them."""
+    count = points.idx.size
+    pick = rng.integers(0, count, max_points) if count > max_points else np.arange(count)
+    pts = points.take(pick)
+    c = col_mean(pts)
     q = pts - c
     _, vecs = np.linalg.eigh(q.T @ q)  # = the smallest right singular vector of the SVD
     n = vecs[:, 0]
@@ -176,9 +177,16 @@ def dot3(points: np.ndarray, v: np.ndarray) -> np.ndarray:
     return s
 
 
-def _distances(flat: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
-    """Signed distances of all points (NaN for invalid ones), float32."""
-    s = dot3(flat, n)
+def _distances(flat: np.ndarray | list[np.ndarray], n: np.ndarray, d: float) -> np.ndarray:
+    """Signed distances of all points (NaN for invalid ones), float32: of (N, 3) ``flat``, or
+    of the points whose x, y and z planes ``flat`` lists (then shaped like them)."""
+    if isinstance(flat, list):
+        v = np.asarray(n, dtype=np.float32)
+        s = flat[0] * v[0]
+        s += flat[1] * v[1]
+        s += flat[2] * v[2]
+    else:
+        s = dot3(flat, n)
     s += np.float32(d)
     return s
 
@@ -352,7 +360,7 @@ def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, r
     on its main inlier regions: (normal, offset, the main regions' pixels or None)."""
     best = None
     # the subgrid of every second pixel serves the refit, and the re-scoring when it is as dense
-    half = np.ascontiguousarray(cloud.points[::2, ::2]) if _refit_on_half(cloud) else None
+    half = _half_grid(cloud)
     # the best few are re-scored on a larger subset (evenly spread points), then the winner on all
     check = _spread(cloud, valid_idx, rescore_points, half)
     for _, n, d in top:
@@ -360,36 +368,41 @@ def _best_refitted(cloud: PointCloud, valid_idx, top, up, cos_tilt, threshold, r
         if best is None or count > best[0]:
             best = (count, n, d)
     _, n, d = best
-    points, fit, allowed = _support(cloud, n, d, threshold, half)
-    n, d = _refine(points, fit, up, rng, refine_points)
+    points, allowed = _support(cloud, n, d, threshold, half)
+    n, d = _refine(points, up, rng, refine_points)
     if n @ up < cos_tilt:
         # the least-squares fit left the prior: keep the hypothesis that satisfied it
         n, d = best[1], best[2]
     return n, d, allowed
 
 
-def _refit_on_half(cloud: PointCloud) -> bool:
-    return cloud.organized and min(cloud.shape) >= 16
+def _half_grid(cloud: PointCloud) -> list[np.ndarray] | None:
+    """The x, y and z planes (h, w) of every second row and column of an organized cloud (not
+    of a tiny one), each contiguous: the thin passes over them run at full speed."""
+    if not cloud.organized or min(cloud.shape) < 16:
+        return None
+    return [np.ascontiguousarray(cloud.points[::2, ::2, c]) for c in range(3)]
 
 
 def _spread(cloud: PointCloud, valid_idx: np.ndarray, count: int,
-            half: np.ndarray | None = None) -> np.ndarray:
+            half: list[np.ndarray] | None = None) -> np.ndarray | list[np.ndarray]:
     """About ``count`` points (M, 3) evenly spread over the cloud: a regular subgrid of an
     organized cloud (invalid points, NaN, count as no inlier), every k-th valid point else.
-    ``half`` is the organized cloud's subgrid of every second pixel, if at hand."""
+    ``half`` is the organized cloud's subgrid of every second pixel (:func:`_half_grid`), if at
+    hand: it is returned when it is that subgrid."""
     if cloud.organized:
         k = max(1, int(math.sqrt(cloud.size / max(count, 1))))
         if k == 2 and half is not None:
-            return half.reshape(-1, 3)
+            return half
         return np.ascontiguousarray(cloud.points[::k, ::k]).reshape(-1, 3)
     return cloud.flat[valid_idx[:: max(1, valid_idx.size // count)]]
 
 
 def _support(cloud: PointCloud, n: np.ndarray, d: float, threshold: float,
-             half: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The inliers in the plane's main image regions (:func:`main_regions`) to refit it on:
-    points (M, 3) and the indices of those inliers among them, and the pixels (image shape)
-    of those regions (None: all of them).
+             half: list[np.ndarray] | None) -> tuple[_Gather, np.ndarray | None]:
+    """The inliers in the plane's main image regions (:func:`main_regions`) to refit it on
+    (:class:`_Gather` of them), and the pixels (image shape) of those regions (None: all of
+    them).
 
     On an organized cloud the inliers are found on every second row and column
     only (``half``; its 4x coarser cells for the regions are 8x coarser on the full grid).
@@ -398,15 +411,28 @@ def _support(cloud: PointCloud, n: np.ndarray, d: float, threshold: float,
         near = np.abs(_distances(cloud.flat, n, d)) < threshold
         allowed = region_mask(near, cloud.shape)
         fit = near if allowed is None else near & allowed.reshape(-1)
-        return cloud.flat, np.flatnonzero(fit), allowed
+        return _Gather([cloud.flat[:, c] for c in range(3)], np.flatnonzero(fit)), allowed
     H, W = cloud.shape
-    sub = half.reshape(-1, 3)
-    near = (np.abs(_distances(sub, n, d)) < threshold).reshape(half.shape[:2])
-    allowed = region_mask(near.reshape(-1), half.shape[:2])
+    near = np.abs(_distances(half, n, d)) < threshold
+    allowed = region_mask(near.reshape(-1), near.shape)
     fit = np.flatnonzero(near if allowed is None else near & allowed)
     if allowed is not None:
         allowed = np.repeat(np.repeat(allowed, 2, axis=0), 2, axis=1)[:H, :W]
-    return sub, fit, allowed
+    return _Gather([c.reshape(-1) for c in half], fit), allowed
+
+
+@dataclass(frozen=True)
+class _Gather:
+    """Points given as coordinate columns (x, y, z, each (N,)) and the indices of the ones
+    meant among them."""
+
+    columns: list[np.ndarray]
+    idx: np.ndarray
+
+    def take(self, idx: np.ndarray) -> np.ndarray:
+        """The meant points at positions ``idx`` of :attr:`idx`, (M, 3) float64."""
+        sel = self.idx[idx]
+        return np.stack([c[sel] for c in self.columns], axis=1).astype(np.float64)
 
 
 def thesis_ransac(
