@@ -100,13 +100,15 @@ def image_neighbours(labels: np.ndarray, reach: int = 2) -> set[tuple[int, int]]
     if rows.size == 0:
         return set()
     labels = labels[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    span = np.int64(labels.max()) + 1
     pairs = []
     for d in range(1, reach + 1):
         for a, b in ((labels[d:], labels[:-d]), (labels[:, d:], labels[:, :-d])):
             x = (a != b) & (a > 0) & (b > 0)
-            pairs.append(np.stack([np.minimum(a[x], b[x]), np.maximum(a[x], b[x])], axis=1))
-    both = np.unique(np.concatenate(pairs), axis=0) - 1
-    return set(map(tuple, both.tolist()))
+            lo, hi = np.minimum(a[x], b[x]), np.maximum(a[x], b[x])
+            pairs.append(lo.astype(np.int64) * span + hi)  # one integer per pair
+    both = np.unique(np.concatenate(pairs))
+    return {(int(v // span) - 1, int(v % span) - 1) for v in both.tolist()}
 
 
 def circle_fit(uv: np.ndarray) -> tuple[np.ndarray, float, float]:

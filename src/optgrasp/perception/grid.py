@@ -237,5 +237,6 @@ def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smo
     if n == 0:
         return np.zeros(m.shape, dtype=np.int32), 0
     # cut pixels (and candidates on invalid cells) join the nearest region
-    _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    ii, jj = ndimage.distance_transform_edt(labels == 0, return_distances=False,
+                                            return_indices=True)
     return np.where(m, labels[ii, jj], 0).astype(np.int32), int(n)

@@ -245,10 +245,9 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
         thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
-        heights, lows = percentiles(thin, 98.0), percentiles(thin, 2.0)
+        heights, lows, middles = percentiles(thin, (98.0, 2.0, 50.0))
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1), lows=lows,
-                                 middles=percentiles(thin, 50.0))
+                                 plane.inliers.reshape(-1), lows=lows, middles=middles)
     if k > 1:
         groups = _full_resolution(groups, np.flatnonzero(above), cloud.points, k)
     groups.sort(key=lambda g: -g.size)
@@ -636,7 +635,7 @@ def _median_heights(occ: np.ndarray, hmap: np.ndarray) -> np.ndarray:
     maximum reduced); cells outside ``occ`` take their nearest occupied cell's value first."""
     if not occ.any():
         return hmap
-    _, (ii, jj) = ndimage.distance_transform_edt(~occ, return_indices=True)
+    ii, jj = ndimage.distance_transform_edt(~occ, return_distances=False, return_indices=True)
     return ndimage.median_filter(hmap[ii, jj], size=3, mode="nearest")
 
 
@@ -676,7 +675,8 @@ def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, mi
     if split.size == 0:
         return labels
     keep = np.where(big[parts], parts, 0)
-    _, (ni, nj) = ndimage.distance_transform_edt(keep == 0, return_indices=True)
+    ni, nj = ndimage.distance_transform_edt(keep == 0, return_distances=False,
+                                            return_indices=True)
     nearest = keep[ni, nj] + n_comp  # new labels after the existing ones
     out = labels.copy()
     in_split = np.isin(labels, split)

@@ -51,7 +51,7 @@ class Layout:
     def __init__(self, uv: list[np.ndarray], heights: list[np.ndarray]):
         self.uv = uv
         thin = [h[:: max(1, h.size // 2000)] for h in heights]  # percentiles need no more
-        self.low, self.top = percentiles(thin, 2.0), percentiles(thin, 98.0)
+        self.low, self.top = percentiles(thin, (2.0, 98.0))
         self._hulls: dict[int, np.ndarray | None] = {}
         self.sizes = np.array([u.shape[0] for u in uv])
         self.boxes = np.array([np.concatenate([col_min(u), col_max(u)]) if u.size
@@ -77,25 +77,23 @@ class Layout:
         return inside_share(self.uv[a], self.hull(b), margin)
 
 
-def percentiles(values: list[np.ndarray], q: float) -> np.ndarray:
-    """The ``q``-th percentile (linear interpolation, as numpy's default) of each array, in one
-    sort of them all."""
-    if not values:
-        return np.zeros(0)
-    sizes = np.array([v.size for v in values])
-    if np.any(sizes == 0):
-        raise ValueError("percentiles of an empty array")
-    flat = np.concatenate(values).astype(float)
-    lo_v, span = flat.min(), np.ptp(flat) + 1.0
-    # one sort: each array's values scaled into [0, 0.5) and offset by its index
-    key = np.repeat(np.arange(len(values), dtype=float), sizes) + 0.5 * (flat - lo_v) / span
-    srt = flat[np.argsort(key)]
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    pos = (sizes - 1) * q / 100.0
-    lo = np.floor(pos).astype(np.int64)
-    hi = np.minimum(lo + 1, sizes - 1)
-    frac = pos - lo
-    return srt[start + lo] * (1 - frac) + srt[start + hi] * frac
+def percentiles(values: list[np.ndarray], q: float | tuple[float, ...]) -> np.ndarray:
+    """The ``q``-th percentile (linear interpolation, as numpy's default) of each array: shape
+    (len(values),), or (len(q), len(values)) for a tuple of percentiles. Each array is
+    partitioned once at all the ranks asked for."""
+    qs = (q,) if np.isscalar(q) else tuple(q)
+    out = np.empty((len(qs), len(values)))
+    for j, v in enumerate(values):
+        if v.size == 0:
+            raise ValueError("percentiles of an empty array")
+        pos = [(v.size - 1) * x / 100.0 for x in qs]
+        lo = [int(np.floor(x)) for x in pos]
+        hi = [min(k + 1, v.size - 1) for k in lo]
+        part = np.partition(np.asarray(v, dtype=float), sorted(set(lo + hi)))
+        for i, (x, k, m) in enumerate(zip(pos, lo, hi, strict=True)):
+            frac = x - k
+            out[i, j] = part[k] * (1 - frac) + part[m] * frac
+    return out[0] if np.isscalar(q) else out
 
 
 def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
