@@ -62,9 +62,7 @@ def merge_fragments(
     if n < 2:
         return groups
     H, W = grid_shape
-    owner = np.full(H * W, -1, dtype=np.int64)
-    for k, g in enumerate(groups):
-        owner[g] = k
+    owner = _Owners(groups, H * W)
     uv = [p[:: max(1, len(p) // 1500)] for p in uv]
     rects = _LazyRectangles(uv)
     parent = list(range(n))
@@ -95,6 +93,21 @@ def merge_fragments(
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged
+
+
+class _Owners:
+    """The group index of each pixel (-1 for none), made when first asked for."""
+
+    def __init__(self, groups: list[np.ndarray], size: int):
+        self.groups, self.size = groups, size
+        self.owner: np.ndarray | None = None
+
+    def __getitem__(self, idx: np.ndarray) -> np.ndarray:
+        if self.owner is None:
+            self.owner = np.full(self.size, -1, dtype=np.int32)
+            for k, g in enumerate(self.groups):
+                self.owner[g] = k
+        return self.owner[idx]
 
 
 class _LazyRectangles:
@@ -143,7 +156,7 @@ def _stands_between(union, rects, profile, i: int, j: int, tol: float,
     return False
 
 
-def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,
+def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: _Owners,
                      object_pixels: np.ndarray, table_pixels: np.ndarray) -> float:
     """Share of object (not table) pixels among those between segments a and b in the image."""
     idx = np.concatenate([a[:: max(1, a.size // 1500)], b[:: max(1, b.size // 1500)]])

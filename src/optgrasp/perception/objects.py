@@ -196,6 +196,7 @@ def segment_objects(
     flat = cloud.flat
     s = plane.signed_distance(flat) if signed is None else signed
     above = (s > margin) & (s < max_height)
+    above_idx = np.flatnonzero(above)
     grid = segmentation == "grid" and cloud.organized
     k = int(stride) if grid else 1
     scale = k * k  # full-resolution points per work pixel
@@ -209,7 +210,7 @@ def segment_objects(
                                         hull_reach, hull_margin)
     if cand.size * scale < min_points:
         return []
-    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
+    point_label, cells = _label_candidates(cloud, cand, uv, s, above_idx, k, grid, box, (e1, e2),
                                            (cell, height_step, neck_cells, min_part_cells),
                                            grid_options or {})
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
@@ -220,7 +221,7 @@ def segment_objects(
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
                           min_inside, margin)
             and (interior is None or interior[g].mean() >= MIN_INTERIOR)]
-    return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
+    return _final_groups(keep, s, (above, above_idx), cloud, plane, k, merge_occluded)
 
 
 def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
@@ -241,7 +242,9 @@ def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
 def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
                   merge_occluded: bool) -> list[np.ndarray]:
     """The kept pieces' flat indices at full resolution, the pieces of an object cut in two
-    by a nearer one re-joined (``merge_occluded``), largest first."""
+    by a nearer one re-joined (``merge_occluded``), largest first; ``above`` = (mask, flat
+    indices) of the candidates."""
+    above, above_idx = above
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
         thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
@@ -249,7 +252,7 @@ def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
                                  plane.inliers.reshape(-1), lows=lows, middles=middles)
     if k > 1:
-        groups = _full_resolution(groups, np.flatnonzero(above), cloud.points, k)
+        groups = _full_resolution(groups, above_idx, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
 
@@ -352,14 +355,14 @@ def _width(uv: np.ndarray) -> float:
 
 
 def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
-                      above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
+                      above_idx: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
                       footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
     """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
     the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint
     label (None with the grid)."""
     cell, height_step, neck_cells, min_part_cells = footprint
     if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
-        full = np.flatnonzero(above)
+        full = above_idx
         pf = cloud.flat[full]
         uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
         if box is not None:
