@@ -22,15 +22,28 @@ import numpy as np
 from scipy import ndimage
 
 
-def _box_means(points: np.ndarray, valid: np.ndarray, size: int) -> list[np.ndarray]:
-    """NaN-aware mean of the points over ``size`` x ``size`` windows of the grid, one (H, W)
-    float32 plane per coordinate, from one integral image of the points and the valid count
-    (channels first: each cumulative sum runs along contiguous rows)."""
+def _planes(a: np.ndarray | list[np.ndarray]) -> list[np.ndarray]:
+    """The x, y, z planes (H, W) of an (H, W, 3) grid (or the list of them, as given)."""
+    return a if isinstance(a, list) else [a[..., c] for c in range(3)]
+
+
+def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
+    """Per-pixel dot products of two 3-vector grids given as planes."""
+    s = a[0] * b[0]
+    s += a[1] * b[1]
+    s += a[2] * b[2]
+    return s
+
+
+def _box_means(points: list[np.ndarray], valid: np.ndarray, size: int) -> list[np.ndarray]:
+    """NaN-aware mean of the points (x, y, z planes) over ``size`` x ``size`` windows of the
+    grid, one (H, W) float32 plane per coordinate, from one integral image of the points and
+    the valid count (channels first: each cumulative sum runs along contiguous rows)."""
     h, w = valid.shape
     r = size // 2
     f = np.zeros((4, h + 2 * r, w + 2 * r))
     for c in range(3):
-        f[c, r:r + h, r:r + w] = np.where(valid, points[..., c], 0.0)
+        f[c, r:r + h, r:r + w] = np.where(valid, points[c], 0.0)
     f[3, r:r + h, r:r + w] = valid
     S = np.zeros((4, h + 2 * r + 1, w + 2 * r + 1))
     np.cumsum(f, axis=1, out=f)
@@ -55,6 +68,12 @@ def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5,
     direction form a right-handed frame, so ``-(du x dv)`` faces the camera in
     any frame the cloud is expressed in.
     """
+    return np.stack(_normals(_planes(points), valid, smooth, reach), axis=-1)
+
+
+def _normals(points: list[np.ndarray], valid: np.ndarray, smooth: int,
+             reach: int) -> list[np.ndarray]:
+    """:func:`grid_normals` on and as x, y, z planes."""
     du, dv = [], []
     for ps in _box_means(points, valid, smooth):
         a = np.full_like(ps, np.nan)
@@ -63,12 +82,14 @@ def grid_normals(points: np.ndarray, valid: np.ndarray, smooth: int = 5,
         b[reach:-reach] = ps[2 * reach:] - ps[: -2 * reach]
         du.append(a)
         dv.append(b)
-    n = np.empty(points.shape[:2] + (3,), dtype=np.float32)
+    n = []
     for c in range(3):  # -(du x dv), component by component
         i, j = (c + 1) % 3, (c + 2) % 3
-        n[..., c] = du[j] * dv[i] - du[i] * dv[j]
+        n.append(du[j] * dv[i] - du[i] * dv[j])
     with np.errstate(invalid="ignore", divide="ignore"):
-        n /= np.sqrt(np.einsum("ijk,ijk->ij", n, n))[..., None]
+        norm = np.sqrt(_dot(n, n))
+        for c in n:
+            c /= norm
     return n
 
 
@@ -82,29 +103,39 @@ def _shift_pairs(a: np.ndarray, axis: int, k: int) -> tuple[np.ndarray, np.ndarr
     return a[tuple(lo)], a[tuple(hi)]
 
 
+def _shifted(planes: list[np.ndarray], axis: int, k: int) -> tuple[list, list]:
+    """:func:`_shift_pairs` of each plane: the (i - k) views and the (i + k) views."""
+    pairs = [_shift_pairs(a, axis, k) for a in planes]
+    return [lo for lo, _ in pairs], [hi for _, hi in pairs]
+
+
 def _interior(shape: tuple[int, ...], axis: int, k: int) -> tuple[slice, ...]:
     idx = [slice(None)] * len(shape)
     idx[axis] = slice(k, shape[axis] - k)
     return tuple(idx)
 
 
-def crease_pixels(points: np.ndarray, normals: np.ndarray, reach: int,
-                  concave_deg: float) -> np.ndarray:
+def crease_pixels(points: np.ndarray | list[np.ndarray], normals: np.ndarray | list[np.ndarray],
+                  reach: int, concave_deg: float) -> np.ndarray:
     """Pixels on a concave crease: the points ``reach`` pixels either side (rows or columns)
-    have normals more than ``concave_deg`` apart and a concave connection (LCCP)."""
-    out = np.zeros(points.shape[:2], dtype=bool)
+    have normals more than ``concave_deg`` apart and a concave connection (LCCP). Points and
+    normals are (H, W, 3) grids or lists of their x, y, z planes."""
+    P, N = _planes(points), _planes(normals)
+    out = np.zeros(P[0].shape, dtype=bool)
     cos_t = np.float32(np.cos(np.radians(concave_deg)))
     for axis in (0, 1):
-        p1, p2 = _shift_pairs(points, axis, reach)
-        n1, n2 = _shift_pairs(normals, axis, reach)
+        p1, p2 = _shifted(P, axis, reach)
+        n1, n2 = _shifted(N, axis, reach)
         with np.errstate(invalid="ignore"):
-            conv = np.einsum("ijk,ijk->ij", n1 - n2, p1 - p2)
-            cos = np.einsum("ijk,ijk->ij", n1, n2)
-            out[_interior(points.shape[:2], axis, reach)] |= (conv < 0) & (cos < cos_t)
+            conv = _dot([a - b for a, b in zip(n1, n2, strict=True)],
+                        [a - b for a, b in zip(p1, p2, strict=True)])
+            cos = _dot(n1, n2)
+            out[_interior(out.shape, axis, reach)] |= (conv < 0) & (cos < cos_t)
     return out
 
 
-def _jumps_along(points: np.ndarray, axis: int, factor: float, floor: float) -> np.ndarray:
+def _jumps_along(points: list[np.ndarray], axis: int, factor: float,
+                 floor: float) -> np.ndarray:
     """Steps (between i and i + 1 along ``axis``) that are depth discontinuities.
 
     A step is a jump when it is longer than ``floor`` and ``factor`` times
@@ -112,8 +143,8 @@ def _jumps_along(points: np.ndarray, axis: int, factor: float, floor: float) -> 
     angle has long but even steps, an occluding edge one long step between
     short ones. A missing neighbour step counts as short.
     """
-    diff = np.diff(points, axis=axis)
-    d = np.einsum("ijk,ijk->ij", diff, diff)  # squared step lengths
+    diff = [np.diff(a, axis=axis) for a in points]
+    d = _dot(diff, diff)  # squared step lengths
     d = np.where(np.isnan(d), np.inf, d)  # a step to an invalid pixel is a boundary
     pad = [(0, 0), (0, 0)]
     pad[axis] = (1, 1)
@@ -124,12 +155,15 @@ def _jumps_along(points: np.ndarray, axis: int, factor: float, floor: float) -> 
     return (d > floor * floor) & (d > factor * factor * np.maximum(before, after))
 
 
-def jump_pixels(points: np.ndarray, valid: np.ndarray, factor: float, floor: float) -> np.ndarray:
-    """Pixels either side of a depth discontinuity to a 4-neighbour (:func:`_jumps_along`)."""
+def jump_pixels(points: np.ndarray | list[np.ndarray], valid: np.ndarray, factor: float,
+                floor: float) -> np.ndarray:
+    """Pixels either side of a depth discontinuity to a 4-neighbour (:func:`_jumps_along`);
+    ``points`` an (H, W, 3) grid or the list of its x, y, z planes."""
+    P = _planes(points)
     out = np.zeros(valid.shape, dtype=bool)
     with np.errstate(invalid="ignore"):
-        jr = _jumps_along(points, 0, factor, floor)
-        jc = _jumps_along(points, 1, factor, floor)
+        jr = _jumps_along(P, 0, factor, floor)
+        jc = _jumps_along(P, 1, factor, floor)
     jr &= valid[1:] & valid[:-1]
     jc &= valid[:, 1:] & valid[:, :-1]
     out[1:] |= jr
@@ -139,11 +173,13 @@ def jump_pixels(points: np.ndarray, valid: np.ndarray, factor: float, floor: flo
     return out
 
 
-def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray, threshold: float,
-                       min_turn_deg: float) -> np.ndarray:
+def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray | list[np.ndarray],
+                       threshold: float, min_turn_deg: float) -> np.ndarray:
     """Pixels where the colour changes sharply (Sobel magnitude of the mean RGB above
     ``threshold``, 0-255 scale) and the surface turns by more than ``min_turn_deg``
-    across them: print on one face of a box is not an edge, a crease with a colour change is."""
+    across them: print on one face of a box is not an edge, a crease with a colour change is.
+    ``normals`` an (H, W, 3) grid or the list of its x, y, z planes."""
+    N = _planes(normals)
     g = colors[..., 0].astype(np.float32)  # the three channels' sum is exact in float32
     g += colors[..., 1]
     g += colors[..., 2]
@@ -152,9 +188,9 @@ def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray, threshold: float
     turn = np.zeros(g.shape, dtype=bool)
     cos_t = np.float32(np.cos(np.radians(min_turn_deg)))
     for axis in (0, 1):
-        n1, n2 = _shift_pairs(normals, axis, 2)
+        n1, n2 = _shifted(N, axis, 2)
         with np.errstate(invalid="ignore"):
-            turn[_interior(g.shape, axis, 2)] |= np.einsum("ijk,ijk->ij", n1, n2) < cos_t
+            turn[_interior(g.shape, axis, 2)] |= _dot(n1, n2) < cos_t
     return (mag > threshold) & turn
 
 
@@ -226,8 +262,8 @@ def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smo
                     colour_threshold: float, colour_turn_deg: float) -> tuple[np.ndarray, int]:
     """Labels of a window of the work grid (see :func:`grid_segments`); cut pixels filled in."""
     valid = m & ~np.isnan(p[..., 0])
-    pm = np.where(valid[..., None], p, np.nan).astype(np.float32)
-    normals = grid_normals(pm, valid, smooth, 1)
+    pm = [np.where(valid, p[..., c], np.float32(np.nan)).astype(np.float32) for c in range(3)]
+    normals = _normals(pm, valid, smooth, 1)
     cut = jump_pixels(pm, valid, jump_factor, jump_floor)
     cut |= crease_pixels(pm, normals, reach, concave_deg)
     if colors is not None:
