@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from optgrasp.perception import perceive
 from optgrasp.perception.fragments import merge_fragments
-from optgrasp.perception.objects import _height_components
+from optgrasp.perception.objects import _height_components, _label_links
 from optgrasp.perception.synthetic import SceneObject, make_scene, object_label
 
 
@@ -133,3 +137,24 @@ def test_the_face_seen_under_a_box_lying_across_another_is_not_the_upper_boxs(se
     mask = found.mask(top.shape)
     assert (mask & top).sum() / (mask | top).sum() > 0.95
     assert (mask & (scene.labels == object_label(1))).sum() < 0.05 * mask.sum()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 25), st.integers(1, 25))
+def test_linked_cells_are_labelled_as_the_graph_of_their_links(seed, rows, cols):
+    rng = np.random.default_rng(seed)
+    occ = rng.random((rows, cols)) < rng.uniform(0.2, 0.95)
+    across = occ[:, :-1] & occ[:, 1:] & (rng.random((rows, cols - 1)) < 0.7)
+    down = occ[:-1] & occ[1:] & (rng.random((rows - 1, cols)) < 0.7)
+    node = np.full((rows, cols), -1)
+    node[occ] = np.arange(int(occ.sum()))
+    src = np.concatenate([node[:, :-1][across], node[:-1][down]])
+    dst = np.concatenate([node[:, 1:][across], node[1:][down]])
+    n = int(occ.sum())
+    count, comp = connected_components(coo_matrix((np.ones(src.size), (src, dst)), shape=(n, n)),
+                                       directed=False)
+    expected = np.zeros((rows, cols), dtype=np.int64)
+    expected[occ] = comp + 1
+    labels, found = _label_links(occ, across, down)
+    assert found == count
+    assert np.array_equal(labels, expected)
