@@ -47,12 +47,32 @@ def candidates(points: np.ndarray) -> np.ndarray:
     keep = length > 1e-9 * span
     if np.count_nonzero(keep) < 3:
         return p
-    inside = np.ones(p.shape[0], dtype=bool)
-    for (cx, cy), (ex, ey), le in zip(corners[keep].tolist(), edges[keep].tolist(),
-                                      length[keep].tolist(), strict=True):
-        # left of every edge of the counter-clockwise polygon, by more than rounding
-        inside &= ex * (y - cy) - ey * (x - cx) > 1e-9 * span * le
-    return p[~inside]
+    # edge k holds a point q strictly inside when ex * qy - ey * qx > limit (left of the edge)
+    lines = [(ex, ey, ex * cy - ey * cx + 1e-9 * span * le) for (cx, cy), (ex, ey), le in
+             zip(corners[keep].tolist(), edges[keep].tolist(), length[keep].tolist(), strict=True)]
+    unsure = _outside_inner_box(x, y, corners, lines)
+    ux, uy = x[unsure], y[unsure]
+    inside = np.ones(ux.size, dtype=bool)
+    for ex, ey, limit in lines:
+        inside &= ex * uy - ey * ux > limit
+    out = np.ones(p.shape[0], dtype=bool)
+    out[np.flatnonzero(unsure)[inside]] = False
+    return p[out]
+
+
+def _outside_inner_box(x: np.ndarray, y: np.ndarray, corners: np.ndarray,
+                       lines: list[tuple[float, float, float]]) -> np.ndarray:
+    """The points not strictly inside the largest axis-aligned box the corners' x and y
+    allow, when that box lies inside the polygon (all of them otherwise): the points inside
+    it are inside the polygon, no vertex of the hull."""
+    cx, cy = corners[:, 0], corners[:, 1]
+    lo_x, hi_x = cx[[3, 4, 5]].max(), cx[[7, 0, 1]].min()
+    lo_y, hi_y = cy[[5, 6, 7]].max(), cy[[1, 2, 3]].min()
+    box = [(lo_x, lo_y), (hi_x, lo_y), (hi_x, hi_y), (lo_x, hi_y)]
+    if lo_x >= hi_x or lo_y >= hi_y or not all(
+            ex * qy - ey * qx > limit for qx, qy in box for ex, ey, limit in lines):
+        return np.ones(x.size, dtype=bool)
+    return (x <= lo_x) | (x >= hi_x) | (y <= lo_y) | (y >= hi_y)
 
 
 def convex_hull(points: np.ndarray) -> Hull2:
