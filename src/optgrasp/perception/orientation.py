@@ -26,7 +26,14 @@ def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ref = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e1 = ref - (ref @ n) * n
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(n, e1)
+    return e1, _cross(n, e1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors (numpy's arithmetic, without its overhead)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @dataclass(frozen=True)
@@ -75,8 +82,8 @@ def min_area_rectangle(uv: np.ndarray, trim: float = 0.005,
     theta = float(angles[int(np.argmin(areas))])
     axis1 = np.array([math.cos(theta), math.sin(theta)])
     axis2 = np.array([-axis1[1], axis1[0]])
-    lo1, hi1 = np.quantile(uv @ axis1, [trim, 1 - trim])
-    lo2, hi2 = np.quantile(uv @ axis2, [trim, 1 - trim])
+    (lo1, lo2), (hi1, hi2) = np.quantile(np.stack([uv @ axis1, uv @ axis2], axis=1),
+                                         [trim, 1 - trim], axis=0)
     centre = axis1 * (lo1 + hi1) / 2 + axis2 * (lo2 + hi2) / 2
     l1, l2 = hi1 - lo1, hi2 - lo2
     if l2 > l1:
@@ -252,7 +259,7 @@ def describe(points: np.ndarray, normal: np.ndarray, offset: float, *, cylinder_
     x_axis = math.cos(rect.angle) * e1 + math.sin(rect.angle) * e2
     frame = np.eye(4)
     frame[:3, 0] = x_axis
-    frame[:3, 1] = np.cross(n, x_axis)
+    frame[:3, 1] = _cross(n, x_axis)
     frame[:3, 2] = n
     frame[:3, 3] = box_centre
     centroid = col_mean(p)
