@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from optgrasp.errors import NoTableFound
-from optgrasp.perception import load_cloud, perceive
+from optgrasp.perception import PointCloud, load_cloud, perceive
 from optgrasp.perception.orientation import thesis_axis_angle
 from optgrasp.perception.synthetic import CATALOGUE, make_scene, place
 
@@ -362,8 +362,11 @@ def mosd_comparison(cases: list[Case], repeats: int) -> dict:
     for c in cases:
         t_ours, t_o3d_plane, t_o3d_total = [], [], []
         for _ in range(repeats):
+            # a new cloud each run: nothing perceive computes (the valid mask) is cached from the
+            # run before
+            fresh = PointCloud(points=c.cloud.points, frame=c.cloud.frame, colors=c.cloud.colors)
             t0 = time.perf_counter()
-            scene = perceive(c.cloud)
+            scene = perceive(fresh)
             t_ours.append(time.perf_counter() - t0)
             if o3d is not None:
                 table, masks, tp_, tt_ = open3d_perceive(c.cloud, o3d)
