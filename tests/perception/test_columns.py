@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from optgrasp.perception.columns import col_max, col_mean, col_min, col_ptp, in_box
+from optgrasp.perception.columns import col_max, col_mean, col_min, col_ptp, in_box, take_rows
 
 _THIN = arrays(np.float64, st.tuples(st.integers(1, 200), st.integers(1, 4)),
                elements=st.floats(-1e3, 1e3, allow_nan=False))
@@ -37,3 +37,14 @@ def test_the_mean_of_float32_points_is_taken_in_float64():
     m = col_mean(a)
     assert m.dtype == np.float64
     assert m == pytest.approx(np.float64(np.float32(0.1)), rel=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_THIN, st.integers(0, 2**31 - 1))
+def test_take_rows_is_indexing_by_integers_or_a_mask(a, seed):
+    rng = np.random.default_rng(seed)
+    mask = rng.random(a.shape[0]) < 0.5
+    idx = rng.integers(0, a.shape[0], int(rng.integers(0, 50)))
+    assert np.array_equal(take_rows(a, mask), a[mask])
+    assert np.array_equal(take_rows(a, idx), a[idx])
+    assert np.array_equal(take_rows(a[:, 0], idx), a[idx, 0])

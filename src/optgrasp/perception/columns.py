@@ -36,3 +36,11 @@ def in_box(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     for j in range(1, a.shape[1]):
         out &= (a[:, j] >= lo[j]) & (a[:, j] <= hi[j])
     return out
+
+
+def take_rows(a: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """The rows of ``a`` at the integer indices ``sel``, or where the boolean mask ``sel`` is
+    set: ``a[sel]``, by ``np.take`` (several times quicker than fancy or mask indexing)."""
+    if sel.dtype == bool:
+        sel = np.flatnonzero(sel)
+    return np.take(a, sel, axis=0)

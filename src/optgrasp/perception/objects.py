@@ -23,7 +23,7 @@ from scipy.spatial import QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
-from optgrasp.perception.columns import col_min, col_ptp, in_box
+from optgrasp.perception.columns import col_min, col_ptp, in_box, take_rows
 from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
 from optgrasp.perception.grid import work_segments
@@ -92,7 +92,7 @@ def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane, *, bottom:
                 supported_by: int | None = None) -> DetectedObject:
     """Measure the object made of the cloud points at flat ``indices`` (its box from ``bottom``, m
     above the table, up)."""
-    pts = cloud.flat[indices]
+    pts = take_rows(cloud.flat, indices)
     f: Features = describe(pts, plane.normal, plane.offset, bottom=bottom)
     return DetectedObject(**{k.name: getattr(f, k.name) for k in fields(Features)},
                           indices=indices, points=pts, bottom=bottom, supported_by=supported_by)
@@ -107,7 +107,7 @@ def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
     uv, hs = [], []
     for g in groups:
         q = g[:: max(1, g.size // 3000)]
-        p = cloud.flat[q]
+        p = take_rows(cloud.flat, q)
         uv.append(np.stack([dot3(p, e1), dot3(p, e2)], axis=1).astype(float))
         hs.append(plane.signed_distance(p) if signed is None else signed[q])
     layout = Layout(uv, hs)
@@ -133,7 +133,7 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
         return None
     if idx.size > max_points:
         idx = idx[:: idx.size // max_points + 1]
-    pts = flat[idx]
+    pts = take_rows(flat, idx)
     uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     try:
         corners = convex_hull(uv).vertices
@@ -204,7 +204,7 @@ def segment_objects(
     if cand.size * scale < min_points:
         return []
     e1, e2 = plane_basis(plane.normal)
-    pts = flat[cand]
+    pts = take_rows(flat, cand)
     uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     cand, uv, inside, box = _near_table(_table_hull(flat, plane, e1, e2, hull_points), cand, uv,
                                         hull_reach, hull_margin)
@@ -264,7 +264,7 @@ def _pieces(cand, uv, point_label, inside, scale: int, min_piece: int) -> list:
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
     return [(g, u, lab, ins) for g, u, lab, ins in zip(
-        np.split(cand[order], bounds), np.split(uv[order], bounds),
+        np.split(cand[order], bounds), np.split(take_rows(uv, order), bounds),
         point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds),
         strict=True)
         if g.size * scale >= min_piece]
@@ -294,7 +294,8 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
         return cand, uv, None, None
     corners, lo_box, hi_box = hull
     near = in_box(uv, lo_box - hull_reach, hi_box + hull_reach)
-    cand, uv = cand[near], uv[near]
+    near = np.flatnonzero(near)
+    cand, uv = cand[near], take_rows(uv, near)
     inside = inside_convex(uv, corners, hull_margin)
     return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
 
@@ -363,11 +364,12 @@ def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np
     cell, height_step, neck_cells, min_part_cells = footprint
     if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
         full = above_idx
-        pf = cloud.flat[full]
+        pf = take_rows(cloud.flat, full)
         uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
         if box is not None:
             near = in_box(uv_full, box[0], box[1])
-            full, uv_full = full[near], uv_full[near]
+            near = np.flatnonzero(near)
+            full, uv_full = full[near], take_rows(uv_full, near)
         point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
                                                min_part_cells, query=uv)
     else:
@@ -416,6 +418,7 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
     ri, ci = (idx // W) // k - r0 + 1, (idx % W) // k - c0 + 1
     near = (ri >= 0) & (ri < lab.shape[0]) & (ci >= 0) & (ci < lab.shape[1])
+    near = np.flatnonzero(near)
     idx, ri, ci = idx[near], ri[near], ci[near]
     top = hi[ri, ci]
     owner = np.where(top == lo[ri, ci], top, 0)  # one object around: no choice
