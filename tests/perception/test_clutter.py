@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from optgrasp.perception import perceive
 from optgrasp.perception.fragments import merge_fragments
-from optgrasp.perception.objects import _height_components, _label_links
+from optgrasp.perception.objects import _height_components, _label_links, _median3
 from optgrasp.perception.synthetic import SceneObject, make_scene, object_label
 
 
@@ -158,3 +159,12 @@ def test_linked_cells_are_labelled_as_the_graph_of_their_links(seed, rows, cols)
     labels, found = _label_links(occ, across, down)
     assert found == count
     assert np.array_equal(labels, expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 40))
+def test_the_median_of_nine_is_ndimages_median_filter(seed, rows, cols):
+    rng = np.random.default_rng(seed)
+    a = np.round(rng.normal(size=(rows, cols)), 1)  # ties
+    a[rng.random(a.shape) < 0.2] = -np.inf
+    assert np.array_equal(_median3(a), ndimage.median_filter(a, size=3, mode="nearest"))

@@ -642,7 +642,16 @@ def _median_heights(occ: np.ndarray, hmap: np.ndarray) -> np.ndarray:
     if not occ.any():
         return hmap
     ii, jj = ndimage.distance_transform_edt(~occ, return_distances=False, return_indices=True)
-    return ndimage.median_filter(hmap[ii, jj], size=3, mode="nearest")
+    return _median3(hmap[ii, jj])
+
+
+def _median3(a: np.ndarray) -> np.ndarray:
+    """The 3 x 3 median filter of ``a`` (edges repeated, as ``ndimage.median_filter(a, 3,
+    mode="nearest")``): the fifth of the nine shifted copies, by one partition."""
+    p = np.pad(a, 1, mode="edge")
+    h, w = a.shape
+    shifted = np.stack([p[i:i + h, j:j + w] for i in range(3) for j in range(3)])
+    return np.partition(shifted, 4, axis=0)[4]
 
 
 def _solidity(mask: np.ndarray) -> float:
