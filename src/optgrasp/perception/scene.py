@@ -119,8 +119,14 @@ def resolve_prior(table_prior: TablePrior | str | None, choice: str | None) -> T
     return table_prior
 
 
+@functools.lru_cache(maxsize=8)
+def _keyword_options(func: Any) -> frozenset[str]:
+    return frozenset(n for n, p in inspect.signature(func).parameters.items()
+                     if p.kind is p.KEYWORD_ONLY)
+
+
 def _check_options(options: dict[str, Any], func: Any, what: str) -> None:
-    allowed = {n for n, p in inspect.signature(func).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    allowed = _keyword_options(func)
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise InvalidInput(f"unknown {what} option(s) {unknown} for {func.__name__} "
