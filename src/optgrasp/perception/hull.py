@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from optgrasp.perception.columns import take_rows
+
 #: below this many points Qhull is as quick as the filter
 _MIN_FILTERED = 200
 
@@ -36,7 +38,7 @@ def candidates(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     if p.shape[0] < _MIN_FILTERED:
         return p
-    x, y = p[:, 0], p[:, 1]
+    x, y = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
     s, d = x + y, x - y
     # counter-clockwise: +x, +x+y, +y, -x+y, -x, -x-y, -y, +x-y
     corners = p[[int(np.argmax(x)), int(np.argmax(s)), int(np.argmax(y)), int(np.argmin(d)),
@@ -50,14 +52,14 @@ def candidates(points: np.ndarray) -> np.ndarray:
     # edge k holds a point q strictly inside when ex * qy - ey * qx > limit (left of the edge)
     lines = [(ex, ey, ex * cy - ey * cx + 1e-9 * span * le) for (cx, cy), (ex, ey), le in
              zip(corners[keep].tolist(), edges[keep].tolist(), length[keep].tolist(), strict=True)]
-    unsure = _outside_inner_box(x, y, corners, lines)
+    unsure = np.flatnonzero(_outside_inner_box(x, y, corners, lines))
     ux, uy = x[unsure], y[unsure]
     inside = np.ones(ux.size, dtype=bool)
     for ex, ey, limit in lines:
         inside &= ex * uy - ey * ux > limit
     out = np.ones(p.shape[0], dtype=bool)
-    out[np.flatnonzero(unsure)[inside]] = False
-    return p[out]
+    out[unsure[inside]] = False
+    return take_rows(p, out)
 
 
 def _outside_inner_box(x: np.ndarray, y: np.ndarray, corners: np.ndarray,
