@@ -11,8 +11,10 @@ objects rather than to the table. Needs an organized cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import QhullError, cKDTree
 
+from optgrasp.perception.columns import col_max, col_min
+from optgrasp.perception.hull import convex_hull, hull_pixels
 from optgrasp.perception.orientation import min_area_rectangle
 
 
@@ -60,9 +62,7 @@ def merge_fragments(
     if n < 2:
         return groups
     H, W = grid_shape
-    owner = np.full(H * W, -1, dtype=np.int64)
-    for k, g in enumerate(groups):
-        owner[g] = k
+    owner = _Owners(groups, H * W)
     uv = [p[:: max(1, len(p) // 1500)] for p in uv]
     rects = _LazyRectangles(uv)
     parent = list(range(n))
@@ -93,6 +93,21 @@ def merge_fragments(
     merged = [np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for v in roots.values()]
     merged.sort(key=lambda g: -g.size)
     return merged
+
+
+class _Owners:
+    """The group index of each pixel (-1 for none), made when first asked for."""
+
+    def __init__(self, groups: list[np.ndarray], size: int):
+        self.groups, self.size = groups, size
+        self.owner: np.ndarray | None = None
+
+    def __getitem__(self, idx: np.ndarray) -> np.ndarray:
+        if self.owner is None:
+            self.owner = np.full(self.size, -1, dtype=np.int32)
+            for k, g in enumerate(self.groups):
+                self.owner[g] = k
+        return self.owner[idx]
 
 
 class _LazyRectangles:
@@ -141,20 +156,19 @@ def _stands_between(union, rects, profile, i: int, j: int, tol: float,
     return False
 
 
-def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: np.ndarray,
+def _hidden_fraction(a: np.ndarray, b: np.ndarray, ia: int, ib: int, W: int, owner: _Owners,
                      object_pixels: np.ndarray, table_pixels: np.ndarray) -> float:
     """Share of object (not table) pixels among those between segments a and b in the image."""
     idx = np.concatenate([a[:: max(1, a.size // 1500)], b[:: max(1, b.size // 1500)]])
     rc = np.stack([idx // W, idx % W], axis=1).astype(float)
     try:
-        eq = ConvexHull(rc).equations
+        eq = convex_hull(rc).equations
     except QhullError:
         return 0.0
-    r0, c0 = rc.min(axis=0).astype(int)
-    r1, c1 = rc.max(axis=0).astype(int)
+    r0, c0 = col_min(rc).astype(int)
+    r1, c1 = col_max(rc).astype(int)
     rr, cc = np.mgrid[r0:r1 + 1:2, c0:c1 + 1:2]
-    inside = (rr[..., None] * eq[:, 0] + cc[..., None] * eq[:, 1] + eq[:, 2] <= 0.5).all(axis=-1)
-    flat = (rr * W + cc)[inside]
+    flat = (rr * W + cc)[hull_pixels(eq, rr[:, 0], cc[0], 0.5)]
     own = owner[flat]
     gap = flat[(own != ia) & (own != ib)]
     other = int(np.count_nonzero(object_pixels[gap]))

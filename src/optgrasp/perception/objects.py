@@ -19,13 +19,15 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
 from optgrasp.errors import InvalidInput
 from optgrasp.perception.cloud import PointCloud
+from optgrasp.perception.columns import col_min, col_ptp, in_box, take_rows
 from optgrasp.perception.containers import container_roots, image_neighbours, one_cylinder
 from optgrasp.perception.fragments import merge_fragments
-from optgrasp.perception.grid import grid_segments
+from optgrasp.perception.grid import work_segments
+from optgrasp.perception.hull import convex_hull
 from optgrasp.perception.orientation import Features, describe, plane_basis, top_height
 from optgrasp.perception.plane import Plane, dot3, main_regions
 from optgrasp.perception.support import Layout, nested_pieces, percentiles, supports
@@ -90,7 +92,7 @@ def make_object(cloud: PointCloud, indices: np.ndarray, plane: Plane, *, bottom:
                 supported_by: int | None = None) -> DetectedObject:
     """Measure the object made of the cloud points at flat ``indices`` (its box from ``bottom``, m
     above the table, up)."""
-    pts = cloud.flat[indices]
+    pts = take_rows(cloud.flat, indices)
     f: Features = describe(pts, plane.normal, plane.offset, bottom=bottom)
     return DetectedObject(**{k.name: getattr(f, k.name) for k in fields(Features)},
                           indices=indices, points=pts, bottom=bottom, supported_by=supported_by)
@@ -105,7 +107,7 @@ def stacking(cloud: PointCloud, plane: Plane, groups: list[np.ndarray],
     uv, hs = [], []
     for g in groups:
         q = g[:: max(1, g.size // 3000)]
-        p = cloud.flat[q]
+        p = take_rows(cloud.flat, q)
         uv.append(np.stack([dot3(p, e1), dot3(p, e2)], axis=1).astype(float))
         hs.append(plane.signed_distance(p) if signed is None else signed[q])
     layout = Layout(uv, hs)
@@ -131,13 +133,12 @@ def _table_hull(flat: np.ndarray, plane: Plane, e1: np.ndarray, e2: np.ndarray,
         return None
     if idx.size > max_points:
         idx = idx[:: idx.size // max_points + 1]
-    pts = flat[idx]
+    pts = take_rows(flat, idx)
     uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     try:
-        hull = ConvexHull(uv)
+        corners = convex_hull(uv).vertices
     except QhullError:
         return None
-    corners = uv[hull.vertices]
     return corners, corners.min(axis=0), corners.max(axis=0)
 
 
@@ -195,6 +196,7 @@ def segment_objects(
     flat = cloud.flat
     s = plane.signed_distance(flat) if signed is None else signed
     above = (s > margin) & (s < max_height)
+    above_idx = np.flatnonzero(above)
     grid = segmentation == "grid" and cloud.organized
     k = int(stride) if grid else 1
     scale = k * k  # full-resolution points per work pixel
@@ -202,13 +204,13 @@ def segment_objects(
     if cand.size * scale < min_points:
         return []
     e1, e2 = plane_basis(plane.normal)
-    pts = flat[cand]
+    pts = take_rows(flat, cand)
     uv = np.stack([dot3(pts, e1), dot3(pts, e2)], axis=1).astype(float)
     cand, uv, inside, box = _near_table(_table_hull(flat, plane, e1, e2, hull_points), cand, uv,
                                         hull_reach, hull_margin)
     if cand.size * scale < min_points:
         return []
-    point_label, cells = _label_candidates(cloud, cand, uv, s, above, k, grid, box, (e1, e2),
+    point_label, cells = _label_candidates(cloud, cand, uv, s, above_idx, k, grid, box, (e1, e2),
                                            (cell, height_step, neck_cells, min_part_cells),
                                            grid_options or {})
     pieces = _pieces(cand, uv, point_label, inside, scale, min_piece)
@@ -219,7 +221,7 @@ def segment_objects(
             if _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_length,
                           min_inside, margin)
             and (interior is None or interior[g].mean() >= MIN_INTERIOR)]
-    return _final_groups(keep, s, above, cloud, plane, k, merge_occluded)
+    return _final_groups(keep, s, (above, above_idx), cloud, plane, k, merge_occluded)
 
 
 def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
@@ -229,24 +231,28 @@ def _join_pieces(pieces, cloud: PointCloud, s, margin: float, k: int):
     (:func:`~optgrasp.perception.support.nested_pieces`), and image neighbours with one top
     on one circle, the outside and inside of a cup
     (:func:`~optgrasp.perception.containers.one_cylinder`)."""
-    pieces = _join_containers(pieces, cloud, s, margin, k)
-    pieces = _join_nested(pieces, s)
-    return _join_cylinders(pieces, cloud, s, k)
+    n = len(pieces)
+    labels = _piece_labels(pieces, cloud.shape, k)
+    pieces = _join_containers(pieces, labels, cloud, s, margin, k)
+    pieces, tops = _join_nested(pieces, s)
+    # a join leaves fewer pieces; the work-grid labels of unchanged pieces serve again
+    return _join_cylinders(pieces, cloud, k, labels if len(pieces) == n else None, tops)
 
 
 def _final_groups(keep, s, above, cloud: PointCloud, plane: Plane, k: int,
                   merge_occluded: bool) -> list[np.ndarray]:
     """The kept pieces' flat indices at full resolution, the pieces of an object cut in two
-    by a nearer one re-joined (``merge_occluded``), largest first."""
+    by a nearer one re-joined (``merge_occluded``), largest first; ``above`` = (mask, flat
+    indices) of the candidates."""
+    above, above_idx = above
     groups = [g for g, _ in keep]
     if merge_occluded and cloud.organized and len(groups) > 1:
         thin = [s[g[:: max(1, g.size // 2000)]] for g in groups]
-        heights, lows = percentiles(thin, 98.0), percentiles(thin, 2.0)
+        heights, lows, middles = percentiles(thin, (98.0, 2.0, 50.0))
         groups = merge_fragments(groups, cloud.shape, heights, [u for _, u in keep], above,
-                                 plane.inliers.reshape(-1), lows=lows,
-                                 middles=percentiles(thin, 50.0))
+                                 plane.inliers.reshape(-1), lows=lows, middles=middles)
     if k > 1:
-        groups = _full_resolution(groups, above, cloud.points, k)
+        groups = _full_resolution(groups, above_idx, cloud.points, k)
     groups.sort(key=lambda g: -g.size)
     return groups
 
@@ -258,7 +264,7 @@ def _pieces(cand, uv, point_label, inside, scale: int, min_piece: int) -> list:
     bounds = np.flatnonzero(np.diff(point_label[order])) + 1
     share_inside = (np.ones(cand.size) if inside is None else inside.astype(float))[order]
     return [(g, u, lab, ins) for g, u, lab, ins in zip(
-        np.split(cand[order], bounds), np.split(uv[order], bounds),
+        np.split(cand[order], bounds), np.split(take_rows(uv, order), bounds),
         point_label[order][np.concatenate([[0], bounds])], np.split(share_inside, bounds),
         strict=True)
         if g.size * scale >= min_piece]
@@ -287,8 +293,9 @@ def _near_table(hull, cand, uv, hull_reach: float, hull_margin: float):
     if hull is None:
         return cand, uv, None, None
     corners, lo_box, hi_box = hull
-    in_box = np.all((uv >= lo_box - hull_reach) & (uv <= hi_box + hull_reach), axis=1)
-    cand, uv = cand[in_box], uv[in_box]
+    near = in_box(uv, lo_box - hull_reach, hi_box + hull_reach)
+    near = np.flatnonzero(near)
+    cand, uv = cand[near], take_rows(uv, near)
     inside = inside_convex(uv, corners, hull_margin)
     return cand, uv, inside, (lo_box - hull_reach, hi_box + hull_reach)
 
@@ -316,7 +323,7 @@ def _is_object(g, u, lab, ins, s, cells, scale, min_points, min_cells, max_lengt
     ``min_width`` (a strip of mixed pixels along an edge) and over the visible table, or
     standing on it just beyond the visible part."""
     if g.size * scale < min_points or (cells is not None and cells[lab] < min_cells) \
-            or np.ptp(u, axis=0).max() > max_length or _width(u) < min_width:
+            or col_ptp(u).max() > max_length or _width(u) < min_width:
         return False
     return bool(ins.mean() >= min_inside or np.percentile(s[g], 2) < margin + 0.02)
 
@@ -349,19 +356,20 @@ def _width(uv: np.ndarray) -> float:
 
 
 def _label_candidates(cloud: PointCloud, cand: np.ndarray, uv: np.ndarray, s: np.ndarray,
-                      above: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
+                      above_idx: np.ndarray, k: int, grid: bool, box: tuple | None, basis: tuple,
                       footprint: tuple, grid_options: dict) -> tuple[np.ndarray, np.ndarray | None]:
     """Labels of the candidates: footprint clusters (filled from every candidate within ``box`` on
     the plane), intersected with the image-grid surfaces when ``grid``; cells per footprint
     label (None with the grid)."""
     cell, height_step, neck_cells, min_part_cells = footprint
     if k > 1:  # the footprint grid is filled from every candidate, as dense as the cloud
-        full = np.flatnonzero(above)
-        pf = cloud.flat[full]
+        full = above_idx
+        pf = take_rows(cloud.flat, full)
         uv_full = np.stack([dot3(pf, basis[0]), dot3(pf, basis[1])], axis=1).astype(float)
         if box is not None:
-            near = np.all((uv_full >= box[0]) & (uv_full <= box[1]), axis=1)
-            full, uv_full = full[near], uv_full[near]
+            near = in_box(uv_full, box[0], box[1])
+            near = np.flatnonzero(near)
+            full, uv_full = full[near], take_rows(uv_full, near)
         point_label, cells = _footprint_labels(uv_full, s[full], cell, height_step, neck_cells,
                                                min_part_cells, query=uv)
     else:
@@ -386,7 +394,8 @@ def _work_pixels(above: np.ndarray, shape: tuple[int, ...], k: int) -> np.ndarra
 
 def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.ndarray,
                      k: int, max_gap: float = 0.03) -> list[np.ndarray]:
-    """Each group's full-resolution candidates.
+    """Each group's full-resolution candidates (``above``: the flat indices of all of them,
+    increasing; the groups' own are on every ``k``-th row and column).
 
     A pixel whose 3 x 3 work cells around its own hold one group joins it;
     where they hold several, it joins the group of the nearest (in 3-D)
@@ -394,12 +403,11 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     boundary between two objects each pixel goes to its own surface.
     """
     H, W = points.shape[:2]
-    cells = np.zeros(H * W, dtype=np.int32)
-    for j, g in enumerate(groups):
-        cells[g] = j + 1
-    work = cells.reshape(H, W)[::k, ::k]
+    work = np.zeros((-(-H // k), -(-W // k)), dtype=np.int32)
+    for j, g in enumerate(groups):  # the groups are on the work grid
+        work[g // W // k, g % W // k] = j + 1
     rows, cols = np.flatnonzero(work.any(axis=1)), np.flatnonzero(work.any(axis=0))
-    idx = np.flatnonzero(above)
+    idx = above
     if rows.size == 0:
         return []
     # the work is confined to the groups' bounding box on the work grid, one cell around
@@ -410,9 +418,11 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
     lo = ndimage.minimum_filter(np.where(lab > 0, lab, np.iinfo(np.int32).max), size=3)
     ri, ci = (idx // W) // k - r0 + 1, (idx % W) // k - c0 + 1
     near = (ri >= 0) & (ri < lab.shape[0]) & (ci >= 0) & (ci < lab.shape[1])
+    near = np.flatnonzero(near)
     idx, ri, ci = idx[near], ri[near], ci[near]
-    owner = np.where(hi[ri, ci] == lo[ri, ci], hi[ri, ci], 0)  # one object around: no choice
-    mixed = np.flatnonzero((hi[ri, ci] > 0) & (owner == 0))
+    top = hi[ri, ci]
+    owner = np.where(top == lo[ri, ci], top, 0)  # one object around: no choice
+    mixed = np.flatnonzero((top > 0) & (owner == 0))
     if mixed.size:
         p = points.reshape(-1, 3)[idx[mixed]]
         rm, cm = ri[mixed], ci[mixed]
@@ -428,11 +438,8 @@ def _full_resolution(groups: list[np.ndarray], above: np.ndarray, points: np.nda
                 better = (lj > 0) & (d2 < best)
                 best[better], pick[better] = d2[better], lj[better]
         owner[mixed] = pick
-    keep = owner > 0
-    idx, owner = idx[keep], owner[keep]
-    order = np.argsort(owner, kind="stable")
-    bounds = np.flatnonzero(np.diff(owner[order])) + 1
-    return [g for g in np.split(idx[order], bounds) if g.size]
+    out = [idx[owner == j] for j in range(1, len(groups) + 1)]
+    return [g for g in out if g.size]
 
 
 def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.ndarray:
@@ -445,30 +452,34 @@ def _piece_labels(pieces: list[tuple], shape: tuple[int, int], k: int) -> np.nda
     return labels
 
 
-def _piece_tops(pieces: list[tuple], s: np.ndarray) -> np.ndarray:
-    return percentiles([s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces], 98.0)
+def _thin_heights(pieces: list[tuple], s: np.ndarray) -> list[np.ndarray]:
+    """The heights of at most about 2000 evenly spread points of each piece (percentiles need
+    no more)."""
+    return [s[g[:: max(1, g.size // 2000)]] for g, _, _, _ in pieces]
 
 
-def _join_containers(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, margin: float,
-                     k: int) -> list[tuple]:
+def _join_containers(pieces: list[tuple], labels: np.ndarray, cloud: PointCloud, s: np.ndarray,
+                     margin: float, k: int) -> list[tuple]:
     """Join the surfaces round the open inside of a container (:func:`container_roots`), on
-    the work grid (every ``k``-th pixel)."""
+    the work grid (every ``k``-th pixel; ``labels`` from :func:`_piece_labels`)."""
     sw = s.reshape(cloud.shape)[::k, ::k]
     with np.errstate(invalid="ignore"):
         low = np.abs(sw) <= margin
-    root = container_roots(_piece_labels(pieces, cloud.shape, k), low, _piece_tops(pieces, s))
+    root = container_roots(labels, low, percentiles(_thin_heights(pieces, s), 98.0))
     return _merge_roots(pieces, root)
 
 
-def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: int,
-                    min_points_piece: int = 40) -> list[tuple]:
-    """Join the neighbours in the image (work grid, every ``k``-th pixel) whose tops are within
+def _join_cylinders(pieces: list[tuple], cloud: PointCloud, k: int, labels: np.ndarray | None,
+                    tops: np.ndarray, min_points_piece: int = 40) -> list[tuple]:
+    """Join the neighbours in the image (work grid, every ``k``-th pixel; ``labels`` from
+    :func:`_piece_labels`, or None to make them) whose ``tops`` (m) are within
     :data:`RIM_TOL` and whose footprints lie on one circle (:func:`one_cylinder`), both of at
     least ``min_points_piece`` full-resolution points: the outside and the inside of a cup."""
-    tops = _piece_tops(pieces, s)
+    if labels is None:
+        labels = _piece_labels(pieces, cloud.shape, k)
     sizes = np.array([g.size for g, _, _, _ in pieces]) * k * k
     root = list(range(len(pieces)))
-    for a, b in sorted(image_neighbours(_piece_labels(pieces, cloud.shape, k))):
+    for a, b in sorted(image_neighbours(labels)):
         if root[a] != root[b] and min(sizes[a], sizes[b]) >= min_points_piece \
                 and abs(tops[a] - tops[b]) <= RIM_TOL \
                 and one_cylinder(pieces[a][1], pieces[b][1]):
@@ -477,10 +488,14 @@ def _join_cylinders(pieces: list[tuple], cloud: PointCloud, s: np.ndarray, k: in
     return _merge_roots(pieces, root)
 
 
-def _join_nested(pieces: list[tuple], s: np.ndarray) -> list[tuple]:
-    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`)."""
-    layout = Layout([u for _, u, _, _ in pieces], [s[g] for g, _, _, _ in pieces])
-    return _merge_roots(pieces, nested_pieces(layout))
+def _join_nested(pieces: list[tuple], s: np.ndarray) -> tuple[list[tuple], np.ndarray]:
+    """Join the surfaces of one object that the image grid separated (:func:`nested_pieces`);
+    the pieces and their tops (98th percentile heights, m)."""
+    layout = Layout([u for _, u, _, _ in pieces], _thin_heights(pieces, s))
+    joined = _merge_roots(pieces, nested_pieces(layout))
+    if len(joined) == len(pieces):
+        return joined, layout.top
+    return joined, percentiles(_thin_heights(joined, s), 98.0)
 
 
 def _merge_roots(pieces: list[tuple], root: list[int]) -> list[tuple]:
@@ -505,11 +520,12 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
                       query: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Labels of the points ``query`` (default ``uv``) from the occupancy grid of the table plane
     filled with the points ``uv`` at heights ``h``, and cells per label."""
-    lo = uv.min(axis=0) - 2 * cell
-    ij = ((uv - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 3)
-    hmap = np.full(shape, -np.inf)
-    np.maximum.at(hmap, (ij[:, 0], ij[:, 1]), h)
+    lo = col_min(uv) - 2 * cell
+    ii, jj = _cells(uv, lo, cell)
+    shape = (int(ii.max()) + 3, int(jj.max()) + 3)
+    hmap = np.full(shape[0] * shape[1], -np.inf)
+    np.maximum.at(hmap, ii * shape[1] + jj, np.asarray(h, dtype=float))  # one dtype: fast path
+    hmap = hmap.reshape(shape)
     seen = np.isfinite(hmap)
     occ = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     hmap = np.where(seen, hmap, ndimage.maximum_filter(hmap, size=3))
@@ -517,18 +533,27 @@ def _footprint_labels(uv: np.ndarray, h: np.ndarray, cell: float, height_step: f
     if neck_cells > 0 and n_comp > 0:
         labels = _split_necks(seen, labels, n_comp, neck_cells, min_part_cells)
     if query is not None:
-        ij = np.clip(((query - lo) / cell).astype(np.int64), 0, np.array(shape) - 1)
-    return labels[ij[:, 0], ij[:, 1]], np.bincount(labels.ravel())
+        ii, jj = _cells(query, lo, cell)
+        ii, jj = np.clip(ii, 0, shape[0] - 1), np.clip(jj, 0, shape[1] - 1)
+    return labels[ii, jj], np.bincount(labels.ravel())
+
+
+def _cells(uv: np.ndarray, lo: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the ``cell``-sized square holding each point ``uv`` (N, 2), the grid
+    starting at ``lo``."""
+    return (((uv[:, 0] - lo[0]) / cell).astype(np.int64),
+            ((uv[:, 1] - lo[1]) / cell).astype(np.int64))
 
 
 def _grid_labels(cloud: PointCloud, cand: np.ndarray, k: int, options: dict) -> np.ndarray:
     """Labels of the candidates from the image-grid segmentation (:mod:`optgrasp.perception.grid`)
     on every ``k``-th pixel."""
-    mask = np.zeros(cloud.size, dtype=bool)
-    mask[cand] = True
-    labels, _ = grid_segments(cloud.points, mask.reshape(cloud.shape), cloud.colors, step=k,
-                              **options)
-    return labels.reshape(-1)[cand].astype(np.int64)
+    H, W = cloud.shape
+    r, c = cand // W // k, cand % W // k
+    mask = np.zeros((-(-H // k), -(-W // k)), dtype=bool)
+    mask[r, c] = True
+    labels, _ = work_segments(cloud.points, mask, cloud.colors, step=k, **options)
+    return labels[r, c].astype(np.int64)
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -541,35 +566,50 @@ def _height_components(occ: np.ndarray, hmap: np.ndarray, step: float,
     or by ``floor`` or more and ``factor`` times the steps just before and after them in the
     same direction (a step between two flat tops, not a slope)."""
     rows, cols = occ.shape
-    node = np.full(occ.shape, -1, dtype=np.int64)
-    n_nodes = int(np.count_nonzero(occ))
-    node[occ] = np.arange(n_nodes)
     # the step test runs on the median-filtered map, and needs the step in the raw map too (the
     # filter moves a tall object's edge cells to the lower neighbour's height)
-    smooth = _median_heights(occ, hmap) if np.isfinite(floor) else hmap
-    hp = np.pad(np.where(occ, smooth, np.nan), 3, constant_values=np.nan)
-    hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
-    src, dst = [], []
+    stepped = np.isfinite(floor)
+    if stepped:
+        hp = np.pad(np.where(occ, _median_heights(occ, hmap), np.nan), 3, constant_values=np.nan)
+        hr = np.pad(np.where(occ, hmap, np.nan), 3, constant_values=np.nan)
+    links = []
     # 4-connected when steps are tested (a diagonal link would cross a one-cell cut line)
-    for di, dj in _OFFSETS if not np.isfinite(floor) else _OFFSETS[:2]:
+    for di, dj in _OFFSETS[:2] if stepped else _OFFSETS:
         a = (slice(0, rows - di), slice(max(0, -dj), cols - max(0, dj)))
         b = (slice(di, rows), slice(max(0, -dj) + dj, cols - max(0, dj) + dj))
         with np.errstate(invalid="ignore"):
             cut = np.abs(hmap[a] - hmap[b]) >= step
-            if np.isfinite(floor):  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
+            if stepped:  # (di, dj) is (0, 1) or (1, 0): a starts at the corner
                 shape = (rows - di, cols - dj)
                 cut |= (_height_step(hp, shape, di, dj, floor, factor)
                         & _height_step(hr, shape, di, dj, floor / 2, 0.0))
-            ok = occ[a] & occ[b] & ~cut
-        src.append(node[a][ok])
-        dst.append(node[b][ok])
-    src_all, dst_all = np.concatenate(src), np.concatenate(dst)
-    graph = coo_matrix((np.ones(src_all.size, dtype=np.int8), (src_all, dst_all)),
-                       shape=(n_nodes, n_nodes))
+        links.append((a, b, occ[a] & occ[b] & ~cut))
+    if stepped:
+        return _label_links(occ, links[0][2], links[1][2])
+    node = np.full(occ.shape, -1, dtype=np.int64)
+    n_nodes = int(np.count_nonzero(occ))
+    node[occ] = np.arange(n_nodes)
+    src = np.concatenate([node[a][ok] for a, _, ok in links])
+    dst = np.concatenate([node[b][ok] for _, b, ok in links])
+    graph = coo_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n_nodes, n_nodes))
     n_comp, comp = connected_components(graph, directed=False)
     labels = np.zeros(occ.shape, dtype=np.int64)
     labels[occ] = comp + 1
     return labels, int(n_comp)
+
+
+def _label_links(occ: np.ndarray, across: np.ndarray, down: np.ndarray) -> tuple[np.ndarray, int]:
+    """Components (labels from 1 in raster order of their first cell, and their count) of the
+    cells ``occ`` (R, C) joined by the links to the next cell in the row (``across``, (R, C-1))
+    and in the column (``down``, (R-1, C)): one 4-connected labelling of the grid with a pixel
+    between every two cells, set where they are linked."""
+    rows, cols = occ.shape
+    big = np.zeros((2 * rows - 1, 2 * cols - 1), dtype=bool)
+    big[::2, ::2] = occ
+    big[::2, 1::2] = across
+    big[1::2, ::2] = down
+    lab, n = ndimage.label(big)
+    return lab[::2, ::2].astype(np.int64), int(n)
 
 
 def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
@@ -584,8 +624,10 @@ def _height_step(hp: np.ndarray, shape: tuple[int, int], di: int, dj: int,
         r, c = 3 + k * di, 3 + k * dj
         return hp[r:r + shape[0], c:c + shape[1]]
 
-    def slope(x: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(np.abs(x), nan=0.0)
+    def slope(x: np.ndarray) -> np.ndarray:  # |x| with NaN as 0 and inf as the largest float
+        a = np.abs(x)
+        a[np.isnan(a)] = 0.0
+        return np.minimum(a, np.finfo(a.dtype).max, out=a)
 
     near = np.fmax(slope(h(0) - h(-1)), slope(h(2) - h(1)))
     d1 = np.abs(h(1) - h(0))
@@ -599,18 +641,27 @@ def _median_heights(occ: np.ndarray, hmap: np.ndarray) -> np.ndarray:
     maximum reduced); cells outside ``occ`` take their nearest occupied cell's value first."""
     if not occ.any():
         return hmap
-    _, (ii, jj) = ndimage.distance_transform_edt(~occ, return_indices=True)
-    return ndimage.median_filter(hmap[ii, jj], size=3, mode="nearest")
+    ii, jj = ndimage.distance_transform_edt(~occ, return_distances=False, return_indices=True)
+    return _median3(hmap[ii, jj])
+
+
+def _median3(a: np.ndarray) -> np.ndarray:
+    """The 3 x 3 median filter of ``a`` (edges repeated, as ``ndimage.median_filter(a, 3,
+    mode="nearest")``): the fifth of the nine shifted copies, by one partition."""
+    p = np.pad(a, 1, mode="edge")
+    h, w = a.shape
+    shifted = np.stack([p[i:i + h, j:j + w] for i in range(3) for j in range(3)])
+    return np.partition(shifted, 4, axis=0)[4]
 
 
 def _solidity(mask: np.ndarray) -> float:
     """Cells of a blob over the area of its convex hull (1 for a filled convex shape)."""
     rc = np.argwhere(mask).astype(float)
     try:
-        hull = ConvexHull(rc)
+        hull = convex_hull(rc)
     except QhullError:
         return 0.0
-    return rc.shape[0] / (hull.volume + hull.area / 2 + 1.0)
+    return rc.shape[0] / (hull.area + hull.perimeter / 2 + 1.0)
 
 
 def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, min_cells: int,
@@ -639,7 +690,8 @@ def _split_necks(occ: np.ndarray, labels: np.ndarray, n_comp: int, neck: int, mi
     if split.size == 0:
         return labels
     keep = np.where(big[parts], parts, 0)
-    _, (ni, nj) = ndimage.distance_transform_edt(keep == 0, return_indices=True)
+    ni, nj = ndimage.distance_transform_edt(keep == 0, return_distances=False,
+                                            return_indices=True)
     nearest = keep[ni, nj] + n_comp  # new labels after the existing ones
     out = labels.copy()
     in_split = np.isin(labels, split)

@@ -13,9 +13,11 @@ support relation, and its box starts there.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
+from optgrasp.perception.columns import col_max, col_min
 from optgrasp.perception.fragments import find_root
+from optgrasp.perception.hull import convex_hull
 
 _MAX_HULL_POINTS = 1500
 
@@ -26,7 +28,7 @@ def hull_equations(uv: np.ndarray) -> np.ndarray | None:
     if q.shape[0] < 3:
         return None
     try:
-        return ConvexHull(q).equations
+        return convex_hull(q).equations
     except QhullError:
         return None
 
@@ -49,11 +51,12 @@ class Layout:
     def __init__(self, uv: list[np.ndarray], heights: list[np.ndarray]):
         self.uv = uv
         thin = [h[:: max(1, h.size // 2000)] for h in heights]  # percentiles need no more
-        self.low, self.top = percentiles(thin, 2.0), percentiles(thin, 98.0)
+        self.low, self.top = percentiles(thin, (2.0, 98.0))
         self._hulls: dict[int, np.ndarray | None] = {}
         self.sizes = np.array([u.shape[0] for u in uv])
-        self.boxes = np.array([np.concatenate([u.min(axis=0), u.max(axis=0)]) if u.size
+        self.boxes = np.array([np.concatenate([col_min(u), col_max(u)]) if u.size
                                else [np.inf, np.inf, -np.inf, -np.inf] for u in uv])
+        self._box_list = self.boxes.tolist()  # Python floats: the pairwise tests are scalar
 
     def hull(self, b: int) -> np.ndarray | None:
         """Half-plane equations of segment ``b``'s footprint hull (:func:`hull_equations`)."""
@@ -67,31 +70,30 @@ class Layout:
 
     def over(self, a: int, b: int, margin: float) -> float:
         """Share of segment ``a``'s footprint over segment ``b``'s."""
-        ba, bb = self.boxes[a], self.boxes[b]
-        if np.any(ba[:2] > bb[2:] + margin) or np.any(ba[2:] < bb[:2] - margin):
+        ba, bb = self._box_list[a], self._box_list[b]
+        if ba[0] > bb[2] + margin or ba[1] > bb[3] + margin or ba[2] < bb[0] - margin \
+                or ba[3] < bb[1] - margin:
             return 0.0  # the bounding boxes do not even meet
         return inside_share(self.uv[a], self.hull(b), margin)
 
 
-def percentiles(values: list[np.ndarray], q: float) -> np.ndarray:
-    """The ``q``-th percentile (linear interpolation, as numpy's default) of each array, in one
-    sort of them all."""
-    if not values:
-        return np.zeros(0)
-    sizes = np.array([v.size for v in values])
-    if np.any(sizes == 0):
-        raise ValueError("percentiles of an empty array")
-    flat = np.concatenate(values).astype(float)
-    lo_v, span = flat.min(), np.ptp(flat) + 1.0
-    # one sort: each array's values scaled into [0, 0.5) and offset by its index
-    key = np.repeat(np.arange(len(values), dtype=float), sizes) + 0.5 * (flat - lo_v) / span
-    srt = flat[np.argsort(key)]
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    pos = (sizes - 1) * q / 100.0
-    lo = np.floor(pos).astype(np.int64)
-    hi = np.minimum(lo + 1, sizes - 1)
-    frac = pos - lo
-    return srt[start + lo] * (1 - frac) + srt[start + hi] * frac
+def percentiles(values: list[np.ndarray], q: float | tuple[float, ...]) -> np.ndarray:
+    """The ``q``-th percentile (linear interpolation, as numpy's default) of each array: shape
+    (len(values),), or (len(q), len(values)) for a tuple of percentiles. Each array is
+    partitioned once at all the ranks asked for."""
+    qs = (q,) if np.isscalar(q) else tuple(q)
+    out = np.empty((len(qs), len(values)))
+    for j, v in enumerate(values):
+        if v.size == 0:
+            raise ValueError("percentiles of an empty array")
+        pos = [(v.size - 1) * x / 100.0 for x in qs]
+        lo = [int(np.floor(x)) for x in pos]
+        hi = [min(k + 1, v.size - 1) for k in lo]
+        part = np.partition(np.asarray(v, dtype=float), sorted(set(lo + hi)))
+        for i, (x, k, m) in enumerate(zip(pos, lo, hi, strict=True)):
+            frac = x - k
+            out[i, j] = part[k] * (1 - frac) + part[m] * frac
+    return out[0] if np.isscalar(q) else out
 
 
 def nested_pieces(layout: Layout, *, margin: float = 0.01, min_over: float = 0.8,
