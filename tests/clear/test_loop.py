@@ -101,3 +101,27 @@ def test_the_carry_moves_slower_than_the_pick():
     assert carry.limits.acceleration == pytest.approx(pick.limits.acceleration / 3)
     assert carry.limits.jerk == pytest.approx(pick.limits.jerk / 3)
     assert carry.check_step == pick.check_step and carry.open_width == pick.open_width
+
+
+def test_the_pick_keeps_clear_of_the_objects_already_in_the_bin(monkeypatch):
+    """A pick's ways (a searched route may pass over the bin) see what was placed in the bin
+    as known boxes, beside the fixtures given (the bin's walls)."""
+    from optgrasp.collision.geometry import BoxObstacle
+    from optgrasp.pipeline import PickState
+
+    seen = {}
+
+    def pick(robot, cloud, **options):
+        seen.update(options)
+        return SimpleNamespace(scene=None, success=False, state=PickState.UNREACHABLE,
+                               reason="no feasible grasp")
+
+    monkeypatch.setattr(loop, "pick", pick)
+    wall = BoxObstacle(np.eye(4), np.array([0.3, 0.01, 0.1]))
+    placed = BoxObstacle(np.eye(4), np.array([0.06, 0.06, 0.09]))
+    rounds = loop._Rounds(ROBOT, lambda: None, None, JUSTINA_BIN, (), None, 100.0, None, None,
+                          {"fixtures": (wall,)}, np.zeros(7))
+    rep, _ = rounds.clear_one("a cloud", 0, [placed], 2)
+    assert rep.outcome is ClearOutcome.PICK_FAILED
+    assert seen["fixtures"] == (wall, placed) and seen["select"] == 0
+    assert rounds.options["fixtures"] == (wall,)  # the next round adds its own

@@ -246,3 +246,16 @@ def test_worst_clearance_is_relative_to_each_shapes_margin(robot):
     slack, dist, _, k = col.worst_clearance(plane, geom.shapes, poses, np.zeros(len(d)))
     assert k == int(np.argmin(d)) and slack == pytest.approx(d.min())
     assert col.worst_clearance(plane, (), poses[:, :0], np.zeros(0))[3] == -1
+
+
+def test_a_grown_box_keeps_its_frame_and_refuses_a_bad_pad():
+    from optgrasp.collision.geometry import BoxObstacle, grown
+
+    F = np.eye(4)
+    F[:3, 3] = (0.1, 0.2, 0.3)
+    box = grown(BoxObstacle(F, np.array([0.2, 0.07, 0.03])), 0.02)
+    np.testing.assert_allclose(box.extents, [0.24, 0.11, 0.07])
+    np.testing.assert_allclose(box.frame, F)
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(InvalidInput, match="pad must be a finite length >= 0"):
+            grown(BoxObstacle(F, np.ones(3)), bad)

@@ -85,9 +85,27 @@ def test_a_carried_object_goes_over_the_neighbour(robot, scene_q):
     way = [Waypoint(np.array(Q_HIGH["lift"]), "up", carry=True, object_shapes="none"),
            Waypoint(np.array(Q_HIGH["retreat"]), "back", carry=True, object_shapes="none"),
            Waypoint(scene_q["retreat"], "down", carry=True, object_shapes="none")]
-    traj = plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW))
+    exact = MotionSettings(carry_pad=0.0)  # the object exactly where the grasp holds it
+    traj = plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW),
+                       settings=exact)
     assert traj.success, traj.message
     assert all(s.clearance.obstacle_shape for s in traj.segments)
+
+
+def test_the_carried_object_is_grown_by_its_pad_away_from_its_spot(robot, scene_q):
+    """1 cm above the neighbour at the lift: a 2 cm pad (the object may have slipped in the
+    hand) reaches into it on a carry segment, not on a near one (the lift's own way)."""
+    way = [Waypoint(np.array(Q_HIGH["lift"]), "up", carry=True, object_shapes="none")]
+    traj = plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW))
+    assert traj.status == "obstacle_collision"
+    assert traj.message.startswith("segment 'up': carried_object is ")
+    near = [Waypoint(np.array(Q_HIGH["lift"]), "up", near=True, carry=True,
+                     object_shapes="none")]
+    assert plan_motion(robot, scene_q["lift"], near, target=LIFTED,
+                       obstacles=_neighbour(LOW)).success
+    # a pad of 5 mm leaves the object above it
+    assert plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW),
+                       settings=MotionSettings(carry_pad=0.005)).success
 
 
 def test_route_around_a_neighbour(robot, scene_q, table_plane):

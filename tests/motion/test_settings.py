@@ -65,6 +65,7 @@ def test_per_joint_limits_must_match_the_joint_count(robot):
     (dict(check_step=0.0), "check_step must be a finite angle > 0 \\(rad\\), got 0.0"),
     (dict(table_margin=-0.01), "table_margin must be a finite number >= 0, got -0.01"),
     (dict(gripper_time=float("nan")), "gripper_time must be a finite number >= 0, got nan"),
+    (dict(carry_pad=-0.02), "carry_pad must be a finite number >= 0, got -0.02"),
     (dict(close_width=0.2), "close_width 0.2 m is wider than open_width 0.1 m"),
     (dict(limits=3), "limits must be a MotionLimits, got int"),
 ])

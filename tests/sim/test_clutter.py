@@ -110,3 +110,46 @@ def test_bad_input():
     with pytest.raises(InvalidInput, match="strategy must be one of"):
         strategy_options("greedy")
     assert set(CLEAR_STRATEGIES) == {"clutter", "blind", "thesis"}
+
+
+def test_the_watched_arm_records_how_high_each_object_rose_in_a_round():
+    c = scene([ClutterObject("milk drink", 0.40, -0.30), ClutterObject("book", 0.42, -0.45)])
+    arm = WatchedArm(c)
+    arm.round = 1
+    arm.wait(0.05)
+    d = c.sim.data
+    a = c.qpos[0]
+    d.qpos[a + 2] += 0.10  # the milk drink held up, then let fall back onto the table
+    d.qvel[c.dofs[0]:c.dofs[0] + 6] = 0.0
+    arm.wait(0.6)
+    assert arm.rise[1][0] > 0.09 and arm.rise[1][1] < 0.005
+    # back where it stood: its net shift is small, it is still the one that rose
+    np.testing.assert_allclose(c.poses()[0, :3, 3], c.start_poses()[0, :3, 3], atol=0.01)
+
+
+def test_an_object_put_back_where_it_stood_is_graded_as_the_one_taken():
+    """The target is the object that rose highest in the round: one put back where it stood
+    moved less than a neighbour nudged by 1 cm, and the fingers' contact with it is not a
+    contact with a non-target."""
+    from types import SimpleNamespace
+
+    from optgrasp.clear import ClearOutcome
+    from optgrasp.sim.clear_trial import _grade_round
+
+    before = np.tile(np.eye(4), (3, 1, 1))
+    before[:, 0, 3] = (0.30, 0.40, 0.50)
+    after = before.copy()
+    after[0, 1, 3] += 0.003  # put back 3 mm off
+    after[1, 1, 3] += 0.010  # nudged 1 cm: not disturbed (MOVED is 2 cm)
+    clutter = SimpleNamespace(bodies=np.array([30, 31, 32]),
+                              in_bin=lambda poses: np.zeros(len(poses), bool))
+    obj = SimpleNamespace(pick=SimpleNamespace(executions=("ran",)),
+                          outcome=ClearOutcome.NO_PLACE, reason="put back", placed=False,
+                          evidence=())
+    graded = _grade_round(before, after, {30}, clutter, obj, np.array([0.10, 0.0, 0.0]))
+    assert graded["target"] == 0 and graded["contacts"] == 0 and graded["disturbed"] == 0
+    # by the net shift alone the nudged neighbour would pass for the target
+    assert _grade_round(before, after, {30}, clutter, obj)["target"] == 1
+    assert _grade_round(before, after, {30}, clutter, obj)["touched"] == [30]
+    # nothing rose 2 cm (the arm pushed without lifting): the net shift decides
+    assert _grade_round(before, after, {30}, clutter, obj, np.full(3, 0.001))["target"] == 1

@@ -430,8 +430,11 @@ class _Rounds:
         report, and the cloud of the last look when it shows the table as the next round
         finds it (else None)."""
         t0 = time.perf_counter()
+        # the objects already in the bin are known boxes, as its walls: the pick's ways (a
+        # searched route may pass over the bin) keep clear of them too
+        options = {**self.options, "fixtures": (*self.options.get("fixtures", ()), *in_bin)}
         r = pick(self.robot, cloud, driver=self.driver, select=k, rate_hz=self.rate_hz,
-                 motion_settings=self.motion, **self.options)
+                 motion_settings=self.motion, **options)
         obj = r.scene.objects[k] if r.scene is not None else None
         nan = np.full(3, np.nan)
         base = ObjectReport(round_, np.asarray(nan if obj is None else obj.box_centre, float),

@@ -17,6 +17,7 @@ from optgrasp.collision.geometry import (
     arm_geometry_unavailable,
     attached_box,
     clearance,
+    grown,
 )
 from optgrasp.collision.obstacles import Obstacles, box_obstacle
 from optgrasp.collision.selfcollision import self_contact
@@ -51,7 +52,9 @@ def put_back_motion(robot, q_start, pick_traj, held: HeldObject, table, obstacle
     settings = MotionSettings() if settings is None else settings
     q_of = {seg.name: seg.q_to for seg in pick_traj.segments if not seg.is_hold}
     width = held.release_width(JUSTINA_GRIPPER, PlaceSettings().release_gap)
-    steps = [_wp(q_of["lift"], "put_back", carry=True),
+    # near its spot, as the lift it reverses: the object's own box, not grown by carry_pad
+    steps = [Waypoint(q_of["lift"], "put_back", near=True, object_shapes=OBJECT_NONE,
+                      carry=True),
              Waypoint(q_of["grasp"], "put_down", near=True, object_shapes=OBJECT_NONE),
              *_let_go_and_back(pick_traj, q_of["grasp"], width, settings, "let_go"),
              _wp(q_start if q_home is None else q_home, "home")]
@@ -225,7 +228,7 @@ def _ways(robot, q_start, place, table, settings, target, obstacles, q_ready, ba
     yield from ((t, b) for t in _ways_there(robot, q_start, place, q_ready) for b in backs())
     held = None
     if not arm_geometry_unavailable(robot):
-        held = attached_box(arm_geometry(robot), target, q_start)
+        held = attached_box(arm_geometry(robot), grown(target, settings.carry_pad), q_start)
     # the arm kept off the whole bin as walls_hit wants it, the object off its walls
     to = find_route(robot, q_start, place.q_preplace, table=table,
                     target=place.region.bounds(), obstacles=with_walls(obstacles, place.region),

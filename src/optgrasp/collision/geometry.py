@@ -13,6 +13,7 @@ a negative clearance is a penetration depth.
 from __future__ import annotations
 
 import functools
+import math
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -338,6 +339,13 @@ def attached_box(geometry: ArmGeometry, box: BoxObstacle, q: ArrayLike,
     half = box.half.copy()
     return Shape(name, name, geometry._chain.n - 1, placement, "box", half,
                  float(np.linalg.norm(half)), coal.Box(*box.extents))
+
+
+def grown(box: BoxObstacle, pad: float) -> BoxObstacle:
+    """``box`` grown by ``pad`` (m, >= 0) on every side, about the same frame."""
+    if not (math.isfinite(pad) and pad >= 0.0):
+        raise InvalidInput(f"pad must be a finite length >= 0 (m), got {pad!r}")
+    return BoxObstacle(np.asarray(box.frame, float), np.asarray(box.extents, float) + 2.0 * pad)
 
 
 def clearance(obstacle: Obstacle, shapes: tuple[Shape, ...], poses: NDArray[np.float64],

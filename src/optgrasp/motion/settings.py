@@ -119,6 +119,12 @@ class MotionSettings:
     of every shape (fingers and a carried object included) to the other objects and to the
     unexplained points (:mod:`optgrasp.collision.obstacles`, whose clearances are
     conservative by up to a voxel's diagonal);
+    ``carry_pad`` (m) grows a carried object's box on every side, against the other objects
+    and the unexplained points, on the segments that carry it away from its spot (not
+    ``near``): its pose in the hand is known only up to the perceived box's error and its
+    slip in the grip (in the MuJoCo clutter trial a held book stood 20 mm off where the
+    grasp put it, and its lower end struck a neighbour); the table, known as a plane, is
+    checked against the box as held;
     ``gripper_time`` (s) the duration of the close-gripper segment;
     ``open_width`` and ``close_width`` (m, between the fingertips' inner faces) the gripper
     commands of the approach and the close segments (0.10 m is the assumed
@@ -131,6 +137,7 @@ class MotionSettings:
     arm_table_margin: float = ARM_TABLE_MARGIN
     object_margin: float = OBJECT_MARGIN
     obstacle_margin: float = OBSTACLE_MARGIN
+    carry_pad: float = 0.02
     gripper_time: float = 1.0
     open_width: float = 0.10
     close_width: float = 0.0
@@ -142,7 +149,7 @@ class MotionSettings:
         if not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
             raise InvalidInput(f"check_step must be a finite angle > 0 (rad), got {step!r}")
         for name in ("table_margin", "arm_table_margin", "object_margin", "obstacle_margin",
-                     "gripper_time",
+                     "carry_pad", "gripper_time",
                      "open_width", "close_width"):
             object.__setattr__(self, name, _non_negative(name, getattr(self, name)))
         if self.close_width > self.open_width:

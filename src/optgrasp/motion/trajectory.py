@@ -56,7 +56,10 @@ class Waypoint:
     """A configuration to move to (rad), for :func:`plan_motion` with a sequence.
 
     ``near`` marks a segment next to the object: slower limits, and the
-    fingers may enter the object's box. ``hold`` > 0 keeps the arm at ``q``
+    fingers may enter the object's box; ``carry`` one with the object in the hand (its box
+    attached to the hand; against the obstacles grown by ``carry_pad`` unless ``near``).
+    ``hold`` > 0 keeps the
+    arm at ``q``
     for that many seconds instead (``q`` must then equal the previous one);
     ``gripper`` is issued at the segment's start.
     """
@@ -259,7 +262,7 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
                       obstacles: Obstacles, settings: MotionSettings) -> list[Segment]:
     geom = arm_geometry(robot)
     shapes = geom.shapes
-    carried: col.Shape | None = None
+    carried: tuple[col.Shape, col.Shape] | None = None  # as held; grown by carry_pad
     q_closed: NDArray[np.float64] | None = None  # where the gripper closed on the object
     out = []
     # segments stop at the first step ruckig could not plan
@@ -268,13 +271,16 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             q_closed = seg.q_to
         t, Q = _samples(seg, settings)
         poses = geom.poses(Q)
-        seg_shapes = shapes
+        seg_shapes = padded = shapes
         if step.carry and carried is None and target is not None:
-            carried = col.attached_box(geom, target, seg.q_from if q_closed is None else q_closed)
+            q_held = seg.q_from if q_closed is None else q_closed
+            carried = (col.attached_box(geom, target, q_held),
+                       col.attached_box(geom, col.grown(target, settings.carry_pad), q_held))
         if step.carry and carried is not None:
-            extra = geom.joint_frames(Q)[:, carried.joint] @ carried.placement
+            extra = geom.joint_frames(Q)[:, carried[0].joint] @ carried[0].placement
             poses = np.concatenate([poses, extra[:, None]], axis=1)
-            seg_shapes = shapes + (carried,)
+            seg_shapes = shapes + (carried[0],)
+            padded = shapes + (carried[0] if step.near else carried[1],)
         c: dict[str, Any] = {}
         if t.size > 1:
             motion = np.abs(np.diff(Q, axis=0)) @ geom.reach(seg_shapes)
@@ -288,7 +294,7 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             checks.append(_target_check(target, shapes, poses[:, :len(shapes)], mask, t,
                                         seg.name, settings))
         if len(obstacles):
-            checks.append(_obstacle_check(obstacles, seg_shapes, poses, t, seg.name, settings))
+            checks.append(_obstacle_check(obstacles, padded, poses, t, seg.name, settings))
         for record, failed in checks:
             c.update(record)
             if failed is not None and status == OK:

@@ -199,7 +199,7 @@ def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float =
                          pick_options=options, on_round=on_round)
     snapshots.append(clutter.poses())
     rounds = [_grade_round(snapshots[r], snapshots[r + 1], arm.touched.get(r + 1, set()),
-                           clutter, o) for r, o in enumerate(report.objects)]
+                           clutter, o, arm.rise.get(r + 1)) for r, o in enumerate(report.objects)]
     z = clutter.poses()[:, 2, 3]
     in_bin = clutter.in_bin()
     off = int(np.sum((z < clutter.sim.table.height - 0.05) & ~in_bin))
@@ -213,9 +213,11 @@ def run_clear_trial(robot, spec: ClutterSpec, strategy: str, *, rate_hz: float =
                             sum(r["arrived"] and not r["placed"] for r in rounds))
 
 
-def _grade_round(before, after, touched: set[int], clutter, obj) -> dict:
+def _grade_round(before, after, touched: set[int], clutter, obj, rise=None) -> dict:
     """What one round did, from the body poses before and after it and the arm's contacts:
-    the target (the body that moved most, when the arm moved), the other bodies moved more
+    the target (when the arm moved: the body that rose highest during the round, ``rise``
+    (N,) m, so that an object put back where it stood is still the one taken; without it,
+    or when nothing rose 2 cm, the one that moved most), the other bodies moved more
     than MOVED or tilted more than TOPPLED, the bodies other than the target the arm
     touched (0: the table, the floor or the bin), whether the report says placed and how
     many objects arrived in the bin, and the report's evidence."""
@@ -223,7 +225,8 @@ def _grade_round(before, after, touched: set[int], clutter, obj) -> dict:
     cos = np.clip(np.einsum("ni,ni->n", before[:, :3, 2], after[:, :3, 2]), -1.0, 1.0)
     tilt = np.arccos(cos)
     executed = obj.pick is not None and bool(obj.pick.executions)
-    target = int(np.argmax(shift)) if executed else None
+    lifted = rise is not None and float(np.max(rise)) > MOVED
+    target = None if not executed else int(np.argmax(rise if lifted else shift))
     moved = (shift > MOVED) | (tilt > TOPPLED)
     others = [k for k in np.flatnonzero(moved) if k != target]
     target_body = None if target is None else int(clutter.bodies[target])

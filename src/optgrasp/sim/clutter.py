@@ -233,7 +233,9 @@ class WatchedArm(SimArm):
     """A :class:`SimArm` that records, every :data:`CONTACT_EVERY` physics steps, which
     bodies the arm (the links its joints move, fingers included) touches: ``touched[round]``
     is the set of body ids (0 = the world: table, floor, bin) touched while ``round`` was
-    set."""
+    set; ``rise[round]`` (N,) how far (m) each object's centre rose at most above where it
+    stood when that round's first record was taken (the object taken rises by the lift,
+    even when it is put back where it stood)."""
 
     def __init__(self, clutter: ClutterScene, **options) -> None:
         super().__init__(clutter.sim, **options)
@@ -244,6 +246,8 @@ class WatchedArm(SimArm):
         self._robot[list(clutter.arm_bodies)] = True
         self._robot_any = np.zeros(clutter.sim.model.nbody, bool)
         self._robot_any[list(clutter.robot_bodies)] = True
+        self.rise: dict[int, np.ndarray] = {}
+        self._z0: tuple[int, np.ndarray] | None = None
 
     def _advance(self, steps: int) -> None:
         m, d = self.sim.model, self.sim.data
@@ -255,6 +259,11 @@ class WatchedArm(SimArm):
             self._record(m, d)
 
     def _record(self, m, d) -> None:
+        z = d.xpos[self.clutter.bodies, 2]
+        if self._z0 is None or self._z0[0] != self.round:
+            self._z0 = (self.round, z.copy())
+        peak = self.rise.setdefault(self.round, np.zeros(z.size))
+        np.maximum(peak, z - self._z0[1], out=peak)
         if d.ncon == 0:
             return
         b1 = m.geom_bodyid[d.contact.geom1[:d.ncon]]
