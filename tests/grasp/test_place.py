@@ -159,28 +159,22 @@ def test_bad_settings_and_inputs(robot, held):
         plan_place(robot, "juice", None, region())
 
 
-def _fill(robot, held, r, settings, n=3) -> list[float]:
-    """Place ``n`` juice boxes in turn on ``r``; each one's footprint gap (m) to the nearest
-    edge of the region or placed box, measured here."""
-    boxes, nears = [], []
-    for _ in range(n):
+def _count(robot, held, r, settings, most=12) -> int:
+    """How many juice boxes ``r`` takes, placed in turn until one finds no place."""
+    boxes = []
+    while len(boxes) < most:
         plan = plan_place(robot, held, None, r, obstacles=tuple(boxes), table=TABLE,
                           settings=settings)
-        assert plan.success, plan.reason
-        c = plan.object_pose[:3, 3] - np.asarray(r.centre)
-        half = np.abs(plan.object_pose[:2, :2]) @ (0.5 * np.asarray(JUICE[:2]))
-        wall = float(np.min(0.5 * np.asarray(r.size) - np.abs(c[:2]) - half))
-        gap = footprint_clearance(plan.object_pose, JUICE, boxes) if boxes else np.inf
-        nears.append(min(wall, gap))
+        if not plan.success:
+            break
         boxes.append(BoxObstacle(plan.rest_pose, np.array(JUICE)))
-    return nears
+    return len(boxes)
 
 
-def test_packing_puts_objects_snug_against_the_walls_and_each_other(robot, held):
-    r = region(size=(0.30, 0.30))
-    packed = _fill(robot, held, r, PlaceSettings(soft_clearance=0.0, pack=1.0))
-    spread = _fill(robot, held, r, PlaceSettings(soft_clearance=0.0))
-    assert all(a <= b + 1e-9 for a, b in zip(packed, spread, strict=True)), (packed, spread)
-    assert sum(packed) < sum(spread) - 0.01, (packed, spread)
+def test_packing_leaves_room_for_more_objects(robot, held):
+    r = region(size=(0.24, 0.24))
+    packed = _count(robot, held, r, PlaceSettings(soft_clearance=0.0, pack=10.0, margin=0.01))
+    spread = _count(robot, held, r, PlaceSettings(soft_clearance=0.0, margin=0.01))
+    assert packed > spread, (packed, spread)
     with pytest.raises(InvalidInput, match=r"PlaceSettings.pack must be a finite number >= 0"):
         PlaceSettings(pack=-1.0)

@@ -94,18 +94,25 @@ def test_a_carried_object_goes_over_the_neighbour(robot, scene_q):
 
 def test_the_carried_object_is_grown_by_its_pad_away_from_its_spot(robot, scene_q):
     """1 cm above the neighbour at the lift: a 2 cm pad (the object may have slipped in the
-    hand) reaches into it on a carry segment, not on a near one (the lift's own way)."""
-    way = [Waypoint(np.array(Q_HIGH["lift"]), "up", carry=True, object_shapes="none")]
-    traj = plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW))
+    hand) reaches into it. Coming down there on a carry segment is refused, on a near one
+    (the object as held) it is not; leaving from there is allowed, as long as the object
+    does not come nearer than it starts."""
+    high = np.array(Q_HIGH["lift"])
+    down = [Waypoint(scene_q["lift"], "down", carry=True, object_shapes="none")]
+    held_high = robot.fk(high) @ np.linalg.inv(robot.fk(scene_q["lift"])) @ LIFTED[0]
+    traj = plan_motion(robot, high, down, target=(held_high, LIFTED[1]),
+                       obstacles=_neighbour(LOW))
     assert traj.status == "obstacle_collision"
-    assert traj.message.startswith("segment 'up': carried_object is ")
-    near = [Waypoint(np.array(Q_HIGH["lift"]), "up", near=True, carry=True,
-                     object_shapes="none")]
-    assert plan_motion(robot, scene_q["lift"], near, target=LIFTED,
+    assert traj.message.startswith("segment 'down': carried_object is ")
+    near = [Waypoint(scene_q["lift"], "down", near=True, carry=True, object_shapes="none")]
+    assert plan_motion(robot, high, near, target=(held_high, LIFTED[1]),
                        obstacles=_neighbour(LOW)).success
-    # a pad of 5 mm leaves the object above it
-    assert plan_motion(robot, scene_q["lift"], way, target=LIFTED, obstacles=_neighbour(LOW),
+    assert plan_motion(robot, high, down, target=(held_high, LIFTED[1]),
+                       obstacles=_neighbour(LOW),
                        settings=MotionSettings(carry_pad=0.005)).success
+    up = [Waypoint(high, "up", carry=True, object_shapes="none")]
+    assert plan_motion(robot, scene_q["lift"], up, target=LIFTED,
+                       obstacles=_neighbour(LOW)).success
 
 
 def test_route_around_a_neighbour(robot, scene_q, table_plane):

@@ -55,7 +55,7 @@ JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_he
                           drop_height=0.03, name="bin")
 #: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm), packed
 #: against the walls and each other rather than spread
-BIN_SETTINGS = PlaceSettings(margin=0.01, soft_clearance=0.0, pack=1.0)
+BIN_SETTINGS = PlaceSettings(margin=0.01, soft_clearance=0.0, pack=10.0)
 #: a footprint gap (m) below which an object counts as obstructed by a neighbour
 OBSTRUCTED = 0.05
 #: two detections whose box centres are this close (m) are taken as the same object

@@ -172,8 +172,9 @@ class PlaceSettings:
     ``retreat``: after the release the hand backs off this far along its approach;
     ``release_gap``: the fingers open this much wider than the object;
     ``max_candidates``: most candidates whose pre-place and retreat are solved; ``pack``:
-    weight of a term that prefers snug spots (the footprint near a wall of the region or
-    another object, leaving room for the next: a bin's packing), 0 for none."""
+    weight of a term that prefers snug spots (as much of the footprint's outline as can be
+    against the walls of the region and the other objects, leaving room for the next: a
+    bin's packing), 0 for none."""
 
     step: float = 0.03
     yaws: int = 16
@@ -342,8 +343,8 @@ def box_distance(pose, extents, box: col.BoxObstacle) -> float:
 def _cost(robot, q, q_current, weights: GraspWeights, gap: float,
           settings: PlaceSettings, snug: float = 0.0) -> dict[str, float]:
     """The grasp objective's joint, travel and limit terms at ``q``, the clearance term and,
-    with ``settings.pack``, the packing term of the spot's ``snug`` (0 touching a wall or
-    another object .. 1 far from every one)."""
+    with ``settings.pack``, the packing term of the spot's ``snug`` (0: its outline against
+    walls and other objects all round .. 1: free all round)."""
     lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     terms = {"joint": float(thesis_cost(q, weights.joint)),
@@ -443,13 +444,30 @@ def plan_place(robot, held_object: HeldObject, scene, region: PlaceRegion, *,
                      time_s=time.perf_counter() - t0, **found)
 
 
-def _wall_gaps(region: PlaceRegion, spots, extents) -> NDArray[np.float64]:
-    """Gap (m) between each spot's footprint (upright, ``extents``) and the nearest edge of
-    ``region``."""
-    local = (spots[:, :3, 3] - np.asarray(region.centre)) @ region.frame[:3, :3]
-    R = np.swapaxes(region.frame[:3, :3], 0, 1) @ spots[:, :3, :3]
-    reach = np.abs(R[:, :2, :2]) @ (0.5 * np.asarray(extents, float)[:2])
-    return np.min(0.5 * np.asarray(region.size) - np.abs(local[:, :2]) - reach, axis=1)
+def _open_sides(region: PlaceRegion, spots, extents, boxes, offset: float,
+                spacing: float = 0.01) -> NDArray[np.float64]:
+    """Fraction (N,) of each spot's footprint outline (upright, ``extents``; points
+    ``spacing`` m apart along its sides, ``offset`` m outside them) that faces free floor:
+    neither beyond ``region``'s edge nor over another box's footprint. 0: every side against
+    a wall or an object (a packed spot), 1: free all round."""
+    hx, hy = 0.5 * np.asarray(extents, float)[:2] + offset
+    sides = []
+    for h, other, axis in ((hx, hy, 0), (hy, hx, 1)):
+        t = np.linspace(-other + offset, other - offset,
+                        max(2, int(np.ceil(2 * (other - offset) / spacing)) + 1))
+        for sign in (-1.0, 1.0):
+            p = np.zeros((t.size, 2))
+            p[:, axis], p[:, 1 - axis] = sign * h, t
+            sides.append(p)
+    ring = np.concatenate(sides)  # (K, 2) in the spot's frame
+    pts = spots[:, None, :2, 3] + ring[None] @ np.swapaxes(spots[:, :2, :2], 1, 2)  # (N, K, 2)
+    rel = pts - np.asarray(region.centre[:2])
+    local = rel @ region.frame[:2, :2]
+    blocked = np.any(np.abs(local) > 0.5 * np.asarray(region.size), axis=-1)
+    for b in boxes:
+        inb = (pts - b.frame[:2, 3]) @ b.frame[:2, :2]
+        blocked |= np.all(np.abs(inb) <= 0.5 * np.asarray(b.extents[:2]), axis=-1)
+    return 1.0 - blocked.mean(axis=1)
 
 
 def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
@@ -457,8 +475,9 @@ def _best_place(robot, held: HeldObject, spots, T_obj_tool, boxes, q_current,
     """The cheapest feasible spot as PlacePlan fields, or (status, reason) of the failure."""
     walls = region.walls()
     gaps = np.array([footprint_clearance(T, held.extents, boxes) for T in spots])
-    scale = 0.5 * min(region.size)
-    snug = np.clip(np.minimum(gaps, _wall_gaps(region, spots, held.extents)) / scale, 0.0, 1.0)
+    # packing: the share of the outline that faces free floor (just beyond the margin and
+    # half a grid step, the most a grid spot can stand off a snug one)
+    snug = _open_sides(region, spots, held.extents, boxes, settings.margin + 0.5 * settings.step)
     free = np.flatnonzero(gaps >= settings.margin)
     if free.size == 0:
         return PlaceStatus.OCCUPIED, (

@@ -272,6 +272,7 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
         t, Q = _samples(seg, settings)
         poses = geom.poses(Q)
         seg_shapes = padded = shapes
+        grown = False
         if step.carry and carried is None and target is not None:
             q_held = seg.q_from if q_closed is None else q_closed
             carried = (col.attached_box(geom, target, q_held),
@@ -281,6 +282,7 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             poses = np.concatenate([poses, extra[:, None]], axis=1)
             seg_shapes = shapes + (carried[0],)
             padded = shapes + (carried[0] if step.near else carried[1],)
+            grown = not step.near
         c: dict[str, Any] = {}
         if t.size > 1:
             motion = np.abs(np.diff(Q, axis=0)) @ geom.reach(seg_shapes)
@@ -294,7 +296,8 @@ def _check_collisions(robot: Robot, segments: list[Segment], steps: list[Waypoin
             checks.append(_target_check(target, shapes, poses[:, :len(shapes)], mask, t,
                                         seg.name, settings))
         if len(obstacles):
-            checks.append(_obstacle_check(obstacles, padded, poses, t, seg.name, settings))
+            checks.append(_obstacle_check(obstacles, padded, poses, t, seg.name, settings,
+                                          grown))
         for record, failed in checks:
             c.update(record)
             if failed is not None and status == OK:
@@ -355,17 +358,28 @@ def _target_check(target: col.BoxObstacle, shapes: tuple[col.Shape, ...],
 
 def _obstacle_check(obstacles: Obstacles, shapes: tuple[col.Shape, ...],
                     poses: NDArray[np.float64], t: NDArray[np.float64], name: str,
-                    settings: MotionSettings) -> Check:
+                    settings: MotionSettings, grown: bool = False) -> Check:
     """The segment's clearance record to the nearest other obstacle and (status, message)
-    when a shape (fingers and a carried object included) comes within the margin."""
-    d, i, k, j = obstacles.clearance(shapes, poses, horizon=OBSTACLE_RECORD_HORIZON)
-    if k < 0:
+    when a shape (fingers and a carried object included) comes within the margin. With
+    ``grown`` the last shape is a carried object grown by its pad: where the segment starts
+    nearer than the margin (the pick left it there, checked as held) it must only not come
+    nearer than it starts."""
+    if len(shapes) == 0 or poses.shape[0] == 0 or not len(obstacles):
         return {}, None
+    D, J = obstacles.shape_clearances(shapes, poses, horizon=OBSTACLE_RECORD_HORIZON)
+    need = np.full(len(shapes), settings.obstacle_margin)
+    if grown:
+        need[-1] = min(need[-1], float(D[0, -1]) - 1e-9)
+    i, k = np.unravel_index(int(np.argmin(D)), D.shape)
+    d, j = float(D[i, k]), int(J[i, k])
     what = obstacles.name(j)
     record = {"obstacle": d, "obstacle_shape": shapes[k].name, "obstacle_name": what,
               "obstacle_time": float(t[i])}
-    if d >= settings.obstacle_margin:
+    short = D - need
+    if short.min() >= 0.0:
         return record, None
+    i, k = np.unravel_index(int(np.argmin(short)), D.shape)
+    d, what = float(D[i, k]), obstacles.name(int(J[i, k]))
     return record, (S.OBSTACLE_COLLISION, f"segment {name!r}: {shapes[k].name} is "
                                           f"{d * 1e3:.1f} mm from {what} at t = {t[i]:.3f} s "
                                           f"(margin {settings.obstacle_margin * 1e3:.1f} mm)")
