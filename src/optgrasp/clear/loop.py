@@ -55,7 +55,7 @@ JUSTINA_BIN = PlaceRegion((0.10, -0.60, 0.60), (0.28, 0.30), kind="bin", wall_he
                           drop_height=0.03, name="bin")
 #: place settings in a bin: objects may stand 1 cm apart (a table region keeps 2 cm), packed
 #: against the walls and each other rather than spread
-BIN_SETTINGS = PlaceSettings(margin=0.01, soft_clearance=0.0, pack=1.0)
+BIN_SETTINGS = PlaceSettings(margin=0.01, soft_clearance=0.0, pack=10.0)
 #: a footprint gap (m) below which an object counts as obstructed by a neighbour
 OBSTRUCTED = 0.05
 #: two detections whose box centres are this close (m) are taken as the same object
@@ -430,8 +430,11 @@ class _Rounds:
         report, and the cloud of the last look when it shows the table as the next round
         finds it (else None)."""
         t0 = time.perf_counter()
+        # the objects already in the bin are known boxes, as its walls: the pick's ways (a
+        # searched route may pass over the bin) keep clear of them too
+        options = {**self.options, "fixtures": (*self.options.get("fixtures", ()), *in_bin)}
         r = pick(self.robot, cloud, driver=self.driver, select=k, rate_hz=self.rate_hz,
-                 motion_settings=self.motion, **self.options)
+                 motion_settings=self.motion, **options)
         obj = r.scene.objects[k] if r.scene is not None else None
         nan = np.full(3, np.nan)
         base = ObjectReport(round_, np.asarray(nan if obj is None else obj.box_centre, float),
