@@ -31,7 +31,7 @@ from optgrasp.collision.selfcollision import (
     self_collision_unavailable,
 )
 from optgrasp.ik.compiled import compiled
-from optgrasp.ik.mapped import MappedCall
+from optgrasp.ik.mapped import MappedCall, map_rows
 
 #: configurations per mapped call beyond the first ones
 _CHUNK = 16
@@ -108,15 +108,8 @@ class PostureKernel:
         """The tool poses, the clearances above the plane ``normal . p + offset = 0`` and the
         self-collision bounds of ``Q`` (n, nq; rad)."""
         n = len(Q)
-        tool, clear, bounds = (np.empty((n, self._fn.nnz_out(i))) for i in range(3))
-        for s in range(0, n, _CHUNK):
-            e = min(n, s + _CHUNK)
-            call = self._calls.get(e - s)
-            if call is None:
-                call = self._calls[e - s] = MappedCall(self._fn, e - s, 1)
-            call.inputs[0][:] = Q[s:e]
-            call.inputs[1][:, :3], call.inputs[1][:, 3] = normal, offset
-            tool[s:e], clear[s:e], bounds[s:e] = call()
+        plane = np.append(np.asarray(normal, float), float(offset))
+        tool, clear, bounds = map_rows(self._fn, self._calls, [Q, plane], _CHUNK)
         return Posture(tool.reshape(n, 4, 4), clear, bounds)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.ik.compiled import compiled
-from optgrasp.ik.mapped import MappedCall
+from optgrasp.ik.mapped import MappedCall, map_rows
 
 #: spheres along a cylinder's axis in the bound of its distance to a box
 SPHERES = 4
@@ -111,14 +111,5 @@ class PairBounds:
 
     def __call__(self, arm_poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """Bounds (n, pairs) in m for arm shape poses (n, n_arm, 4, 4), base frame."""
-        n = len(arm_poses)
-        flat = arm_poses.reshape(n, 16 * self._n_arm)
-        out = np.empty((n, self._fn.nnz_out(0)))
-        for s in range(0, n, _CHUNK):
-            e = min(n, s + _CHUNK)
-            call = self._calls.get(e - s)
-            if call is None:
-                call = self._calls[e - s] = MappedCall(self._fn, e - s, 1)
-            call.inputs[0][:] = flat[s:e]
-            out[s:e] = call()[0]
-        return out
+        flat = arm_poses.reshape(len(arm_poses), 16 * self._n_arm)
+        return map_rows(self._fn, self._calls, [flat], _CHUNK)[0]

@@ -47,6 +47,25 @@ class MappedCall:
 PARALLEL_FROM = 64
 
 
+def map_rows(fn, calls: dict[int, MappedCall], inputs, chunk: int = 16
+             ) -> list[NDArray[np.float64]]:
+    """``fn`` on every row of ``inputs`` (one ``(n, fn.nnz_in(i))`` array, or anything that
+    broadcasts to it, per input): its outputs ``(n, fn.nnz_out(i))``. Serial mapped calls
+    of at most ``chunk`` rows; ``calls`` keeps the mapped call of each block size."""
+    n = len(inputs[0])
+    outs = [np.empty((n, fn.nnz_out(i))) for i in range(fn.n_out())]
+    for s in range(0, n, chunk):
+        e = min(n, s + chunk)
+        call = calls.get(e - s)
+        if call is None:
+            call = calls[e - s] = MappedCall(fn, e - s, 1)
+        for arr, x in zip(call.inputs, inputs, strict=True):
+            arr[:] = x[s:e] if np.ndim(x) == 2 else x
+        for out, res in zip(outs, call(), strict=True):
+            out[s:e] = res
+    return outs
+
+
 def chunk_size(n: int, most: int = CHUNK) -> int:
     """Targets per mapped call for ``n`` open ones: the smallest power of 4 that holds them,
     at most ``most`` (fewer padded evaluations when few targets remain)."""

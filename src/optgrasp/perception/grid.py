@@ -194,35 +194,6 @@ def colour_edge_pixels(colors: np.ndarray, normals: np.ndarray | list[np.ndarray
     return (mag > threshold) & turn
 
 
-def grid_segments(
-    points: np.ndarray,
-    mask: np.ndarray,
-    colors: np.ndarray | None = None,
-    *,
-    step: int = 2,
-    smooth: int = 5,
-    reach: int = 2,
-    concave_deg: float = 20.0,
-    jump_factor: float = 4.0,
-    jump_floor: float = 0.01,
-    colour_threshold: float = 40.0,
-    colour_turn_deg: float = 10.0,
-) -> tuple[np.ndarray, int]:
-    """Label (H, W) the pixels of ``mask`` into surfaces bounded by jumps, concave creases
-    and colour edges; 0 outside ``mask``. Returns the labels and their count.
-
-    ``points`` is the organized (H, W, 3) grid (any frame), ``mask`` the pixels
-    to segment (those above the table). Work is on every ``step``-th pixel.
-    """
-    H, W = mask.shape
-    work, n = work_segments(points, mask[::step, ::step], colors, step=step, smooth=smooth,
-                            reach=reach, concave_deg=concave_deg, jump_factor=jump_factor,
-                            jump_floor=jump_floor, colour_threshold=colour_threshold,
-                            colour_turn_deg=colour_turn_deg)
-    full = np.repeat(np.repeat(work, step, axis=0), step, axis=1)[:H, :W]
-    return np.where(mask, full, 0).astype(np.int32), n
-
-
 def work_segments(
     points: np.ndarray,
     m: np.ndarray,
@@ -237,9 +208,10 @@ def work_segments(
     colour_threshold: float = 40.0,
     colour_turn_deg: float = 10.0,
 ) -> tuple[np.ndarray, int]:
-    """:func:`grid_segments` on the work grid: ``m`` is the mask of the pixels to segment on
-    every ``step``-th row and column of the (H, W) grid ``points``; the labels are on that
-    work grid too (0 outside ``m``)."""
+    """Label the pixels of ``m`` into surfaces bounded by jumps, concave creases and colour
+    edges, on the work grid: ``m`` is the mask of the pixels to segment (those above the
+    table) on every ``step``-th row and column of the organized (H, W, 3) grid ``points``
+    (any frame). Returns the labels on that work grid (0 outside ``m``) and their count."""
     rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
     if rows.size == 0:
         return np.zeros(m.shape, dtype=np.int32), 0
@@ -260,7 +232,7 @@ def work_segments(
 def _segment_window(p: np.ndarray, m: np.ndarray, colors: np.ndarray | None, smooth: int,
                     reach: int, concave_deg: float, jump_factor: float, jump_floor: float,
                     colour_threshold: float, colour_turn_deg: float) -> tuple[np.ndarray, int]:
-    """Labels of a window of the work grid (see :func:`grid_segments`); cut pixels filled in."""
+    """Labels of a window of the work grid (see :func:`work_segments`); cut pixels filled in."""
     valid = m & ~np.isnan(p[..., 0])
     pm = [np.where(valid, p[..., c], np.float32(np.nan)).astype(np.float32) for c in range(3)]
     normals = _normals(pm, valid, smooth, 1)

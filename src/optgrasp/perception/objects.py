@@ -187,7 +187,7 @@ def segment_objects(
     With ``segmentation="grid"`` (organized clouds) the footprint clusters are
     intersected with the image-grid surfaces of :mod:`optgrasp.perception.grid`
     (depth jumps, concave creases, colour edges; ``grid_options`` go to
-    :func:`~optgrasp.perception.grid.grid_segments`), computed on every
+    :func:`~optgrasp.perception.grid.work_segments`), computed on every
     ``stride``-th pixel; pieces of fewer than ``min_piece`` points are dropped
     and the pieces of one object joined (:func:`_join_pieces`). ``"footprint"``
     keeps the footprint clusters alone.
