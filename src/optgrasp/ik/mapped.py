@@ -7,14 +7,17 @@ Shared by the batch entry point (:mod:`optgrasp.ik.batch`), the NLP's batch
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from optgrasp.ik import justina_search
+from optgrasp.ik.compiled import compiled
 from optgrasp.ik.cost import DEFAULT_WEIGHTS
 from optgrasp.ik.result import IKResult, IKStatus
+from optgrasp.ik.symbolic import fk_function
 from optgrasp.poses import pose_errors_batch
 
 #: most targets per mapped call
@@ -47,18 +50,19 @@ class MappedCall:
 PARALLEL_FROM = 64
 
 
-def map_rows(fn, calls: dict[int, MappedCall], inputs, chunk: int = 16
+def map_rows(fn, calls: dict, inputs, chunk: int = 16, threads: int = 1
              ) -> list[NDArray[np.float64]]:
     """``fn`` on every row of ``inputs`` (one ``(n, fn.nnz_in(i))`` array, or anything that
-    broadcasts to it, per input): its outputs ``(n, fn.nnz_out(i))``. Serial mapped calls
-    of at most ``chunk`` rows; ``calls`` keeps the mapped call of each block size."""
+    broadcasts to it, per input): its outputs ``(n, fn.nnz_out(i))``. Mapped calls of at
+    most ``chunk`` rows (on ``threads`` from :data:`PARALLEL_FROM` rows); ``calls`` keeps
+    the mapped call of each block size and thread count."""
     n = len(inputs[0])
     outs = [np.empty((n, fn.nnz_out(i))) for i in range(fn.n_out())]
     for s in range(0, n, chunk):
         e = min(n, s + chunk)
-        call = calls.get(e - s)
+        call = calls.get((e - s, threads))
         if call is None:
-            call = calls[e - s] = MappedCall(fn, e - s, 1)
+            call = calls[e - s, threads] = MappedCall(fn, e - s, threads)
         for arr, x in zip(call.inputs, inputs, strict=True):
             arr[:] = x[s:e] if np.ndim(x) == 2 else x
         for out, res in zip(outs, call(), strict=True):
@@ -73,6 +77,20 @@ def chunk_size(n: int, most: int = CHUNK) -> int:
     while c < n and c < most:
         c *= 4
     return min(c, most)
+
+
+_FK: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def fk_rows(robot, Q: NDArray[np.float64], threads: int = 1) -> NDArray[np.float64]:
+    """Tool poses ``(N, 4, 4)`` (base frame) of the in-range configurations ``Q`` ``(N, nq)``
+    by the chain's forward kinematics compiled to C, mapped over the rows."""
+    entry = _FK.get(robot)
+    if entry is None:
+        entry = _FK[robot] = (compiled(fk_function(robot.chain, "chain_fk"), tag="fk"), {})
+    fn, calls = entry
+    out = map_rows(fn, calls, [Q], CHUNK, threads)[0]
+    return out.reshape(-1, 4, 4).transpose(0, 2, 1)      # CasADi's 4 x 4 is column-major
 
 
 @dataclass(frozen=True)
@@ -144,7 +162,7 @@ def geometric_batch(geo, targets, seeds, weights, threads, out: BatchAnswers) ->
     ok = may & (length > 0.0) & (score < justina_search.INFEASIBLE)
     Q = np.clip(Q, geo._lo, geo._hi)
     idx = np.flatnonzero(ok)
-    pe, oe = pose_errors_batch(robot.fk_batch(Q[idx]), targets[idx])
+    pe, oe = pose_errors_batch(fk_rows(robot, Q[idx]), targets[idx])
     good = (pe <= geo.position_tolerance) & (oe <= geo.orientation_tolerance)
     out.q[idx] = Q[idx]
     out.pe[idx], out.oe[idx] = pe, oe
