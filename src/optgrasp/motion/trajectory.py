@@ -58,9 +58,8 @@ class Waypoint:
     ``near`` marks a segment next to the object: slower limits, and the
     fingers may enter the object's box; ``carry`` one with the object in the hand (its box
     attached to the hand; against the obstacles grown by ``carry_pad`` unless ``near``).
-    ``hold`` > 0 keeps the
-    arm at ``q``
-    for that many seconds instead (``q`` must then equal the previous one);
+    ``hold`` > 0 keeps the arm at ``q`` for that many seconds instead (``q`` must then equal
+    the previous one);
     ``gripper`` is issued at the segment's start.
     """
 
