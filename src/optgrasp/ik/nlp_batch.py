@@ -13,7 +13,14 @@ import math
 import numpy as np
 
 from optgrasp.ik.cost import DEFAULT_WEIGHTS
-from optgrasp.ik.mapped import CHUNK, BatchAnswers, MappedCall, chunk_size, geometric_batch
+from optgrasp.ik.mapped import (
+    CHUNK,
+    BatchAnswers,
+    MappedCall,
+    chunk_size,
+    fk_rows,
+    geometric_batch,
+)
 from optgrasp.ik.result import IKStatus
 from optgrasp.poses import pose_errors_batch
 
@@ -174,7 +181,7 @@ def _fill(nlp, out, targets, weights, solved, Q_final, best_q, active, n_starts)
     rows = np.flatnonzero(solved | (unsolved & has_best))
     if rows.size == 0:
         return
-    pe, oe = pose_errors_batch(nlp.robot.fk_batch(Q[rows]), targets[rows])
+    pe, oe = pose_errors_batch(fk_rows(nlp.robot, Q[rows]), targets[rows])
     w, r = weights.joint_weights(nlp.n), weights.reference_posture(nlp.n)
     out.q[rows], out.pe[rows], out.oe[rows] = Q[rows], pe, oe
     out.cost[rows] = np.abs(Q[rows] - r) @ w
